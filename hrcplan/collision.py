@@ -1,0 +1,289 @@
+"""The one collision checker every planner shares (Pinocchio GeometryModel + Coal).
+
+It checks the robot (convex hulls of its links) against the static obstacles, against itself
+(pairs the SRDF does not disable) and against the person's arm: two capsules per arm pose
+(upper arm, forearm) whose radii carry the safety margin. The arm can be one pose or a set of
+poses (K samples x M predicted steps); :meth:`CollisionChecker.at_steps` restricts a checker to
+some time steps. Geometry fixed to the world (the robot's base link) is never paired with the
+world's obstacles or the arm: nothing the robot does can change such a contact.
+
+Batched checks go through Pinocchio's parallel tree broad phase (one dynamic AABB tree per joint
+subtree and thread, so world objects, many arm capsules among them, are never tested against each
+other); single checks run the narrow phase of every pair, which also names the pairs.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from hrcplan.robot import Robot, se3
+from hrcplan.workspace import HumanSpec, Obstacle
+
+HUMAN_PREFIX = "human"
+
+
+def _threads() -> int:
+    return max(1, len(os.sched_getaffinity(0)))
+
+
+def obstacle_geometry(ob: Obstacle) -> coal.CollisionGeometry:
+    """The Coal shape of a workspace obstacle (sizes in metres)."""
+    s = ob.size
+    if ob.type == "box":
+        return coal.Box(*s)
+    if ob.type == "sphere":
+        return coal.Sphere(s[0])
+    if ob.type == "capsule":
+        return coal.Capsule(s[0], s[1])
+    return coal.Cylinder(s[0], s[1])
+
+
+def segment_placement(p0: np.ndarray, p1: np.ndarray) -> pin.SE3:
+    """The placement of a z-aligned, centred shape (capsule, cylinder) spanning segment p0 -> p1."""
+    axis = np.asarray(p1, float) - np.asarray(p0, float)
+    n = np.linalg.norm(axis)
+    z = axis / n if n > 1e-12 else np.array([0.0, 0.0, 1.0])
+    rot = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), z).matrix()
+    return pin.SE3(rot, (np.asarray(p0, float) + np.asarray(p1, float)) / 2)
+
+
+@dataclass(frozen=True)
+class HumanArm:
+    """The person's arm as capsules: ``joints`` (K, M, 3, 3) = samples x steps x (shoulder, elbow, wrist) xyz (m).
+
+    ``radii`` are the upper-arm and forearm radii (m) without the margin; ``margin`` (m) is added to both.
+    """
+
+    joints: np.ndarray
+    radii: tuple[float, float]
+    margin: float = 0.0
+
+    def __post_init__(self) -> None:
+        j = np.asarray(self.joints, dtype=float)
+        while j.ndim < 4:
+            j = j[None]
+        if j.shape[-2:] != (3, 3):
+            raise ValueError(f"arm joints must end in (3, 3), got {j.shape}")
+        object.__setattr__(self, "joints", j)
+
+    @classmethod
+    def from_spec(cls, spec: HumanSpec, joints: np.ndarray) -> "HumanArm":
+        return cls(joints, (spec.upper_arm_radius, spec.forearm_radius), spec.safety_margin)
+
+    @property
+    def samples(self) -> int:
+        return self.joints.shape[0]
+
+    @property
+    def steps(self) -> int:
+        return self.joints.shape[1]
+
+    def at_steps(self, steps: Sequence[int]) -> "HumanArm":
+        return HumanArm(self.joints[:, list(steps)], self.radii, self.margin)
+
+    def with_margin(self, margin: float) -> "HumanArm":
+        return HumanArm(self.joints, self.radii, margin)
+
+    def capsules(self):
+        """Yield (name, coal.Capsule, SE3) for every arm segment of every sample and step."""
+        names = ("upper_arm", "forearm")
+        for k in range(self.samples):
+            for m in range(self.steps):
+                j = self.joints[k, m]
+                for seg in range(2):
+                    p0, p1 = j[seg], j[seg + 1]
+                    length = float(np.linalg.norm(p1 - p0))
+                    shape = coal.Capsule(self.radii[seg] + self.margin, max(length, 1e-6))
+                    yield f"{HUMAN_PREFIX}/k{k}/m{m}/{names[seg]}", shape, segment_placement(p0, p1)
+
+
+@dataclass(frozen=True)
+class CollisionReport:
+    """The result of one configuration's check: whether it collides and which named pairs do."""
+
+    in_collision: bool
+    pairs: list[tuple[str, str]] = field(default_factory=list)
+
+
+class CollisionChecker:
+    """Collision checks of a robot against static obstacles, itself and the human arm.
+
+    Parameters
+    ----------
+    robot : Robot
+    obstacles : sequence of workspace obstacles (world frame)
+    human : HumanArm or None
+    self_collision : check the robot against itself (pairs the SRDF does not disable)
+    threads : threads for batched checks (default: the CPUs this process may use)
+    """
+
+    def __init__(self, robot: Robot, obstacles: Sequence[Obstacle] = (), human: HumanArm | None = None,
+                 self_collision: bool = True, threads: int | None = None):
+        self.robot = robot
+        self.obstacles = list(obstacles)
+        self.human = human
+        self.self_collision = self_collision
+        self.threads = threads or _threads()
+        self.geom = self._build_geometry()
+        self.gdata = self.geom.createData()
+        self.data = robot.model.createData()
+        self.pair_names = [(self.geom.geometryObjects[p.first].name, self.geom.geometryObjects[p.second].name)
+                           for p in self.geom.collisionPairs]
+        self._pool = None
+
+    # --- construction -------------------------------------------------------------------------
+    def _build_geometry(self) -> pin.GeometryModel:
+        robot_geom = self.robot.collision_model
+        geom = pin.GeometryModel()
+        for go in robot_geom.geometryObjects:
+            geom.addGeometryObject(go.copy())
+        n_robot = geom.ngeoms
+        moving = [i for i in range(n_robot) if geom.geometryObjects[i].parentJoint != 0]
+        if self.self_collision:
+            self._add_self_pairs(geom, n_robot)
+        world = []
+        for ob in self.obstacles:
+            world.append(geom.addGeometryObject(pin.GeometryObject(ob.name, 0, 0, se3(ob.pose),
+                                                                   obstacle_geometry(ob))))
+        if self.human is not None:
+            for name, shape, placement in self.human.capsules():
+                world.append(geom.addGeometryObject(pin.GeometryObject(name, 0, 0, placement, shape)))
+        for i in moving:
+            for j in world:
+                geom.addCollisionPair(pin.CollisionPair(i, j))
+        return geom
+
+    def _add_self_pairs(self, geom: pin.GeometryModel, n_robot: int) -> None:
+        model = self.robot.model
+        robot_only = pin.GeometryModel()
+        for i in range(n_robot):
+            robot_only.addGeometryObject(geom.geometryObjects[i].copy())
+        robot_only.addAllCollisionPairs()
+        if self.robot.srdf is not None:
+            pin.removeCollisionPairs(model, robot_only, str(self.robot.srdf))
+        for p in robot_only.collisionPairs:
+            a, b = robot_only.geometryObjects[p.first], robot_only.geometryObjects[p.second]
+            ja, jb = a.parentJoint, b.parentJoint
+            adjacent = ja == jb or model.parents[ja] == jb or model.parents[jb] == ja
+            if self.robot.srdf is None and adjacent:
+                continue  # without an SRDF, neighbouring links touch at their joint by construction
+            geom.addCollisionPair(pin.CollisionPair(p.first, p.second))
+
+    def with_human(self, human: HumanArm | None) -> "CollisionChecker":
+        """A checker of the same robot and obstacles with another arm (or none)."""
+        return CollisionChecker(self.robot, self.obstacles, human, self.self_collision, self.threads)
+
+    def at_steps(self, steps: Sequence[int]) -> "CollisionChecker":
+        """A checker whose arm holds only the given predicted time steps (all samples)."""
+        if self.human is None:
+            return self
+        return self.with_human(self.human.at_steps(steps))
+
+    @property
+    def pool(self):
+        if self._pool is None:
+            self._pool = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(
+                self.robot.model, self.geom, self.threads)
+        return self._pool
+
+    @property
+    def num_pairs(self) -> int:
+        return len(self.geom.collisionPairs)
+
+    # --- checks ---------------------------------------------------------------------------------
+    def check(self, q: np.ndarray) -> CollisionReport:
+        """Check one configuration (rad) against every pair and name the colliding ones."""
+        q = np.asarray(q, dtype=float)
+        hit = pin.computeCollisions(self.robot.model, self.data, self.geom, self.gdata, q, False)
+        pairs = [self.pair_names[i] for i, r in enumerate(self.gdata.collisionResults) if r.isCollision()] \
+            if hit else []
+        return CollisionReport(bool(hit), pairs)
+
+    def in_collision(self, q: np.ndarray) -> bool:
+        """Whether one configuration collides (stops at the first colliding pair)."""
+        return bool(pin.computeCollisions(self.robot.model, self.data, self.geom, self.gdata,
+                                          np.asarray(q, dtype=float), True))
+
+    def check_batch(self, qs: np.ndarray) -> np.ndarray:
+        """Collision flags (N,) for configurations ``qs`` (N, dof), in parallel over the broad-phase pool."""
+        qs = np.atleast_2d(np.asarray(qs, dtype=float))
+        if len(qs) == 0:
+            return np.zeros(0, dtype=bool)
+        res = pin.computeCollisionsInParallel(self.threads, self.pool, np.asfortranarray(qs.T), True)
+        return np.asarray(res, dtype=bool)
+
+    def within_limits(self, qs: np.ndarray) -> np.ndarray:
+        qs = np.atleast_2d(qs)
+        return np.all((qs >= self.robot.lower - 1e-9) & (qs <= self.robot.upper + 1e-9), axis=1)
+
+    def valid_batch(self, qs: np.ndarray) -> np.ndarray:
+        """Flags (N,): inside the joint limits and free of collision."""
+        qs = np.atleast_2d(np.asarray(qs, dtype=float))
+        ok = self.within_limits(qs)
+        if ok.any():
+            ok[ok] = ~self.check_batch(qs[ok])
+        return ok
+
+    def is_valid(self, q: np.ndarray) -> bool:
+        return bool(self.within_limits(q)[0]) and not self.in_collision(q)
+
+    # --- motions and paths ----------------------------------------------------------------------
+    @staticmethod
+    def interpolate(q0: np.ndarray, q1: np.ndarray, resolution: float) -> np.ndarray:
+        """Straight joint-space samples from q0 to q1 (both included), no joint moving more than
+        ``resolution`` rad between neighbours: (n, dof)."""
+        q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
+        n = max(1, int(np.ceil(np.max(np.abs(q1 - q0)) / resolution)))
+        return q0 + np.linspace(0.0, 1.0, n + 1)[:, None] * (q1 - q0)
+
+    @classmethod
+    def densify(cls, path: np.ndarray, resolution: float) -> np.ndarray:
+        """A path (L, dof) with every segment interpolated at ``resolution`` rad: (n, dof)."""
+        path = np.atleast_2d(np.asarray(path, float))
+        if len(path) == 1:
+            return path.copy()
+        parts = [cls.interpolate(a, b, resolution)[:-1] for a, b in zip(path[:-1], path[1:])]
+        return np.vstack(parts + [path[-1:]])
+
+    def motion_valid(self, q0: np.ndarray, q1: np.ndarray, resolution: float) -> bool:
+        """Whether the straight motion q0 -> q1 is inside the limits and collision-free at ``resolution`` rad."""
+        return bool(self.valid_batch(self.interpolate(q0, q1, resolution)).all())
+
+    def path_valid(self, path: np.ndarray, resolution: float) -> bool:
+        """Whether every segment of ``path`` (L, dof) is valid at ``resolution`` rad."""
+        return self.first_invalid(path, resolution) is None
+
+    def first_invalid(self, path: np.ndarray, resolution: float) -> int | None:
+        """Index of the first segment of ``path`` (L, dof) with an invalid sample, or None if all are valid."""
+        path = np.atleast_2d(np.asarray(path, float))
+        samples, seg_of = [], []
+        for i in range(max(1, len(path) - 1)):
+            pts = self.interpolate(path[i], path[min(i + 1, len(path) - 1)], resolution)
+            samples.append(pts)
+            seg_of.append(np.full(len(pts), i))
+        ok = self.valid_batch(np.vstack(samples))
+        bad = np.flatnonzero(~ok)
+        return int(np.concatenate(seg_of)[bad[0]]) if len(bad) else None
+
+    # --- distances ------------------------------------------------------------------------------
+    def distances(self, q: np.ndarray) -> np.ndarray:
+        """Signed distance (m) of every collision pair at ``q`` (negative: penetration), (num_pairs,)."""
+        pin.computeDistances(self.robot.model, self.data, self.geom, self.gdata, np.asarray(q, dtype=float))
+        return np.array([r.min_distance for r in self.gdata.distanceResults])
+
+    def clearance(self, q: np.ndarray) -> tuple[float, tuple[str, str] | None]:
+        """The smallest distance (m) over all pairs at ``q`` and the pair it belongs to.
+
+        Arm capsules include the safety margin, so this is the room left before the margin is entered.
+        """
+        if self.num_pairs == 0:
+            return float("inf"), None
+        d = self.distances(q)
+        i = int(np.argmin(d))
+        return float(d[i]), self.pair_names[i]

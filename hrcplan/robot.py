@@ -1,0 +1,129 @@
+"""The robot: a Pinocchio kinematic model with its collision geometry.
+
+The UR5 comes from example-robot-data; any other arm from a URDF (with an optional SRDF). Link
+meshes are replaced by their convex hulls (Coal/Qhull): a hull contains its mesh, so a hull that is
+free of contact proves the mesh is too (conservative), and GJK on hulls is several times faster
+than mesh BVH traversal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from hrcplan.errors import InputError
+from hrcplan.workspace import Pose, RobotSpec
+
+
+def se3(pose: Pose) -> pin.SE3:
+    """A workspace pose (xyz m, rpy rad) as a Pinocchio SE3."""
+    return pin.SE3(pin.rpy.rpyToMatrix(*pose.rpy), np.asarray(pose.xyz, dtype=float))
+
+
+@dataclass
+class Robot:
+    """A fixed-base arm: ``model`` (kinematics), ``collision_model`` (hull geometry), ``srdf`` (or None)."""
+
+    name: str
+    model: pin.Model
+    collision_model: pin.GeometryModel
+    ee_frame: str
+    srdf: Path | None = None
+
+    def __post_init__(self) -> None:
+        self.data = self.model.createData()
+        self.ee_frame_id = self.model.getFrameId(self.ee_frame)
+
+    @property
+    def dof(self) -> int:
+        return self.model.nq
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Lower joint limits, rad, (dof,)."""
+        return self.model.lowerPositionLimit.copy()
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper joint limits, rad, (dof,)."""
+        return self.model.upperPositionLimit.copy()
+
+    def ee_position(self, q: np.ndarray) -> np.ndarray:
+        """End-effector position (m, world frame) at configuration ``q`` (rad): (3,)."""
+        pin.framesForwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
+        return self.data.oMf[self.ee_frame_id].translation.copy()
+
+    def ee_positions(self, qs: np.ndarray) -> np.ndarray:
+        """End-effector positions (N, 3) for configurations ``qs`` (N, dof)."""
+        return np.array([self.ee_position(q) for q in np.atleast_2d(qs)])
+
+    def joint_positions(self, q: np.ndarray) -> np.ndarray:
+        """World positions (m) of the moving joints' origins at ``q``: (dof, 3)."""
+        pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
+        return np.array([self.data.oMi[j].translation for j in range(1, self.model.njoints)])
+
+
+def _ur5() -> tuple[pin.Model, pin.GeometryModel, Path, str]:
+    import example_robot_data
+
+    r = example_robot_data.load("ur5")
+    srdf = Path(r.urdf).parents[1] / "srdf" / "ur5.srdf"
+    return r.model, r.collision_model, srdf, "tool0"
+
+
+def _from_urdf(spec: RobotSpec) -> tuple[pin.Model, pin.GeometryModel, Path | None, str]:
+    dirs = [str(d) for d in spec.package_dirs]
+    try:
+        model = pin.buildModelFromUrdf(str(spec.urdf))
+        geom = pin.buildGeomFromUrdf(model, str(spec.urdf), pin.GeometryType.COLLISION, dirs)
+    except (RuntimeError, ValueError) as exc:
+        raise InputError(f"cannot load URDF: {str(exc).splitlines()[0]}", spec.urdf, "robot.urdf") from None
+    return model, geom, spec.srdf, model.frames[len(model.frames) - 1].name
+
+
+def _to_convex_hulls(geom: pin.GeometryModel) -> None:
+    for go in geom.geometryObjects:
+        g = go.geometry
+        if isinstance(g, coal.BVHModelBase):
+            g.buildConvexHull(True, "Qt")
+            go.geometry = g.convex
+
+
+def _place_base(model: pin.Model, geom: pin.GeometryModel, base: pin.SE3) -> None:
+    """Move the whole arm to ``base`` by re-placing everything attached to the universe."""
+    for j in range(1, model.njoints):
+        if model.parents[j] == 0:
+            model.jointPlacements[j] = base * model.jointPlacements[j]
+    for f in model.frames:
+        if f.parentJoint == 0 and f.name != "universe":
+            f.placement = base * f.placement
+    for go in geom.geometryObjects:
+        if go.parentJoint == 0:
+            go.placement = base * go.placement
+
+
+def load_robot(spec: RobotSpec | None = None, workspace_file: Path | None = None) -> Robot:
+    """Build the robot of a workspace's ``robot`` section (the UR5 by default)."""
+    spec = spec or RobotSpec()
+    if spec.urdf is None:
+        model, geom, srdf, ee = _ur5()
+    else:
+        model, geom, srdf, ee = _from_urdf(spec)
+    ee = spec.ee_frame or ee
+    if not model.existFrame(ee):
+        raise InputError(f"frame {ee!r} not in the robot model", workspace_file, "robot.ee_frame")
+    _to_convex_hulls(geom)
+    _place_base(model, geom, se3(spec.base))
+    if spec.joint_limits is not None:
+        lim = spec.joint_limits
+        if len(lim.lower) != model.nq:
+            raise InputError(f"expected {model.nq} joint limits, got {len(lim.lower)}", workspace_file,
+                             "robot.joint_limits")
+        model.lowerPositionLimit = np.asarray(lim.lower, dtype=float)
+        model.upperPositionLimit = np.asarray(lim.upper, dtype=float)
+    return Robot(name=spec.source if spec.urdf is None else Path(spec.source).stem,
+                 model=model, collision_model=geom, ee_frame=ee, srdf=srdf)
