@@ -1,0 +1,122 @@
+import numpy as np
+import pytest
+
+from hrcplan.errors import InputError
+from hrcplan.human import arm, motions
+from hrcplan.workspace import HumanSpec, MotionSource
+
+
+def _human(**motion):
+    return HumanSpec(shoulder=(1.0, 0.2, 0.5), upper_arm_length=0.32, forearm_length=0.25,
+                     motion=MotionSource(**(motion or {"synthetic": "A"})))
+
+
+@pytest.mark.parametrize("kind", ["A", "B"])
+def test_synthetic_motion_shape_lengths_and_shoulder(kind):
+    human = _human()
+    x = motions.synthetic_motion(kind, human, seed=4)
+    assert x.shape == (300, 3, 3)
+    np.testing.assert_allclose(arm.bone_lengths(x), np.broadcast_to([0.32, 0.25], (300, 2)), atol=1e-9)
+    assert np.abs(x[:, 0] - human.shoulder).max() < 0.04  # sway and lean only
+    elbow_below = x[:, 1, 2] < x[:, 0, 2]
+    assert elbow_below.all()
+
+
+@pytest.mark.parametrize("kind, spot", [("A", "toolbox"), ("B", "desktop")])
+def test_reach_goes_to_its_target_after_a_few_seconds_of_work(kind, spot):
+    human = _human()
+    x = motions.synthetic_motion(kind, human, seed=1)
+    offset = x[:, 2] - np.array(human.shoulder)
+    near = np.linalg.norm(offset - motions.SPOTS[spot], axis=1) < 0.06
+    assert near.any()
+    first = np.argmax(near) * motions.DT_S
+    assert 3.0 < first < 8.0
+    assert np.linalg.norm(offset[:50] - motions.SPOTS["table"], axis=1).max() < 0.08  # working at a
+
+
+def test_trials_vary_and_are_seeded():
+    a0, a0b, a1 = (motions.synthetic_motion("A", seed=s) for s in (0, 0, 1))
+    np.testing.assert_array_equal(a0, a0b)
+    assert np.abs(a0 - a1).max() > 0.05
+
+
+def test_dataset_round_trip(tmp_path):
+    data = motions.motion_dataset(3, seed=2)
+    assert data["trajectories"].shape == (6, 300, 3, 3)
+    assert list(data["kinds"]) == ["A"] * 3 + ["B"] * 3
+    path = tmp_path / "m.npz"
+    motions.save_dataset(path, data)
+    trajs, kinds = motions.load_dataset(path)
+    assert len(trajs) == 6 and kinds[3] == "B"
+    np.testing.assert_array_equal(trajs[0], data["trajectories"][0])
+
+
+def test_resample_known_signal():
+    rate = 100.0
+    t = np.arange(401) / rate
+    signal = np.stack([np.sin(2 * np.pi * 0.5 * t), t], axis=-1)
+    out = motions.resample(signal, rate)
+    t_out = np.arange(len(out)) / motions.RATE_HZ
+    assert len(out) == 101
+    np.testing.assert_allclose(out[:, 0], np.sin(2 * np.pi * 0.5 * t_out), atol=1e-9)
+    np.testing.assert_allclose(out[:, 1], t_out, atol=1e-12)
+
+
+def _write_capture(path, joints, rate=25.0, extra_columns=0, fmt="csv"):
+    table = joints.reshape(len(joints), 9)
+    if extra_columns:
+        table = np.concatenate([np.zeros((len(table), extra_columns)), table], axis=1)
+    if fmt == "npy":
+        np.save(path, table)
+    else:
+        sep = "," if fmt == "csv" else " "
+        header = sep.join(f"c{i}" for i in range(table.shape[1]))
+        np.savetxt(path, table, delimiter=sep, header=header, comments="")
+
+
+@pytest.mark.parametrize("fmt", ["csv", "txt", "npy"])
+def test_load_motion_formats_columns_and_rate(tmp_path, fmt):
+    x = motions.synthetic_motion("B", seed=0)
+    path = tmp_path / f"cap.{fmt}"
+    _write_capture(path, x, extra_columns=2, fmt=fmt)
+    got = motions.load_motion(path, columns=list(range(2, 11)))
+    np.testing.assert_allclose(got, x, atol=1e-9)
+    fast = motions.resample(x, motions.RATE_HZ, 50.0)  # the same motion captured at 50 Hz
+    path50 = tmp_path / f"cap50.{fmt}"
+    _write_capture(path50, fast, fmt=fmt)
+    np.testing.assert_allclose(motions.load_motion(path50, rate_hz=50.0), x[:len(x)], atol=1e-9)
+
+
+@pytest.mark.parametrize("content, message", [
+    ("1 2 3 4 5 6 7 8\n" * 60, "expected 9 columns"),
+    ("0.1 0 0 0 0 -0.3 0 0 nan\n" * 60, "NaN"),
+    ("0.1 0 0 0 0 -0.3 0 0 -0.55\n" * 10, "at least 2.00 s"),
+    ("0.1 0 0 0 0 -0.3 0 0 -0.55\n1 2 x 4 5 6 7 8 9\n", "non-numeric"),
+    ("100 0 0 100 0 -300 100 0 -550\n" * 60, "metres"),
+])
+def test_bad_capture_files(tmp_path, content, message):
+    path = tmp_path / "bad.txt"
+    path.write_text(content)
+    with pytest.raises(InputError, match=message):
+        motions.load_motion(path)
+
+
+def test_current_pose_and_observation():
+    human = _human(synthetic="B", seed=3, at_s=4.0)
+    full = motions.motion_from_spec(human)
+    np.testing.assert_array_equal(motions.current_pose(human), full[100])
+    obs = motions.observation(human)
+    assert obs.shape == (50, 3, 3)
+    np.testing.assert_array_equal(obs[-1], full[100])
+    with pytest.raises(InputError, match="past the end"):
+        motions.current_pose(_human(synthetic="A", at_s=30.0))
+
+
+def test_motion_from_file_spec(tmp_path):
+    x = motions.synthetic_motion("A", seed=5)
+    path = tmp_path / "cap.npy"
+    np.save(path, x.reshape(-1, 9)[::2].copy())  # 12.5 Hz
+    human = _human(file=path, rate_hz=12.5, at_s=3.0)
+    obs = motions.observation(human)
+    assert obs.shape == (50, 3, 3)
+    np.testing.assert_allclose(obs[-1], (x[74] + x[76]) / 2, atol=1e-9)  # 3.0 s lies between two 12.5 Hz samples
