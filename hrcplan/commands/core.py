@@ -4,15 +4,27 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import typer
 
 from hrcplan import workspace as wsmod
+from hrcplan.errors import InputError
 from hrcplan.io import console, emit_json
+from hrcplan.scene import load_scene
 
 
 def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
     app.command("schema")(schema)
     app.command("validate")(validate)
+    app.command("check")(check)
+
+
+def parse_q(text: str, option: str = "--q") -> list[float]:
+    """A comma-separated joint vector (rad) from the command line."""
+    try:
+        return [float(v) for v in text.replace(" ", "").split(",") if v != ""]
+    except ValueError:
+        raise InputError(f"expected comma-separated numbers, got {text!r}", key=option) from None
 
 
 def schema() -> None:
@@ -21,7 +33,29 @@ def schema() -> None:
 
 
 def validate(path: Path = typer.Argument(..., help="workspace YAML file")) -> None:
-    """Check a workspace file; exit 2 with one line naming the key and problem if it is bad."""
+    """Check a workspace file: its keys, values, robot, joint vectors and that start and goal are free."""
     ws = wsmod.load(path)
-    emit_json({"schema": "hrcplan.validate/1", "file": str(path), "valid": True, "name": ws.name})
+    scene = load_scene(ws)
+    emit_json({"schema": "hrcplan.validate/1", "file": str(path), "valid": True, "name": ws.name,
+               "robot": scene.robot.name, "dof": scene.robot.dof, "obstacles": len(ws.obstacles),
+               "human": ws.human is not None})
     console.print(f"[green]ok[/green] {path}")
+
+
+def check(path: Path = typer.Argument(..., help="workspace YAML file"),
+          q: str = typer.Option(None, "--q", help="joint configuration 'q1,...,q6' in rad (default: the task's start)"),
+          no_human: bool = typer.Option(False, "--no-human", help="leave the person's arm out")) -> None:
+    """Collision-check one configuration against the workspace, the person's arm at its current pose."""
+    ws = wsmod.load(path)
+    scene = load_scene(ws, human="none" if no_human else "current", check_task=False)
+    config = np.asarray(parse_q(q) if q is not None else ws.task.start, float)
+    lo, hi = scene.robot.lower, scene.robot.upper
+    if len(config) != scene.robot.dof:
+        raise InputError(f"expected {scene.robot.dof} joint values, got {len(config)}", key="--q")
+    if not np.all(np.isfinite(config)) or np.any(config < lo) or np.any(config > hi):
+        raise InputError("joint values must be finite and inside the joint limits", key="--q")
+    report = scene.checker.check(config)
+    clearance, pair = scene.checker.clearance(config)
+    emit_json({"schema": "hrcplan.check/1", "q": config, "in_collision": report.in_collision,
+               "pairs": [list(p) for p in report.pairs], "clearance_m": clearance,
+               "closest_pair": list(pair) if pair else None})

@@ -1,0 +1,54 @@
+"""A workspace made ready to plan in: robot, shared collision checker, validated start and goal."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hrcplan.collision import CollisionChecker, HumanArm
+from hrcplan.robot import Robot, load_robot
+from hrcplan.workspace import Workspace, check_joint_vector, key_error
+
+
+@dataclass
+class Scene:
+    """Everything a planner needs from a workspace: ``checker`` holds the arm poses in play."""
+
+    workspace: Workspace
+    robot: Robot
+    checker: CollisionChecker
+    start: np.ndarray
+    goal: np.ndarray
+
+
+def current_arm(ws: Workspace) -> HumanArm | None:
+    """The person's arm at its current pose (the end of the observation), or None without a person."""
+    if ws.human is None:
+        return None
+    from hrcplan.human.motions import current_pose
+
+    return HumanArm.from_spec(ws.human, current_pose(ws.human))
+
+
+def load_scene(ws: Workspace, human: str | HumanArm | None = "current", check_task: bool = True) -> Scene:
+    """Build the robot and checker of ``ws``.
+
+    ``human``: "current" (the arm at its current pose), "none" or None (no arm), or a HumanArm
+    (e.g. predicted samples). With ``check_task`` the start and goal must be within the joint
+    limits and collision-free, else an InputError names the key and the colliding pair.
+    """
+    robot = load_robot(ws.robot, ws.path)
+    arm = current_arm(ws) if human == "current" else (None if human in (None, "none") else human)
+    checker = CollisionChecker(robot, ws.obstacles, arm)
+    lo, hi = robot.lower, robot.upper
+    for key in ("start", "goal"):
+        check_joint_vector(ws, ("task", key), getattr(ws.task, key), lo, hi)
+    start, goal = np.asarray(ws.task.start, float), np.asarray(ws.task.goal, float)
+    if check_task:
+        for key, q in (("start", start), ("goal", goal)):
+            report = checker.check(q)
+            if report.in_collision:
+                a, b = report.pairs[0]
+                raise key_error(ws, ("task", key), f"configuration in collision: {a} with {b}")
+    return Scene(ws, robot, checker, start, goal)
