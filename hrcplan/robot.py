@@ -9,6 +9,7 @@ than mesh BVH traversal.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import coal
@@ -75,14 +76,15 @@ def _ur5() -> tuple[pin.Model, pin.GeometryModel, Path, str]:
     return r.model, r.collision_model, srdf, "tool0"
 
 
-def _from_urdf(spec: RobotSpec) -> tuple[pin.Model, pin.GeometryModel, Path | None, str]:
-    dirs = [str(d) for d in spec.package_dirs]
+def _from_urdf(urdf: Path, srdf: Path | None, package_dirs: tuple[Path, ...]
+               ) -> tuple[pin.Model, pin.GeometryModel, Path | None, str]:
     try:
-        model = pin.buildModelFromUrdf(str(spec.urdf))
-        geom = pin.buildGeomFromUrdf(model, str(spec.urdf), pin.GeometryType.COLLISION, dirs)
+        model = pin.buildModelFromUrdf(str(urdf))
+        geom = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION,
+                                    package_dirs=[str(d) for d in package_dirs])
     except (RuntimeError, ValueError) as exc:
-        raise InputError(f"cannot load URDF: {str(exc).splitlines()[0]}", spec.urdf, "robot.urdf") from None
-    return model, geom, spec.srdf, model.frames[len(model.frames) - 1].name
+        raise InputError(f"cannot load URDF: {str(exc).splitlines()[0]}", urdf, "robot.urdf") from None
+    return model, geom, srdf, model.frames[len(model.frames) - 1].name
 
 
 def _to_convex_hulls(geom: pin.GeometryModel) -> None:
@@ -106,17 +108,27 @@ def _place_base(model: pin.Model, geom: pin.GeometryModel, base: pin.SE3) -> Non
             go.placement = base * go.placement
 
 
+@lru_cache(maxsize=8)
+def _load_source(urdf: Path | None, srdf: Path | None, package_dirs: tuple[Path, ...]
+                 ) -> tuple[pin.Model, pin.GeometryModel, Path | None, str]:
+    """Model and hull geometry of a robot source (the UR5 when ``urdf`` is None), loaded once per
+    process since building hulls is slow."""
+    if urdf is None:
+        model, geom, srdf, ee = _ur5()
+    else:
+        model, geom, srdf, ee = _from_urdf(urdf, srdf, package_dirs)
+    _to_convex_hulls(geom)
+    return model, geom, srdf, ee
+
+
 def load_robot(spec: RobotSpec | None = None, workspace_file: Path | None = None) -> Robot:
     """Build the robot of a workspace's ``robot`` section (the UR5 by default)."""
     spec = spec or RobotSpec()
-    if spec.urdf is None:
-        model, geom, srdf, ee = _ur5()
-    else:
-        model, geom, srdf, ee = _from_urdf(spec)
+    model, geom, srdf, ee = _load_source(spec.urdf, spec.srdf, tuple(spec.package_dirs))
+    model, geom = model.copy(), geom.clone()
     ee = spec.ee_frame or ee
     if not model.existFrame(ee):
         raise InputError(f"frame {ee!r} not in the robot model", workspace_file, "robot.ee_frame")
-    _to_convex_hulls(geom)
     _place_base(model, geom, se3(spec.base))
     if spec.joint_limits is not None:
         lim = spec.joint_limits

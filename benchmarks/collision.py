@@ -1,0 +1,63 @@
+"""Collision-check throughput: the single-call loop vs the batched call, side by side in one run.
+
+    python benchmarks/collision.py [--n 20000] [--workspace workspaces/disassembly.yaml]
+
+Prints configurations per second for: Pinocchio's narrow phase called per configuration from
+Python (stop at first contact), the batched tree broad phase on 1 thread and on every thread,
+and the arm as K x M predicted capsules; then the ratios.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from hrcplan import workspace
+from hrcplan.collision import HumanArm
+from hrcplan.scene import load_scene
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def rate(fn, qs: np.ndarray) -> float:
+    t = time.perf_counter()
+    fn(qs)
+    return len(qs) / (time.perf_counter() - t)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=20000)
+    ap.add_argument("--workspace", default=str(ROOT / "workspaces" / "disassembly.yaml"))
+    args = ap.parse_args()
+    scene = load_scene(workspace.load(args.workspace))
+    checker = scene.checker
+    rng = np.random.default_rng(0)
+    qs = rng.uniform(scene.robot.lower / 2, scene.robot.upper / 2, (args.n, scene.robot.dof))
+    free = qs[~checker.check_batch(qs)]  # free configurations cost the most: every pair is tested
+    one = checker.with_human(checker.human)
+    one.threads = 1
+    arm = checker.human
+    predicted = checker.with_human(HumanArm(np.repeat(np.repeat(arm.joints, 5, 0), 10, 1), arm.radii, arm.margin))
+
+    rows = []
+    for label, qset in (("random", qs), ("collision-free", free)):
+        n_loop = min(len(qset), 3000)
+        loop = rate(lambda q: [checker.in_collision(x) for x in q], qset[:n_loop])
+        b1 = rate(one.check_batch, qset)
+        bn = rate(checker.check_batch, qset)
+        bp = rate(predicted.check_batch, qset)
+        rows.append((label, len(qset), loop, b1, bn, bp))
+    print(f"workspace {Path(args.workspace).name}: {checker.num_pairs} pairs with the current arm, "
+          f"{predicted.num_pairs} with 5 x 10 predicted arm poses; {checker.threads} threads")
+    print(f"{'configurations':>15} {'n':>6} {'loop/s':>10} {'batch 1T/s':>11} {'batch/s':>10} "
+          f"{'batch 5x10/s':>13} {'batch/loop':>11} {'1T/loop':>8}")
+    for label, n, loop, b1, bn, bp in rows:
+        print(f"{label:>15} {n:>6} {loop:>10.0f} {b1:>11.0f} {bn:>10.0f} {bp:>13.0f} {bn / loop:>10.1f}x {b1 / loop:>7.1f}x")
+
+
+if __name__ == "__main__":
+    main()

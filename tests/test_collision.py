@@ -1,0 +1,166 @@
+"""The shared collision checker against analytic cases and against itself (batched vs single)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from conftest import DISASSEMBLY, FIXTURES
+from hrcplan import workspace
+from hrcplan.collision import CollisionChecker, HumanArm
+from hrcplan.robot import load_robot
+from hrcplan.scene import load_scene
+from hrcplan.workspace import Obstacle, Pose, RobotSpec
+
+TWO_LINK = RobotSpec(urdf=FIXTURES / "robots" / "two_link.urdf")
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    return load_robot()
+
+
+@pytest.fixture(scope="module")
+def two_link():
+    return load_robot(TWO_LINK)
+
+
+def _sphere(x, y, z, r, name="ball"):
+    return Obstacle(name=name, type="sphere", size=[r], pose=Pose(xyz=(x, y, z)))
+
+
+def test_sphere_clearance_is_analytic(two_link):
+    """Link 1 is a cylinder (r = 0.05) along x at z = 0.5; a sphere above its middle is d away."""
+    for d in (0.01, 0.1, 0.3):
+        c = CollisionChecker(two_link, [_sphere(0.25, 0.0, 0.5 + 0.05 + 0.08 + d, 0.08)])
+        dist = dict(zip(c.pair_names, c.distances(np.zeros(2))))[("link1_0", "ball")]
+        assert dist == pytest.approx(d, abs=1e-3)
+        clearance, pair = c.clearance(np.zeros(2))
+        assert clearance == pytest.approx(d, abs=1e-3) and pair == ("link1_0", "ball")
+        assert not c.check(np.zeros(2)).in_collision
+
+
+def test_sphere_distance_follows_the_joint(two_link):
+    """Rotating joint 1 by 90 deg swings link 1 onto +y, under a sphere placed 2 cm above it there."""
+    c = CollisionChecker(two_link, [_sphere(0.0, 0.25, 0.5 + 0.05 + 0.1 + 0.02, 0.1)])
+    at = {q1: dict(zip(c.pair_names, c.distances(np.array([q1, 0.0]))))[("link1_0", "ball")]
+          for q1 in (0.0, np.pi / 2)}
+    assert at[np.pi / 2] == pytest.approx(0.02, abs=1e-3)
+    assert at[0.0] > 0.1
+
+
+def test_ur5_stretched_arm_hits_the_table(ur5):
+    """At q = 0 the UR5 lies horizontal with its wrist at z = 0: the wrist links hit a table top at z = 0."""
+    table = Obstacle(name="table", type="box", size=[1.8, 1.6, 0.04], pose=Pose(xyz=(0.5, 0.0, -0.02)))
+    c = CollisionChecker(ur5, [table])
+    report = c.check(np.zeros(6))
+    assert report.in_collision
+    assert ("wrist_2_link_0", "table") in report.pairs
+    assert all(b == "table" for _, b in report.pairs)
+    upright = np.array([0.0, -np.pi / 2, 0.0, -np.pi / 2, 0.0, 0.0])
+    assert not c.check(upright).in_collision
+    assert c.clearance(upright)[0] > 0
+
+
+def test_base_link_is_never_paired_with_the_world(ur5):
+    c = CollisionChecker(ur5, [_sphere(0.0, 0.0, 0.0, 0.05, "in_base")])
+    assert all("base_link_0" not in pair for pair in c.pair_names if "in_base" in pair)
+
+
+def test_self_collision_uses_the_srdf(ur5):
+    c = CollisionChecker(ur5)
+    names = set(c.pair_names)
+    assert ("upper_arm_link_0", "wrist_1_link_0") in names
+    assert ("upper_arm_link_0", "forearm_link_0") not in names  # disabled by ur5.srdf
+    folded = np.array([0.0, -1.0, 3.1, 0.0, 0.0, 0.0])  # elbow folded back onto the upper arm
+    assert c.check(folded).in_collision
+    assert not CollisionChecker(ur5, self_collision=False).check(folded).in_collision
+
+
+def _boundary(two_link, margin: float) -> float:
+    """Height of a horizontal forearm capsule under link 1 at which contact starts, by bisection (m)."""
+    def hits(z: float) -> bool:
+        joints = np.array([[0.05, -0.3, z], [0.15, -0.3, z], [0.15, 0.3, z]])  # forearm runs along y
+        return CollisionChecker(two_link, human=HumanArm(joints, (0.03, 0.03), margin)).in_collision(np.zeros(2))
+
+    lo, hi = 0.45, 0.0  # touching at lo, free at hi
+    assert hits(lo) and not hits(hi)
+    for _ in range(40):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if hits(mid) else (lo, mid)
+    return hi
+
+
+def test_safety_margin_moves_the_boundary_by_the_margin(two_link):
+    z0 = _boundary(two_link, 0.0)
+    z5 = _boundary(two_link, 0.05)
+    assert z0 == pytest.approx(0.5 - 0.05 - 0.03, abs=1e-3)  # link radius + arm radius below the axis
+    assert z0 - z5 == pytest.approx(0.05, abs=1e-3)
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return load_scene(workspace.load(DISASSEMBLY))
+
+
+def test_batched_equals_single_on_1000_random_configurations(scene):
+    rng = np.random.default_rng(0)
+    qs = rng.uniform(scene.robot.lower / 2, scene.robot.upper / 2, (1000, 6))
+    batched = scene.checker.check_batch(qs)
+    single = np.array([scene.checker.check(q).in_collision for q in qs])
+    assert 0.1 < single.mean() < 0.9  # both outcomes are well represented
+    np.testing.assert_array_equal(batched, single)
+    np.testing.assert_array_equal(batched, [scene.checker.in_collision(q) for q in qs])
+
+
+def test_human_pairs_are_reported(scene):
+    arm = scene.checker.human
+    # put the wrist on the robot's tool: the pair names the human segment
+    tool = scene.robot.ee_position(scene.start)
+    joints = arm.joints[0, 0].copy()
+    joints[2] = tool
+    c = scene.checker.with_human(HumanArm(joints, arm.radii, arm.margin))
+    report = c.check(scene.start)
+    assert report.in_collision
+    assert any(b == "human/k0/m0/forearm" for _, b in report.pairs)
+
+
+def test_predicted_poses_per_step(scene):
+    """K x M arm poses: the whole set collides if any step does; a step-restricted checker sees only its step."""
+    base = scene.checker.human.joints[0, 0]
+    tool = scene.robot.ee_position(scene.start)
+    far = base.copy()
+    near = base.copy()
+    near[2] = tool
+    joints = np.stack([np.stack([far, far, near]), np.stack([far, far, far])])  # K=2, M=3; hit at k0, m2
+    c = scene.checker.with_human(HumanArm(joints, (0.05, 0.04), 0.05))
+    moving_links = 7  # the UR5's links but its base
+    assert c.num_pairs == scene.checker.num_pairs + moving_links * (2 * 3 * 2 - 2)
+    assert c.in_collision(scene.start)
+    assert not c.at_steps([0, 1]).in_collision(scene.start)
+    assert c.at_steps([2]).in_collision(scene.start)
+    assert c.at_steps([2]).human.joints.shape == (2, 1, 3, 3)
+
+
+def test_motion_and_path_checks(two_link):
+    """A sphere in the sweep of link 2 blocks the motion 0 -> pi/2 of joint 1 but not its endpoints."""
+    c = CollisionChecker(two_link, [_sphere(0.65, 0.65, 0.5, 0.05)])
+    q0, q1 = np.array([0.0, 0.0]), np.array([np.pi / 2, 0.0])
+    assert c.is_valid(q0) and c.is_valid(q1)
+    assert not c.motion_valid(q0, q1, 0.01)
+    around = np.array([q0, [0.0, 2.4], [np.pi / 2, 2.4], q1])  # fold link 2 back while passing
+    assert c.path_valid(around, 0.01)
+    assert not c.path_valid(np.array([q0, q1]), 0.01)
+    assert c.first_invalid(np.array([q0, q0, q1]), 0.01) == 1
+    dense = c.densify(np.array([q0, q1]), 0.01)
+    assert np.max(np.abs(np.diff(dense, axis=0))) <= 0.01 + 1e-12
+    np.testing.assert_allclose(dense[[0, -1]], [q0, q1])
+
+
+def test_joint_limits_make_configurations_invalid(two_link):
+    c = CollisionChecker(two_link)
+    assert not c.is_valid(np.array([0.0, 2.6]))
+    assert c.valid_batch(np.array([[0.0, 2.6], [0.0, 0.0]])).tolist() == [False, True]
