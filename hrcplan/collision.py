@@ -57,12 +57,16 @@ def segment_placement(p0: np.ndarray, p1: np.ndarray) -> pin.SE3:
 class HumanArm:
     """The person's arm as capsules: ``joints`` (K, M, 3, 3) = samples x steps x (shoulder, elbow, wrist) xyz (m).
 
-    ``radii`` are the upper-arm and forearm radii (m) without the margin; ``margin`` (m) is added to both.
+    ``radii`` are the upper-arm and forearm radii (m) without the margin; ``margin`` (m) is added to
+    both. ``times_s`` (M,) says how far ahead of now each step is (0: now; default all 0).
+    ``extra_radius`` (M, 2), if given, widens each step's two capsules further (see :meth:`envelope`).
     """
 
     joints: np.ndarray
     radii: tuple[float, float]
     margin: float = 0.0
+    times_s: np.ndarray | None = None
+    extra_radius: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         j = np.asarray(self.joints, dtype=float)
@@ -71,10 +75,14 @@ class HumanArm:
         if j.shape[-2:] != (3, 3):
             raise ValueError(f"arm joints must end in (3, 3), got {j.shape}")
         object.__setattr__(self, "joints", j)
+        times = np.zeros(j.shape[1]) if self.times_s is None else np.asarray(self.times_s, dtype=float)
+        object.__setattr__(self, "times_s", times)
+        extra = np.zeros((j.shape[1], 2)) if self.extra_radius is None else np.asarray(self.extra_radius, float)
+        object.__setattr__(self, "extra_radius", extra)
 
     @classmethod
-    def from_spec(cls, spec: HumanSpec, joints: np.ndarray) -> "HumanArm":
-        return cls(joints, (spec.upper_arm_radius, spec.forearm_radius), spec.safety_margin)
+    def from_spec(cls, spec: HumanSpec, joints: np.ndarray, times_s: np.ndarray | None = None) -> "HumanArm":
+        return cls(joints, (spec.upper_arm_radius, spec.forearm_radius), spec.safety_margin, times_s)
 
     @property
     def samples(self) -> int:
@@ -85,10 +93,21 @@ class HumanArm:
         return self.joints.shape[1]
 
     def at_steps(self, steps: Sequence[int]) -> "HumanArm":
-        return HumanArm(self.joints[:, list(steps)], self.radii, self.margin)
+        steps = list(steps)
+        return HumanArm(self.joints[:, steps], self.radii, self.margin, self.times_s[steps],
+                        self.extra_radius[steps])
 
     def with_margin(self, margin: float) -> "HumanArm":
-        return HumanArm(self.joints, self.radii, margin)
+        return HumanArm(self.joints, self.radii, margin, self.times_s, self.extra_radius)
+
+    def envelope(self) -> "HumanArm":
+        """One capsule pair per step that contains every sample's: the mean pose, each capsule widened
+        by the largest distance of a sample's segment end from the mean's (a point of a sample's
+        segment is the same blend of its ends as the mean's point, so it is at most that far away)."""
+        mean = self.joints.mean(axis=0)
+        dev = np.linalg.norm(self.joints - mean, axis=-1).max(axis=0)  # (M, 3) per joint
+        extra = self.extra_radius + np.stack([dev[:, :2].max(1), dev[:, 1:].max(1)], axis=1)
+        return HumanArm(mean, self.radii, self.margin, self.times_s, extra)
 
     def capsules(self):
         """Yield (name, coal.Capsule, SE3) for every arm segment of every sample and step."""
@@ -99,7 +118,8 @@ class HumanArm:
                 for seg in range(2):
                     p0, p1 = j[seg], j[seg + 1]
                     length = float(np.linalg.norm(p1 - p0))
-                    shape = coal.Capsule(self.radii[seg] + self.margin, max(length, 1e-6))
+                    radius = self.radii[seg] + self.margin + self.extra_radius[m, seg]
+                    shape = coal.Capsule(radius, max(length, 1e-6))
                     yield f"{HUMAN_PREFIX}/k{k}/m{m}/{names[seg]}", shape, segment_placement(p0, p1)
 
 
@@ -120,15 +140,18 @@ class CollisionChecker:
     obstacles : sequence of workspace obstacles (world frame)
     human : HumanArm or None
     self_collision : check the robot against itself (pairs the SRDF does not disable)
+    merge_samples : check K > 1 arm samples as their per-step :meth:`HumanArm.envelope`, which
+        contains every sample's capsules: conservative, with K times fewer pairs
     threads : threads for batched checks (default: the CPUs this process may use)
     """
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle] = (), human: HumanArm | None = None,
-                 self_collision: bool = True, threads: int | None = None):
+                 self_collision: bool = True, threads: int | None = None, merge_samples: bool = True):
         self.robot = robot
         self.obstacles = list(obstacles)
         self.human = human
         self.self_collision = self_collision
+        self.merge_samples = merge_samples
         self.threads = threads or _threads()
         self.geom = self._build_geometry()
         self.gdata = self.geom.createData()
@@ -152,7 +175,8 @@ class CollisionChecker:
             world.append(geom.addGeometryObject(pin.GeometryObject(ob.name, 0, 0, se3(ob.pose),
                                                                    obstacle_geometry(ob))))
         if self.human is not None:
-            for name, shape, placement in self.human.capsules():
+            arm = self.human.envelope() if self.merge_samples and self.human.samples > 1 else self.human
+            for name, shape, placement in arm.capsules():
                 world.append(geom.addGeometryObject(pin.GeometryObject(name, 0, 0, placement, shape)))
         for i in moving:
             for j in world:
@@ -175,9 +199,10 @@ class CollisionChecker:
                 continue  # without an SRDF, neighbouring links touch at their joint by construction
             geom.addCollisionPair(pin.CollisionPair(p.first, p.second))
 
-    def with_human(self, human: HumanArm | None) -> "CollisionChecker":
+    def with_human(self, human: HumanArm | None, merge_samples: bool | None = None) -> "CollisionChecker":
         """A checker of the same robot and obstacles with another arm (or none)."""
-        return CollisionChecker(self.robot, self.obstacles, human, self.self_collision, self.threads)
+        merge = self.merge_samples if merge_samples is None else merge_samples
+        return CollisionChecker(self.robot, self.obstacles, human, self.self_collision, self.threads, merge)
 
     def at_steps(self, steps: Sequence[int]) -> "CollisionChecker":
         """A checker whose arm holds only the given predicted time steps (all samples)."""

@@ -31,15 +31,36 @@ def current_arm(ws: Workspace) -> HumanArm | None:
     return HumanArm.from_spec(ws.human, current_pose(ws.human))
 
 
+def predicted_arm(ws: Workspace, samples: int = 5, seed: int = 0, predictor=None) -> HumanArm:
+    """The arm now and as predicted: joints (K, 1 + M, 3, 3), step 0 the current pose of every
+    sample, steps 1..M the K Monte Carlo samples of the predictor (the shipped one by default),
+    reconstructed with the workspace's arm lengths; ``times_s`` 0, dt, ..., M dt."""
+    from hrcplan.human.motions import current_pose, observation
+    from hrcplan.human.predictor import load_shipped
+
+    if ws.human is None:
+        raise key_error(ws, ("human",), "prediction needs a person in the workspace")
+    predictor = predictor or load_shipped()
+    h = ws.human
+    pred = predictor.predict(observation(h), samples, seed, lengths=(h.upper_arm_length, h.forearm_length))
+    now = np.broadcast_to(current_pose(h), (samples, 1, 3, 3))
+    joints = np.concatenate([now, pred.joints], axis=1)
+    times = np.arange(joints.shape[1]) * pred.dt_s
+    return HumanArm.from_spec(h, joints, times)
+
+
 def load_scene(ws: Workspace, human: str | HumanArm | None = "current", check_task: bool = True) -> Scene:
     """Build the robot and checker of ``ws``.
 
-    ``human``: "current" (the arm at its current pose), "none" or None (no arm), or a HumanArm
-    (e.g. predicted samples). With ``check_task`` the start and goal must be within the joint
+    ``human``: "current" (the arm at its current pose), "predicted" (now and the shipped
+    predictor's samples, see :func:`predicted_arm`), "none" or None (no arm), or a HumanArm. With ``check_task`` the start and goal must be within the joint
     limits and collision-free, else an InputError names the key and the colliding pair.
     """
     robot = load_robot(ws.robot, ws.path)
-    arm = current_arm(ws) if human == "current" else (None if human in (None, "none") else human)
+    if isinstance(human, HumanArm) or human is None:
+        arm = human
+    else:
+        arm = {"current": current_arm, "predicted": predicted_arm, "none": lambda _: None}[human](ws)
     checker = CollisionChecker(robot, ws.obstacles, arm)
     lo, hi = robot.lower, robot.upper
     for key in ("start", "goal"):

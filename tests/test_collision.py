@@ -136,7 +136,7 @@ def test_predicted_poses_per_step(scene):
     near = base.copy()
     near[2] = tool
     joints = np.stack([np.stack([far, far, near]), np.stack([far, far, far])])  # K=2, M=3; hit at k0, m2
-    c = scene.checker.with_human(HumanArm(joints, (0.05, 0.04), 0.05))
+    c = scene.checker.with_human(HumanArm(joints, (0.05, 0.04), 0.05), merge_samples=False)
     moving_links = 7  # the UR5's links but its base
     assert c.num_pairs == scene.checker.num_pairs + moving_links * (2 * 3 * 2 - 2)
     assert c.in_collision(scene.start)
@@ -164,3 +164,20 @@ def test_joint_limits_make_configurations_invalid(two_link):
     c = CollisionChecker(two_link)
     assert not c.is_valid(np.array([0.0, 2.6]))
     assert c.valid_batch(np.array([[0.0, 2.6], [0.0, 0.0]])).tolist() == [False, True]
+
+
+def test_sample_envelope_contains_every_sample(scene):
+    """The merged check flags every configuration that any single sample's capsules flag."""
+    rng = np.random.default_rng(3)
+    base = scene.checker.human.joints[0, 0]
+    joints = base + rng.normal(0.0, 0.04, (5, 4, 3, 3))  # K = 5 samples at M = 4 steps
+    arm = HumanArm(joints, (0.05, 0.04), 0.05)
+    merged = scene.checker.with_human(arm)
+    exact = scene.checker.with_human(arm, merge_samples=False)
+    assert merged.num_pairs < exact.num_pairs
+    qs = rng.uniform(scene.robot.lower / 2, scene.robot.upper / 2, (3000, 6))
+    hit_exact, hit_merged = exact.check_batch(qs), merged.check_batch(qs)
+    assert np.all(hit_merged[hit_exact])
+    assert hit_merged.sum() - hit_exact.sum() < 0.1 * len(qs)  # and not much more
+    env = arm.envelope()
+    assert env.samples == 1 and np.all(env.extra_radius > 0)
