@@ -9,7 +9,7 @@ from __future__ import annotations
 import typer
 
 from hrcplan import __version__
-from hrcplan.commands import core
+from hrcplan.commands import core, planning
 
 app = typer.Typer(
     name="hrcplan",
@@ -40,7 +40,7 @@ def _root(version: bool = typer.Option(False, "--version", callback=_version, is
     """Human-aware motion planning for a robot arm sharing a workstation with a person."""
 
 
-for module in (core,):
+for module in (core, planning):
     module.register(app, groups)
 
 

@@ -97,7 +97,7 @@ class OmplPlanner:
                 if pdef.hasExactSolution() and pdef.getSolutionPath().length() != last:
                     last = pdef.getSolutionPath().length()
                     met = _ee(problem, op.to_array(pdef.getSolutionPath())) <= threshold
-        stats = {"status": status.asString() if status else "not run", "iterations": planner.numIterations(), "threshold_met": met}
+        stats = {"status": status.asString() if status is not None else "not run", "iterations": planner.numIterations(), "threshold_met": met}
         if not pdef.hasExactSolution():
             return _none(op), stats
         return op.to_array(pdef.getSolutionPath()), stats
@@ -118,7 +118,7 @@ class OmplPlanner:
             if threshold is None or best_ee <= threshold:
                 break
         met = None if threshold is None else bool(best_ee <= threshold)
-        return best, {"status": status.asString() if status else "not run", "rounds": rounds,
+        return best, {"status": status.asString() if status is not None else "not run", "rounds": rounds,
                       "samples": samples, "threshold_met": met}
 
 

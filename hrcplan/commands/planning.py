@@ -1,0 +1,70 @@
+"""Planning commands: plan (one query with a discovered planner) and planners (what is installed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from hrcplan import planning
+from hrcplan import workspace as wsmod
+from hrcplan.errors import InputError
+from hrcplan.io import atomic_write_text, console, emit_json, to_json
+from hrcplan.scene import load_scene
+
+PLAN_SCHEMA = "hrcplan.plan/1"
+
+
+def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
+    app.command("plan")(plan)
+    app.command("planners")(planners)
+
+
+def plan_document(name: str, seed: int, outcome: planning.Outcome) -> dict:
+    """The ``hrcplan.plan/1`` document of one planning run."""
+    result = outcome.result
+    return {"schema": PLAN_SCHEMA, "planner": name, "success": outcome.success,
+            "validated": outcome.validation.valid, "validation_error": outcome.validation.reason,
+            "path": result.path, "planning_time_s": result.planning_time_s,
+            "ee_path_length_m": outcome.ee_path_length_m, "joint_path_length_rad": outcome.joint_path_length_rad,
+            "waypoints": outcome.waypoints, "seed": seed, "stats": result.stats}
+
+
+def plan(path: Path = typer.Argument(..., help="workspace YAML file"),
+         planner: str = typer.Option(planning.DEFAULT_PLANNER, "--planner", help="planner name (see `hrcplan planners`)"),
+         time_limit: Optional[float] = typer.Option(None, "--time-limit", help="s (default: the workspace's planning.time_limit_s)"),
+         seed: Optional[int] = typer.Option(None, "--seed", help="random seed (default: the workspace's planning.seed)"),
+         cost_threshold: Optional[float] = typer.Option(None, "--cost-threshold",
+                                                        help="m of end-effector path; anytime planners stop once within it"),
+         out: Optional[Path] = typer.Option(None, "--out", help="also write the JSON document here (atomically)"),
+         no_human: bool = typer.Option(False, "--no-human", help="leave the person's arm out")) -> None:
+    """Plan from the workspace's start to its goal; exit 1 if no validated path was found."""
+    if time_limit is not None and not time_limit > 0:
+        raise InputError(f"must be > 0 s, got {time_limit:g}", key="--time-limit")
+    if cost_threshold is not None and not cost_threshold > 0:
+        raise InputError(f"must be > 0 m, got {cost_threshold:g}", key="--cost-threshold")
+    chosen = planning.get_planner(planner)
+    ws = wsmod.load(path)
+    scene = load_scene(ws, human="none" if no_human else "current")
+    settings = ws.planning
+    seed = settings.seed if seed is None else seed
+    problem = planning.PlanningProblem(scene.robot, scene.checker, scene.start, scene.goal,
+                                       settings.time_limit_s if time_limit is None else time_limit, seed, cost_threshold,
+                                       settings.resolution_rad)
+    outcome = planning.solve(chosen, problem)
+    doc = plan_document(planner, seed, outcome)
+    if out is not None:
+        atomic_write_text(out, to_json(doc, indent=2) + "\n")
+    emit_json(doc)
+    if outcome.success:
+        console.print(f"[green]{planner}[/green]: {outcome.waypoints} waypoints, "
+                      f"{outcome.ee_path_length_m:.3f} m, {outcome.result.planning_time_s:.3f} s")
+    else:
+        console.print(f"[red]{planner}[/red]: no valid path ({outcome.validation.reason})")
+        raise typer.Exit(1)
+
+
+def planners() -> None:
+    """List the discovered planners as JSON: name, distribution, version, description."""
+    emit_json(planning.describe())
