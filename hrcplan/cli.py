@@ -1,16 +1,20 @@
 """The ``hrcplan`` command line. Each command is thin: parse -> library call -> emit.
 
-Command modules under :mod:`hrcplan.commands` each expose ``register(app, groups)``.
+Command modules under :mod:`hrcplan.commands` each expose ``register(app, groups)``; plugins add
+theirs through the entry-point group ``hrcplan.commands`` (a ``register`` function each).
 A user's mistake raises :class:`~hrcplan.errors.InputError`, which click shows as one line, exit code 2.
 """
 
 from __future__ import annotations
 
+from importlib.metadata import entry_points
+
 import typer
 
 from hrcplan import __version__
-from hrcplan.commands import core, planning
+from hrcplan.commands import core, graphs, planning, prediction
 
+COMMANDS_GROUP = "hrcplan.commands"
 app = typer.Typer(
     name="hrcplan",
     help="Human-aware motion planning for a robot arm sharing a workstation with a person.",
@@ -40,8 +44,10 @@ def _root(version: bool = typer.Option(False, "--version", callback=_version, is
     """Human-aware motion planning for a robot arm sharing a workstation with a person."""
 
 
-for module in (core, planning):
+for module in (core, graphs, planning, prediction):
     module.register(app, groups)
+for entry in entry_points(group=COMMANDS_GROUP):  # plugins' own commands, e.g. `train planner`
+    entry.load()(app, groups)
 
 
 def main() -> None:

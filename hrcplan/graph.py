@@ -33,10 +33,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hrcplan.collision import HumanArm
 from hrcplan.robot import Robot, se3
-from hrcplan.workspace import HumanSpec, Obstacle
+from hrcplan.workspace import Obstacle
 
 NUM_FEATURES = 6
+PREDICTED_STRIDE = 10  # a graph carries every 10th predicted step: 0.4, 0.8, ..., 2.0 s ahead
 KIND_CODE = {"robot": 1.0, "goal": -1.0, "obstacle": 0.0, "arm": 2.0, "predicted": 2.0}
 _CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
 _BOX_EDGES = [(i, j) for i in range(8) for j in range(i + 1, 8) if np.sum(_CORNERS[i] != _CORNERS[j]) == 1]
@@ -123,20 +125,12 @@ class SceneGraph:
         return WorkspaceGraph(h, self.a, self.kinds)
 
 
-def scene_graph(dof: int, obstacles: list[Obstacle], human: HumanSpec | None = None,
-                arm_now: np.ndarray | None = None, predicted: np.ndarray | None = None,
-                predicted_std: np.ndarray | None = None,
-                predicted_times_s: np.ndarray | None = None) -> SceneGraph:
-    """The scene part of a graph for a robot of ``dof`` joints.
+def scene_graph(dof: int, obstacles: list[Obstacle], arm: HumanArm | None = None) -> SceneGraph:
+    """The scene part of a graph for a robot of ``dof`` joints among ``obstacles``.
 
-    Parameters
-    ----------
-    obstacles : static obstacles
-    human : the person's arm geometry (radii, margin); needed with ``arm_now`` or ``predicted``
-    arm_now : (3, 3) shoulder, elbow, wrist now (m)
-    predicted : (K, S, 3, 3) arm joints of K samples at S predicted steps used (m)
-    predicted_std : (S, 3) predictive spread of each joint at those steps (m); default 0
-    predicted_times_s : (S,) how far ahead each step is (s)
+    ``arm``: the person's arm, (K, M, 3, 3) joints; steps ``times_s == 0`` are the current pose
+    (``arm`` nodes, from the first sample), the others predicted (``predicted`` nodes for every
+    sample, their f5 widened by the samples' spread about their mean at that step).
     """
     b = _Builder()
     for kind in ("robot", "goal"):  # their features depend on the state: state_features
@@ -144,35 +138,33 @@ def scene_graph(dof: int, obstacles: list[Obstacle], human: HumanSpec | None = N
         b.chain(list(range(len(b.kinds) - dof, len(b.kinds))))
     b.edges.extend((i, i + dof) for i in range(dof))
     offset = 2 * dof
-    add = b.add
     centres = []
     for ob in obstacles:
         nodes = obstacle_nodes(ob)
-        c = add("obstacle", nodes[0], 0.0, float(np.linalg.norm(half_extents(ob))))
-        ids = [add("obstacle", p, 0.0, 0.0) for p in nodes[1:]]
+        c = b.add("obstacle", nodes[0], 0.0, float(np.linalg.norm(half_extents(ob))))
+        ids = [b.add("obstacle", p, 0.0, 0.0) for p in nodes[1:]]
         b.edges.extend((c, i) for i in ids)
         b.edges.extend((ids[i], ids[j]) for i, j in _BOX_EDGES)
         centres.append(c)
-    arm_ids = []
-    if human is not None:
-        radius = np.array([human.upper_arm_radius, human.upper_arm_radius, human.forearm_radius])
-        radius = radius + human.safety_margin
-        if arm_now is not None:
-            ids = [add("arm", arm_now[j], 0.0, float(radius[j])) for j in range(3)]
+    arm_ids: list[int] = []
+    if arm is not None:
+        j = arm.joints
+        radius = np.array([arm.radii[0], arm.radii[0], arm.radii[1]]) + arm.margin
+        std = np.sqrt(j.var(axis=0, ddof=1).sum(-1)) if arm.samples > 1 else np.zeros(j.shape[1:3])
+        for m in np.flatnonzero(arm.times_s == 0):
+            ids = [b.add("arm", j[0, m, n], 0.0, float(radius[n])) for n in range(3)]
             b.chain(ids)
             arm_ids += ids
-        if predicted is not None:
-            k, s = predicted.shape[:2]
-            std = np.zeros((s, 3)) if predicted_std is None else predicted_std
-            times = np.zeros(s) if predicted_times_s is None else predicted_times_s
-            grid = np.empty((k, s, 3), dtype=int)
-            for ki in range(k):
-                for si in range(s):
-                    grid[ki, si] = [add("predicted", predicted[ki, si, j], float(times[si]),
-                                        float(radius[j] + std[si, j])) for j in range(3)]
-                    b.chain(list(grid[ki, si]))
-                for j in range(3):
-                    b.chain(list(grid[ki, :, j]))
+        ahead = np.flatnonzero(arm.times_s > 0)
+        if len(ahead):
+            grid = np.empty((arm.samples, len(ahead), 3), dtype=int)
+            for k in range(arm.samples):
+                for si, m in enumerate(ahead):
+                    grid[k, si] = [b.add("predicted", j[k, m, n], float(arm.times_s[m]),
+                                         float(radius[n] + std[m, n])) for n in range(3)]
+                    b.chain(list(grid[k, si]))
+                for n in range(3):
+                    b.chain(list(grid[k, :, n]))
             arm_ids += grid.ravel().tolist()
     b.edges.extend((r, o) for r in range(offset) for o in centres + arm_ids)
     n = len(b.kinds)
@@ -184,10 +176,19 @@ def scene_graph(dof: int, obstacles: list[Obstacle], human: HumanSpec | None = N
 
 
 def build_graph(robot: Robot, q: np.ndarray, goal: np.ndarray, obstacles: list[Obstacle],
-                **scene) -> WorkspaceGraph:
+                arm: HumanArm | None = None) -> WorkspaceGraph:
     """The graph of a planning state: the robot at ``q`` heading for ``goal`` (rad) among
-    ``obstacles``; keyword arguments as :func:`scene_graph` (the person's arm now and predicted)."""
-    return scene_graph(robot.dof, obstacles, **scene).with_state(robot, q, goal)
+    ``obstacles``, with the person's ``arm`` (see :func:`scene_graph`)."""
+    return scene_graph(robot.dof, obstacles, arm).with_state(robot, q, goal)
+
+
+def graph_arm(arm: HumanArm | None, stride: int = PREDICTED_STRIDE) -> HumanArm | None:
+    """The arm poses a graph carries: the current ones and every ``stride``-th predicted step."""
+    if arm is None:
+        return None
+    ahead = np.flatnonzero(arm.times_s > 0)
+    keep = np.concatenate([np.flatnonzero(arm.times_s == 0), ahead[stride - 1::stride]])
+    return arm.at_steps(keep)
 
 
 def batch_graphs(graphs: list[WorkspaceGraph], num_nodes: int | None = None

@@ -1,0 +1,228 @@
+"""Expert paths for the graph planner: random scenes, an OMPL oracle, shards that resume.
+
+A *scene* is a workspace's obstacles and, in some scenes, a person's arm: at its current pose, or
+now plus the shipped predictor's Monte Carlo samples. For each scene, random collision-free
+start/goal pairs are planned by the oracle (RRT-Connect through the planner registry, then
+random shortcutting and lazy contraction in the core's checker: near-optimal paths at a small
+fraction of RRT*'s time), validated by the core, and resampled to steps of at most
+``step_rad`` in any joint: the one-step targets of the imitation loss (paper Eq. 7).
+
+Work is split into one shard per workspace (``OUT.parts/shard_NNNNN.npz``, written atomically);
+a rerun skips the shards already there, so an interrupted run resumes. The shards are merged
+into one ``.npz``: ``scenes`` (JSON), ``path_scene`` (P,), ``path_offsets`` (P + 1,) and
+``waypoints`` (sum L, dof) rad.
+"""
+
+from __future__ import annotations
+
+import json
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hrcplan.collision import CollisionChecker, HumanArm
+from hrcplan.io import atomic_save, console
+from hrcplan.paths import resample, shortcut
+from hrcplan.planning import PlanningProblem, get_planner, solve
+from hrcplan.robot import load_robot
+from hrcplan.workspace import HumanSpec, MotionSource, Obstacle, Pose, Workspace
+
+ORACLE = "rrtconnect"
+STEP_RAD = 0.3
+WORKSTATION = Obstacle(name="workstation", type="box", size=[1.8, 1.6, 0.04], pose=Pose(xyz=(0.3, 0.0, -0.02)))
+
+
+@dataclass(frozen=True)
+class DatasetSettings:
+    per_workspace: int = 20
+    seed: int = 0
+    human_fraction: float = 0.5  # share of problems with a person (current or predicted, half each)
+    oracle_time_s: float = 2.0
+    shortcut_attempts: int = 60
+    step_rad: float = STEP_RAD
+    resolution_rad: float = 0.02
+
+
+def random_workspace(rng: np.random.Generator, index: int) -> Workspace:
+    """A workspace of 2-6 random primitives around the UR5 on the workstation (m, rad)."""
+    obstacles = [WORKSTATION]
+    for i in range(int(rng.integers(2, 7))):
+        kind = str(rng.choice(["box", "box", "sphere", "cylinder", "capsule"]))
+        radius = float(rng.uniform(0.3, 0.75))
+        angle = float(rng.uniform(-np.pi, np.pi))
+        xyz = (radius * np.cos(angle), radius * np.sin(angle), float(rng.uniform(0.05, 0.7)))
+        rpy = tuple(float(v) for v in rng.uniform(-0.4, 0.4, 3) * (kind != "sphere"))
+        size = {"box": list(rng.uniform(0.05, 0.35, 3)), "sphere": [rng.uniform(0.04, 0.12)],
+                "cylinder": [rng.uniform(0.03, 0.08), rng.uniform(0.2, 0.8)],
+                "capsule": [rng.uniform(0.03, 0.08), rng.uniform(0.2, 0.8)]}[kind]
+        obstacles.append(Obstacle(name=f"{kind}_{i}", type=kind, size=[float(v) for v in size],
+                                  pose=Pose(xyz=xyz, rpy=rpy)))
+    zero = [0.0] * 6
+    return Workspace(name=f"random_{index:05d}", obstacles=obstacles, task={"start": zero, "goal": zero})
+
+
+def random_person(rng: np.random.Generator) -> HumanSpec:
+    """A person across the workstation doing motion A or B, observed up to a random moment."""
+    shoulder = (float(rng.uniform(0.85, 1.0)), float(rng.uniform(-0.25, 0.25)), float(rng.uniform(0.4, 0.5)))
+    motion = MotionSource(synthetic=str(rng.choice(["A", "B"])), seed=int(rng.integers(1 << 30)),
+                          at_s=float(rng.uniform(2.0, 7.0)))
+    return HumanSpec(shoulder=shoulder, motion=motion)
+
+
+def person_arm(person: HumanSpec, predicted: bool, seed: int) -> HumanArm:
+    """The person's arm now, or now and predicted (K = 5) as :func:`hrcplan.scene.predicted_arm` gives it."""
+    from hrcplan.scene import current_arm, predicted_arm
+
+    ws = Workspace(human=person, task={"start": [0.0] * 6, "goal": [0.0] * 6})
+    return predicted_arm(ws, seed=seed) if predicted else current_arm(ws)
+
+
+def _sample_pair(checker: CollisionChecker, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray] | None:
+    robot = checker.robot
+    lo, hi = np.maximum(robot.lower, -np.pi), np.minimum(robot.upper, np.pi)
+    for _ in range(20):
+        qs = rng.uniform(lo, hi, (256, robot.dof))
+        qs = qs[checker.valid_batch(qs)]
+        if len(qs) < 2:
+            continue
+        ee = robot.ee_positions(qs[:32])
+        for i in range(1, len(ee)):
+            if np.linalg.norm(ee[i] - ee[0]) > 0.3:
+                return qs[0], qs[i]
+    return None
+
+
+def scene_record(ws: Workspace, arm: HumanArm | None) -> dict:
+    """A scene as JSON: obstacles and the arm (joints (K, M, 3, 3), radii, margin, times)."""
+    doc = {"workspace": ws.name, "obstacles": [o.model_dump(mode="json") for o in ws.obstacles], "arm": None}
+    if arm is not None:
+        doc["arm"] = {"joints": arm.joints.tolist(), "radii": list(arm.radii), "margin": arm.margin,
+                      "times_s": arm.times_s.tolist()}
+    return doc
+
+
+def scene_from_record(doc: dict) -> tuple[list[Obstacle], HumanArm | None]:
+    obstacles = [Obstacle(**o) for o in doc["obstacles"]]
+    a = doc["arm"]
+    arm = None if a is None else HumanArm(np.array(a["joints"]), tuple(a["radii"]), a["margin"], np.array(a["times_s"]))
+    return obstacles, arm
+
+
+def expert_paths(ws: Workspace, settings: DatasetSettings, seed: int) -> tuple[list[dict], list[int], list[np.ndarray]]:
+    """Plan ``settings.per_workspace`` expert paths in scenes of ``ws``: (scenes, scene of each path, paths)."""
+    rng = np.random.default_rng(seed)
+    robot = load_robot(ws.robot, ws.path)
+    oracle = get_planner(ORACLE)
+    base = CollisionChecker(robot, ws.obstacles)
+    scenes, arms, path_scene, paths = [], {}, [], []
+    for n in range(settings.per_workspace):
+        variant = "none"
+        if rng.random() < settings.human_fraction:
+            variant = "predicted" if rng.random() < 0.5 else "current"
+        if variant not in arms:
+            arm = None
+            if variant != "none":
+                person = ws.human or random_person(rng)
+                arm = person_arm(person, variant == "predicted", int(rng.integers(1 << 30)))
+            arms[variant] = (len(scenes), base.with_human(arm) if arm is not None else base)
+            scenes.append(scene_record(ws, arm))
+        scene_index, checker = arms[variant]
+        pair = _sample_pair(checker, rng)
+        if pair is None:
+            continue
+        problem = PlanningProblem(robot, checker, pair[0], pair[1], settings.oracle_time_s,
+                                  int(rng.integers(1 << 30)), resolution_rad=settings.resolution_rad)
+        outcome = solve(oracle, problem)
+        if not outcome.success:
+            continue
+        path = shortcut(outcome.result.path, checker, settings.resolution_rad, rng, settings.shortcut_attempts)
+        path_scene.append(scene_index)
+        paths.append(resample(path, settings.step_rad))
+    return scenes, path_scene, paths
+
+
+def _pack(scenes: list[dict], path_scene: list[int], paths: list[np.ndarray], meta: dict) -> dict:
+    lengths = [len(p) for p in paths]
+    return {"scenes": np.array(json.dumps(scenes)), "meta": np.array(json.dumps(meta)),
+            "path_scene": np.asarray(path_scene, dtype=np.int64),
+            "path_offsets": np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64),
+            "waypoints": np.vstack(paths) if paths else np.zeros((0, 6))}
+
+
+def _shard_job(args) -> tuple[int, int]:
+    index, ws_json, settings, shard = args
+    ws = Workspace.model_validate_json(ws_json)
+    scenes, path_scene, paths = expert_paths(ws, settings, settings.seed * 100003 + index)
+    data = _pack(scenes, path_scene, paths, {"workspace": ws.name})
+    atomic_save(shard, lambda tmp: np.savez_compressed(tmp, **data))
+    return index, len(paths)
+
+
+@dataclass
+class ExpertData:
+    """Loaded expert paths: scenes (JSON records), the scene of each path, the paths (L, dof) rad."""
+
+    scenes: list[dict]
+    path_scene: np.ndarray
+    paths: list[np.ndarray]
+    meta: dict
+
+
+def load_expert_data(path: str | Path) -> ExpertData:
+    from hrcplan.errors import InputError
+
+    try:
+        with np.load(path) as z:
+            scenes = json.loads(str(z["scenes"]))
+            offsets, wp = z["path_offsets"], z["waypoints"]
+            paths = [wp[a:b] for a, b in zip(offsets[:-1], offsets[1:])]
+            return ExpertData(scenes, z["path_scene"], paths, json.loads(str(z["meta"])))
+    except FileNotFoundError:
+        raise InputError("expert-path file not found", path) from None
+    except (KeyError, ValueError, OSError) as exc:
+        raise InputError(f"not an expert-path file: {exc}".splitlines()[0], path) from None
+
+
+def merge_shards(shards: list[Path]) -> tuple[list[dict], list[int], list[np.ndarray]]:
+    scenes, path_scene, paths = [], [], []
+    for shard in shards:
+        d = load_expert_data(shard)
+        path_scene += [int(s) + len(scenes) for s in d.path_scene]
+        scenes += d.scenes
+        paths += d.paths
+    return scenes, path_scene, paths
+
+
+def make_dataset(workspaces: list[Workspace], out: Path, settings: DatasetSettings, workers: int = 1,
+                 meta: dict | None = None) -> dict:
+    """Plan expert paths in every workspace (one shard each, in ``workers`` processes), resuming
+    from the shards already written, and merge them into ``out``. Returns a summary."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    parts = out.with_name(out.name + ".parts")
+    parts.mkdir(parents=True, exist_ok=True)
+    shards = [parts / f"shard_{i:05d}.npz" for i in range(len(workspaces))]
+    jobs = [(i, ws.model_dump_json(), settings, shards[i]) for i, ws in enumerate(workspaces) if not shards[i].exists()]
+    done_before = len(workspaces) - len(jobs)
+    columns = [TextColumn("expert paths"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[paths]} paths"),
+               TimeRemainingColumn()]
+    with Progress(*columns, console=console) as progress:
+        task = progress.add_task("", total=len(workspaces), completed=done_before, paths=0)
+        total = 0
+        if workers > 1 and len(jobs) > 1:
+            with ProcessPoolExecutor(workers) as pool:
+                for fut in as_completed([pool.submit(_shard_job, j) for j in jobs]):
+                    total += fut.result()[1]
+                    progress.update(task, advance=1, paths=total)
+        else:
+            for j in jobs:
+                total += _shard_job(j)[1]
+                progress.update(task, advance=1, paths=total)
+    scenes, path_scene, paths = merge_shards(shards)
+    data = _pack(scenes, path_scene, paths, {**(meta or {}), "settings": settings.__dict__})
+    atomic_save(out, lambda tmp: np.savez_compressed(tmp, **data))
+    return {"schema": "hrcplan.dataset.paths/1", "out": str(out), "workspaces": len(workspaces),
+            "resumed_shards": done_before, "scenes": len(scenes), "paths": len(paths),
+            "waypoints": int(sum(len(p) for p in paths))}

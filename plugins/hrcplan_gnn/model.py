@@ -1,0 +1,80 @@
+"""The graph convolutional planner network (paper Eq. 6, Sec. V "Networks").
+
+Five graph convolutions H' = ReLU(D^-1/2 (A + I) D^-1/2 H Theta) over the workspace graph, a
+global sum pooling over the real (masked) nodes and a dense output: the step from the current
+configuration to the next one. Beyond the paper, the dense layer also sees the current
+configuration and the difference to the goal (``state_skip``): the sum pooling blurs which
+angle belongs to which joint, and the skip hands the head the state it must step from.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+from torch import nn
+
+from hrcplan.graph import NUM_FEATURES
+
+
+class GraphConv(nn.Module):
+    """One dense graph convolution with symmetric normalisation (Kipf and Welling; paper Eq. 6).
+
+    Shapes: ``h`` (B, N, F_in), ``a`` (B, N, N) 0/1 symmetric without self loops, ``mask`` (B, N)
+    True for real nodes -> (B, N, F_out), zero on padded nodes.
+    """
+
+    def __init__(self, in_features: int, out_features: int, activation: bool = True):
+        super().__init__()
+        self.theta = nn.Linear(in_features, out_features, bias=False)
+        self.activation = activation
+
+    @staticmethod
+    def normalised_adjacency(a: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """D^-1/2 (A + I) D^-1/2 on the real nodes, (B, N, N)."""
+        m = mask.to(a.dtype)
+        a_tilde = (a + torch.diag_embed(m)) * m[:, :, None] * m[:, None, :]
+        deg = a_tilde.sum(-1)
+        d = torch.where(deg > 0, deg.clamp_min(1e-12).rsqrt(), torch.zeros_like(deg))
+        return d[:, :, None] * a_tilde * d[:, None, :]
+
+    def forward(self, h: torch.Tensor, a: torch.Tensor, mask: torch.Tensor,
+                a_norm: torch.Tensor | None = None) -> torch.Tensor:
+        a_norm = self.normalised_adjacency(a, mask) if a_norm is None else a_norm
+        out = a_norm @ self.theta(h)
+        return torch.relu(out) if self.activation else out
+
+
+@dataclass(frozen=True)
+class GNNConfig:
+    dof: int = 6
+    hidden: int = 128
+    layers: int = 5
+    state_skip: bool = True
+    max_step_rad: float = 0.3
+
+
+class GraphPlannerNet(nn.Module):
+    """Workspace graph -> step to the next configuration (rad). Shapes: (B, N, 6), (B, N, N), (B, N),
+    current ``q`` (B, dof), ``goal`` (B, dof) -> (B, dof)."""
+
+    def __init__(self, config: GNNConfig):
+        super().__init__()
+        self.config = config
+        sizes = [NUM_FEATURES] + [config.hidden] * config.layers
+        self.convs = nn.ModuleList(GraphConv(i, o) for i, o in zip(sizes, sizes[1:]))
+        head_in = config.hidden + (2 * config.dof if config.state_skip else 0)
+        self.head = nn.Sequential(nn.Linear(head_in, config.hidden), nn.ReLU(), nn.Linear(config.hidden, config.dof))
+
+    def forward(self, h: torch.Tensor, a: torch.Tensor, mask: torch.Tensor, q: torch.Tensor,
+                goal: torch.Tensor) -> torch.Tensor:
+        a_norm = GraphConv.normalised_adjacency(a, mask)
+        for conv in self.convs:
+            h = conv(h, a, mask, a_norm)
+        pooled = (h * mask[..., None].to(h.dtype)).sum(1)
+        if self.config.state_skip:
+            pooled = torch.cat([pooled, q, goal - q], dim=-1)
+        return self.head(pooled)
+
+    def config_dict(self) -> dict:
+        return asdict(self.config)

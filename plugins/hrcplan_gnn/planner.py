@@ -1,0 +1,166 @@
+"""The ``graph`` planner: bidirectional neural planning on the workspace graph (paper Sec. IV-D), made
+complete by repair.
+
+1. Neural bidirectional planning: two branches grow from the start and the goal; each iteration the
+   GCN proposes the next configuration of one branch toward the other branch's tip (a step of at
+   most ``max_step_rad``), and a straight connection between the two tips is tried with
+   collision-checked interpolation; when it is free the branches are stitched.
+2. Lazy state contraction: waypoints whose neighbours connect directly are dropped.
+3. Neural re-planning: every infeasible segment is re-planned, again bidirectionally, between
+   its ends (invalid waypoints are dropped first).
+4. Classical fallback: what is still infeasible is planned by an OMPL plugin found through the
+   registry (RRT-Connect), so the planner is complete as far as its fallback is.
+
+``stats`` say how much of the path was neural and how much repair.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from hrcplan.collision import CollisionChecker
+from hrcplan.graph import SceneGraph, graph_arm, scene_graph, state_features
+from hrcplan.paths import contract
+from hrcplan.planning import PlanningProblem, PlanResult, get_planner
+from hrcplan_gnn.model import GraphPlannerNet
+
+FALLBACK = "rrtconnect"
+
+
+def shipped_dir() -> Path:
+    """The shipped weights: hrcplan/assets/planner in a source checkout or an installed wheel."""
+    from importlib.resources import files
+
+    return Path(str(files("hrcplan") / "assets" / "planner"))
+
+
+class _Policy:
+    """The GCN on one scene: next configuration for a branch tip heading to a target."""
+
+    def __init__(self, net: GraphPlannerNet, scene: SceneGraph, robot):
+        self.net, self.scene, self.robot = net, scene, robot
+        self.a = torch.as_tensor(scene.a)[None]
+        self.mask = torch.ones(1, len(scene.a), dtype=torch.bool)
+        self.h_scene = torch.as_tensor(scene.h_scene)
+        self.max_step = net.config.max_step_rad
+        self.calls = 0
+
+    @torch.no_grad()
+    def step(self, q: np.ndarray, target: np.ndarray) -> np.ndarray:
+        self.calls += 1
+        h = torch.cat([torch.as_tensor(state_features(self.robot, q, target)), self.h_scene])[None]
+        t = lambda x: torch.as_tensor(x, dtype=torch.float32)[None]  # noqa: E731
+        d = self.net(h, self.a, self.mask, t(q), t(target))[0].numpy().astype(float)
+        d = d * min(1.0, self.max_step / max(np.abs(d).max(), 1e-12))
+        remaining = target - q
+        if np.abs(remaining).max() <= self.max_step:  # within one step: land on the target
+            return target.copy()
+        return q + d
+
+
+def neural_bidirectional(policy: _Policy, checker: CollisionChecker, start: np.ndarray, goal: np.ndarray,
+                         resolution: float, max_iters: int, deadline: float) -> np.ndarray | None:
+    """Grow branches from both ends with the policy until their tips connect; the path (L, dof)
+    or None. Steps into invalid configurations are not taken (that branch waits a turn)."""
+    a, b = [start], [goal]
+    for it in range(max_iters):
+        if time.perf_counter() > deadline:
+            return None
+        if checker.motion_valid(a[-1], b[-1], resolution):
+            branches = (a, b) if it % 2 == 0 else (b, a)
+            return np.array(branches[0] + branches[1][::-1])
+        q_new = policy.step(a[-1], b[-1])
+        if checker.is_valid(q_new) and checker.motion_valid(a[-1], q_new, resolution):
+            a.append(q_new)
+        a, b = b, a
+    return None
+
+
+class GraphPlanner:
+    """Bidirectional GCN planning on the workspace graph with contraction, neural re-planning and
+    an OMPL fallback (paper Sec. IV, extended to completeness)."""
+
+    name = "graph"
+    description = "GCN on the workspace graph, bidirectional, with lazy contraction, neural re-planning and an OMPL fallback"
+
+    def __init__(self, weights: str | Path | None = None, max_iters: int = 60, replan_depth: int = 2):
+        self.weights = weights
+        self.max_iters = max_iters
+        self.replan_depth = replan_depth
+        self._net = None
+
+    @property
+    def net(self) -> GraphPlannerNet:
+        """The network, loaded on first use (listing the planner needs no weights)."""
+        if self._net is None:
+            from hrcplan_gnn.training import load
+
+            self._net, self.meta = load(self.weights or shipped_dir())
+        return self._net
+
+    def plan(self, problem: PlanningProblem) -> PlanResult:
+        t0 = time.perf_counter()
+        deadline = t0 + problem.time_limit_s
+        torch.set_num_threads(1)
+        checker, res = problem.checker, problem.resolution_rad
+        scene = scene_graph(problem.robot.dof, checker.obstacles, graph_arm(checker.human))
+        policy = _Policy(self.net, scene, problem.robot)
+        stats = {"neural_path": False, "replanned_segments": 0, "fallback_segments": 0, "network_calls": 0}
+        path = neural_bidirectional(policy, checker, problem.start, problem.goal, res, self.max_iters, deadline)
+        if path is not None:
+            stats["neural_path"] = True
+        else:
+            path = np.array([problem.start, problem.goal])
+        path = self._repair(path, policy, checker, res, deadline, stats, problem)
+        ok = path is not None
+        if ok:
+            path = contract(path, checker, res)
+        stats["network_calls"] = policy.calls
+        stats["neural_only"] = stats["neural_path"] and not stats["replanned_segments"] and not stats["fallback_segments"]
+        return PlanResult(path if ok else np.zeros((0, problem.robot.dof)), ok, time.perf_counter() - t0, stats)
+
+    def _repair(self, path, policy, checker, res, deadline, stats, problem):
+        """Contract, then re-plan infeasible segments: neurally first, then with the fallback."""
+        valid = checker.valid_batch(path)
+        valid[[0, -1]] = True
+        path = contract(path[valid], checker, res)
+        for depth in range(self.replan_depth + 1):
+            bad = [i for i in range(len(path) - 1) if not checker.motion_valid(path[i], path[i + 1], res)]
+            if not bad:
+                return path
+            if time.perf_counter() > deadline:
+                return None
+            pieces, last = [], 0
+            for i in bad:
+                pieces.append(path[last:i + 1])
+                if depth < self.replan_depth:
+                    seg = neural_bidirectional(policy, checker, path[i], path[i + 1], res, self.max_iters, deadline)
+                    stats["replanned_segments"] += 1
+                else:
+                    seg = self._fallback(problem, path[i], path[i + 1], deadline)
+                    stats["fallback_segments"] += 1
+                pieces.append((seg if seg is not None else path[i:i + 2])[1:-1])
+                last = i + 1
+            pieces.append(path[last:])
+            path = contract(np.vstack([p for p in pieces if len(p)]), checker, res)
+        bad = any(not checker.motion_valid(path[i], path[i + 1], res) for i in range(len(path) - 1))
+        return None if bad else path
+
+    @staticmethod
+    def _fallback(problem: PlanningProblem, q0: np.ndarray, q1: np.ndarray, deadline: float) -> np.ndarray | None:
+        remaining = deadline - time.perf_counter()
+        if remaining <= 0.01:
+            return None
+        sub = PlanningProblem(problem.robot, problem.checker, q0, q1, remaining, problem.seed,
+                              resolution_rad=problem.resolution_rad)
+        result = get_planner(FALLBACK).plan(sub)
+        return result.path if result.success and len(result.path) >= 2 else None
+
+
+def graph() -> GraphPlanner:
+    """Entry point of the ``graph`` planner (shipped weights)."""
+    return GraphPlanner()
