@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from hrcplan.collision import CollisionChecker, HumanArm
+from hrcplan.experiments.scenarios import random_pair
 from hrcplan.io import atomic_save, console
 from hrcplan.paths import resample, shortcut
 from hrcplan.planning import PlanningProblem, get_planner, solve
@@ -79,21 +80,6 @@ def person_arm(person: HumanSpec, predicted: bool, seed: int) -> HumanArm:
     return predicted_arm(ws, seed=seed) if predicted else current_arm(ws)
 
 
-def _sample_pair(checker: CollisionChecker, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray] | None:
-    robot = checker.robot
-    lo, hi = np.maximum(robot.lower, -np.pi), np.minimum(robot.upper, np.pi)
-    for _ in range(20):
-        qs = rng.uniform(lo, hi, (256, robot.dof))
-        qs = qs[checker.valid_batch(qs)]
-        if len(qs) < 2:
-            continue
-        ee = robot.ee_positions(qs[:32])
-        for i in range(1, len(ee)):
-            if np.linalg.norm(ee[i] - ee[0]) > 0.3:
-                return qs[0], qs[i]
-    return None
-
-
 def scene_record(ws: Workspace, arm: HumanArm | None) -> dict:
     """A scene as JSON: obstacles and the arm (joints (K, M, 3, 3), radii, margin, times)."""
     doc = {"workspace": ws.name, "obstacles": [o.model_dump(mode="json") for o in ws.obstacles], "arm": None}
@@ -129,7 +115,7 @@ def expert_paths(ws: Workspace, settings: DatasetSettings, seed: int) -> tuple[l
             arms[variant] = (len(scenes), base.with_human(arm) if arm is not None else base)
             scenes.append(scene_record(ws, arm))
         scene_index, checker = arms[variant]
-        pair = _sample_pair(checker, rng)
+        pair = random_pair(checker, rng)
         if pair is None:
             continue
         problem = PlanningProblem(robot, checker, pair[0], pair[1], settings.oracle_time_s,
