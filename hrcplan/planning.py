@@ -91,7 +91,12 @@ class PlannerInfo:
     entry_point: EntryPoint
 
     def load(self) -> Planner:
-        planner = self.entry_point.load()()
+        """Import the entry point and call it; an InputError (one line) if that fails or gives no planner."""
+        try:
+            planner = self.entry_point.load()()
+        except Exception as exc:
+            raise InputError(f"cannot load planner {self.name!r} ({self.entry_point.value}): {exc}",
+                             key=f"{ENTRY_POINT_GROUP}:{self.name}") from None
         if not isinstance(planner, Planner):
             raise InputError(f"entry point {self.entry_point.value!r} did not give a planner",
                              key=f"{ENTRY_POINT_GROUP}:{self.name}")
@@ -99,7 +104,8 @@ class PlannerInfo:
 
 
 def discover() -> dict[str, PlannerInfo]:
-    """Every planner registered in the ``hrcplan.planners`` entry-point group, by name (sorted)."""
+    """Every planner registered in the ``hrcplan.planners`` entry-point group, by name (sorted); where two
+    distributions register one name, the first on the path wins."""
     found = {}
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         dist = ep.dist
@@ -117,10 +123,14 @@ def get_planner(name: str) -> Planner:
 
 
 def describe() -> list[dict[str, Any]]:
-    """name, distribution, version and one-line description of every discovered planner."""
+    """name, distribution, version and one-line description of every discovered planner (for one that
+    does not load, the reason)."""
     rows = []
     for name, info in discover().items():
-        text = (getattr(info.load(), "description", "") or "").strip().splitlines()
+        try:
+            text = (info.load().description or "").strip().splitlines()
+        except InputError as exc:
+            text = [f"not loadable: {exc.problem}"]
         rows.append({"name": name, "distribution": info.distribution, "version": info.version,
                      "description": text[0] if text else ""})
     return rows

@@ -148,3 +148,11 @@ def test_a_free_path_validates_and_is_measured(robot):
     assert outcome.success and outcome.waypoints == 2
     assert outcome.joint_path_length_rad == pytest.approx(0.5)
     assert outcome.ee_path_length_m == pytest.approx(planning.ee_path_length(robot, outcome.result.path, 0.01))
+
+
+def test_a_plugin_that_does_not_load_is_one_line():
+    from importlib.metadata import EntryPoint
+
+    info = planning.PlannerInfo("broken", None, None, EntryPoint("broken", "no_such_module:make", "hrcplan.planners"))
+    with pytest.raises(InputError, match="cannot load planner 'broken'"):
+        info.load()

@@ -27,16 +27,20 @@ def plan_document(name: str, seed: int, outcome: planning.Outcome) -> dict:
     return {"schema": PLAN_SCHEMA, "planner": name, "success": outcome.success,
             "validated": outcome.validation.valid, "validation_error": outcome.validation.reason,
             "path": result.path, "planning_time_s": result.planning_time_s,
-            "ee_path_length_m": outcome.ee_path_length_m, "joint_path_length_rad": outcome.joint_path_length_rad,
+            "ee_path_length_m": outcome.ee_path_length_m,
+            "joint_path_length_rad": outcome.joint_path_length_rad,
             "waypoints": outcome.waypoints, "seed": seed, "stats": result.stats}
 
 
 def plan(path: Path = typer.Argument(..., help="workspace YAML file"),
-         planner: str = typer.Option(planning.DEFAULT_PLANNER, "--planner", help="planner name (see `hrcplan planners`)"),
-         time_limit: Optional[float] = typer.Option(None, "--time-limit", help="s (default: the workspace's planning.time_limit_s)"),
-         seed: Optional[int] = typer.Option(None, "--seed", help="random seed (default: the workspace's planning.seed)"),
-         cost_threshold: Optional[float] = typer.Option(None, "--cost-threshold",
-                                                        help="m of end-effector path; anytime planners stop once within it"),
+         planner: str = typer.Option(planning.DEFAULT_PLANNER, "--planner",
+                                     help="planner name (see `hrcplan planners`)"),
+         time_limit: Optional[float] = typer.Option(None, "--time-limit",
+                                                    help="s (default: the workspace's planning.time_limit_s)"),
+         seed: Optional[int] = typer.Option(None, "--seed",
+                                            help="random seed (default: the workspace's planning.seed)"),
+         cost_threshold: Optional[float] = typer.Option(None, "--cost-threshold", help="m of end-effector path; "
+                                                        "RRT* and BFMT* stop once their path is within it"),
          out: Optional[Path] = typer.Option(None, "--out", help="also write the JSON document here (atomically)"),
          no_human: bool = typer.Option(False, "--no-human", help="leave the person's arm out")) -> None:
     """Plan from the workspace's start to its goal; exit 1 if no validated path was found."""
@@ -49,9 +53,9 @@ def plan(path: Path = typer.Argument(..., help="workspace YAML file"),
     scene = load_scene(ws, human="none" if no_human else "current")
     settings = ws.planning
     seed = settings.seed if seed is None else seed
-    problem = planning.PlanningProblem(scene.robot, scene.checker, scene.start, scene.goal,
-                                       settings.time_limit_s if time_limit is None else time_limit, seed, cost_threshold,
-                                       settings.resolution_rad)
+    time_limit = settings.time_limit_s if time_limit is None else time_limit
+    problem = planning.PlanningProblem(scene.robot, scene.checker, scene.start, scene.goal, time_limit, seed,
+                                       cost_threshold, settings.resolution_rad)
     outcome = planning.solve(chosen, problem)
     doc = plan_document(planner, seed, outcome)
     if out is not None:

@@ -97,7 +97,8 @@ class OmplPlanner:
                 if pdef.hasExactSolution() and pdef.getSolutionPath().length() != last:
                     last = pdef.getSolutionPath().length()
                     met = _ee(problem, op.to_array(pdef.getSolutionPath())) <= threshold
-        stats = {"status": status.asString() if status is not None else "not run", "iterations": planner.numIterations(), "threshold_met": met}
+        stats = {"status": status.asString() if status is not None else "not run",
+                 "iterations": planner.numIterations(), "threshold_met": met}
         if not pdef.hasExactSolution():
             return _none(op), stats
         return op.to_array(pdef.getSolutionPath()), stats
