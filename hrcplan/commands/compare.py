@@ -1,0 +1,49 @@
+"""The compare command: the paper's planner table (Table I) on seeded scenarios, in parallel."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from hrcplan.io import console, emit_json
+
+
+def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
+    app.command("compare")(compare_cmd)
+
+
+def compare_cmd(
+        files: Optional[list[Path]] = typer.Argument(None, help="workspace YAML files (default: workspaces/static/*.yaml)",
+                                                     show_default=False),
+        planners: str = typer.Option("graph,rrt,rrtstar,bfmt", "--planners", help="comma-separated planner names"),
+        scenarios: int = typer.Option(10, "--scenarios", help="random start/goal pairs per workspace"),
+        seed: int = typer.Option(0, "--seed", help="seed of the scenarios and the planners"),
+        time_limit: Optional[float] = typer.Option(None, "--time-limit",
+                                                   help="s per run (default: each workspace's planning.time_limit_s)"),
+        reference: str = typer.Option("graph", "--reference",
+                                      help="planner whose EE path length (+10 %) is RRT*'s and BFMT*'s cost threshold"),
+        workers: int = typer.Option(1, "--workers", help="parallel workers (processes, or Ray CPUs for a local Ray)"),
+        executor: str = typer.Option("processes", "--executor", help="processes | ray"),
+        ray_address: Optional[str] = typer.Option(None, "--ray-address", help="Ray cluster address (with --executor ray)"),
+        jsonl: Optional[Path] = typer.Option(None, "--jsonl", help="append one JSON row per run to this file"),
+        resume: bool = typer.Option(False, "--resume", help="keep the runs already in --jsonl and run the rest"),
+        db: Optional[Path] = typer.Option(None, "--db", help="also write an OMPL benchmark database (sqlite, Planner Arena)"),
+        plot: Optional[Path] = typer.Option(None, "--plot", help="also write box plots of time and length (PNG)"),
+        paper: bool = typer.Option(False, "--paper", help="show the paper's Table I figures beside ours")) -> None:
+    """Run every planner on the same seeded scenarios; a table on stderr, the summary as JSON on stdout."""
+    from hrcplan.experiments import compare as cmp
+
+    settings = cmp.CompareSettings(tuple(p.strip() for p in planners.split(",") if p.strip()), scenarios, seed,
+                                   time_limit, reference)
+    workspaces = cmp.load_workspaces(files)
+    result = cmp.compare(workspaces, settings, workers, executor, ray_address, jsonl, resume)
+    summary = cmp.summarize(result, paper)
+    if db is not None:
+        cmp.write_db(db, result)
+    if plot is not None:
+        cmp.plot(plot, result)
+    console.print(cmp.table(summary, settings, paper))
+    console.print(f"{len(result.rows)} runs ({result.resumed} resumed) in {result.wall_time_s:.1f} s", highlight=False)
+    emit_json(summary)
