@@ -26,6 +26,7 @@ from hrcplan.robot import Robot, se3
 from hrcplan.workspace import HumanSpec, Obstacle
 
 HUMAN_PREFIX = "human"
+PARALLEL_MIN_BATCH = 256  # smaller batches run on one thread: waking the others costs more than it saves
 
 
 def _threads() -> int:
@@ -240,7 +241,8 @@ class CollisionChecker:
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
         if len(qs) == 0:
             return np.zeros(0, dtype=bool)
-        res = pin.computeCollisionsInParallel(self.threads, self.pool, np.asfortranarray(qs.T), True)
+        threads = self.threads if len(qs) >= PARALLEL_MIN_BATCH else 1
+        res = pin.computeCollisionsInParallel(threads, self.pool, np.asfortranarray(qs.T), True)
         return np.asarray(res, dtype=bool)
 
     def within_limits(self, qs: np.ndarray) -> np.ndarray:

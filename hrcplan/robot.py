@@ -27,13 +27,15 @@ def se3(pose: Pose) -> pin.SE3:
 
 @dataclass
 class Robot:
-    """A fixed-base arm: ``model`` (kinematics), ``collision_model`` (hull geometry), ``srdf`` (or None)."""
+    """A fixed-base arm: ``model`` (kinematics), ``collision_model`` (hull geometry), ``srdf`` (or None),
+    ``base`` its mounting placement in the world."""
 
     name: str
     model: pin.Model
     collision_model: pin.GeometryModel
     ee_frame: str
     srdf: Path | None = None
+    base: pin.SE3 = pin.SE3.Identity()
 
     def __post_init__(self) -> None:
         self.data = self.model.createData()
@@ -61,6 +63,10 @@ class Robot:
     def ee_positions(self, qs: np.ndarray) -> np.ndarray:
         """End-effector positions (N, 3) for configurations ``qs`` (N, dof)."""
         return np.array([self.ee_position(q) for q in np.atleast_2d(qs)])
+
+    def height_above_base(self, points: np.ndarray) -> np.ndarray:
+        """Heights (m) of world ``points`` (..., 3) above the base's mounting plane."""
+        return (np.asarray(points) - self.base.translation) @ self.base.rotation[:, 2]
 
     def joint_positions(self, q: np.ndarray) -> np.ndarray:
         """World positions (m) of the moving joints' origins at ``q``: (dof, 3)."""
@@ -129,7 +135,8 @@ def load_robot(spec: RobotSpec | None = None, workspace_file: Path | None = None
     ee = spec.ee_frame or ee
     if not model.existFrame(ee):
         raise InputError(f"frame {ee!r} not in the robot model", workspace_file, "robot.ee_frame")
-    _place_base(model, geom, se3(spec.base))
+    base = se3(spec.base)
+    _place_base(model, geom, base)
     if spec.joint_limits is not None:
         lim = spec.joint_limits
         if len(lim.lower) != model.nq:
@@ -138,4 +145,4 @@ def load_robot(spec: RobotSpec | None = None, workspace_file: Path | None = None
         model.lowerPositionLimit = np.asarray(lim.lower, dtype=float)
         model.upperPositionLimit = np.asarray(lim.upper, dtype=float)
     return Robot(name=spec.source if spec.urdf is None else Path(spec.source).stem,
-                 model=model, collision_model=geom, ee_frame=ee, srdf=srdf)
+                 model=model, collision_model=geom, ee_frame=ee, srdf=srdf, base=base)

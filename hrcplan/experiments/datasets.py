@@ -138,6 +138,9 @@ def _pack(scenes: list[dict], path_scene: list[int], paths: list[np.ndarray], me
 
 
 def _shard_job(args) -> tuple[int, int]:
+    import torch
+
+    torch.set_num_threads(1)  # the predictor is tiny: threads only contend with the other workers
     index, ws_json, settings, shard = args
     ws = Workspace.model_validate_json(ws_json)
     scenes, path_scene, paths = expert_paths(ws, settings, settings.seed * 100003 + index)
