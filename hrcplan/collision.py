@@ -304,13 +304,15 @@ class CollisionChecker:
         pin.computeDistances(self.robot.model, self.data, self.geom, self.gdata, np.asarray(q, dtype=float))
         return np.array([r.min_distance for r in self.gdata.distanceResults])
 
-    def clearance(self, q: np.ndarray) -> tuple[float, tuple[str, str] | None]:
-        """The smallest distance (m) over all pairs at ``q`` and the pair it belongs to.
+    def clearance(self, q: np.ndarray, among: str | None = None) -> tuple[float, tuple[str, str] | None]:
+        """The smallest distance (m) over all pairs at ``q`` (or over the pairs whose second geometry's
+        name starts with ``among``, e.g. "human") and the pair it belongs to.
 
         Arm capsules include the safety margin, so this is the room left before the margin is entered.
         """
-        if self.num_pairs == 0:
+        keep = [i for i, (_, b) in enumerate(self.pair_names) if among is None or b.startswith(among)]
+        if not keep:
             return float("inf"), None
-        d = self.distances(q)
+        d = self.distances(q)[keep]
         i = int(np.argmin(d))
-        return float(d[i]), self.pair_names[i]
+        return float(d[i]), self.pair_names[keep[i]]

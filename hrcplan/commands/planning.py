@@ -11,7 +11,7 @@ from hrcplan import planning
 from hrcplan import workspace as wsmod
 from hrcplan.errors import InputError
 from hrcplan.io import atomic_write_text, console, emit_json, to_json
-from hrcplan.scene import load_scene
+from hrcplan.scene import load_scene, predicted_arm
 
 PLAN_SCHEMA = "hrcplan.plan/1"
 
@@ -42,22 +42,40 @@ def plan(path: Path = typer.Argument(..., help="workspace YAML file"),
          cost_threshold: Optional[float] = typer.Option(None, "--cost-threshold", help="m of end-effector path; "
                                                         "RRT* and BFMT* stop once their path is within it"),
          out: Optional[Path] = typer.Option(None, "--out", help="also write the JSON document here (atomically)"),
-         no_human: bool = typer.Option(False, "--no-human", help="leave the person's arm out")) -> None:
-    """Plan from the workspace's start to its goal; exit 1 if no validated path was found."""
+         no_human: bool = typer.Option(False, "--no-human", help="leave the person's arm out"),
+         with_prediction: bool = typer.Option(False, "--with-prediction",
+                                              help="avoid the arm now and where the shipped predictor says it goes"),
+         samples: int = typer.Option(5, "--samples", min=2, help="Monte Carlo samples K with --with-prediction")) -> None:
+    """Plan from the workspace's start to its goal; exit 1 if no validated path was found.
+
+    With --with-prediction the arm's K predicted samples over the next 2 s join the graph and the
+    collision checks (as the per-step envelope of the samples), and the JSON reports the path's
+    smallest clearance to every single sample's capsules (margin included: >= 0 keeps the margin)."""
     if time_limit is not None and not time_limit > 0:
         raise InputError(f"must be > 0 s, got {time_limit:g}", key="--time-limit")
     if cost_threshold is not None and not cost_threshold > 0:
         raise InputError(f"must be > 0 m, got {cost_threshold:g}", key="--cost-threshold")
+    if no_human and with_prediction:
+        raise InputError("give either --no-human or --with-prediction", key="--with-prediction")
     chosen = planning.get_planner(planner)
     ws = wsmod.load(path)
-    scene = load_scene(ws, human="none" if no_human else "current")
     settings = ws.planning
     seed = settings.seed if seed is None else seed
+    human = "none" if no_human else "current"
+    if with_prediction:
+        human = predicted_arm(ws, samples, seed)
+    scene = load_scene(ws, human=human)
     time_limit = settings.time_limit_s if time_limit is None else time_limit
     problem = planning.PlanningProblem(scene.robot, scene.checker, scene.start, scene.goal, time_limit, seed,
                                        cost_threshold, settings.resolution_rad)
     outcome = planning.solve(chosen, problem)
     doc = plan_document(planner, seed, outcome)
+    doc["with_prediction"] = with_prediction
+    if with_prediction:
+        doc["prediction"] = {"samples_k": samples, "steps": scene.checker.human.steps - 1,
+                             "horizon_s": float(scene.checker.human.times_s[-1])}
+        if outcome.success:
+            doc["min_clearance_to_predicted_samples_m"] = sample_clearance(problem, outcome.result.path)
     if out is not None:
         atomic_write_text(out, to_json(doc, indent=2) + "\n")
     emit_json(doc)
@@ -67,6 +85,14 @@ def plan(path: Path = typer.Argument(..., help="workspace YAML file"),
     else:
         console.print(f"[red]{planner}[/red]: no valid path ({outcome.validation.reason})")
         raise typer.Exit(1)
+
+
+def sample_clearance(problem: planning.PlanningProblem, path) -> float:
+    """Smallest distance (m, margin included) from the densely interpolated path to any single
+    predicted sample's arm capsules, not their merged envelope."""
+    exact = problem.checker.with_human(problem.checker.human, merge_samples=False)
+    dense = exact.densify(path, planning.validation_resolution(problem))
+    return min(exact.clearance(q, among="human")[0] for q in dense)
 
 
 def planners() -> None:
