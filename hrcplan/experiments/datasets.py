@@ -40,6 +40,7 @@ class DatasetSettings:
     per_workspace: int = 20
     seed: int = 0
     human_fraction: float = 0.5  # share of problems with a person (current or predicted, half each)
+    straight_fraction: float = 0.2  # share of pairs kept whose straight motion is already free
     oracle_time_s: float = 2.0
     shortcut_attempts: int = 60
     step_rad: float = STEP_RAD
@@ -103,7 +104,9 @@ def expert_paths(ws: Workspace, settings: DatasetSettings, seed: int) -> tuple[l
     oracle = get_planner(ORACLE)
     base = CollisionChecker(robot, ws.obstacles)
     scenes, arms, path_scene, paths = [], {}, [], []
-    for n in range(settings.per_workspace):
+    for _ in range(5 * settings.per_workspace):
+        if len(paths) == settings.per_workspace:
+            break
         variant = "none"
         if rng.random() < settings.human_fraction:
             variant = "predicted" if rng.random() < 0.5 else "current"
@@ -118,6 +121,8 @@ def expert_paths(ws: Workspace, settings: DatasetSettings, seed: int) -> tuple[l
         pair = random_pair(checker, rng)
         if pair is None:
             continue
+        if checker.motion_valid(*pair, settings.resolution_rad) and rng.random() >= settings.straight_fraction:
+            continue  # mostly keep problems that need a detour: those teach the planner
         problem = PlanningProblem(robot, checker, pair[0], pair[1], settings.oracle_time_s,
                                   int(rng.integers(1 << 30)), resolution_rad=settings.resolution_rad)
         outcome = solve(oracle, problem)

@@ -2,9 +2,10 @@
 
 Five graph convolutions H' = ReLU(D^-1/2 (A + I) D^-1/2 H Theta) over the workspace graph, a
 global sum pooling over the real (masked) nodes and a dense output: the step from the current
-configuration to the next one. Beyond the paper, the dense layer also sees the current
-configuration and the difference to the goal (``state_skip``): the sum pooling blurs which
-angle belongs to which joint, and the skip hands the head the state it must step from.
+configuration to the next one. Beyond the paper: the output head (two dense layers) also sees the
+current configuration and the difference to the goal (``state_skip``), since the sum pooling
+blurs which angle belongs to which joint; and it predicts a correction to the straight step toward
+the goal (zero at initialisation), so the network learns the detours, not the straight line.
 """
 
 from __future__ import annotations
@@ -55,8 +56,8 @@ class GNNConfig:
 
 
 class GraphPlannerNet(nn.Module):
-    """Workspace graph -> step to the next configuration (rad). Shapes: (B, N, 6), (B, N, N), (B, N),
-    current ``q`` (B, dof), ``goal`` (B, dof) -> (B, dof)."""
+    """Workspace graph -> step to the next configuration (rad): the straight step plus a learned
+    correction. Shapes: (B, N, 6), (B, N, N), (B, N), current ``q`` (B, dof), ``goal`` (B, dof) -> (B, dof)."""
 
     def __init__(self, config: GNNConfig):
         super().__init__()
@@ -65,6 +66,14 @@ class GraphPlannerNet(nn.Module):
         self.convs = nn.ModuleList(GraphConv(i, o) for i, o in zip(sizes, sizes[1:]))
         head_in = config.hidden + (2 * config.dof if config.state_skip else 0)
         self.head = nn.Sequential(nn.Linear(head_in, config.hidden), nn.ReLU(), nn.Linear(config.hidden, config.dof))
+        nn.init.zeros_(self.head[-1].weight)  # start from the straight step, learn the detour
+        nn.init.zeros_(self.head[-1].bias)
+
+    def straight_step(self, q: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+        """The step toward the goal, at most ``max_step_rad`` in any joint, (B, dof)."""
+        d = goal - q
+        scale = (self.config.max_step_rad / d.abs().amax(-1, keepdim=True).clamp_min(1e-9)).clamp(max=1.0)
+        return d * scale
 
     def forward(self, h: torch.Tensor, a: torch.Tensor, mask: torch.Tensor, q: torch.Tensor,
                 goal: torch.Tensor) -> torch.Tensor:
@@ -74,7 +83,7 @@ class GraphPlannerNet(nn.Module):
         pooled = (h * mask[..., None].to(h.dtype)).sum(1)
         if self.config.state_skip:
             pooled = torch.cat([pooled, q, goal - q], dim=-1)
-        return self.head(pooled)
+        return self.straight_step(q, goal) + self.head(pooled)
 
     def config_dict(self) -> dict:
         return asdict(self.config)

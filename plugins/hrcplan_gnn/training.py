@@ -170,7 +170,7 @@ def train(data: ExpertData, robot: Robot, settings: TrainSettings, step_rad: flo
                 loss.backward()
                 torch.nn.utils.clip_grad_norm_(net.parameters(), 5.0)
                 opt.step()
-                total += float(loss) * len(idx)
+                total += float(loss.detach()) * len(idx)
             val = evaluate(net, va) if len(va) else evaluate(net, tr)
             history.append({"epoch": epoch + 1, "train_loss": total / len(tr), "val_loss": val})
             progress.update(task, advance=1, val=val)

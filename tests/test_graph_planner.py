@@ -1,0 +1,116 @@
+"""Expert paths, imitation training and the `graph` planner, on tiny data made here."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from conftest import DISASSEMBLY, STATIC
+from hrcplan import planning
+from hrcplan import workspace as wsmod
+from hrcplan.collision import CollisionChecker
+from hrcplan.experiments.datasets import DatasetSettings, load_expert_data, make_dataset, random_workspace
+from hrcplan.planning import PlanningProblem, solve
+from hrcplan.robot import load_robot
+from hrcplan_gnn import training
+from hrcplan_gnn.planner import GraphPlanner, shipped_dir
+
+
+@pytest.fixture(scope="module")
+def tiny_data(tmp_path_factory):
+    out = tmp_path_factory.mktemp("expert") / "paths.npz"
+    rng = np.random.default_rng(0)
+    wss = [random_workspace(rng, i) for i in range(3)]
+    summary = make_dataset(wss, out, DatasetSettings(per_workspace=3, human_fraction=0.0, oracle_time_s=1.0,
+                                                     shortcut_attempts=20))
+    return out, summary
+
+
+def test_expert_paths_are_valid_steps(tiny_data):
+    out, summary = tiny_data
+    data = load_expert_data(out)
+    assert summary["paths"] == len(data.paths) >= 6 and len(data.scenes) == 3
+    robot = load_robot()
+    for scene_index, path in zip(data.path_scene, data.paths):
+        from hrcplan.experiments.datasets import scene_from_record
+
+        obstacles, arm = scene_from_record(data.scenes[scene_index])
+        checker = CollisionChecker(robot, obstacles, arm, threads=1)
+        assert checker.path_valid(path, 0.01)
+        assert np.abs(np.diff(path, axis=0)).max() <= 0.3 + 1e-9  # resampled to the step
+
+
+def test_dataset_resumes_from_its_shards(tiny_data):
+    out, summary = tiny_data
+    rng = np.random.default_rng(0)
+    wss = [random_workspace(rng, i) for i in range(3)]
+    again = make_dataset(wss, out, DatasetSettings(per_workspace=3, human_fraction=0.0))
+    assert again["resumed_shards"] == 3 and again["paths"] == summary["paths"]
+
+
+def test_training_learns_more_than_the_straight_line(tiny_data):
+    out, _ = tiny_data
+    data = load_expert_data(out)
+    robot = load_robot()
+    settings = training.TrainSettings(epochs=40, hidden=32, batch_size=32, patience=40, val_fraction=0.0, lr=3e-3)
+    result = training.train(data, robot, settings, step_rad=0.3)
+    losses = [h["train_loss"] for h in result.history]
+    assert losses[-1] < 0.5 * losses[0]
+    samples = training.build_samples(data, robot)
+    learned = training.evaluate(result.net, samples)
+    assert learned < training.straight_line_loss(samples, 0.3)
+
+
+def test_split_holds_out_whole_workspaces(tiny_data):
+    data = load_expert_data(tiny_data[0])
+    train_ids, val_ids = training.split_by_workspace(data, 0.34, seed=0)
+    names = lambda ids: {data.scenes[i]["workspace"] for i in ids}  # noqa: E731
+    assert val_ids.size and not names(train_ids) & names(val_ids)
+
+
+@pytest.fixture(scope="module")
+def tiny_planner(tiny_data, tmp_path_factory):
+    data = load_expert_data(tiny_data[0])
+    result = training.train(data, load_robot(), training.TrainSettings(epochs=3, hidden=16), step_rad=0.3)
+    folder = tmp_path_factory.mktemp("gnn")
+    training.save(result.net, folder, {"test": True})
+    return GraphPlanner(folder)
+
+
+def test_planner_is_complete_through_repair(tiny_planner):
+    """On a task whose straight line is blocked, the planner returns a path the core validates."""
+    ws = wsmod.load(STATIC[0])
+    robot = load_robot()
+    checker = CollisionChecker(robot, ws.obstacles, threads=1)
+    start, goal = np.array(ws.task.start), np.array(ws.task.goal)
+    assert not checker.motion_valid(start, goal, 0.02)
+    outcome = solve(tiny_planner, PlanningProblem(robot, checker, start, goal, 10.0, 0))
+    assert outcome.success, outcome.validation.reason
+    stats = outcome.result.stats
+    assert stats["network_calls"] > 0
+    assert stats["neural_only"] == (stats["neural_path"] and not stats["replanned_segments"]
+                                    and not stats["fallback_segments"])
+
+
+def test_graph_is_registered_like_any_plugin():
+    assert "graph" in planning.discover()
+    assert planning.get_planner("graph").name == "graph"
+
+
+@pytest.mark.skipif(not (shipped_dir() / "model.pt").exists(), reason="no shipped graph-planner weights")
+def test_shipped_graph_with_prediction_keeps_the_margin(cli):
+    run = cli("plan", DISASSEMBLY, "--planner", "graph", "--with-prediction")
+    assert run.code == 0, run.stderr
+    doc = run.json()
+    assert doc["success"] and doc["validated"] and doc["with_prediction"]
+    assert doc["min_clearance_to_predicted_samples_m"] >= 0.0
+
+
+def test_train_planner_cli(tiny_data, cli, tmp_path):
+    torch.manual_seed(0)
+    run = cli("train", "planner", "--data", tiny_data[0], "--out", tmp_path / "m", "--epochs", "2", "--hidden", "16")
+    assert run.code == 0, run.stderr
+    assert run.json()["schema"] == "hrcplan.train.planner/1" and (tmp_path / "m" / "model.pt").exists()
+    net, meta = training.load(tmp_path / "m")
+    assert meta["seed"] == 0 and "metrics" in meta
