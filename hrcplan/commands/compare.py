@@ -15,8 +15,8 @@ def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
 
 
 def compare_cmd(
-        files: Optional[list[Path]] = typer.Argument(None, help="workspace YAML files (default: workspaces/static/*.yaml)",
-                                                     show_default=False),
+        files: Optional[list[Path]] = typer.Argument(
+            None, help="workspace YAML files (default: workspaces/static/*.yaml)", show_default=False),
         planners: str = typer.Option("graph,rrt,rrtstar,bfmt", "--planners", help="comma-separated planner names"),
         scenarios: int = typer.Option(10, "--scenarios", help="random start/goal pairs per workspace"),
         seed: int = typer.Option(0, "--seed", help="seed of the scenarios and the planners"),
@@ -26,10 +26,13 @@ def compare_cmd(
                                       help="planner whose EE path length (+10 %) is RRT*'s and BFMT*'s cost threshold"),
         workers: int = typer.Option(1, "--workers", help="parallel workers (processes, or Ray CPUs for a local Ray)"),
         executor: str = typer.Option("processes", "--executor", help="processes | ray"),
-        ray_address: Optional[str] = typer.Option(None, "--ray-address", help="Ray cluster address (with --executor ray)"),
-        jsonl: Optional[Path] = typer.Option(None, "--jsonl", help="append one JSON row per run to this file"),
-        resume: bool = typer.Option(False, "--resume", help="keep the runs already in --jsonl and run the rest"),
-        db: Optional[Path] = typer.Option(None, "--db", help="also write an OMPL benchmark database (sqlite, Planner Arena)"),
+        ray_address: Optional[str] = typer.Option(None, "--ray-address",
+                                                  help="Ray cluster address (with --executor ray)"),
+        jsonl: Optional[Path] = typer.Option(None, "--jsonl",
+                                             help="a JSON row per run, appended as runs finish (anew unless --resume)"),
+        resume: bool = typer.Option(False, "--resume", help="keep the runs already in --jsonl, run the rest"),
+        db: Optional[Path] = typer.Option(None, "--db",
+                                          help="also write an OMPL benchmark database (sqlite, for Planner Arena)"),
         plot: Optional[Path] = typer.Option(None, "--plot", help="also write box plots of time and length (PNG)"),
         paper: bool = typer.Option(False, "--paper", help="show the paper's Table I figures beside ours")) -> None:
     """Run every planner on the same seeded scenarios; a table on stderr, the summary as JSON on stdout."""

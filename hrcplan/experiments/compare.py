@@ -262,20 +262,20 @@ def compare(workspaces: list[tuple[Path, str, wsmod.Workspace]], settings: Compa
     fresh: list[dict] = []
     columns = [TextColumn("compare"), BarColumn(), MofNCompleteColumn(), TextColumn("runs, {task.fields[ok]} ok"),
                TimeRemainingColumn()]
+    results = map_tasks(run_task, tasks, workers, executor, ray_address)
     sink = open(jsonl, "ab" if resume else "wb") if jsonl is not None else None
     try:
-        with Progress(*columns, console=console) as progress:
+        with Progress(*columns, console=console) as progress, closing(results):
             total = len(resumed) + sum(len(t.planners) for t in tasks)
             ok = sum(r["success"] for r in resumed.values())
             bar = progress.add_task("", total=total, completed=len(resumed), ok=ok)
-            with closing(map_tasks(run_task, tasks, workers, executor, ray_address)) as results:
-                for _, rows in results:
-                    if sink is not None:
-                        sink.write("".join(to_json(r) + "\n" for r in rows).encode())
-                        sink.flush()
-                    fresh += rows
-                    ok += sum(r["success"] for r in rows)
-                    progress.update(bar, advance=len(rows), ok=ok)
+            for _, rows in results:
+                if sink is not None:
+                    sink.write("".join(to_json(r) + "\n" for r in rows).encode())
+                    sink.flush()
+                fresh += rows
+                ok += sum(r["success"] for r in rows)
+                progress.update(bar, advance=len(rows), ok=ok)
     finally:
         if sink is not None:
             sink.close()
