@@ -168,14 +168,15 @@ def synthetic_motion(kind: str, human: HumanSpec = DEFAULT_HUMAN, seed: int = 0,
 def motion_dataset(n_per_kind: int = 120, human: HumanSpec = DEFAULT_HUMAN, seed: int = 0) -> dict:
     """``n_per_kind`` trials of each motion kind, as the arrays of a motion dataset file.
 
-    Keys: ``trajectories`` (N, T, 3, 3) m, ``kinds`` (N,) "A"/"B", ``trial_seeds`` (N,),
+    Keys: ``trajectories`` (N, T, 3, 3) m, ``kinds`` (N,) "A"/"B", ``trial_seeds`` (N,), ``seed``, ``per_kind``,
     ``rate_hz``, ``upper_arm_length``, ``forearm_length`` (m), ``shoulder`` (3,) m, ``schema``.
     """
     trial_seeds = np.random.SeedSequence(seed).generate_state(n_per_kind * len(KINDS)).astype(np.int64)
     kinds = np.repeat(np.array(KINDS), n_per_kind)
     trajectories = np.stack([synthetic_motion(k, human, int(s)) for k, s in zip(kinds, trial_seeds)])
     return {"schema": np.array(DATASET_SCHEMA), "trajectories": trajectories, "kinds": kinds,
-            "trial_seeds": trial_seeds, "rate_hz": np.array(RATE_HZ),
+            "trial_seeds": trial_seeds, "seed": np.array(seed), "per_kind": np.array(n_per_kind),
+            "rate_hz": np.array(RATE_HZ),
             "upper_arm_length": np.array(human.upper_arm_length),
             "forearm_length": np.array(human.forearm_length),
             "shoulder": np.asarray(human.shoulder, dtype=float)}

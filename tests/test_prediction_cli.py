@@ -1,0 +1,109 @@
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from hrcplan.cli import app
+from hrcplan.human import motions
+from hrcplan.workspace import HumanSpec, MotionSource
+
+runner = CliRunner()
+
+
+def _run(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+@pytest.fixture
+def capture(tmp_path):
+    """A 100 Hz CSV capture with an extra time column first."""
+    x = motions.resample(motions.synthetic_motion("B", seed=11), motions.RATE_HZ, 100.0)
+    table = np.concatenate([np.arange(len(x))[:, None] / 100.0, x.reshape(len(x), 9)], axis=1)
+    path = tmp_path / "capture.csv"
+    np.savetxt(path, table, delimiter=",", header="t," + ",".join(f"j{i}" for i in range(9)), comments="")
+    return path
+
+
+def test_predict_motion_file_json_shape(capture, tmp_path):
+    png = tmp_path / "p.png"
+    res = _run("predict", "--motion", capture, "--rate", 100, "--columns", "1,2,3,4,5,6,7,8,9",
+               "--at", 6.0, "--samples", 4, "--seed", 2, "--plot", png)
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    assert doc["schema"] == "hrcplan.predict/1"
+    assert doc["samples_k"] == 4 and doc["steps"] == 50 and doc["dt_s"] == pytest.approx(0.04)
+    assert np.array(doc["mean"]).shape == (50, 3, 3)
+    assert np.array(doc["std_m"]).shape == (50, 3)
+    assert np.array(doc["interval_radius_m"]).shape == (50, 3)
+    assert doc["at_s"] == pytest.approx(6.0) and doc["inference_time_s"] > 0
+    assert doc["lengths_m"]["upper_arm"] == pytest.approx(0.30)
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    again = json.loads(_run("predict", "--motion", capture, "--rate", 100, "--columns", "1 2 3 4 5 6 7 8 9",
+                            "--at", 6.0, "--samples", 4, "--seed", 2).stdout)
+    assert again["mean"] == doc["mean"]
+
+
+def test_predict_workspace(tmp_path):
+    ws = tmp_path / "ws.yaml"
+    ws.write_text("task: {start: [0, 0, 0, 0, 0, 0], goal: [0.1, 0, 0, 0, 0, 0]}\n"
+                  "human:\n  shoulder: [0.8, 0.0, 0.4]\n  motion: {synthetic: A, seed: 3, at_s: 4.0}\n")
+    res = _run("predict", ws, "--samples", 3)
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    assert doc["workspace"] == str(ws) and np.array(doc["mean"]).shape == (50, 3, 3)
+    human = HumanSpec(shoulder=(0.8, 0.0, 0.4), motion=MotionSource(synthetic="A", seed=3, at_s=4.0))
+    np.testing.assert_allclose(doc["current_pose"], motions.current_pose(human))
+
+
+@pytest.mark.parametrize("content, message", [
+    ("1,2,3,4,5,6,7,8\n" * 60, "expected 9 columns"),
+    ("0.1,0,0,0,0,-0.3,0,0,nan\n" * 60, "NaN"),
+    ("0.1,0,0,0,0,-0.3,0,0,-0.55\n" * 20, "at least 2.00 s"),
+    (b"\x00\xff\xfe binary", "cannot read"),
+])
+def test_bad_motion_files_exit_2_with_one_line(tmp_path, content, message):
+    path = tmp_path / "bad.csv"
+    path.write_bytes(content if isinstance(content, bytes) else content.encode())
+    res = _run("predict", "--motion", path)
+    assert res.exit_code == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and str(path) in lines[0]
+    assert "Traceback" not in res.output and res.stdout == ""
+
+
+def test_predict_needs_exactly_one_source(tmp_path):
+    assert _run("predict").exit_code == 2
+    assert _run("predict", "--motion", tmp_path / "missing.csv").exit_code == 2
+
+
+def test_dataset_and_eval_commands(tmp_path):
+    data = tmp_path / "m.npz"
+    res = _run("dataset", "motions", "--out", data, "--per-kind", 4, "--seed", 1)
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["trajectories"] == 8
+    png = tmp_path / "fig4.png"
+    res = _run("eval", "predictor", "--data", data, "--plot", png)
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    assert doc["schema"] == "hrcplan.eval.predictor/1"
+    assert [r["samples_k"] for r in doc["table_ii"]] == [5, 10, 20]
+    assert set(doc["accuracy"]["methods"]) == {"lstm_mc_mean", "constant_velocity", "zero_velocity"}
+    assert set(doc["calibration"]["scale"]) == {"elbow", "wrist"}
+    assert png.exists()
+
+
+def test_fine_tune_shipped_on_capture_files(tmp_path):
+    paths = []
+    for i, kind in enumerate("ABA"):
+        x = motions.synthetic_motion(kind, seed=40 + i) + np.random.default_rng(i).normal(0, 0.005, (300, 3, 3))
+        paths.append(tmp_path / f"cap{i}.txt")
+        np.savetxt(paths[-1], x.reshape(300, 9))
+    out = tmp_path / "tuned"
+    args = [a for p in paths for a in ("--data", p)]
+    res = _run("train", "predictor", *args, "--init", "shipped", "--epochs", 1, "--out", out, "--seed", 3)
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    assert doc["trajectories"] == 3 and (out / "model.pt").exists() and (out / "model_card.md").exists()
+    res = _run("predict", "--motion", paths[0], "--model", out)
+    assert res.exit_code == 0, res.output
