@@ -1,0 +1,100 @@
+"""``hrcplan simulate``: the dynamic disassembly scenario in its three cases, with safety and smoothness metrics."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.table import Table
+
+from hrcplan import workspace as wsmod
+from hrcplan.errors import InputError
+from hrcplan.experiments import simulate as sim
+from hrcplan.experiments.trajectory import DEFAULT_ACCELERATION_RAD_S2, DEFAULT_VELOCITY_RAD_S, Limits
+from hrcplan.io import console, emit_json
+from hrcplan.scene import load_scene
+
+ROWS = (("contact_cycles", "contact cycles", "{:.1f}"), ("contact_time_s", "contact time (s)", "{:.2f}"),
+        ("min_clearance_m", "min clearance (m)", "{:.3f}"),
+        ("first_replan_after_reach_s", "first re-plan - reach start (s)", "{:+.2f}"),
+        ("replans", "re-plans", "{:.1f}"), ("completion_time_s", "completion time (s)", "{:.2f}"),
+        ("ee_path_length_m", "EE path length (m)", "{:.3f}"),
+        ("mean_abs_acceleration_rad_s2", "|acc| (rad/s^2)", "{:.3e}"),
+        ("mean_abs_jerk_rad_s3", "|jerk| (rad/s^3)", "{:.3e}"))
+
+
+def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
+    app.command("simulate")(simulate)
+
+
+def _positive(value: float, option: str, unit: str) -> float:
+    if not value > 0:
+        raise InputError(f"must be > 0 {unit}, got {value:g}", key=option)
+    return value
+
+
+def table(doc: dict) -> Table:
+    """The summary of a ``hrcplan.simulate/1`` document: metrics (mean +- std over trials) by case."""
+    t = Table(title=f"hrcplan simulate: motion {doc['motion']}, {doc['trials']} trial(s), planner {doc['planner']}")
+    t.add_column("metric")
+    for case in doc["cases"]:
+        t.add_column(case, justify="right")
+    for key, label, fmt in ROWS:
+        cells = []
+        for case in doc["cases"]:
+            s = doc["summary"][case][key]
+            cells.append("-" if s["mean"] is None else f"{fmt.format(s['mean'])} ± {fmt.format(s['std']).lstrip('+')}"
+                         + ("" if s["n"] == doc["trials"] else f" (n={s['n']})"))
+        t.add_row(label, *cells)
+    for key, label in (("collision_free_trials", "collision-free trials"), ("completed_trials", "completed trials")):
+        t.add_row(label, *[f"{doc['summary'][c][key]}/{doc['trials']}" for c in doc["cases"]])
+    return t
+
+
+def simulate(path: Path = typer.Argument(..., help="workspace YAML file (with a person)"),
+             motion: str = typer.Option(..., "--motion", help="A, B, a captured motion file or a motion dataset .npz"),
+             cases: str = typer.Option(",".join(sim.CASES), "--cases", help="comma-separated: " + ", ".join(sim.CASES)),
+             trials: int = typer.Option(1, "--trials", help="trials (synthetic motions: one generator seed each)"),
+             seed: int = typer.Option(0, "--seed", help="random seed: trial motions, predictor samples, planners"),
+             planner: Optional[str] = typer.Option(None, "--planner",
+                                                   help="planner name (default: graph once its weights exist, else "
+                                                        "rrtconnect)"),
+             latency: float = typer.Option(0.2, "--planning-latency", help="simulated time one plan costs, s"),
+             max_velocity: float = typer.Option(DEFAULT_VELOCITY_RAD_S, "--max-velocity", help="joint speed limit, rad/s"),
+             max_acceleration: float = typer.Option(DEFAULT_ACCELERATION_RAD_S2, "--max-acceleration",
+                                                    help="joint acceleration limit, rad/s^2"),
+             horizon: float = typer.Option(14.0, "--horizon", help="simulated time after the robot starts, s"),
+             plot: Optional[Path] = typer.Option(None, "--plot", help="write PNGs of trial 0 into this folder"),
+             animate: Optional[Path] = typer.Option(None, "--animate", help="write an animation of trial 0 (.gif or .html)")
+             ) -> None:
+    """Replay the person's motion at 25 Hz while the robot carries its part from start to goal, re-planning
+    when the path ahead collides with the arm (ignored / current pose / predicted samples); JSON on stdout."""
+    case_list = sim.parse_cases(cases)
+    if trials < 1:
+        raise InputError(f"must be >= 1, got {trials}", key="--trials")
+    for value, option, unit in ((latency, "--planning-latency", "s"), (max_velocity, "--max-velocity", "rad/s"),
+                                (max_acceleration, "--max-acceleration", "rad/s^2"), (horizon, "--horizon", "s")):
+        _positive(value, option, unit)
+    if animate is not None and animate.suffix.lower() not in (".gif", ".html"):
+        raise InputError("the animation must be a .gif or .html file", animate, "--animate")
+    ws = wsmod.load(path)
+    scene = load_scene(ws, human="none")
+    settings = sim.Settings(Limits.uniform(scene.robot.dof, max_velocity, max_acceleration),
+                            planner or sim.default_planner(), latency, ws.planning.time_limit_s, horizon,
+                            resolution_rad=ws.planning.resolution_rad)
+    with console.status("simulating") as status:
+        doc, runs, motions = sim.simulate(scene, motion, case_list, trials, seed, settings,
+                                          lambda i: status.update(f"simulating: trial {i + 1}/{trials} done"))
+    emit_json(doc)
+    console.print(table(doc))
+    if plot is not None or animate is not None:
+        from hrcplan.experiments import simulate_plots
+
+        reach = doc["per_trial"][0]["reach_start_s"]
+        if plot is not None:
+            for written in simulate_plots.plot_runs(runs[0], scene.robot, motions[0], reach, plot):
+                console.print(f"wrote {written}")
+        if animate is not None:
+            simulate_plots.animate(runs[0], scene.robot, motions[0], animate)
+            console.print(f"wrote {animate}")
