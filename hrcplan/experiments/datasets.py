@@ -179,14 +179,15 @@ def load_expert_data(path: str | Path) -> ExpertData:
         raise InputError(f"not an expert-path file: {exc}".splitlines()[0], path) from None
 
 
-def merge_shards(shards: list[Path]) -> tuple[list[dict], list[int], list[np.ndarray]]:
-    scenes, path_scene, paths = [], [], []
-    for shard in shards:
-        d = load_expert_data(shard)
+def load_expert_files(paths: list[Path]) -> ExpertData:
+    """Several expert-path files (or shards) as one: scene indices renumbered, meta of the first."""
+    parts = [load_expert_data(p) for p in paths]
+    scenes, path_scene, paths_out = [], [], []
+    for d in parts:
         path_scene += [int(s) + len(scenes) for s in d.path_scene]
         scenes += d.scenes
-        paths += d.paths
-    return scenes, path_scene, paths
+        paths_out += d.paths
+    return ExpertData(scenes, np.asarray(path_scene, dtype=np.int64), paths_out, parts[0].meta if parts else {})
 
 
 def make_dataset(workspaces: list[Workspace], out: Path, settings: DatasetSettings, workers: int = 1,
@@ -214,8 +215,9 @@ def make_dataset(workspaces: list[Workspace], out: Path, settings: DatasetSettin
             for j in jobs:
                 total += _shard_job(j)[1]
                 progress.update(task, advance=1, paths=total)
-    scenes, path_scene, paths = merge_shards(shards)
-    data = _pack(scenes, path_scene, paths, {**(meta or {}), "settings": settings.__dict__})
+    merged = load_expert_files(shards)
+    scenes, paths = merged.scenes, merged.paths
+    data = _pack(scenes, merged.path_scene, paths, {**(meta or {}), "settings": settings.__dict__})
     atomic_save(out, lambda tmp: np.savez_compressed(tmp, **data))
     return {"schema": "hrcplan.dataset.paths/1", "out": str(out), "workspaces": len(workspaces),
             "resumed_shards": done_before, "scenes": len(scenes), "paths": len(paths),

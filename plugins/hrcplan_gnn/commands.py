@@ -16,7 +16,7 @@ def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
 
 
 def train_planner(
-        data: Path = typer.Option(..., "--data", help="expert paths from `hrcplan dataset paths`"),
+        data: list[Path] = typer.Option(..., "--data", help="expert paths from `hrcplan dataset paths`; repeatable"),
         out: Path = typer.Option(..., "--out", help="folder for model.pt"),
         epochs: int = typer.Option(60, "--epochs", min=1),
         hidden: int = typer.Option(128, "--hidden", min=8),
@@ -25,13 +25,13 @@ def train_planner(
     """Train the graph planner by imitation of expert paths (paper Eq. 7); validation on held-out workspaces."""
     import torch
 
-    from hrcplan.experiments.datasets import STEP_RAD, load_expert_data
+    from hrcplan.experiments.datasets import STEP_RAD, load_expert_files
     from hrcplan.robot import load_robot
     from hrcplan_gnn import training
     from hrcplan_gnn.planner import shipped_dir
 
     torch.set_num_threads(2)
-    expert = load_expert_data(data)
+    expert = load_expert_files(data)
     step = float(expert.meta.get("settings", {}).get("step_rad", STEP_RAD))
     net = None
     if init is not None:
@@ -39,7 +39,7 @@ def train_planner(
     settings = training.TrainSettings(epochs=epochs, seed=seed, hidden=hidden)
     result = training.train(expert, load_robot(), settings, step, init=net)
     meta = {"command": "hrcplan " + " ".join(shlex.quote(a) for a in sys.argv[1:]), "seed": seed,
-            "data": str(data), "settings": settings.__dict__, "metrics": result.metrics}
+            "data": [str(d) for d in data], "settings": settings.__dict__, "metrics": result.metrics}
     path = training.save(result.net, out, meta)
     console.print(f"saved {path}")
     emit_json({"schema": "hrcplan.train.planner/1", "out": str(path), **result.metrics, "history": result.history})
