@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import posixpath
 import time
+from pathlib import Path
 
 import pytest
 from conftest import STATIC
@@ -35,7 +36,7 @@ def test_every_task_once_with_its_index(workers):
 
 
 def test_results_come_as_they_complete():
-    order = [i for i, _ in map_tasks(nap, [1.5, 0.0, 0.0], workers=2)]
+    order = [i for i, _ in map_tasks(nap, [3.0, 0.0, 0.0], workers=2)]
     assert order[-1] == 0  # the slow first task finishes last
 
 
@@ -44,12 +45,17 @@ def test_a_failing_task_raises_in_the_caller():
         list(map_tasks(fail_on_two, [0, 1, 2, 3], workers=2))
 
 
-def test_leaving_early_cancels_the_rest():
-    t0 = time.perf_counter()
-    results = map_tasks(nap, [0.0] + [1.0] * 8, workers=2)
+def touch_and_nap(args: tuple[str, float]) -> None:
+    path, seconds = args
+    Path(path).touch()
+    time.sleep(seconds)
+
+
+def test_leaving_early_cancels_the_rest(tmp_path):
+    results = map_tasks(touch_and_nap, [(str(tmp_path / f"{i}"), 0.5) for i in range(12)], workers=2)
     next(results)
     results.close()
-    assert time.perf_counter() - t0 < 6  # not the 4 s of the 8 naps on 2 workers plus their start
+    assert len(list(tmp_path.iterdir())) < 12  # the tasks not started when the loop was left never ran
 
 
 @pytest.mark.parametrize("kwargs, key", [({"executor": "threads"}, "--executor"), ({"workers": 0}, "--workers")])
