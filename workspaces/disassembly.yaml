@@ -7,7 +7,7 @@ name: disassembly
 description: UR5 and a person sharing a disassembly workstation (paper Fig. 5)
 robot:
   model: ur5
-  base: {xyz: [0.2, 0.0, 0.0], rpy: [0.0, 0.0, 0.0]}   # 0.2 m toward the person: the reaches cross the carry
+  base: {xyz: [0.0, 0.0, 0.0], rpy: [0.0, 0.0, 0.0]}
 obstacles:
   - {name: workstation, type: box, size: [1.8, 1.6, 0.04], pose: {xyz: [0.55, 0.0, -0.02]}}
   - {name: table_a, type: box, size: [0.30, 0.25, 0.06], pose: {xyz: [0.68, -0.05, 0.03]}}
@@ -22,8 +22,8 @@ human:
   safety_margin: 0.05
   motion: {synthetic: A, seed: 0, at_s: 2.0}
 task:
-  start: [0.57, -1.115, 1.343, -1.798, -1.571, -1.001]     # tool at (0.70, 0.45, 0.30), beside the tool box
-  goal: [-1.172, -1.188, 1.063, -1.446, -1.571, -2.743]    # tool at (0.55, -0.55, 0.45), beyond the desktop
+  start: [0.431, -1.26, 1.549, -1.859, -1.571, -1.14]    # tool above (0.50, 0.35, 0.30)
+  goal: [-0.791, -1.26, 1.549, -1.859, -1.571, -2.361]   # tool above (0.50, -0.35, 0.30)
 planning:
   time_limit_s: 5.0
   seed: 0

@@ -1,0 +1,34 @@
+# The paper's collaborative disassembly scene (Fig. 5): a UR5 on the workstation carries a
+# disassembled part from one side of it to the other, above the workstation, while a person
+# across the workstation works at the table (a), reaches to the tool box (b) for a screwdriver
+# (motion A) or to the desktop (c) for a component (motion B). World frame: robot base at the
+# origin, workstation top at z = 0, the person faces -x. Units: m, rad, s.
+#
+# The dynamic variant for `hrcplan simulate` (paper Fig. 5-6): the robot stands 0.2 m nearer the
+# person and carries its part from beyond the desktop to beside the tool box, so both reaches cross
+# the carry: A reaches into the goal's side, B grabs next to the start. The straight start -> goal
+# motion grazes the arm's safety margin at the working pose: the arm-aware cases start on a detour.
+name: disassembly_dynamic
+description: UR5 and a person sharing a disassembly workstation, the reaches crossing the carry (paper Fig. 5-6)
+robot:
+  model: ur5
+  base: {xyz: [0.2, 0.0, 0.0], rpy: [0.0, 0.0, 0.0]}
+obstacles:
+  - {name: workstation, type: box, size: [1.8, 1.6, 0.04], pose: {xyz: [0.55, 0.0, -0.02]}}
+  - {name: table_a, type: box, size: [0.30, 0.25, 0.06], pose: {xyz: [0.68, -0.05, 0.03]}}
+  - {name: toolbox_b, type: box, size: [0.25, 0.18, 0.14], pose: {xyz: [0.75, 0.35, 0.07]}}
+  - {name: desktop_c, type: box, size: [0.30, 0.20, 0.30], pose: {xyz: [0.62, -0.40, 0.15]}}
+human:
+  shoulder: [0.95, 0.0, 0.45]
+  upper_arm_length: 0.30
+  forearm_length: 0.27
+  upper_arm_radius: 0.05
+  forearm_radius: 0.04
+  safety_margin: 0.05
+  motion: {synthetic: A, seed: 0, at_s: 2.0}
+task:
+  start: [-1.172, -1.188, 1.063, -1.446, -1.571, -2.743]   # tool at (0.55, -0.55, 0.45), beyond the desktop
+  goal: [0.57, -1.115, 1.343, -1.798, -1.571, -1.001]      # tool at (0.70, 0.45, 0.30), beside the tool box
+planning:
+  time_limit_s: 5.0
+  seed: 0
