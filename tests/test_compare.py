@@ -188,10 +188,27 @@ def test_a_bad_workspace_file_exits_2_naming_it(cli, tmp_path):
     assert one_line_error(cli("compare", bad, "--scenarios", "1", "--planners", "rrt"), str(bad))
 
 
+def test_the_graph_planner_is_the_reference_by_default(monkeypatch, tmp_path):
+    """With throwaway untrained weights (it is complete through its OMPL fallback), so no shipped weights needed."""
+    import torch
+    from hrcplan_gnn.model import GNNConfig, GraphPlannerNet
+    from hrcplan_gnn.planner import GraphPlanner
+    from hrcplan_gnn.training import save
+
+    torch.manual_seed(0)
+    weights = save(GraphPlannerNet(GNNConfig(hidden=16, layers=2)), tmp_path, {})
+    real = cmp._planner
+    monkeypatch.setattr(cmp, "_planner", lambda name: GraphPlanner(weights) if name == "graph" else real(name))
+    (task,) = _tasks(("rrtstar", "graph"), reference=cmp.CompareSettings.reference)
+    rows = {r["planner"]: r for r in cmp.run_task(task)}
+    assert rows["graph"]["success"], rows["graph"]["validation_error"]
+    assert rows["rrtstar"]["cost_threshold_m"] == pytest.approx(1.1 * rows["graph"]["ee_path_length_m"])
+    json.dumps(rows["graph"]["stats"])  # the planner's stats go into the JSONL rows as they are
+
+
 @pytest.mark.skipif(not (cmp.STATIC_WORKSPACES.parents[1] / "hrcplan/assets/planner/model.pt").exists(),
                     reason="the graph planner's shipped weights (hrcplan/assets/planner/model.pt) are not there yet")
-def test_the_graph_planner_is_the_default_reference():
-    (task,) = _tasks(("graph", "rrtstar"), reference="graph")
-    rows = {r["planner"]: r for r in cmp.run_task(task)}
-    if rows["graph"]["success"]:
-        assert rows["rrtstar"]["cost_threshold_m"] == pytest.approx(1.1 * rows["graph"]["ee_path_length_m"])
+def test_the_graph_row_with_the_shipped_weights(cli):
+    run = cli("compare", TWO[0], "--scenarios", "1", "--planners", "graph,rrtstar", "--time-limit", "2")
+    assert run.code == 0, run.stderr
+    assert run.json()["planners"]["graph"]["runs"] == 1 and "Graph Planner" in run.stderr

@@ -16,7 +16,7 @@ def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
 
 def compare_cmd(
         files: Optional[list[Path]] = typer.Argument(
-            None, help="workspace YAML files (default: workspaces/static/*.yaml)", show_default=False),
+            None, metavar="WS.yaml", help="workspace files (default: workspaces/static/*.yaml)", show_default=False),
         planners: str = typer.Option("graph,rrt,rrtstar,bfmt", "--planners", help="comma-separated planner names"),
         scenarios: int = typer.Option(10, "--scenarios", help="random start/goal pairs per workspace"),
         seed: int = typer.Option(0, "--seed", help="seed of the scenarios and the planners"),
