@@ -29,7 +29,8 @@ def test_graph_conv_matches_reference():
     h = rng.normal(size=(n, f_in))
     conv = GraphConv(f_in, f_out).double()
     theta = conv.theta.weight.detach().numpy().T
-    out = conv(torch.tensor(h)[None], torch.tensor(a)[None], torch.ones(1, n, dtype=torch.bool))[0]
+    a_norm = GraphConv.normalised_adjacency(torch.tensor(a)[None], torch.ones(1, n, dtype=torch.bool))
+    out = conv(torch.tensor(h)[None], a_norm)[0]
     np.testing.assert_allclose(out.detach().numpy(), _reference(h, a, theta), atol=1e-12)
 
 
@@ -40,12 +41,13 @@ def test_padding_does_not_change_real_nodes():
     a = a + a.T
     h = rng.normal(size=(n, 6))
     conv = GraphConv(6, 4).double()
-    alone = conv(torch.tensor(h)[None], torch.tensor(a)[None], torch.ones(1, n, dtype=torch.bool))[0]
+    norm = GraphConv.normalised_adjacency
+    alone = conv(torch.tensor(h)[None], norm(torch.tensor(a)[None], torch.ones(1, n, dtype=torch.bool)))[0]
     hp, ap = np.zeros((n + 3, 6)), np.zeros((n + 3, n + 3))
     hp[:n], ap[:n, :n] = h, a
     hp[n:] = 9.0  # garbage in padded rows must not leak
     mask = torch.tensor([True] * n + [False] * 3)[None]
-    padded = conv(torch.tensor(hp)[None], torch.tensor(ap)[None], mask)[0]
+    padded = conv(torch.tensor(hp)[None], norm(torch.tensor(ap)[None], mask))[0]
     np.testing.assert_allclose(padded[:n].detach().numpy(), alone.detach().numpy(), atol=1e-12)
     assert not padded[n:].any()
 
@@ -63,3 +65,29 @@ def test_network_pools_only_real_nodes():
     out2 = net(h2, a, mask, q, q)
     assert out1.shape == (1, 6)
     torch.testing.assert_close(out1, out2)
+
+
+def test_packed_sparse_batch_equals_dense_padded_batch():
+    """Training packs graphs of different sizes with a sparse adjacency; it must equal the dense path."""
+    torch.manual_seed(0)
+    net = GraphPlannerNet(GNNConfig(hidden=16)).double()
+    torch.nn.init.normal_(net.head[-1].weight)  # make the learned part non-zero
+    rng = np.random.default_rng(2)
+    sizes = [6, 9]
+    h = torch.zeros(2, 9, 6, dtype=torch.float64)
+    a = torch.zeros(2, 9, 9, dtype=torch.float64)
+    mask = torch.zeros(2, 9, dtype=torch.bool)
+    blocks = []
+    for b, n in enumerate(sizes):
+        adj = np.triu((rng.random((n, n)) < 0.4).astype(float), 1)
+        adj = adj + adj.T
+        h[b, :n] = torch.tensor(rng.normal(size=(n, 6)))
+        a[b, :n, :n] = torch.tensor(adj)
+        mask[b, :n] = True
+        blocks.append(GraphConv.normalised_adjacency(torch.tensor(adj)[None], torch.ones(1, n, dtype=torch.bool))[0])
+    q, goal = torch.randn(2, 6, dtype=torch.float64), torch.randn(2, 6, dtype=torch.float64)
+    dense = net(h, a, mask, q, goal)
+    packed_h = torch.cat([h[b, :n] for b, n in enumerate(sizes)])
+    a_norm = torch.block_diag(*blocks).to_sparse()
+    graph = torch.tensor([0] * sizes[0] + [1] * sizes[1])
+    torch.testing.assert_close(net.forward_packed(packed_h, a_norm, graph, q, goal), dense)

@@ -19,7 +19,7 @@ def train_planner(
         data: list[Path] = typer.Option(..., "--data", help="expert paths from `hrcplan dataset paths`; repeatable"),
         out: Path = typer.Option(..., "--out", help="folder for model.pt"),
         epochs: int = typer.Option(60, "--epochs", min=1),
-        hidden: int = typer.Option(128, "--hidden", min=8),
+        hidden: int = typer.Option(64, "--hidden", min=8),
         init: str = typer.Option(None, "--init", help="'shipped' or a checkpoint folder to fine-tune"),
         seed: int = typer.Option(0, "--seed")) -> None:
     """Train the graph planner by imitation of expert paths (paper Eq. 7); validation on held-out workspaces."""

@@ -19,10 +19,11 @@ from hrcplan.graph import NUM_FEATURES
 
 
 class GraphConv(nn.Module):
-    """One dense graph convolution with symmetric normalisation (Kipf and Welling; paper Eq. 6).
+    """One graph convolution with symmetric normalisation (Kipf and Welling; paper Eq. 6):
+    H' = ReLU(A_norm H Theta), A_norm = D^-1/2 (A + I) D^-1/2 from :meth:`normalised_adjacency`.
 
-    Shapes: ``h`` (B, N, F_in), ``a`` (B, N, N) 0/1 symmetric without self loops, ``mask`` (B, N)
-    True for real nodes -> (B, N, F_out), zero on padded nodes.
+    Shapes: dense ``h`` (B, N, F_in) with ``a_norm`` (B, N, N), or packed ``h`` (T, F_in) (the
+    nodes of a batch of graphs stacked) with a sparse block-diagonal ``a_norm`` (T, T).
     """
 
     def __init__(self, in_features: int, out_features: int, activation: bool = True):
@@ -32,16 +33,15 @@ class GraphConv(nn.Module):
 
     @staticmethod
     def normalised_adjacency(a: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        """D^-1/2 (A + I) D^-1/2 on the real nodes, (B, N, N)."""
+        """D^-1/2 (A + I) D^-1/2 on the real nodes: ``a`` (B, N, N) 0/1 symmetric without self loops,
+        ``mask`` (B, N) True for real nodes -> (B, N, N), zero rows and columns for padded nodes."""
         m = mask.to(a.dtype)
         a_tilde = (a + torch.diag_embed(m)) * m[:, :, None] * m[:, None, :]
         deg = a_tilde.sum(-1)
         d = torch.where(deg > 0, deg.clamp_min(1e-12).rsqrt(), torch.zeros_like(deg))
         return d[:, :, None] * a_tilde * d[:, None, :]
 
-    def forward(self, h: torch.Tensor, a: torch.Tensor, mask: torch.Tensor,
-                a_norm: torch.Tensor | None = None) -> torch.Tensor:
-        a_norm = self.normalised_adjacency(a, mask) if a_norm is None else a_norm
+    def forward(self, h: torch.Tensor, a_norm: torch.Tensor) -> torch.Tensor:
         out = a_norm @ self.theta(h)
         return torch.relu(out) if self.activation else out
 
@@ -49,7 +49,7 @@ class GraphConv(nn.Module):
 @dataclass(frozen=True)
 class GNNConfig:
     dof: int = 6
-    hidden: int = 128
+    hidden: int = 64
     layers: int = 5
     state_skip: bool = True
     max_step_rad: float = 0.3
@@ -75,15 +75,29 @@ class GraphPlannerNet(nn.Module):
         scale = (self.config.max_step_rad / d.abs().amax(-1, keepdim=True).clamp_min(1e-9)).clamp(max=1.0)
         return d * scale
 
-    def forward(self, h: torch.Tensor, a: torch.Tensor, mask: torch.Tensor, q: torch.Tensor,
-                goal: torch.Tensor) -> torch.Tensor:
-        a_norm = GraphConv.normalised_adjacency(a, mask)
-        for conv in self.convs:
-            h = conv(h, a, mask, a_norm)
-        pooled = (h * mask[..., None].to(h.dtype)).sum(1)
+    def _head(self, pooled: torch.Tensor, q: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
         if self.config.state_skip:
             pooled = torch.cat([pooled, q, goal - q], dim=-1)
         return self.straight_step(q, goal) + self.head(pooled)
+
+    def forward(self, h: torch.Tensor, a: torch.Tensor, mask: torch.Tensor, q: torch.Tensor,
+                goal: torch.Tensor) -> torch.Tensor:
+        """Dense, padded batch: ``h`` (B, N, 6), ``a`` (B, N, N), ``mask`` (B, N) -> (B, dof)."""
+        a_norm = GraphConv.normalised_adjacency(a, mask)
+        for conv in self.convs:
+            h = conv(h, a_norm)
+        pooled = (h * mask[..., None].to(h.dtype)).sum(1)
+        return self._head(pooled, q, goal)
+
+    def forward_packed(self, h: torch.Tensor, a_norm: torch.Tensor, graph: torch.Tensor, q: torch.Tensor,
+                       goal: torch.Tensor) -> torch.Tensor:
+        """Packed batch (no padding, sparse adjacency; what training uses): ``h`` (T, 6) stacked nodes,
+        ``a_norm`` sparse (T, T) block-diagonal normalised adjacency, ``graph`` (T,) the batch index of
+        each node -> (B, dof)."""
+        for conv in self.convs:
+            h = conv(h, a_norm)
+        pooled = torch.zeros(len(q), h.shape[1], dtype=h.dtype).index_add_(0, graph, h)
+        return self._head(pooled, q, goal)
 
     def config_dict(self) -> dict:
         return asdict(self.config)

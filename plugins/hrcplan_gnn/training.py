@@ -35,7 +35,16 @@ class TrainSettings:
     patience: int = 10
     val_fraction: float = 0.15
     seed: int = 0
-    hidden: int = 128
+    hidden: int = 64
+    samples_per_epoch: int = 20000  # a fresh random subset each epoch (all samples if fewer)
+
+
+def normalised_coo(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """D^-1/2 (A + I) D^-1/2 of one graph as COO: indices (2, nnz) and values (nnz,)."""
+    at = a + np.eye(len(a), dtype=a.dtype)
+    d = 1.0 / np.sqrt(at.sum(1))
+    rows, cols = np.nonzero(at)
+    return np.stack([rows, cols]), (d[rows] * at[rows, cols] * d[cols]).astype(np.float32)
 
 
 @dataclass
@@ -50,25 +59,33 @@ class Samples:
     target: np.ndarray
     state_h: np.ndarray
 
+    def __post_init__(self) -> None:
+        self._coo = [normalised_coo(sg.a) for sg in self.scenes]
+
     def __len__(self) -> int:
         return len(self.scene)
 
     def batch(self, idx: np.ndarray) -> tuple[torch.Tensor, ...]:
-        """Padded graphs H (B, N, 6), A (B, N, N), mask (B, N), q, goal, target (B, dof)."""
-        dof = self.q.shape[1]
-        sizes = [2 * dof + len(self.scenes[s].h_scene) for s in self.scene[idx]]
-        n = max(sizes)
-        h = np.zeros((len(idx), n, NUM_FEATURES), np.float32)
-        a = np.zeros((len(idx), n, n), np.float32)
-        mask = np.zeros((len(idx), n), bool)
-        for b, (i, size) in enumerate(zip(idx, sizes)):
-            sg = self.scenes[self.scene[i]]
-            h[b, : 2 * dof] = self.state_h[i]
-            h[b, 2 * dof: size] = sg.h_scene
-            a[b, :size, :size] = sg.a
-            mask[b, :size] = True
+        """A packed batch: stacked node features H (T, 6), the sparse block-diagonal normalised
+        adjacency (T, T), each node's sample (T,), and q, goal, target (B, dof)."""
+        hs, rows, cols, vals, graph = [], [], [], [], []
+        offset = 0
+        for b, i in enumerate(idx):
+            s = self.scene[i]
+            hs += [self.state_h[i], self.scenes[s].h_scene]
+            (r, c), v = self._coo[s]
+            rows.append(r + offset)
+            cols.append(c + offset)
+            vals.append(v)
+            n = len(self.scenes[s].a)
+            graph.append(np.full(n, b))
+            offset += n
+        a_norm = torch.sparse_coo_tensor(np.stack([np.concatenate(rows), np.concatenate(cols)]),
+                                         np.concatenate(vals), (offset, offset),
+                                         check_invariants=False).coalesce()
         t = lambda x: torch.as_tensor(x, dtype=torch.float32)  # noqa: E731
-        return t(h), t(a), torch.as_tensor(mask), t(self.q[idx]), t(self.goal[idx]), t(self.target[idx])
+        return (t(np.vstack(hs)), a_norm, torch.as_tensor(np.concatenate(graph)), t(self.q[idx]),
+                t(self.goal[idx]), t(self.target[idx]))
 
 
 def build_samples(data: ExpertData, robot: Robot, scene_ids: np.ndarray | None = None) -> Samples:
@@ -106,8 +123,8 @@ def split_by_workspace(data: ExpertData, fraction: float, seed: int) -> tuple[np
 
 
 def _loss(net: GraphPlannerNet, samples: Samples, idx: np.ndarray) -> torch.Tensor:
-    h, a, mask, q, goal, target = samples.batch(idx)
-    step = net(h, a, mask, q, goal)
+    h, a_norm, graph, q, goal, target = samples.batch(idx)
+    step = net.forward_packed(h, a_norm, graph, q, goal)
     return ((q + step - target) ** 2).sum(-1).mean()
 
 
@@ -161,7 +178,7 @@ def train(data: ExpertData, robot: Robot, settings: TrainSettings, step_rad: flo
         task = progress.add_task("", total=settings.epochs, val=float("nan"))
         for epoch in range(settings.epochs):
             net.train()
-            order = rng.permutation(len(tr))
+            order = rng.permutation(len(tr))[: settings.samples_per_epoch]
             total = 0.0
             for b in range(0, len(order), settings.batch_size):
                 idx = order[b: b + settings.batch_size]
@@ -172,7 +189,7 @@ def train(data: ExpertData, robot: Robot, settings: TrainSettings, step_rad: flo
                 opt.step()
                 total += float(loss.detach()) * len(idx)
             val = evaluate(net, va) if len(va) else evaluate(net, tr)
-            history.append({"epoch": epoch + 1, "train_loss": total / len(tr), "val_loss": val})
+            history.append({"epoch": epoch + 1, "train_loss": total / len(order), "val_loss": val})
             progress.update(task, advance=1, val=val)
             if val < best - 1e-6:
                 best, bad = val, 0
