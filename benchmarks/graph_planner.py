@@ -3,7 +3,8 @@ training, measured side by side in one run.
 
     python benchmarks/graph_planner.py [--scenarios 10] [--time-limit 5] [--seed 0]
 
-For each seeded random start/goal pair: ``graph`` (shipped weights) first; then BFMT* stopped at
+For each seeded random start/goal pair whose straight line is blocked (the easy ones say
+nothing): ``graph`` (shipped weights) first; then BFMT* stopped at
 +10 % of graph's EE path length (the paper's rule), RRT and RRT-Connect at their first solution,
 and RRT* given ten times graph's planning time. Prints success (graph: neural-only and with
 repair), median planning time and median EE path length per planner, and the ratios the issue
@@ -43,7 +44,7 @@ def main() -> None:
         ws = workspace.load(path)
         robot = load_robot(ws.robot, ws.path)
         checker = CollisionChecker(robot, ws.obstacles, threads=1)
-        for s, (start, goal) in enumerate(scenarios(checker, args.scenarios, args.seed * 1000 + w)):
+        for s, (start, goal) in enumerate(scenarios(checker, args.scenarios, args.seed * 1000 + w, detour=True)):
             def run(name, limit=args.time_limit, threshold=None):
                 o = solve(planners[name], PlanningProblem(robot, checker, start, goal, limit, args.seed + s,
                                                           threshold))

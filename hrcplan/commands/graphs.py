@@ -48,6 +48,8 @@ def dataset_paths(
         per_workspace: int = typer.Option(20, "--per-workspace", min=1, help="start/goal pairs per workspace"),
         human_fraction: float = typer.Option(0.5, "--human-fraction", min=0.0, max=1.0,
                                              help="share of problems with a person (current or predicted)"),
+        straight_fraction: float = typer.Option(0.2, "--straight-fraction", min=0.0, max=1.0,
+                                                help="share of pairs kept whose straight motion is free"),
         out: Path = typer.Option(..., "--out", help="output .npz; shards in OUT.parts/ make reruns resume"),
         workers: int = typer.Option(1, "--workers", min=1, help="processes"),
         seed: int = typer.Option(0, "--seed")) -> None:
@@ -59,5 +61,6 @@ def dataset_paths(
     wss += [random_workspace(rng, i) for i in range(random)]
     if not wss:
         raise InputError("give --workspaces files or --random N", key="--workspaces")
-    settings = DatasetSettings(per_workspace=per_workspace, seed=seed, human_fraction=human_fraction)
+    settings = DatasetSettings(per_workspace=per_workspace, seed=seed, human_fraction=human_fraction,
+                               straight_fraction=straight_fraction)
     emit_json(make_dataset(wss, out, settings, workers, meta={"workspaces": [w.name for w in wss]}))

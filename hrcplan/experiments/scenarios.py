@@ -37,8 +37,16 @@ def random_pair(checker: CollisionChecker, rng: np.random.Generator, min_ee_dist
     return None
 
 
-def scenarios(checker: CollisionChecker, count: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
-    """``count`` seeded start/goal pairs (fewer only if the free space is too small to find them)."""
+def scenarios(checker: CollisionChecker, count: int, seed: int, detour: bool = False,
+              resolution_rad: float = 0.02) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``count`` seeded start/goal pairs (fewer only if the free space is too small to find them);
+    with ``detour`` only pairs whose straight joint-space motion is blocked."""
     rng = np.random.default_rng(seed)
-    pairs = (random_pair(checker, rng) for _ in range(count))
-    return [p for p in pairs if p is not None]
+    found = []
+    for _ in range(count * (20 if detour else 1)):
+        pair = random_pair(checker, rng)
+        if pair is not None and not (detour and checker.motion_valid(*pair, resolution_rad)):
+            found.append(pair)
+        if len(found) == count:
+            break
+    return found
