@@ -26,6 +26,7 @@ from hrcplan.robot import Robot, se3
 from hrcplan.workspace import HumanSpec, Obstacle
 
 HUMAN_PREFIX = "human"
+COARSE_STRIDE = 8  # motion checks test every 8th sample first: most colliding motions fail there, cheaply
 PARALLEL_MIN_BATCH = 256  # smaller batches run on one thread: waking the others costs more than it saves
 
 
@@ -279,8 +280,17 @@ class CollisionChecker:
         return np.vstack(parts + [path[-1:]])
 
     def motion_valid(self, q0: np.ndarray, q1: np.ndarray, resolution: float) -> bool:
-        """Whether the straight motion q0 -> q1 is inside the limits and collision-free at ``resolution`` rad."""
-        return bool(self.valid_batch(self.interpolate(q0, q1, resolution)).all())
+        """Whether the straight motion q0 -> q1 is inside the limits and collision-free at ``resolution`` rad.
+
+        Coarse to fine: every ``COARSE_STRIDE``-th sample and the end first, then the rest, so a
+        motion costs at most two batched calls and a colliding one usually a fraction of one."""
+        qs = self.interpolate(q0, q1, resolution)
+        coarse = np.zeros(len(qs), dtype=bool)
+        coarse[::COARSE_STRIDE] = True
+        coarse[-1] = True
+        if not self.valid_batch(qs[coarse]).all():
+            return False
+        return bool(coarse.all() or self.valid_batch(qs[~coarse]).all())
 
     def path_valid(self, path: np.ndarray, resolution: float) -> bool:
         """Whether every segment of ``path`` (L, dof) is valid at ``resolution`` rad."""

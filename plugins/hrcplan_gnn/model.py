@@ -83,7 +83,11 @@ class GraphPlannerNet(nn.Module):
     def forward(self, h: torch.Tensor, a: torch.Tensor, mask: torch.Tensor, q: torch.Tensor,
                 goal: torch.Tensor) -> torch.Tensor:
         """Dense, padded batch: ``h`` (B, N, 6), ``a`` (B, N, N), ``mask`` (B, N) -> (B, dof)."""
-        a_norm = GraphConv.normalised_adjacency(a, mask)
+        return self.forward_normalised(h, GraphConv.normalised_adjacency(a, mask), mask, q, goal)
+
+    def forward_normalised(self, h: torch.Tensor, a_norm: torch.Tensor, mask: torch.Tensor, q: torch.Tensor,
+                           goal: torch.Tensor) -> torch.Tensor:
+        """As :meth:`forward` with the normalised adjacency given (B, N, N): a planner reuses it every step."""
         for conv in self.convs:
             h = conv(h, a_norm)
         pooled = (h * mask[..., None].to(h.dtype)).sum(1)

@@ -5,7 +5,8 @@ complete by repair.
    GCN proposes the next configuration of one branch toward the other branch's tip (a step of at
    most ``max_step_rad``), and a straight connection between the two tips is tried with
    collision-checked interpolation; when it is free the branches are stitched.
-2. Lazy state contraction: waypoints whose neighbours connect directly are dropped.
+2. Lazy state contraction: waypoints whose neighbours connect directly are dropped (and, at
+   the end, a few seeded random shortcuts).
 3. Neural re-planning: every infeasible segment is re-planned, again bidirectionally, between
    its ends (invalid waypoints are dropped first).
 4. Classical fallback: what is still infeasible is planned by an OMPL plugin found through the
@@ -24,9 +25,9 @@ import torch
 
 from hrcplan.collision import CollisionChecker
 from hrcplan.graph import SceneGraph, graph_arm, scene_graph, state_features
-from hrcplan.paths import contract
+from hrcplan.paths import contract, shortcut
 from hrcplan.planning import PlanningProblem, PlanResult, get_planner
-from hrcplan_gnn.model import GraphPlannerNet
+from hrcplan_gnn.model import GraphConv, GraphPlannerNet
 
 FALLBACK = "rrtconnect"
 
@@ -43,8 +44,8 @@ class _Policy:
 
     def __init__(self, net: GraphPlannerNet, scene: SceneGraph, robot):
         self.net, self.scene, self.robot = net, scene, robot
-        self.a = torch.as_tensor(scene.a)[None]
         self.mask = torch.ones(1, len(scene.a), dtype=torch.bool)
+        self.a_norm = GraphConv.normalised_adjacency(torch.as_tensor(scene.a)[None], self.mask)
         self.h_scene = torch.as_tensor(scene.h_scene)
         self.max_step = net.config.max_step_rad
         self.calls = 0
@@ -54,7 +55,7 @@ class _Policy:
         self.calls += 1
         h = torch.cat([torch.as_tensor(state_features(self.robot, q, target)), self.h_scene])[None]
         t = lambda x: torch.as_tensor(x, dtype=torch.float32)[None]  # noqa: E731
-        d = self.net(h, self.a, self.mask, t(q), t(target))[0].numpy().astype(float)
+        d = self.net.forward_normalised(h, self.a_norm, self.mask, t(q), t(target))[0].numpy().astype(float)
         d = d * min(1.0, self.max_step / max(np.abs(d).max(), 1e-12))
         remaining = target - q
         if np.abs(remaining).max() <= self.max_step:  # within one step: land on the target
@@ -65,9 +66,12 @@ class _Policy:
 def neural_bidirectional(policy: _Policy, checker: CollisionChecker, start: np.ndarray, goal: np.ndarray,
                          resolution: float, max_iters: int, deadline: float) -> np.ndarray | None:
     """Grow branches from both ends with the policy until their tips connect; the path (L, dof)
-    or None. Steps into invalid configurations are not taken (that branch waits a turn)."""
+    or None. Steps into invalid configurations are not taken (that branch waits a turn). The
+    budget is ``max_iters`` or, if fewer, four times the steps a straight line would take plus 8,
+    so a policy that cannot find the way hands over to repair early."""
     a, b = [start], [goal]
-    for it in range(max_iters):
+    straight_steps = int(np.ceil(np.abs(goal - start).max() / policy.max_step))
+    for it in range(min(max_iters, 4 * straight_steps + 8)):
         if time.perf_counter() > deadline:
             return None
         if checker.motion_valid(a[-1], b[-1], resolution):
@@ -87,10 +91,12 @@ class GraphPlanner:
     name = "graph"
     description = "GCN on the workspace graph, bidirectional, with lazy contraction, neural re-planning and an OMPL fallback"
 
-    def __init__(self, weights: str | Path | None = None, max_iters: int = 60, replan_depth: int = 2):
+    def __init__(self, weights: str | Path | None = None, max_iters: int = 60, replan_depth: int = 1,
+                 shortcut_attempts: int = 30):
         self.weights = weights
         self.max_iters = max_iters
         self.replan_depth = replan_depth
+        self.shortcut_attempts = shortcut_attempts
         self._net = None
 
     @property
@@ -118,7 +124,7 @@ class GraphPlanner:
         path = self._repair(path, policy, checker, res, deadline, stats, problem)
         ok = path is not None
         if ok:
-            path = contract(path, checker, res)
+            path = shortcut(path, checker, res, np.random.default_rng(problem.seed), self.shortcut_attempts)
         stats["network_calls"] = policy.calls
         stats["neural_only"] = stats["neural_path"] and not stats["replanned_segments"] and not stats["fallback_segments"]
         return PlanResult(path if ok else np.zeros((0, problem.robot.dof)), ok, time.perf_counter() - t0, stats)

@@ -2,9 +2,7 @@
 
 The state space is a RealVectorStateSpace bounded by the robot's joint limits (rad). States are
 checked with :meth:`CollisionChecker.in_collision`; motions are interpolated at the problem's
-resolution and checked in batches with :meth:`CollisionChecker.valid_batch`: first every
-``COARSE_STRIDE``-th sample (most colliding motions end there, at a fraction of the cost), then
-the rest, so a motion costs at most two batched calls.
+resolution and checked coarse to fine in batches by :meth:`CollisionChecker.motion_valid`.
 """
 
 from __future__ import annotations
@@ -16,8 +14,6 @@ from ompl import util as ou
 
 from hrcplan.collision import CollisionChecker
 from hrcplan.planning import PlanningProblem
-
-COARSE_STRIDE = 8
 
 # OMPL logs information to stdout, which carries JSON only; warnings and errors go to stderr.
 ou.setLogLevel(ou.LOG_WARN)
@@ -45,13 +41,7 @@ class BatchMotionValidator(ob.MotionValidator):
 
     def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:
         self.checked += 1
-        qs = CollisionChecker.interpolate(np.array(s1[0:self.dof]), np.array(s2[0:self.dof]), self.resolution)
-        coarse = np.zeros(len(qs), dtype=bool)
-        coarse[::COARSE_STRIDE] = True
-        coarse[-1] = True
-        if not self.checker.valid_batch(qs[coarse]).all():
-            return False
-        return bool((~coarse).sum() == 0 or self.checker.valid_batch(qs[~coarse]).all())
+        return self.checker.motion_valid(np.array(s1[0:self.dof]), np.array(s2[0:self.dof]), self.resolution)
 
 
 class OmplProblem:
