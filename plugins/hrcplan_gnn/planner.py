@@ -4,11 +4,12 @@ complete by repair.
 1. Neural bidirectional planning: two branches grow from the start and the goal; each iteration the
    GCN proposes the next configuration of one branch toward the other branch's tip (a step of at
    most ``max_step_rad``), and a straight connection between the two tips is tried with
-   collision-checked interpolation; when it is free the branches are stitched.
+   collision-checked interpolation; when it is free the branches are stitched. When the budget
+   runs out first, both branches are kept and the gap between their tips goes to repair.
 2. Lazy state contraction: waypoints whose neighbours connect directly are dropped (and, at
    the end, a few seeded random shortcuts).
-3. Neural re-planning: every infeasible segment is re-planned, again bidirectionally, between
-   its ends (invalid waypoints are dropped first).
+3. Neural re-planning: every infeasible segment (such a gap) is re-planned, again
+   bidirectionally, between its ends (invalid waypoints are dropped first).
 4. Classical fallback: what is still infeasible is planned by an OMPL plugin found through the
    registry (RRT-Connect), so the planner is complete as far as its fallback is.
 
@@ -26,7 +27,7 @@ import torch
 from hrcplan.collision import CollisionChecker
 from hrcplan.graph import SceneGraph, graph_arm, scene_graph, state_features
 from hrcplan.paths import contract, shortcut
-from hrcplan.planning import PlanningProblem, PlanResult, get_planner
+from hrcplan.planning import PlanningProblem, PlanResult, get_planner, validation_resolution
 from hrcplan_gnn.model import GraphConv, GraphPlannerNet
 
 FALLBACK = "rrtconnect"
@@ -64,24 +65,28 @@ class _Policy:
 
 
 def neural_bidirectional(policy: _Policy, checker: CollisionChecker, start: np.ndarray, goal: np.ndarray,
-                         resolution: float, max_iters: int, deadline: float) -> np.ndarray | None:
-    """Grow branches from both ends with the policy until their tips connect; the path (L, dof)
-    or None. Steps into invalid configurations are not taken (that branch waits a turn). The
-    budget is ``max_iters`` or, if fewer, four times the steps a straight line would take plus 8,
-    so a policy that cannot find the way hands over to repair early."""
-    a, b = [start], [goal]
+                         resolution: float, max_iters: int, deadline: float) -> tuple[np.ndarray, bool]:
+    """Grow branches from both ends with the policy until their tips connect.
+
+    Returns the stitched path (L, dof) and whether it is connected; if not, the path is both
+    branches with one infeasible gap between their tips, for repair to close. Steps into invalid
+    configurations are not taken (that branch waits a turn). The budget is ``max_iters`` or, if
+    fewer, four times the steps a straight line would take plus 8, so a policy that cannot find
+    the way hands over to repair early."""
+    branches = [[start], [goal]]  # from the start, from the goal
     straight_steps = int(np.ceil(np.abs(goal - start).max() / policy.max_step))
+    connected = False
     for it in range(min(max_iters, 4 * straight_steps + 8)):
         if time.perf_counter() > deadline:
-            return None
-        if checker.motion_valid(a[-1], b[-1], resolution):
-            branches = (a, b) if it % 2 == 0 else (b, a)
-            return np.array(branches[0] + branches[1][::-1])
-        q_new = policy.step(a[-1], b[-1])
-        if checker.is_valid(q_new) and checker.motion_valid(a[-1], q_new, resolution):
-            a.append(q_new)
-        a, b = b, a
-    return None
+            break
+        if checker.motion_valid(branches[0][-1], branches[1][-1], resolution):
+            connected = True
+            break
+        grow, other = branches[it % 2], branches[1 - it % 2]
+        q_new = policy.step(grow[-1], other[-1])
+        if checker.is_valid(q_new) and checker.motion_valid(grow[-1], q_new, resolution):
+            grow.append(q_new)
+    return np.array(branches[0] + branches[1][::-1]), connected
 
 
 class GraphPlanner:
@@ -115,16 +120,19 @@ class GraphPlanner:
         checker, res = problem.checker, problem.resolution_rad
         scene = scene_graph(problem.robot.dof, checker.obstacles, graph_arm(checker.human))
         policy = _Policy(self.net, scene, problem.robot)
-        stats = {"neural_path": False, "replanned_segments": 0, "fallback_segments": 0, "network_calls": 0}
-        path = neural_bidirectional(policy, checker, problem.start, problem.goal, res, self.max_iters, deadline)
-        if path is not None:
-            stats["neural_path"] = True
-        else:
-            path = np.array([problem.start, problem.goal])
+        stats = {"neural_path": False, "neural_waypoints": 0, "replanned_segments": 0, "fallback_segments": 0,
+                 "network_calls": 0}
+        path, connected = neural_bidirectional(policy, checker, problem.start, problem.goal, res, self.max_iters,
+                                               deadline)
+        stats["neural_path"] = connected
+        stats["neural_waypoints"] = len(path) - 2
         path = self._repair(path, policy, checker, res, deadline, stats, problem)
-        ok = path is not None
-        if ok:
+        if path is not None:
             path = shortcut(path, checker, res, np.random.default_rng(problem.seed), self.shortcut_attempts)
+            fine = validation_resolution(problem)  # the core will check there: close what only it would see
+            if checker.first_invalid(path, fine) is not None:
+                path = self._repair(path, policy, checker, fine, deadline, stats, problem)
+        ok = path is not None
         stats["network_calls"] = policy.calls
         stats["neural_only"] = stats["neural_path"] and not stats["replanned_segments"] and not stats["fallback_segments"]
         return PlanResult(path if ok else np.zeros((0, problem.robot.dof)), ok, time.perf_counter() - t0, stats)
@@ -144,12 +152,13 @@ class GraphPlanner:
             for i in bad:
                 pieces.append(path[last:i + 1])
                 if depth < self.replan_depth:
-                    seg = neural_bidirectional(policy, checker, path[i], path[i + 1], res, self.max_iters, deadline)
+                    seg, _ = neural_bidirectional(policy, checker, path[i], path[i + 1], res, self.max_iters,
+                                                  deadline)
                     stats["replanned_segments"] += 1
                 else:
-                    seg = self._fallback(problem, path[i], path[i + 1], deadline)
+                    seg = self._fallback(problem, path[i], path[i + 1], deadline, res)
                     stats["fallback_segments"] += 1
-                pieces.append((seg if seg is not None else path[i:i + 2])[1:-1])
+                pieces.append((seg if seg is not None else path[i:i + 2])[1:-1])  # may keep a gap to close
                 last = i + 1
             pieces.append(path[last:])
             path = contract(np.vstack([p for p in pieces if len(p)]), checker, res)
@@ -157,12 +166,13 @@ class GraphPlanner:
         return None if bad else path
 
     @staticmethod
-    def _fallback(problem: PlanningProblem, q0: np.ndarray, q1: np.ndarray, deadline: float) -> np.ndarray | None:
+    def _fallback(problem: PlanningProblem, q0: np.ndarray, q1: np.ndarray, deadline: float,
+                  resolution: float) -> np.ndarray | None:
         remaining = deadline - time.perf_counter()
         if remaining <= 0.01:
             return None
         sub = PlanningProblem(problem.robot, problem.checker, q0, q1, remaining, problem.seed,
-                              resolution_rad=problem.resolution_rad)
+                              resolution_rad=resolution)
         result = get_planner(FALLBACK).plan(sub)
         return result.path if result.success and len(result.path) >= 2 else None
 
