@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import shlex
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -63,4 +65,5 @@ def dataset_paths(
         raise InputError("give --workspaces files or --random N", key="--workspaces")
     settings = DatasetSettings(per_workspace=per_workspace, seed=seed, human_fraction=human_fraction,
                                straight_fraction=straight_fraction)
-    emit_json(make_dataset(wss, out, settings, workers, meta={"workspaces": [w.name for w in wss]}))
+    command = "hrcplan " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    emit_json(make_dataset(wss, out, settings, workers, meta={"workspaces": [w.name for w in wss], "command": command}))

@@ -15,6 +15,17 @@ def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
     groups["train"].command("planner")(train_planner)
 
 
+def data_record(path: Path) -> dict:
+    """What a model card says of one expert-path file: name, size, hash and the command that made it."""
+    import hashlib
+
+    from hrcplan.experiments.datasets import load_expert_data
+
+    d = load_expert_data(path)
+    return {"file": path.name, "paths": len(d.paths), "scenes": len(d.scenes),
+            "sha256": hashlib.sha256(path.read_bytes()).hexdigest(), "command": d.meta.get("command")}
+
+
 def train_planner(
         data: list[Path] = typer.Option(..., "--data", help="expert paths from `hrcplan dataset paths`; repeatable"),
         out: Path = typer.Option(..., "--out", help="folder for model.pt"),
@@ -39,7 +50,7 @@ def train_planner(
     settings = training.TrainSettings(epochs=epochs, seed=seed, hidden=hidden)
     result = training.train(expert, load_robot(), settings, step, init=net)
     meta = {"command": "hrcplan " + " ".join(shlex.quote(a) for a in sys.argv[1:]), "seed": seed,
-            "data": [str(d) for d in data], "settings": settings.__dict__, "metrics": result.metrics}
+            "data": [data_record(d) for d in data], "settings": settings.__dict__, "metrics": result.metrics}
     path = training.save(result.net, out, meta)
     console.print(f"saved {path}")
     emit_json({"schema": "hrcplan.train.planner/1", "out": str(path), **result.metrics, "history": result.history})

@@ -9,6 +9,7 @@ does on workspaces it never saw.
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -18,7 +19,7 @@ import torch
 
 from hrcplan.experiments.datasets import ExpertData, scene_from_record
 from hrcplan.graph import NUM_FEATURES, SceneGraph, graph_arm, scene_graph, state_features
-from hrcplan.io import atomic_save, console
+from hrcplan.io import atomic_save, atomic_write_text, console
 from hrcplan.robot import Robot
 from hrcplan_gnn.model import GNNConfig, GraphPlannerNet
 
@@ -207,10 +208,51 @@ def train(data: ExpertData, robot: Robot, settings: TrainSettings, step_rad: flo
 
 
 def save(net: GraphPlannerNet, folder: str | Path, meta: dict) -> Path:
+    """Write ``folder``/model.pt (weights, config, meta) and, when ``meta`` has the training record,
+    ``folder``/model_card.md; atomically."""
     path = Path(folder) / CHECKPOINT
     blob = {"schema": CHECKPOINT_SCHEMA, "config": asdict(net.config), "state_dict": net.state_dict(), "meta": meta}
     atomic_save(path, lambda tmp: torch.save(blob, tmp))
+    if "metrics" in meta and "command" in meta:
+        atomic_write_text(Path(folder) / "model_card.md", model_card(net, meta))
     return path
+
+
+def model_card(net: GraphPlannerNet, meta: dict) -> str:
+    """The model card (Markdown) of a trained planner: how it was made and what it measured."""
+    m = meta["metrics"]
+    params = sum(p.numel() for p in net.parameters())
+    data = "\n".join(f"- `{d['file']}`: {d['paths']} expert paths in {d['scenes']} scenes, sha256 {d['sha256'][:12]}"
+                     + (f"; made by `{d['command']}`" if d.get("command") else "") for d in meta["data"])
+    return f"""# hrcplan graph planner
+
+A five-layer GCN on the workspace graph (paper Eq. 6) with masked sum pooling and a dense head
+that corrects the straight step to the goal; used by the `graph` planner plugin.
+
+## Made by
+
+```
+{meta['command']}
+```
+
+- seed: {meta['seed']}; torch {torch.__version__}; {m['train_time_s']:.0f} s
+- network: {json.dumps(asdict(net.config))}, {params} parameters
+- training: {json.dumps(meta['settings'])}; {m['epochs_run']} epochs run
+
+## Data
+
+{data}
+
+Validation holds out whole workspaces: {m['train_scenes']} training scenes ({m['train_samples']} samples),
+{m['val_scenes']} validation scenes ({m['val_samples']} samples).
+
+## Metrics (one-step imitation loss, rad^2, on the held-out workspaces)
+
+| model | validation loss |
+|---|---|
+| this network | {m['best_val_loss']:.4f} |
+| straight step toward the goal (baseline) | {m['val_straight_line_loss']:.4f} |
+"""
 
 
 def load(folder: str | Path) -> tuple[GraphPlannerNet, dict]:
