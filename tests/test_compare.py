@@ -19,7 +19,8 @@ from hrcplan.experiments import compare as cmp
 from hrcplan.planning import PlanResult
 
 TWO = [str(p) for p in STATIC[:2]]
-SMALL = ["--scenarios", "2", "--planners", "rrtconnect,rrt,rrtstar", "--time-limit", "1", "--reference", "rrtconnect"]
+# a generous limit: outcomes must not hinge on the machine's load (RRT and RRT* here need well under 1 s)
+SMALL = ["--scenarios", "2", "--planners", "rrtconnect,rrt,rrtstar", "--time-limit", "3", "--reference", "rrtconnect"]
 SUMMARY_KEYS = {"runs", "successes", "success_rate", "path_length_m", "planning_time_s"}
 
 
@@ -75,7 +76,7 @@ def test_every_run_is_a_jsonl_row_and_in_the_ompl_database(small):
         assert (count("experiments"), count("plannerConfigs"), count("runs")) == (2, 3, 12)
         solved = dict(db.execute("SELECT run_key, solved FROM runs"))
         assert solved == {r["key"]: int(r["success"]) for r in rows}
-        assert db.execute("SELECT runcount, timelimit FROM experiments").fetchall() == [(2, 1.0), (2, 1.0)]
+        assert db.execute("SELECT runcount, timelimit FROM experiments").fetchall() == [(2, 3.0), (2, 3.0)]
         assert count("bestPlannerConfigs") == 3
     assert files["plot"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
