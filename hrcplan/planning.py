@@ -25,7 +25,7 @@ from hrcplan.errors import InputError
 from hrcplan.robot import Robot
 
 ENTRY_POINT_GROUP = "hrcplan.planners"
-DEFAULT_PLANNER = "rrtconnect"
+DEFAULT_PLANNER = "graph"
 ENDPOINT_TOL_RAD = 1e-6  # a path's first and last waypoints must match start and goal this closely
 VALIDATION_REFINEMENT = 2  # the core checks paths at resolution / this
 

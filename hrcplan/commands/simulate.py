@@ -8,6 +8,7 @@ from typing import Optional
 import typer
 from rich.table import Table
 
+from hrcplan import planning
 from hrcplan import workspace as wsmod
 from hrcplan.errors import InputError
 from hrcplan.experiments import simulate as sim
@@ -58,8 +59,7 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file (with a 
              trials: int = typer.Option(1, "--trials", help="trials (synthetic motions: one generator seed each)"),
              seed: int = typer.Option(0, "--seed", help="random seed: trial motions, predictor samples, planners"),
              planner: Optional[str] = typer.Option(None, "--planner",
-                                                   help="planner name (default: graph once its weights exist, else "
-                                                        "rrtconnect)"),
+                                                   help="planner name (default: graph)"),
              latency: float = typer.Option(0.2, "--planning-latency", help="simulated time one plan costs, s"),
              max_velocity: float = typer.Option(DEFAULT_VELOCITY_RAD_S, "--max-velocity", help="joint speed limit, rad/s"),
              max_acceleration: float = typer.Option(DEFAULT_ACCELERATION_RAD_S2, "--max-acceleration",
@@ -81,7 +81,7 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file (with a 
     ws = wsmod.load(path)
     scene = load_scene(ws, human="none")
     settings = sim.Settings(Limits.uniform(scene.robot.dof, max_velocity, max_acceleration),
-                            planner or sim.default_planner(), latency, ws.planning.time_limit_s, horizon,
+                            planner or planning.DEFAULT_PLANNER, latency, ws.planning.time_limit_s, horizon,
                             resolution_rad=ws.planning.resolution_rad)
     with console.status("simulating") as status:
         doc, runs, motions = sim.simulate(scene, motion, case_list, trials, seed, settings,

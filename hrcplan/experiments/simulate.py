@@ -45,11 +45,6 @@ METRICS = ("contact_cycles", "contact_time_s", "min_clearance_m", "first_replan_
            "completion_time_s", "ee_path_length_m", "mean_abs_acceleration_rad_s2", "mean_abs_jerk_rad_s3")
 
 
-def default_planner() -> str:
-    """``graph`` once its shipped weights exist, else the core's default planner."""
-    weights = Path(__file__).resolve().parents[1] / "assets" / "planner" / "model.pt"
-    return "graph" if weights.is_file() else planning.DEFAULT_PLANNER
-
 
 @dataclass(frozen=True)
 class Settings:
