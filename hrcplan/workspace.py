@@ -91,7 +91,7 @@ class MotionSource(_Strict):
     file: Path | None = Field(None, description="captured motion (.csv/.txt/.npy, T x 9 or with columns)")
     rate_hz: float | None = Field(None, gt=0, description="sampling rate of the file, Hz")
     columns: list[int] | None = Field(None, description="9 column indices: shoulder, elbow, wrist xyz")
-    seed: int = Field(0, description="trial seed for the synthetic generator")
+    seed: int = Field(0, ge=0, description="trial seed for the synthetic generator")
     at_s: float = Field(2.0, ge=2.0, description="time (s) where the observation ends: the current pose")
 
     @model_validator(mode="after")
@@ -122,7 +122,7 @@ class Task(_Strict):
 
 class PlanningSettings(_Strict):
     time_limit_s: float = Field(5.0, gt=0, description="planner time limit, s")
-    seed: int = 0
+    seed: int = Field(0, ge=0)
     resolution_rad: float = Field(0.02, gt=0, description="joint-space step for motion checks, rad")
 
 

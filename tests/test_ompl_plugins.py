@@ -52,7 +52,7 @@ def test_different_seeds_explore_differently():
 @pytest.mark.parametrize("name", OMPL)
 def test_every_planner_returns_a_path_the_core_validates(name):
     limit = 1.0 if name == "rrtstar" else 5.0  # RRT* without a threshold plans until the limit
-    outcome = planning.solve(planning.get_planner(name), scene_problem(DISASSEMBLY, time_limit=limit))
+    outcome = planning.solve(planning.get_planner(name), scene_problem(STATIC[1], time_limit=limit))
     assert outcome.success, outcome.validation.reason
     assert outcome.ee_path_length_m > 0 and outcome.result.planning_time_s <= limit + 1.0
 

@@ -4,16 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import WORKSPACES
+from conftest import DISASSEMBLY
 
 from hrcplan.experiments import simulate as sim
 from hrcplan.experiments.trajectory import Limits, Trajectory
 from hrcplan.human.motions import DT_S
 
-DYNAMIC = WORKSPACES / "disassembly_dynamic.yaml"
 LIMITS = Limits(np.array([0.4, 0.3, 0.5, 0.6, 0.6, 0.6]), np.array([1.0, 0.8, 1.2, 1.5, 1.5, 1.5]))
 # B, seed 1: the reach crosses the carry about 2 s in; 6 s of simulated time keep the test short.
-RUN = ("simulate", DYNAMIC, "--motion", "B", "--seed", "1", "--horizon", "6", "--planner", "rrtconnect")
+RUN = ("simulate", DISASSEMBLY, "--motion", "B", "--seed", "1", "--horizon", "6", "--planner", "rrtconnect")
 
 
 def _path(seed: int = 0) -> np.ndarray:
@@ -97,7 +96,7 @@ def disassembly_scene():
     from hrcplan import workspace as wsmod
     from hrcplan.scene import load_scene
 
-    return load_scene(wsmod.load(DYNAMIC), human="none")
+    return load_scene(wsmod.load(DISASSEMBLY), human="none")
 
 
 def _without_wall_times(doc: dict) -> dict:
@@ -128,7 +127,7 @@ def test_the_three_cases_collide_replan_and_repeat_with_a_seed(cli):
 def test_bad_input_exits_2_with_one_line(cli, args, words):
     base = {"--motion": "A", "--cases": "no-human", "--trials": "1"}
     base.update(dict(zip(args[::2], args[1::2])))
-    run = cli("simulate", DYNAMIC, *[x for kv in base.items() for x in kv])
+    run = cli("simulate", DISASSEMBLY, *[x for kv in base.items() for x in kv])
     assert run.code == 2
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and all(w in lines[0] for w in words), run.stderr

@@ -1,13 +1,15 @@
 # The paper's collaborative disassembly scene (Fig. 5): a UR5 on the workstation carries a
-# disassembled part from one side of it to the other, above the workstation, while a person
-# across the workstation works at the table (a), reaches to the tool box (b) for a screwdriver
-# (motion A) or to the desktop (c) for a component (motion B). World frame: robot base at the
-# origin, workstation top at z = 0, the person faces -x. Units: m, rad, s.
+# disassembled part from beyond the desktop (c) to beside the tool box (b), above the workstation,
+# while a person across it works at the table (a), reaches to the tool box for a screwdriver
+# (motion A) or to the desktop for a component (motion B): both reaches cross the carry. World
+# frame: workstation top at z = 0, the person faces -x, the robot base 0.2 m toward the person.
+# The straight start -> goal motion grazes the arm's safety margin at the working pose, so the
+# arm-aware plans start on a detour. At 3 s the reach to the tool box has begun. Units: m, rad, s.
 name: disassembly
-description: UR5 and a person sharing a disassembly workstation (paper Fig. 5)
+description: UR5 and a person sharing a disassembly workstation, the reaches crossing the carry (paper Fig. 5)
 robot:
   model: ur5
-  base: {xyz: [0.0, 0.0, 0.0], rpy: [0.0, 0.0, 0.0]}
+  base: {xyz: [0.2, 0.0, 0.0], rpy: [0.0, 0.0, 0.0]}
 obstacles:
   - {name: workstation, type: box, size: [1.8, 1.6, 0.04], pose: {xyz: [0.55, 0.0, -0.02]}}
   - {name: table_a, type: box, size: [0.30, 0.25, 0.06], pose: {xyz: [0.68, -0.05, 0.03]}}
@@ -20,10 +22,10 @@ human:
   upper_arm_radius: 0.05
   forearm_radius: 0.04
   safety_margin: 0.05
-  motion: {synthetic: A, seed: 0, at_s: 2.0}
+  motion: {synthetic: A, seed: 0, at_s: 3.0}
 task:
-  start: [0.431, -1.26, 1.549, -1.859, -1.571, -1.14]    # tool above (0.50, 0.35, 0.30)
-  goal: [-0.791, -1.26, 1.549, -1.859, -1.571, -2.361]   # tool above (0.50, -0.35, 0.30)
+  start: [-1.172, -1.188, 1.063, -1.446, -1.571, -2.743]   # tool at (0.55, -0.55, 0.45), beyond the desktop
+  goal: [0.57, -1.115, 1.343, -1.798, -1.571, -1.001]      # tool at (0.70, 0.45, 0.30), beside the tool box
 planning:
   time_limit_s: 5.0
   seed: 0
