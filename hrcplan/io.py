@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shlex
 import sys
 import tempfile
 from pathlib import Path
@@ -22,6 +23,11 @@ def _publish(tmp: str | Path, path: Path) -> None:
     os.umask(umask)
     os.chmod(tmp, 0o666 & ~umask)
     os.replace(tmp, path)
+
+
+def command_line() -> str:
+    """The command this process runs, as a shell would take it (for model cards and data records)."""
+    return shlex.join(["hrcplan", *sys.argv[1:]])
 
 
 def _plain(obj: Any) -> Any:

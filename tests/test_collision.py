@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 from conftest import DISASSEMBLY, FIXTURES

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import shlex
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +10,7 @@ import typer
 from hrcplan import workspace as wsmod
 from hrcplan.commands.core import parse_q
 from hrcplan.errors import InputError
-from hrcplan.io import atomic_save, emit_json
+from hrcplan.io import atomic_save, command_line, emit_json
 
 
 def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
@@ -65,5 +63,5 @@ def dataset_paths(
         raise InputError("give --workspaces files or --random N", key="--workspaces")
     settings = DatasetSettings(per_workspace=per_workspace, seed=seed, human_fraction=human_fraction,
                                straight_fraction=straight_fraction)
-    command = "hrcplan " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    command = command_line()
     emit_json(make_dataset(wss, out, settings, workers, meta={"workspaces": [w.name for w in wss], "command": command}))

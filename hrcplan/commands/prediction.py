@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import shlex
-import sys
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -14,7 +12,7 @@ import typer
 
 from hrcplan import workspace as wsmod
 from hrcplan.errors import InputError
-from hrcplan.io import console, emit_json
+from hrcplan.io import command_line, console, emit_json
 
 JOINT_NAMES = ["shoulder", "elbow", "wrist"]
 
@@ -98,7 +96,7 @@ def train_predictor(
     rep = evaluation.report(predictor, trajs, seed, seed)
     synthetic = _synthetic_record(data)
     predictor.meta = {
-        "command": shlex.join(["hrcplan", *sys.argv[1:]]),
+        "command": command_line(),
         "seed": seed, "split_seed": seed, "data": sources, "synthetic": synthetic, "init": init,
         "settings": asdict(settings), "config": asdict(predictor.config),
         "parameters": sum(p.numel() for p in predictor.model.parameters()), "torch": str(torch.__version__),

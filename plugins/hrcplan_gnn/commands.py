@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import shlex
-import sys
 from pathlib import Path
 
 import typer
 
-from hrcplan.io import console, emit_json
+from hrcplan.io import command_line, console, emit_json
 
 
 def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
@@ -49,7 +47,7 @@ def train_planner(
         net, _ = training.load(shipped_dir() if init == "shipped" else init)
     settings = training.TrainSettings(epochs=epochs, seed=seed, hidden=hidden)
     result = training.train(expert, load_robot(), settings, step, init=net)
-    meta = {"command": "hrcplan " + " ".join(shlex.quote(a) for a in sys.argv[1:]), "seed": seed,
+    meta = {"command": command_line(), "seed": seed,
             "data": [data_record(d) for d in data], "settings": settings.__dict__, "metrics": result.metrics}
     path = training.save(result.net, out, meta)
     console.print(f"saved {path}")
