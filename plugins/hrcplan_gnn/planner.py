@@ -44,7 +44,7 @@ class _Policy:
     """The GCN on one scene: next configuration for a branch tip heading to a target."""
 
     def __init__(self, net: GraphPlannerNet, scene: SceneGraph, robot):
-        self.net, self.scene, self.robot = net, scene, robot
+        self.net, self.robot = net, robot
         self.mask = torch.ones(1, len(scene.a), dtype=torch.bool)
         self.a_norm = GraphConv.normalised_adjacency(torch.as_tensor(scene.a)[None], self.mask)
         self.h_scene = torch.as_tensor(scene.h_scene)
@@ -53,15 +53,14 @@ class _Policy:
 
     @torch.no_grad()
     def step(self, q: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """The next configuration from ``q`` toward ``target`` (rad), at most ``max_step`` away."""
+        if np.abs(target - q).max() <= self.max_step:  # within one step: land on the target
+            return target.copy()
         self.calls += 1
         h = torch.cat([torch.as_tensor(state_features(self.robot, q, target)), self.h_scene])[None]
         t = lambda x: torch.as_tensor(x, dtype=torch.float32)[None]  # noqa: E731
         d = self.net.forward_normalised(h, self.a_norm, self.mask, t(q), t(target))[0].numpy().astype(float)
-        d = d * min(1.0, self.max_step / max(np.abs(d).max(), 1e-12))
-        remaining = target - q
-        if np.abs(remaining).max() <= self.max_step:  # within one step: land on the target
-            return target.copy()
-        return q + d
+        return q + d * min(1.0, self.max_step / max(np.abs(d).max(), 1e-12))
 
 
 def neural_bidirectional(policy: _Policy, checker: CollisionChecker, start: np.ndarray, goal: np.ndarray,
