@@ -4,7 +4,8 @@
 
 Prints configurations per second for: Pinocchio's narrow phase called per configuration from
 Python (stop at first contact), the batched tree broad phase on 1 thread and on every thread,
-and the arm as K x M predicted capsules; then the ratios.
+and the arm as K x M predicted capsules (merged per step, the default, and each sample apart);
+then the ratios.
 """
 
 from __future__ import annotations
@@ -41,7 +42,10 @@ def main() -> None:
     one = checker.with_human(checker.human)
     one.threads = 1
     arm = checker.human
-    predicted = checker.with_human(HumanArm(np.repeat(np.repeat(arm.joints, 5, 0), 10, 1), arm.radii, arm.margin))
+    rng_arm = np.random.default_rng(1)
+    samples = np.repeat(np.repeat(arm.joints, 5, 0), 10, 1) + rng_arm.normal(0.0, 0.01, (5, 10, 3, 3))
+    predicted = checker.with_human(HumanArm(samples, arm.radii, arm.margin))  # merged: one envelope per step
+    exact = checker.with_human(HumanArm(samples, arm.radii, arm.margin), merge_samples=False)
 
     rows = []
     for label, qset in (("random", qs), ("collision-free", free)):
@@ -50,13 +54,16 @@ def main() -> None:
         b1 = rate(one.check_batch, qset)
         bn = rate(checker.check_batch, qset)
         bp = rate(predicted.check_batch, qset)
-        rows.append((label, len(qset), loop, b1, bn, bp))
-    print(f"workspace {Path(args.workspace).name}: {checker.num_pairs} pairs with the current arm, "
-          f"{predicted.num_pairs} with 5 x 10 predicted arm poses; {checker.threads} threads")
+        be = rate(exact.check_batch, qset)
+        rows.append((label, len(qset), loop, b1, bn, bp, be))
+    print(f"workspace {Path(args.workspace).name}: {checker.num_pairs} pairs with the current arm; 5 samples x 10 "
+          f"predicted steps: {predicted.num_pairs} pairs merged per step, {exact.num_pairs} each sample apart; "
+          f"{checker.threads} threads")
     print(f"{'configurations':>15} {'n':>6} {'loop/s':>10} {'batch 1T/s':>11} {'batch/s':>10} "
-          f"{'batch 5x10/s':>13} {'batch/loop':>11} {'1T/loop':>8}")
-    for label, n, loop, b1, bn, bp in rows:
-        print(f"{label:>15} {n:>6} {loop:>10.0f} {b1:>11.0f} {bn:>10.0f} {bp:>13.0f} {bn / loop:>10.1f}x {b1 / loop:>7.1f}x")
+          f"{'5x10 merged/s':>14} {'5x10 apart/s':>13} {'batch/loop':>11} {'1T/loop':>8}")
+    for label, n, loop, b1, bn, bp, be in rows:
+        print(f"{label:>15} {n:>6} {loop:>10.0f} {b1:>11.0f} {bn:>10.0f} {bp:>14.0f} {be:>13.0f} "
+              f"{bn / loop:>10.1f}x {b1 / loop:>7.1f}x")
 
 
 if __name__ == "__main__":
