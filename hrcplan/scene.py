@@ -35,15 +35,16 @@ def predicted_arm(ws: Workspace, samples: int = 5, seed: int = 0, predictor=None
     """The arm now and as predicted: joints (K, 1 + M, 3, 3), step 0 the current pose of every
     sample, steps 1..M the K Monte Carlo samples of the predictor (the shipped one by default),
     reconstructed with the workspace's arm lengths; ``times_s`` 0, dt, ..., M dt."""
-    from hrcplan.human.motions import current_pose, observation
+    from hrcplan.human.motions import observation
     from hrcplan.human.predictor import load_shipped
 
     if ws.human is None:
         raise key_error(ws, ("human",), "prediction needs a person in the workspace")
     predictor = predictor or load_shipped()
     h = ws.human
-    pred = predictor.predict(observation(h), samples, seed, lengths=(h.upper_arm_length, h.forearm_length))
-    now = np.broadcast_to(current_pose(h), (samples, 1, 3, 3))
+    observed = observation(h)  # ends with the current pose
+    pred = predictor.predict(observed, samples, seed, lengths=(h.upper_arm_length, h.forearm_length))
+    now = np.broadcast_to(observed[-1], (samples, 1, 3, 3))
     joints = np.concatenate([now, pred.joints], axis=1)
     times = np.arange(joints.shape[1]) * pred.dt_s
     return HumanArm.from_spec(h, joints, times)
