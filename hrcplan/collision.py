@@ -86,6 +86,14 @@ class HumanArm:
     def from_spec(cls, spec: HumanSpec, joints: np.ndarray, times_s: np.ndarray | None = None) -> "HumanArm":
         return cls(joints, (spec.upper_arm_radius, spec.forearm_radius), spec.safety_margin, times_s)
 
+    @classmethod
+    def now_and_ahead(cls, spec: HumanSpec, now: np.ndarray, ahead: np.ndarray, ahead_times_s: np.ndarray
+                      ) -> "HumanArm":
+        """The arm now (3, 3) followed by K predicted samples ``ahead`` (K, M, 3, 3) at ``ahead_times_s``
+        (M,) seconds: joints (K, 1 + M, 3, 3), step 0 the current pose of every sample."""
+        joints = np.concatenate([np.broadcast_to(now, (len(ahead), 1, 3, 3)), ahead], axis=1)
+        return cls.from_spec(spec, joints, np.concatenate([[0.0], ahead_times_s]))
+
     @property
     def samples(self) -> int:
         return self.joints.shape[0]

@@ -44,10 +44,7 @@ def predicted_arm(ws: Workspace, samples: int = 5, seed: int = 0, predictor=None
     h = ws.human
     observed = observation(h)  # ends with the current pose
     pred = predictor.predict(observed, samples, seed, lengths=(h.upper_arm_length, h.forearm_length))
-    now = np.broadcast_to(observed[-1], (samples, 1, 3, 3))
-    joints = np.concatenate([now, pred.joints], axis=1)
-    times = np.arange(joints.shape[1]) * pred.dt_s
-    return HumanArm.from_spec(h, joints, times)
+    return HumanArm.now_and_ahead(h, observed[-1], pred.joints, np.arange(1, pred.joints.shape[1] + 1) * pred.dt_s)
 
 
 def load_scene(ws: Workspace, human: str | HumanArm | None = "current", check_task: bool = True) -> Scene:

@@ -177,8 +177,7 @@ class _Arms:
         if case == "current":
             arm = HumanArm.from_spec(self.human, now)
         else:
-            joints = np.concatenate([np.broadcast_to(now, (len(predicted), 1, 3, 3)), predicted], axis=1)
-            arm = HumanArm.from_spec(self.human, joints, np.concatenate([[0.0], (self.steps + 1) * DT_S]))
+            arm = HumanArm.now_and_ahead(self.human, now, predicted, (self.steps + 1) * DT_S)
         return self.scene.checker.with_human(arm.with_margin(arm.margin + padding))
 
 
