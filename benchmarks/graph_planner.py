@@ -46,7 +46,7 @@ def main() -> None:
         checker = CollisionChecker(robot, ws.obstacles, threads=1)
         for s, (start, goal) in enumerate(scenarios(checker, args.scenarios, args.seed * 1000 + w, detour=True)):
             def run(name, limit=args.time_limit, threshold=None):
-                o = solve(planners[name], PlanningProblem(robot, checker, start, goal, limit, args.seed + s,
+                o = solve(planners[name], PlanningProblem(checker, start, goal, limit, args.seed + s,
                                                           threshold))
                 rows[name].append((o.success, o.result.planning_time_s, o.ee_path_length_m))
                 return o

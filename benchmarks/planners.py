@@ -74,11 +74,10 @@ def main() -> None:
             seed = args.seed + k
             threshold = None
             if args.cost_factor:
-                ref = planning.solve(planners[REFERENCE], planning.PlanningProblem(
-                    scene.robot, checker, start, goal, args.time_limit, seed))
+                ref = planning.solve(planners[REFERENCE], planning.PlanningProblem(checker, start, goal, args.time_limit, seed))
                 threshold = args.cost_factor * ref.ee_path_length_m if ref.success else None
             for name in names:
-                problem = planning.PlanningProblem(scene.robot, checker, start, goal, args.time_limit, seed,
+                problem = planning.PlanningProblem(checker, start, goal, args.time_limit, seed,
                                                    threshold, scene.workspace.planning.resolution_rad)
                 out = planning.solve(planners[name], problem)
                 runs.append({"workspace": scene.workspace.name, "scenario": k, "planner": name, "seed": seed,

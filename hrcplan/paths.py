@@ -4,10 +4,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from typing import Protocol
+
 from hrcplan.collision import CollisionChecker
 
 
-def contract(path: np.ndarray, checker: CollisionChecker, resolution: float) -> np.ndarray:
+class MotionCheck(Protocol):
+    """Anything that checks straight motions: the core's checker or a planner's Validity."""
+
+    def motion_valid(self, q0: np.ndarray, q1: np.ndarray, resolution_rad: float) -> bool: ...
+
+
+def contract(path: np.ndarray, checker: MotionCheck, resolution: float) -> np.ndarray:
     """Lazy state contraction: from each kept waypoint, jump to the farthest later waypoint that it
     connects to in a straight, valid motion; the waypoints skipped are dropped. (L', dof), L' <= L."""
     path = np.atleast_2d(np.asarray(path, float))
@@ -23,7 +31,7 @@ def contract(path: np.ndarray, checker: CollisionChecker, resolution: float) -> 
     return path[kept]
 
 
-def shortcut(path: np.ndarray, checker: CollisionChecker, resolution: float, rng: np.random.Generator,
+def shortcut(path: np.ndarray, checker: MotionCheck, resolution: float, rng: np.random.Generator,
              attempts: int = 100) -> np.ndarray:
     """Random shortcutting: join two random points on the path (anywhere along its segments) by a
     straight motion where that motion is valid, ``attempts`` times, then contract."""

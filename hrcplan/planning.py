@@ -20,9 +20,10 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from hrcplan.collision import CollisionChecker
+from hrcplan.collision import CollisionChecker, HumanArm
 from hrcplan.errors import InputError
 from hrcplan.robot import Robot
+from hrcplan.workspace import Obstacle
 
 ENTRY_POINT_GROUP = "hrcplan.planners"
 DEFAULT_PLANNER = "graph"
@@ -30,9 +31,52 @@ ENDPOINT_TOL_RAD = 1e-6  # a path's first and last waypoints must match start an
 VALIDATION_REFINEMENT = 2  # the core checks paths at resolution / this
 
 
-@dataclass
+@dataclass(frozen=True)
+class SceneView:
+    """What a planner may know of the world, read-only: the ``robot``, the static ``obstacles``
+    (world frame) and the person's ``arm`` (None without a person): step 0 is the arm now, steps
+    1..M (if any) the predicted poses of K samples, ``arm.times_s`` seconds ahead."""
+
+    robot: Robot
+    obstacles: tuple[Obstacle, ...]
+    arm: HumanArm | None
+
+
+class Validity:
+    """What a planner may ask of the world: is a configuration, a batch, a straight motion or a path
+    inside the joint limits and free of collision (with obstacles, itself and the person's arm).
+
+    It wraps the core's shared checker; a planner never needs the checker itself. Motions are
+    checked at ``resolution_rad``: no joint moves more than that between checked samples.
+    """
+
+    def __init__(self, checker: CollisionChecker):
+        self._checker = checker
+
+    def is_valid(self, q: np.ndarray) -> bool:
+        """One configuration (dof,) rad."""
+        return self._checker.is_valid(q)
+
+    def valid_batch(self, qs: np.ndarray) -> np.ndarray:
+        """Flags (N,), True where the configuration (row of ``qs`` (N, dof) rad) is valid."""
+        return self._checker.valid_batch(qs)
+
+    def motion_valid(self, q0: np.ndarray, q1: np.ndarray, resolution_rad: float) -> bool:
+        """The straight joint-space motion q0 -> q1, checked coarse to fine."""
+        return self._checker.motion_valid(q0, q1, resolution_rad)
+
+    def first_invalid(self, path: np.ndarray, resolution_rad: float) -> int | None:
+        """Index of the first invalid segment of ``path`` (L, dof), or None if every one is valid."""
+        return self._checker.first_invalid(path, resolution_rad)
+
+
 class PlanningProblem:
-    """One query: move ``robot`` from ``start`` to ``goal`` (rad, (dof,)) free of ``checker``'s obstacles.
+    """One query: move the robot from ``start`` to ``goal`` (rad, (dof,)) through the world ``checker``
+    describes.
+
+    A planner sees the world only through :attr:`scene` (read-only robot, obstacles, arm) and
+    :attr:`validity` (state, batch, motion and path checks); the checker stays the core's, which
+    re-validates every path with it (:func:`validate_result`).
 
     ``cost_threshold_m`` is an end-effector path length (m): an anytime planner may stop as soon as
     its path's EE length (along the path interpolated at ``resolution_rad``) is at most this, else
@@ -40,18 +84,15 @@ class PlanningProblem:
     samples of a motion.
     """
 
-    robot: Robot
-    checker: CollisionChecker
-    start: np.ndarray
-    goal: np.ndarray
-    time_limit_s: float = 5.0
-    seed: int = 0
-    cost_threshold_m: float | None = None
-    resolution_rad: float = 0.02
-
-    def __post_init__(self) -> None:
-        self.start = np.asarray(self.start, dtype=float)
-        self.goal = np.asarray(self.goal, dtype=float)
+    def __init__(self, checker: CollisionChecker, start: np.ndarray, goal: np.ndarray, time_limit_s: float = 5.0,
+                 seed: int = 0, cost_threshold_m: float | None = None, resolution_rad: float = 0.02):
+        self._checker = checker
+        self.scene = SceneView(checker.robot, tuple(checker.obstacles), checker.human)
+        self.validity = Validity(checker)
+        self.start = np.asarray(start, dtype=float)
+        self.goal = np.asarray(goal, dtype=float)
+        self.time_limit_s, self.seed = time_limit_s, seed
+        self.cost_threshold_m, self.resolution_rad = cost_threshold_m, resolution_rad
         if not self.time_limit_s > 0:
             raise InputError(f"time limit must be > 0 s, got {self.time_limit_s:g}", key="time_limit_s")
         if not self.resolution_rad > 0:
@@ -59,6 +100,20 @@ class PlanningProblem:
         if self.cost_threshold_m is not None and not self.cost_threshold_m > 0:
             raise InputError(f"cost threshold must be > 0 m, got {self.cost_threshold_m:g}",
                              key="cost_threshold_m")
+
+    @property
+    def robot(self) -> Robot:
+        return self.scene.robot
+
+    def replace(self, **changes: Any) -> "PlanningProblem":
+        """The same world with other query settings (``start``, ``goal``, ``time_limit_s``, ``seed``,
+        ``cost_threshold_m``, ``resolution_rad``): e.g. a sub-problem a planner hands to another."""
+        fields = {"start": self.start, "goal": self.goal, "time_limit_s": self.time_limit_s, "seed": self.seed,
+                  "cost_threshold_m": self.cost_threshold_m, "resolution_rad": self.resolution_rad}
+        unknown = set(changes) - set(fields)
+        if unknown:
+            raise TypeError(f"PlanningProblem.replace: unknown fields {sorted(unknown)}")
+        return PlanningProblem(self._checker, **{**fields, **changes})
 
 
 @dataclass
@@ -179,7 +234,7 @@ def validate_result(problem: PlanningProblem, result: PlanResult) -> Validation:
         return Validation(False, "path does not begin at the start")
     if np.max(np.abs(path[-1] - problem.goal)) > ENDPOINT_TOL_RAD:
         return Validation(False, "path does not end at the goal")
-    bad = problem.checker.first_invalid(path, validation_resolution(problem))
+    bad = problem._checker.first_invalid(path, validation_resolution(problem))
     if bad is not None:
         return Validation(False, f"segment {bad} leaves the joint limits or collides", bad)
     return Validation(True)

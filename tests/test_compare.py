@@ -207,8 +207,6 @@ def test_the_graph_planner_is_the_reference_by_default(monkeypatch, tmp_path):
     json.dumps(rows["graph"]["stats"])  # the planner's stats go into the JSONL rows as they are
 
 
-@pytest.mark.skipif(not (cmp.STATIC_WORKSPACES.parents[1] / "hrcplan/assets/planner/model.pt").exists(),
-                    reason="the graph planner's shipped weights (hrcplan/assets/planner/model.pt) are not there yet")
 def test_the_graph_row_with_the_shipped_weights(cli):
     run = cli("compare", TWO[0], "--scenarios", "1", "--planners", "graph,rrtstar", "--time-limit", "2")
     assert run.code == 0, run.stderr

@@ -8,7 +8,7 @@ import pytest
 from conftest import DISASSEMBLY
 from hrcplan import workspace
 from hrcplan.collision import HumanArm
-from hrcplan.graph import KIND_CODE, batch_graphs, build_graph, graph_arm, obstacle_nodes
+from hrcplan_gnn.graph import KIND_CODE, batch_graphs, build_graph, graph_arm, obstacle_nodes
 from hrcplan.scene import current_arm, load_scene
 
 

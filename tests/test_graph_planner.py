@@ -10,7 +10,7 @@ from conftest import DISASSEMBLY, STATIC
 from hrcplan import planning
 from hrcplan import workspace as wsmod
 from hrcplan.collision import CollisionChecker
-from hrcplan.experiments.datasets import DatasetSettings, load_expert_data, make_dataset, random_workspace
+from hrcplan_gnn.datasets import DatasetSettings, load_expert_data, make_dataset, random_workspace
 from hrcplan.planning import PlanningProblem, solve
 from hrcplan.robot import load_robot
 from hrcplan_gnn import training
@@ -33,7 +33,7 @@ def test_expert_paths_are_valid_steps(tiny_data):
     assert summary["paths"] == len(data.paths) >= 6 and len(data.scenes) == 3
     robot = load_robot()
     for scene_index, path in zip(data.path_scene, data.paths):
-        from hrcplan.experiments.datasets import scene_from_record
+        from hrcplan_gnn.datasets import scene_from_record
 
         obstacles, arm = scene_from_record(data.scenes[scene_index])
         checker = CollisionChecker(robot, obstacles, arm, threads=1)
@@ -85,7 +85,7 @@ def test_planner_is_complete_through_repair(tiny_planner):
     checker = CollisionChecker(robot, ws.obstacles, threads=1)
     start, goal = np.array(ws.task.start), np.array(ws.task.goal)
     assert not checker.motion_valid(start, goal, 0.02)
-    outcome = solve(tiny_planner, PlanningProblem(robot, checker, start, goal, 10.0, 0))
+    outcome = solve(tiny_planner, PlanningProblem(checker, start, goal, 10.0, 0))
     assert outcome.success, outcome.validation.reason
     stats = outcome.result.stats
     assert stats["network_calls"] > 0

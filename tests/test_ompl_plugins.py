@@ -21,7 +21,7 @@ def scene_problem(path, seed=0, time_limit=3.0):
     are slower spread over threads, and far slower when another process holds a core."""
     scene = load_scene(wsmod.load(path))
     checker = CollisionChecker(scene.robot, scene.checker.obstacles, scene.checker.human, threads=1)
-    return PlanningProblem(scene.robot, checker, scene.start, scene.goal, time_limit, seed)
+    return PlanningProblem(checker, scene.start, scene.goal, time_limit, seed)
 
 
 @pytest.fixture(scope="module")
@@ -65,19 +65,19 @@ def test_rrt_returns_its_raw_first_solution():
 def test_rrtstar_stops_once_within_the_cost_threshold(free):
     robot, checker, start, goal, straight = free
     planner = planning.get_planner("rrtstar")
-    problem = PlanningProblem(robot, checker, start, goal, time_limit_s=10.0, seed=1,
+    problem = PlanningProblem(checker, start, goal, time_limit_s=10.0, seed=1,
                               cost_threshold_m=1.1 * straight)
     outcome = planning.solve(planner, problem)
     assert outcome.success and outcome.result.stats["threshold_met"] is True
     assert outcome.ee_path_length_m <= 1.1 * straight
     assert outcome.result.planning_time_s < 2.0
-    unbounded = planner.plan(PlanningProblem(robot, checker, start, goal, time_limit_s=0.5, seed=1))
+    unbounded = planner.plan(PlanningProblem(checker, start, goal, time_limit_s=0.5, seed=1))
     assert unbounded.planning_time_s >= 0.45 and unbounded.stats["threshold_met"] is None
 
 
 def test_bfmt_meets_a_threshold_on_a_free_problem(free):
     robot, checker, start, goal, straight = free
-    problem = PlanningProblem(robot, checker, start, goal, time_limit_s=5.0, seed=1, cost_threshold_m=1.1 * straight)
+    problem = PlanningProblem(checker, start, goal, time_limit_s=5.0, seed=1, cost_threshold_m=1.1 * straight)
     outcome = planning.solve(planning.get_planner("bfmt"), problem)
     assert outcome.success and outcome.result.stats["threshold_met"] is True
 
@@ -92,6 +92,6 @@ def test_batched_motion_validator_agrees_with_the_checker():
     for _ in range(40):
         a = problem.start + rng.uniform(-1.5, 1.5, 6)
         b = problem.start + rng.uniform(-1.5, 1.5, 6)
-        expected = problem.checker.motion_valid(a, b, problem.resolution_rad)
+        expected = problem._checker.motion_valid(a, b, problem.resolution_rad)  # the core side of the seam
         agree.append(op.motions.checkMotion(op.state(a), op.state(b)) == expected)
     assert all(agree)

@@ -49,7 +49,7 @@ class Honest:
     name, description = "honest", "the straight line, checked at the problem's resolution"
 
     def plan(self, problem: PlanningProblem) -> PlanResult:
-        ok = problem.checker.motion_valid(problem.start, problem.goal, problem.resolution_rad)
+        ok = problem.validity.motion_valid(problem.start, problem.goal, problem.resolution_rad)
         return PlanResult(np.stack([problem.start, problem.goal]), ok, 0.0, {})
 
 
@@ -78,9 +78,9 @@ def test_problem_rejects_bad_limits(robot):
     checker = CollisionChecker(robot, threads=1)
     for bad in (0.0, -1.0):
         with pytest.raises(InputError, match="time limit"):
-            PlanningProblem(robot, checker, Q0, Q0, time_limit_s=bad)
+            PlanningProblem(checker, Q0, Q0, time_limit_s=bad)
     with pytest.raises(InputError, match="cost threshold"):
-        PlanningProblem(robot, checker, Q0, Q0, cost_threshold_m=0.0)
+        PlanningProblem(checker, Q0, Q0, cost_threshold_m=0.0)
 
 
 def test_registry_finds_the_ompl_plugins_through_entry_points():
@@ -106,7 +106,7 @@ def _blocked(robot):
     box = Obstacle(name="box", type="box", size=[0.1, 0.1, 0.1], pose=Pose(xyz=tuple(mid)))
     checker = CollisionChecker(robot, [box], threads=1)
     assert checker.is_valid(Q0) and checker.is_valid(q1)
-    return PlanningProblem(robot, checker, Q0, q1, time_limit_s=1.0)
+    return PlanningProblem(checker, Q0, q1, time_limit_s=1.0)
 
 
 def test_validation_overrules_a_planner_that_claims_a_colliding_path(robot):
@@ -125,7 +125,7 @@ def test_validation_overrules_a_planner_that_claims_a_colliding_path(robot):
     ([Q0, Q0 + np.nan], "non-finite"),
 ])
 def test_validation_rejects_malformed_paths(robot, path, reason):
-    problem = PlanningProblem(robot, CollisionChecker(robot, threads=1), Q0, Q0, 1.0)
+    problem = PlanningProblem(CollisionChecker(robot, threads=1), Q0, Q0, 1.0)
     verdict = planning.validate_result(problem, Claims(path).plan(problem))
     assert not verdict.valid and reason in verdict.reason
 
@@ -135,7 +135,7 @@ def test_validation_is_finer_than_the_planner(robot):
     q1 = Q0.copy()
     q1[0] = 0.2
     pin = Obstacle(name="pin", type="sphere", size=[0.01], pose=Pose(xyz=tuple(robot.ee_position((Q0 + q1) / 2))))
-    problem = PlanningProblem(robot, CollisionChecker(robot, [pin], threads=1), Q0, q1, 1.0, resolution_rad=0.2)
+    problem = PlanningProblem(CollisionChecker(robot, [pin], threads=1), Q0, q1, 1.0, resolution_rad=0.2)
     outcome = planning.solve(Honest(), problem)
     assert outcome.result.success and not outcome.validation.valid and not outcome.success
 
@@ -143,7 +143,7 @@ def test_validation_is_finer_than_the_planner(robot):
 def test_a_free_path_validates_and_is_measured(robot):
     q1 = Q0.copy()
     q1[0] = 0.5
-    problem = PlanningProblem(robot, CollisionChecker(robot, threads=1), Q0, q1, 1.0)
+    problem = PlanningProblem(CollisionChecker(robot, threads=1), Q0, q1, 1.0)
     outcome = planning.solve(Honest(), problem)
     assert outcome.success and outcome.waypoints == 2
     assert outcome.joint_path_length_rad == pytest.approx(0.5)

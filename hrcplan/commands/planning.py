@@ -66,7 +66,7 @@ def plan(path: Path = typer.Argument(..., help="workspace YAML file"),
         human = predicted_arm(ws, samples, seed)
     scene = load_scene(ws, human=human)
     time_limit = settings.time_limit_s if time_limit is None else time_limit
-    problem = planning.PlanningProblem(scene.robot, scene.checker, scene.start, scene.goal, time_limit, seed,
+    problem = planning.PlanningProblem(scene.checker, scene.start, scene.goal, time_limit, seed,
                                        cost_threshold, settings.resolution_rad)
     outcome = planning.solve(chosen, problem)
     doc = plan_document(planner, seed, outcome)
@@ -75,7 +75,7 @@ def plan(path: Path = typer.Argument(..., help="workspace YAML file"),
         doc["prediction"] = {"samples_k": samples, "steps": scene.checker.human.steps - 1,
                              "horizon_s": float(scene.checker.human.times_s[-1])}
         if outcome.success:
-            doc["min_clearance_to_predicted_samples_m"] = sample_clearance(problem, outcome.result.path)
+            doc["min_clearance_to_predicted_samples_m"] = sample_clearance(scene.checker, problem, outcome.result.path)
     if out is not None:
         atomic_write_text(out, to_json(doc, indent=2) + "\n")
     emit_json(doc)
@@ -87,10 +87,10 @@ def plan(path: Path = typer.Argument(..., help="workspace YAML file"),
         raise typer.Exit(1)
 
 
-def sample_clearance(problem: planning.PlanningProblem, path) -> float:
+def sample_clearance(checker, problem: planning.PlanningProblem, path) -> float:
     """Smallest distance (m, margin included) from the densely interpolated path to any single
     predicted sample's arm capsules, not their merged envelope."""
-    exact = problem.checker.with_human(problem.checker.human, merge_samples=False)
+    exact = checker.with_human(checker.human, merge_samples=False)
     dense = exact.densify(path, planning.validation_resolution(problem))
     return min(exact.clearance(q, among="human")[0] for q in dense)
 

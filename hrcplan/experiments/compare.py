@@ -183,7 +183,7 @@ def run_task(task: Task) -> list[dict]:
     rows = []
     for name in task.planners:
         threshold = s.threshold_factor * ref_len if name in s.threshold_planners and ref_len else None
-        problem = planning.PlanningProblem(scene.robot, scene.checker, np.array(task.start), np.array(task.goal),
+        problem = planning.PlanningProblem(scene.checker, np.array(task.start), np.array(task.goal),
                                            task.time_limit_s, task.seed, threshold, task.resolution_rad)
         outcome = planning.solve(_planner(name), problem)
         if name == s.reference:

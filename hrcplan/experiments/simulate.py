@@ -225,7 +225,7 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         if latency > 0 and checker.first_invalid(cont.remaining_path(t), settings.resolution_rad) is not None:
             cont = traj.brake(t)
         padded = arms.checker(case, frame, pred, settings.planning_padding_m)
-        problem = planning.PlanningProblem(scene.robot, padded, cont.final, goal, settings.time_limit_s,
+        problem = planning.PlanningProblem(padded, cont.final, goal, settings.time_limit_s,
                                            _seed(seed, CASES.index(case), len(run.events)),
                                            resolution_rad=settings.resolution_rad)
         wall = time.perf_counter()

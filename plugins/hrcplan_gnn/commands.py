@@ -1,15 +1,22 @@
-"""The graph planner's command, contributed through the ``hrcplan.commands`` entry points: train planner."""
+"""The graph planner's commands, contributed through the ``hrcplan.commands`` entry points:
+build-graph, dataset paths, train planner."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import typer
 
-from hrcplan.io import command_line, console, emit_json
+from hrcplan import workspace as wsmod
+from hrcplan.commands.core import parse_q
+from hrcplan.errors import InputError
+from hrcplan.io import atomic_save, command_line, console, emit_json
 
 
 def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
+    app.command("build-graph")(build_graph_cmd)
+    groups["dataset"].command("paths")(dataset_paths)
     groups["train"].command("planner")(train_planner)
 
 
@@ -17,7 +24,7 @@ def data_record(path: Path) -> dict:
     """What a model card says of one expert-path file: name, size, hash and the command that made it."""
     import hashlib
 
-    from hrcplan.experiments.datasets import load_expert_data
+    from hrcplan_gnn.datasets import load_expert_data
 
     d = load_expert_data(path)
     return {"file": path.name, "paths": len(d.paths), "scenes": len(d.scenes),
@@ -34,7 +41,7 @@ def train_planner(
     """Train the graph planner by imitation of expert paths (paper Eq. 7); validation on held-out workspaces."""
     import torch
 
-    from hrcplan.experiments.datasets import STEP_RAD, load_expert_files
+    from hrcplan_gnn.datasets import STEP_RAD, load_expert_files
     from hrcplan.robot import load_robot
     from hrcplan_gnn import training
     from hrcplan_gnn.planner import shipped_dir
@@ -52,3 +59,52 @@ def train_planner(
     path = training.save(result.net, out, meta)
     console.print(f"saved {path}")
     emit_json({"schema": "hrcplan.train.planner/1", "out": str(path), **result.metrics, "history": result.history})
+
+
+def build_graph_cmd(
+        path: Path = typer.Argument(..., help="workspace YAML file"),
+        with_prediction: bool = typer.Option(False, "--with-prediction",
+                                             help="add the predicted arm samples (shipped predictor)"),
+        q: str = typer.Option(None, "--q", help="current configuration 'q1,...,q6' rad (default: the task's start)"),
+        samples: int = typer.Option(5, "--samples", min=2, help="Monte Carlo samples K with --with-prediction"),
+        seed: int = typer.Option(0, "--seed", help="seed of the Monte Carlo dropout masks"),
+        npz: Path = typer.Option(None, "--npz", help="also write H (N, 6) and A (N, N) to this .npz")) -> None:
+    """Print the workspace graph (nodes with their six features, edges) as JSON."""
+    from hrcplan_gnn.graph import build_graph, graph_arm
+    from hrcplan.scene import current_arm, load_scene, predicted_arm
+
+    ws = wsmod.load(path)
+    arm = predicted_arm(ws, samples, seed) if with_prediction else current_arm(ws)
+    scene = load_scene(ws, human=arm, check_task=False)
+    config = np.asarray(parse_q(q) if q is not None else ws.task.start, float)
+    if len(config) != scene.robot.dof:
+        raise InputError(f"expected {scene.robot.dof} joint values, got {len(config)}", key="--q")
+    g = build_graph(scene.robot, config, scene.goal, ws.obstacles, graph_arm(arm))
+    if npz is not None:
+        atomic_save(npz, lambda tmp: np.savez(tmp, H=g.h, A=g.a, kinds=np.array(g.kinds)))
+    emit_json(g.to_json())
+
+
+def dataset_paths(
+        workspaces: list[Path] = typer.Option(None, "--workspaces", help="workspace files (repeat the option)"),
+        random: int = typer.Option(0, "--random", min=0, help="also this many random workspaces"),
+        per_workspace: int = typer.Option(20, "--per-workspace", min=1, help="start/goal pairs per workspace"),
+        human_fraction: float = typer.Option(0.5, "--human-fraction", min=0.0, max=1.0,
+                                             help="share of problems with a person (current or predicted)"),
+        straight_fraction: float = typer.Option(0.2, "--straight-fraction", min=0.0, max=1.0,
+                                                help="share of pairs kept whose straight motion is free"),
+        out: Path = typer.Option(..., "--out", help="output .npz; shards in OUT.parts/ make reruns resume"),
+        workers: int = typer.Option(1, "--workers", min=1, help="processes"),
+        seed: int = typer.Option(0, "--seed")) -> None:
+    """Plan expert paths (RRT-Connect + shortcutting) for the graph planner's training."""
+    from hrcplan_gnn.datasets import DatasetSettings, make_dataset, random_workspace
+
+    wss = [wsmod.load(p) for p in workspaces or []]
+    rng = np.random.default_rng(seed)
+    wss += [random_workspace(rng, i) for i in range(random)]
+    if not wss:
+        raise InputError("give --workspaces files or --random N", key="--workspaces")
+    settings = DatasetSettings(per_workspace=per_workspace, seed=seed, human_fraction=human_fraction,
+                               straight_fraction=straight_fraction)
+    command = command_line()
+    emit_json(make_dataset(wss, out, settings, workers, meta={"workspaces": [w.name for w in wss], "command": command}))

@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass
 import torch
 from torch import nn
 
-from hrcplan.graph import NUM_FEATURES
+from hrcplan_gnn.graph import NUM_FEATURES
 
 
 class GraphConv(nn.Module):

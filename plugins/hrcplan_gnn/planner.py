@@ -24,20 +24,19 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from hrcplan.collision import CollisionChecker
-from hrcplan.graph import SceneGraph, graph_arm, scene_graph, state_features
+from hrcplan_gnn.graph import SceneGraph, graph_arm, scene_graph, state_features
 from hrcplan.paths import contract, shortcut
-from hrcplan.planning import PlanningProblem, PlanResult, get_planner, validation_resolution
+from hrcplan.planning import PlanningProblem, PlanResult, Validity, get_planner, validation_resolution
 from hrcplan_gnn.model import GraphConv, GraphPlannerNet
 
 FALLBACK = "rrtconnect"
 
 
 def shipped_dir() -> Path:
-    """The shipped weights: hrcplan/assets/planner in a source checkout or an installed wheel."""
+    """The shipped weights: the plugin's package data (hrcplan_gnn/weights), in a checkout or a wheel."""
     from importlib.resources import files
 
-    return Path(str(files("hrcplan") / "assets" / "planner"))
+    return Path(str(files("hrcplan_gnn") / "weights"))
 
 
 class _Policy:
@@ -63,7 +62,7 @@ class _Policy:
         return q + d * min(1.0, self.max_step / max(np.abs(d).max(), 1e-12))
 
 
-def neural_bidirectional(policy: _Policy, checker: CollisionChecker, start: np.ndarray, goal: np.ndarray,
+def neural_bidirectional(policy: _Policy, checker: Validity, start: np.ndarray, goal: np.ndarray,
                          resolution: float, max_iters: int, deadline: float) -> tuple[np.ndarray, bool]:
     """Grow branches from both ends with the policy until their tips connect.
 
@@ -116,8 +115,8 @@ class GraphPlanner:
         t0 = time.perf_counter()
         deadline = t0 + problem.time_limit_s
         torch.set_num_threads(1)
-        checker, res = problem.checker, problem.resolution_rad
-        scene = scene_graph(problem.robot.dof, checker.obstacles, graph_arm(checker.human))
+        checker, res = problem.validity, problem.resolution_rad
+        scene = scene_graph(problem.robot.dof, list(problem.scene.obstacles), graph_arm(problem.scene.arm))
         policy = _Policy(self.net, scene, problem.robot)
         stats = {"neural_path": False, "neural_waypoints": 0, "replanned_segments": 0, "fallback_segments": 0,
                  "network_calls": 0}
@@ -170,7 +169,7 @@ class GraphPlanner:
         remaining = deadline - time.perf_counter()
         if remaining <= 0.01:
             return None
-        sub = PlanningProblem(problem.robot, problem.checker, q0, q1, remaining, problem.seed,
+        sub = problem.replace(start=q0, goal=q1, time_limit_s=remaining, cost_threshold_m=None,
                               resolution_rad=resolution)
         result = get_planner(FALLBACK).plan(sub)
         return result.path if result.success and len(result.path) >= 2 else None

@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from hrcplan.experiments.datasets import ExpertData, scene_from_record
-from hrcplan.graph import NUM_FEATURES, SceneGraph, graph_arm, scene_graph, state_features
+from hrcplan_gnn.datasets import ExpertData, scene_from_record
+from hrcplan_gnn.graph import NUM_FEATURES, SceneGraph, graph_arm, scene_graph, state_features
 from hrcplan.io import atomic_save, atomic_write_text, console
 from hrcplan.robot import Robot
 from hrcplan_gnn.model import GNNConfig, GraphPlannerNet

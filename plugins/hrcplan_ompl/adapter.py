@@ -1,8 +1,8 @@
 """OMPL 2.x over the shared collision checker: the one place hrcplan meets OMPL's types.
 
 The state space is a RealVectorStateSpace bounded by the robot's joint limits (rad). States are
-checked with :meth:`CollisionChecker.in_collision`; motions are interpolated at the problem's
-resolution and checked coarse to fine in batches by :meth:`CollisionChecker.motion_valid`.
+checked with the problem's :class:`~hrcplan.planning.Validity`; motions are interpolated at the
+problem's resolution and checked coarse to fine in batches by ``Validity.motion_valid``.
 """
 
 from __future__ import annotations
@@ -12,8 +12,7 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-from hrcplan.collision import CollisionChecker
-from hrcplan.planning import PlanningProblem
+from hrcplan.planning import PlanningProblem, Validity
 
 # OMPL logs information to stdout, which carries JSON only; warnings and errors go to stderr.
 ou.setLogLevel(ou.LOG_WARN)
@@ -32,16 +31,16 @@ def seed_ompl(seed: int) -> None:
 
 
 class BatchMotionValidator(ob.MotionValidator):
-    """Straight joint-space motions checked by the shared checker at ``resolution`` rad, batched."""
+    """Straight joint-space motions checked by the problem's validity at ``resolution`` rad, batched."""
 
-    def __init__(self, si: ob.SpaceInformation, checker: CollisionChecker, resolution: float, dof: int):
+    def __init__(self, si: ob.SpaceInformation, validity: Validity, resolution: float, dof: int):
         super().__init__(si)
-        self.checker, self.resolution, self.dof = checker, resolution, dof
+        self.validity, self.resolution, self.dof = validity, resolution, dof
         self.checked = 0
 
     def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:
         self.checked += 1
-        return self.checker.motion_valid(np.array(s1[0:self.dof]), np.array(s2[0:self.dof]), self.resolution)
+        return self.validity.motion_valid(np.array(s1[0:self.dof]), np.array(s2[0:self.dof]), self.resolution)
 
 
 class OmplProblem:
@@ -60,14 +59,13 @@ class OmplProblem:
         self.si = ob.SpaceInformation(space)
         self.states_checked = 0
         self.si.setStateValidityChecker(self._state_valid)
-        self.motions = BatchMotionValidator(self.si, problem.checker, problem.resolution_rad, dof)
+        self.motions = BatchMotionValidator(self.si, problem.validity, problem.resolution_rad, dof)
         self.si.setMotionValidator(self.motions)
         self.si.setup()
 
     def _state_valid(self, state: ob.State) -> bool:
         self.states_checked += 1
-        return self.si.satisfiesBounds(state) and not self.problem.checker.in_collision(
-            np.array(state[0:self.dof]))
+        return self.si.satisfiesBounds(state) and self.problem.validity.is_valid(np.array(state[0:self.dof]))
 
     def state(self, q: np.ndarray) -> ob.State:
         s = self.si.allocState()

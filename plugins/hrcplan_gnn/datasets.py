@@ -123,7 +123,7 @@ def expert_paths(ws: Workspace, settings: DatasetSettings, seed: int) -> tuple[l
             continue
         if checker.motion_valid(*pair, settings.resolution_rad) and rng.random() >= settings.straight_fraction:
             continue  # mostly keep problems that need a detour: those teach the planner
-        problem = PlanningProblem(robot, checker, pair[0], pair[1], settings.oracle_time_s,
+        problem = PlanningProblem(checker, pair[0], pair[1], settings.oracle_time_s,
                                   int(rng.integers(1 << 30)), resolution_rad=settings.resolution_rad)
         outcome = solve(oracle, problem)
         if not outcome.success:
