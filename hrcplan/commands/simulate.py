@@ -5,21 +5,25 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional
 
+import numpy as np
 import typer
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
 from hrcplan import planning
 from hrcplan import workspace as wsmod
 from hrcplan.errors import InputError
 from hrcplan.experiments import simulate as sim
-from hrcplan.experiments.trajectory import DEFAULT_ACCELERATION_RAD_S2, DEFAULT_VELOCITY_RAD_S, Limits
+from hrcplan.experiments.trajectory import (DEFAULT_ACCELERATION_RAD_S2, DEFAULT_JERK_RAD_S3, DEFAULT_VELOCITY_RAD_S,
+                                            Limits)
 from hrcplan.io import console, emit_json
 from hrcplan.scene import load_scene
 
 ROWS = (("contact_cycles", "contact cycles", "{:.1f}"), ("contact_time_s", "contact time (s)", "{:.2f}"),
         ("min_clearance_m", "min clearance (m)", "{:.3f}"),
+        ("reaction_lead_s", "reaction lead (s)", "{:+.2f}"),
         ("first_replan_after_reach_s", "first re-plan - reach start (s)", "{:+.2f}"),
-        ("replans", "re-plans", "{:.1f}"), ("completion_time_s", "completion time (s)", "{:.2f}"),
+        ("replans", "re-plans", "{:.1f}"), ("retreats", "retreats", "{:.2f}"), ("completion_time_s", "completion time (s)", "{:.2f}"),
         ("ee_path_length_m", "EE path length (m)", "{:.3f}"),
         ("mean_abs_acceleration_rad_s2", "|acc| (rad/s^2)", "{:.3e}"),
         ("mean_abs_jerk_rad_s3", "|jerk| (rad/s^3)", "{:.3e}"))
@@ -37,7 +41,8 @@ def _positive(value: float, option: str, unit: str) -> float:
 
 def table(doc: dict) -> Table:
     """The summary of a ``hrcplan.simulate/1`` document: metrics (mean +- std over trials) by case."""
-    t = Table(title=f"hrcplan simulate: motion {doc['motion']}, {doc['trials']} trial(s), planner {doc['planner']}")
+    t = Table(title=f"hrcplan simulate: motion {doc['motion']}, {doc['trials']} trial(s), planner {doc['planner']}, "
+                    f"latency {doc['latency']}")
     t.add_column("metric")
     for case in doc["cases"]:
         t.add_column(case, justify="right")
@@ -60,10 +65,17 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file (with a 
              seed: int = typer.Option(0, "--seed", help="random seed: trial motions, predictor samples, planners"),
              planner: Optional[str] = typer.Option(None, "--planner",
                                                    help="planner name (default: graph)"),
-             latency: float = typer.Option(0.2, "--planning-latency", help="simulated time one plan costs, s"),
+             latency: float = typer.Option(0.2, "--planning-latency",
+                                           help="simulated time one plan costs (the least, with --latency measured), s"),
+             latency_mode: str = typer.Option("fixed", "--latency",
+                                              help="fixed (deterministic) or measured (the plan's wall time)"),
              max_velocity: float = typer.Option(DEFAULT_VELOCITY_RAD_S, "--max-velocity", help="joint speed limit, rad/s"),
              max_acceleration: float = typer.Option(DEFAULT_ACCELERATION_RAD_S2, "--max-acceleration",
                                                     help="joint acceleration limit, rad/s^2"),
+             max_jerk: float = typer.Option(DEFAULT_JERK_RAD_S3, "--max-jerk", help="joint jerk limit, rad/s^3"),
+             placement: float = typer.Option(0.05, "--placement", help="the person stands within +- this of the "
+                                             "workspace's place in x and y, per trial, m"),
+             heading: float = typer.Option(8.6, "--heading", help="and turned within +- this about the vertical, deg"),
              horizon: float = typer.Option(14.0, "--horizon", help="simulated time after the robot starts, s"),
              plot: Optional[Path] = typer.Option(None, "--plot", help="write PNGs of trial 0 into this folder"),
              animate: Optional[Path] = typer.Option(None, "--animate", help="write an animation of trial 0 (.gif or .html)")
@@ -74,18 +86,29 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file (with a 
     if trials < 1:
         raise InputError(f"must be >= 1, got {trials}", key="--trials")
     for value, option, unit in ((latency, "--planning-latency", "s"), (max_velocity, "--max-velocity", "rad/s"),
-                                (max_acceleration, "--max-acceleration", "rad/s^2"), (horizon, "--horizon", "s")):
+                                (max_acceleration, "--max-acceleration", "rad/s^2"), (max_jerk, "--max-jerk", "rad/s^3"),
+                                (horizon, "--horizon", "s")):
         _positive(value, option, unit)
+    for value, option, unit in ((placement, "--placement", "m"), (heading, "--heading", "deg")):
+        if not value >= 0:
+            raise InputError(f"must be >= 0 {unit}, got {value:g}", key=option)
+    if latency_mode not in sim.LATENCIES:
+        raise InputError(f"expected {' or '.join(sim.LATENCIES)}, got {latency_mode!r}", key="--latency")
     if animate is not None and animate.suffix.lower() not in (".gif", ".html"):
         raise InputError("the animation must be a .gif or .html file", animate, "--animate")
     ws = wsmod.load(path)
     scene = load_scene(ws, human="none")
-    settings = sim.Settings(Limits.uniform(scene.robot.dof, max_velocity, max_acceleration),
-                            planner or planning.DEFAULT_PLANNER, latency, ws.planning.time_limit_s, horizon,
-                            resolution_rad=ws.planning.resolution_rad)
-    with console.status("simulating") as status:
+    settings = sim.Settings(Limits.uniform(scene.robot.dof, max_velocity, max_acceleration, max_jerk),
+                            planner or planning.DEFAULT_PLANNER, latency, latency_mode, ws.planning.time_limit_s,
+                            horizon, resolution_rad=ws.planning.resolution_rad, placement_m=placement,
+                            heading_rad=float(np.radians(heading)))
+    columns = (TextColumn("[bold]simulate"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
+               TimeElapsedColumn(), TimeRemainingColumn())
+    with Progress(*columns, console=console) as progress:
+        bar = progress.add_task("", total=trials * len(case_list))
         doc, runs, motions = sim.simulate(scene, motion, case_list, trials, seed, settings,
-                                          lambda i: status.update(f"simulating: trial {i + 1}/{trials} done"))
+                                          lambda i, c: progress.update(bar, advance=1,
+                                                                       description=f"trial {i + 1}/{trials} {c}"))
     emit_json(doc)
     console.print(table(doc))
     if plot is not None or animate is not None:

@@ -1,22 +1,28 @@
 """The dynamic disassembly scenario (paper Sec. V-B, Fig. 5-6, Table IV): the person replays an arm
 motion while the robot carries a part from the task's start to its goal, in three cases —
-``no-human`` (the arm is ignored), ``current`` (the arm's current pose, with the safety margin) and
-``predicted`` (the current pose and the predictor's K Monte Carlo samples over the 2 s horizon,
-merged per step into one envelope by the checker).
+``no-human`` (the arm is ignored), ``current`` (the arm's current pose, held, with the safety margin)
+and ``predicted`` (the arm now and where the predictor puts it at each step of its 2 s horizon:
+the mean of its K Monte Carlo samples widened by the calibrated radius, held after the horizon).
 
-The loop runs at the 25 Hz observation rate. Each cycle the robot's position on its time-
-parameterised trajectory is measured against the TRUE arm (real radii, no margin) and, unless a
-plan is being computed, the path still ahead is checked against the case's arm model; a collision
-found there (or foreseen, in the predicted case) triggers a re-plan from the robot's state.
+The loop runs at the 25 Hz observation rate. Each cycle the robot's position on its trajectory is
+measured against the TRUE arm (real radii, no margin) and, unless a plan is being computed, the
+trajectory still ahead is checked in space and time against the case's :class:`ArmForecast`
+(:mod:`hrcplan.experiments.spacetime`): each timed sample against the arm where the forecast puts it
+then. A conflict triggers a re-plan from the robot's moving state.
 
-Re-planning policy (time counts): a plan costs a fixed ``planning_latency_s`` of simulated time (the
-wall time is measured and reported, but not used, so a seed gives the same run on any machine).
-Paths are followed rest to rest per segment, so a new path begins at rest: the planner plans from the
-point where the robot comes to rest if it keeps moving on its old path for the latency and then
-brakes along its segment; if that stretch is not free under the case's arm model, the robot brakes
-at once and the plan starts from that stopping point. The new path starts when the robot is at rest
-and the plan is ready. A failed plan leaves the robot at rest; it retries once the latency has
-passed. The first plan (from rest at the start) is free.
+Re-planning (time counts). A plan costs ``planning_latency_s`` of simulated time (``latency`` "fixed",
+the deterministic default) or its measured wall time, but never less ("measured"). During it the
+robot keeps its trajectory if that is free for the latency and a stop, else it stops at once
+(jerk-limited). The planner plans from where the robot will be when the plan is ready; each path it
+returns is shortcut and time-parameterised by ruckig from the robot's state there (velocity and
+acceleration continuous, jerk-limited, passing the waypoints), then accepted only if its timed
+samples are free of the obstacles and, in space-time, of the forecast arm with half the planning
+padding (else the same path at rest at each waypoint, on its straight segments). In the predicted
+case the planner sees the arm at every step from the plan's start on; if the robot's own
+configuration or the goal lies inside that, at the steps of the next ``near_s`` only. With no
+acceptable path the robot stops where it will be if the stop is free in space-time, else it
+retreats to the free configuration nearby farthest from the arm, else (the last resort) it stops
+anyway; it tries again after the latency. The first plan (from rest at the start) is free.
 """
 
 from __future__ import annotations
@@ -30,63 +36,84 @@ import numpy as np
 from hrcplan import planning
 from hrcplan.collision import CollisionChecker, HumanArm
 from hrcplan.errors import InputError
+from hrcplan.experiments.spacetime import ArmForecast, SpaceTimeChecker
 from hrcplan.experiments.trajectory import Limits, Trajectory
 from hrcplan.human.motions import DT_S, KINDS, OBSERVED_STEPS, load_dataset, load_motion, synthetic_motion
 from hrcplan.paths import shortcut
 from hrcplan.scene import Scene
 from hrcplan.workspace import HumanSpec
 
-SCHEMA = "hrcplan.simulate/1"
+SCHEMA = "hrcplan.simulate/2"
 CASES = ("no-human", "current", "predicted")
+LATENCIES = ("fixed", "measured")
 REACH_THRESHOLD_M = 0.05  # the reach starts when the wrist leaves its working spot by this much
 START_FRAME = OBSERVED_STEPS  # the robot starts at 2 s, when a full observation exists
 GOAL_TOL_RAD = 1e-6
-METRICS = ("contact_cycles", "contact_time_s", "min_clearance_m", "first_replan_after_reach_s", "replans",
-           "completion_time_s", "ee_path_length_m", "mean_abs_acceleration_rad_s2", "mean_abs_jerk_rad_s3")
-
+OUTCOMES = ("plan", "wait", "retreat", "stuck")
+METRICS = ("contact_cycles", "contact_time_s", "min_clearance_m", "reaction_lead_s", "first_replan_after_reach_s",
+           "replans", "retreats", "completion_time_s", "ee_path_length_m", "mean_abs_acceleration_rad_s2",
+           "mean_abs_jerk_rad_s3")
 
 
 @dataclass(frozen=True)
 class Settings:
-    """How the loop runs: limits, the planner by name, simulated planning cost and time limits (s),
-    the simulated horizon after the start (s), the Monte Carlo samples K and the stride of the predicted
-    steps the checker keeps (2: every 0.08 s of the 2 s horizon); each path the planner returns is
-    shortcut (``shortcut_attempts``, :func:`hrcplan.paths.shortcut`) before it is executed. Plans are made
-    with the arm's capsules widened by ``planning_padding_m`` beyond the margin the path ahead is checked
-    with: a hysteresis, so a shortcut path that grazes the arm is not re-planned at its every tremor."""
+    """How the loop runs: joint ``limits``, the ``planner`` by name, the simulated planning latency (s)
+    and whether it is ``fixed`` or ``measured``, the planner's time limit (s), the simulated horizon
+    after the start (s), the Monte Carlo samples K, the motion resolution (rad), the shortcut attempts
+    per path, the planning padding (m, beyond the margin: a hysteresis), ``near_s`` (the predicted
+    steps a planner sees when the robot or the goal is inside the whole forecast), the retreat
+    step sizes (rad) and directions tried, and the trial randomisation: the person's placement
+    (uniform within +- ``placement_m`` in x and y, m) and heading (+- ``heading_rad`` about the
+    vertical through the shoulder)."""
 
     limits: Limits
     planner: str
     planning_latency_s: float = 0.2  # the paper's graph planner: 0.197 s per plan (Table III)
+    latency: str = "fixed"
     time_limit_s: float = 2.0
     horizon_s: float = 14.0
     samples: int = 5
-    predicted_stride: int = 2
     resolution_rad: float = 0.02
     shortcut_attempts: int = 100
     planning_padding_m: float = 0.03
+    near_s: float = 0.6
+    retreat_steps_rad: tuple[float, ...] = (0.15, 0.3)
+    retreat_directions: int = 16
+    placement_m: float = 0.05
+    heading_rad: float = 0.15
 
     @property
     def cycles(self) -> int:
         return int(round(self.horizon_s / DT_S)) + 1
 
+    @property
+    def period_s(self) -> float:
+        """The spacing (s) of checked trajectory samples: no joint moves more than the resolution between them."""
+        return min(DT_S, self.resolution_rad / float(np.max(self.limits.velocity)))
+
 
 @dataclass
 class Event:
-    """A planner call at ``t_s`` (s after the start): why ("initial", "collision", "retry"), the outcome."""
+    """A re-plan decided at ``t_s`` (s after the start): why ("initial", "arm", "retry"), the ``outcome``
+    (:data:`OUTCOMES`), its wall time and the simulated latency charged (s)."""
 
     t_s: float
     reason: str
-    success: bool
+    outcome: str
     wall_time_s: float
+    latency_s: float
+
+    @property
+    def success(self) -> bool:
+        return self.outcome == "plan"
 
 
 @dataclass
 class CaseRun:
     """One case of one trial: per cycle ``times_s`` (N,), ``q`` (N, dof) rad, ``clearance_m`` (N,) to the
-    true arm, ``contact`` (N,); the planner ``events``; ``completion_s`` (None if the goal was not
-    reached); ``predicted`` (N, K, M', 3, 3) m, the samples the predicted case used (NaN when it did not
-    predict that cycle) or None."""
+    true arm, ``contact`` (N,); the re-plan ``events``; ``completion_s`` (None if the goal was not
+    reached); ``initial`` the first trajectory; ``forecast`` (N, S, 3, 3) m and ``widen`` (N, S, 2) m:
+    the arm the case checked against each cycle (NaN where it did not check), or None."""
 
     case: str
     times_s: np.ndarray
@@ -95,7 +122,9 @@ class CaseRun:
     contact: np.ndarray
     events: list[Event] = field(default_factory=list)
     completion_s: float | None = None
-    predicted: np.ndarray | None = None
+    initial: Trajectory | None = None
+    forecast: np.ndarray | None = None
+    widen: np.ndarray | None = None
 
 
 # --- the person's motion ------------------------------------------------------------------------------
@@ -109,32 +138,51 @@ def parse_cases(text: str) -> list[str]:
     return cases
 
 
-def trial_motions(motion: str, human: HumanSpec, trials: int, seed: int, frames: int) -> tuple[list[np.ndarray], list]:
+def place(motion: np.ndarray, pivot: np.ndarray, shift_xy: np.ndarray, heading_rad: float) -> np.ndarray:
+    """``motion`` (T, 3, 3) m turned by ``heading_rad`` about the vertical through ``pivot`` (3,) m, then
+    shifted by ``shift_xy`` (2,) m: the same motion by a person standing elsewhere (rigid, lengths kept)."""
+    c, s = np.cos(heading_rad), np.sin(heading_rad)
+    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return (motion - pivot) @ rot.T + pivot + np.r_[shift_xy, 0.0]
+
+
+def trial_motions(motion: str, human: HumanSpec, trials: int, seed: int, frames: int, placement_m: float = 0.0,
+                  heading_rad: float = 0.0) -> tuple[list[np.ndarray], list[dict]]:
     """The person's motion for each trial, each (frames, 3, 3) m at 25 Hz, and what made it.
 
-    ``motion``: "A"/"B" (a synthetic trial per seed drawn from ``seed``), a motion dataset .npz (trial i
-    replays its trajectory i mod N) or a captured file (the same motion every trial). A motion shorter
-    than ``frames`` holds its last pose.
+    ``motion``: "A"/"B" (a synthetic trial per seed drawn from ``seed``: its own timing, pace and
+    targets), a motion dataset .npz (trial i replays its trajectory i mod N) or a captured file (the
+    same motion every trial). Each trial's person stands at a random placement (x, y within
+    +-``placement_m`` m) and heading (+-``heading_rad``). A motion shorter than ``frames`` holds its
+    last pose.
     """
     if trials < 1:
         raise InputError(f"must be >= 1, got {trials}", key="--trials")
+    rng = np.random.default_rng([seed, 7])
     if motion in KINDS:
         seeds = np.random.SeedSequence(seed).generate_state(trials).astype(np.int64).tolist()
-        duration = frames * DT_S
-        return [synthetic_motion(motion, human, s, duration) for s in seeds], seeds
-    path = Path(motion)
-    if not path.is_file():
-        raise InputError(f"unknown motion {motion!r}: expected {' or '.join(KINDS)} or a motion file", key="--motion")
-    if path.suffix.lower() == ".npz":
-        motions, _ = load_dataset(path)
-        picked = [motions[i % len(motions)] for i in range(trials)]
-        sources = [f"{path.name}[{i % len(motions)}]" for i in range(trials)]
+        picked = [synthetic_motion(motion, human, s, frames * DT_S) for s in seeds]
+        sources = [f"{motion}[seed {s}]" for s in seeds]
     else:
-        picked, sources = [load_motion(path)] * trials, [path.name] * trials
-    padded = [np.concatenate([m, np.repeat(m[-1:], max(0, frames - len(m)), axis=0)])[:frames] for m in picked]
-    if len(padded[0]) <= START_FRAME:
-        raise InputError(f"the motion must be longer than {START_FRAME * DT_S:g} s", path)
-    return padded, sources
+        path = Path(motion)
+        if not path.is_file():
+            raise InputError(f"unknown motion {motion!r}: expected {' or '.join(KINDS)} or a motion file",
+                             key="--motion")
+        if path.suffix.lower() == ".npz":
+            motions, _ = load_dataset(path)
+            picked = [motions[i % len(motions)] for i in range(trials)]
+            sources = [f"{path.name}[{i % len(motions)}]" for i in range(trials)]
+        else:
+            picked, sources = [load_motion(path)] * trials, [path.name] * trials
+    out, made = [], []
+    for m, src in zip(picked, sources):
+        m = np.concatenate([m, np.repeat(m[-1:], max(0, frames - len(m)), axis=0)])[:frames]
+        if len(m) <= START_FRAME:
+            raise InputError(f"the motion must be longer than {START_FRAME * DT_S:g} s", motion)
+        shift, heading = rng.uniform(-placement_m, placement_m, 2), float(rng.uniform(-heading_rad, heading_rad))
+        out.append(place(m, m[START_FRAME, 0], shift, heading))
+        made.append({"motion": src, "shift_xy_m": shift.tolist(), "heading_rad": heading})
+    return out, made
 
 
 def reach_start_s(motion: np.ndarray) -> float | None:
@@ -146,106 +194,203 @@ def reach_start_s(motion: np.ndarray) -> float | None:
     return float(away[0] * DT_S) if len(away) else None
 
 
-# --- the loop -----------------------------------------------------------------------------------------
+# --- what each case knows of the arm ------------------------------------------------------------------
+def prediction_widening(pred) -> np.ndarray:
+    """(M, 2) m: how far the prediction's capsules reach beyond the mean pose at each step — the
+    predictor's calibrated capsule radius where it reports one (``capsule_radius_m``), else the
+    samples' largest distance from their mean (their envelope)."""
+    radius = getattr(pred, "capsule_radius_m", None)
+    if radius is not None:
+        return np.asarray(radius, float)
+    dev = np.linalg.norm(pred.joints - pred.joints.mean(axis=0), axis=-1).max(axis=0)  # (M, 3)
+    return np.stack([dev[:, :2].max(1), dev[:, 1:].max(1)], axis=1)
+
+
 class _Arms:
-    """The arm models of one trial: true capsules per frame, the case's checker per frame."""
+    """The arm of one trial: the true pose per frame, and each case's forecast of it."""
 
-    def __init__(self, scene: Scene, motion: np.ndarray, settings: Settings, predictor, seed: int):
-        self.scene, self.motion, self.settings, self.predictor, self.seed = scene, motion, settings, predictor, seed
-        h = scene.workspace.human
-        self.human = h
-        self.radii = (h.upper_arm_radius, h.forearm_radius)
-        self.steps = np.arange(settings.predicted_stride - 1, predictor.config.predicted, settings.predicted_stride) \
-            if predictor is not None else None
+    def __init__(self, motion: np.ndarray, human: HumanSpec, settings: Settings, predictor, seed: int):
+        self.motion, self.human, self.settings, self.predictor, self.seed = motion, human, settings, predictor, seed
+        self.radii = (human.upper_arm_radius, human.forearm_radius)
 
-    def truth(self, frame: int) -> CollisionChecker:
-        return CollisionChecker(self.scene.robot, [], HumanArm(self.motion[frame], self.radii), self_collision=False)
+    def truth(self, robot, frame: int) -> CollisionChecker:
+        return CollisionChecker(robot, [], HumanArm(self.motion[frame], self.radii), self_collision=False, threads=1)
 
-    def predict(self, frame: int) -> np.ndarray:
-        """(K, M', 3, 3): the predictor's samples at the kept steps, from the 2 s observed up to ``frame``."""
-        obs = self.motion[frame - OBSERVED_STEPS + 1:frame + 1]
-        pred = self.predictor.predict(obs, self.settings.samples, int(self.seed * 100003 + frame),
-                                      lengths=(self.human.upper_arm_length, self.human.forearm_length))
-        return pred.joints[:, self.steps]
-
-    def checker(self, case: str, frame: int, predicted: np.ndarray | None, padding: float = 0.0) -> CollisionChecker:
-        """The case's arm at ``frame``: the current pose, or now and the ``predicted`` samples; capsules
-        carry the safety margin plus ``padding`` (m)."""
-        if case == "no-human":
-            return self.scene.checker
+    def forecast(self, case: str, frame: int) -> ArmForecast | None:
+        """The case's arm at ``frame`` (time origin: the frame's time after the start)."""
+        t0 = (frame - START_FRAME) * DT_S
         now = self.motion[frame]
+        if case == "no-human":
+            return None
         if case == "current":
-            arm = HumanArm.from_spec(self.human, now)
-        else:
-            arm = HumanArm.now_and_ahead(self.human, now, predicted, (self.steps + 1) * DT_S)
-        return self.scene.checker.with_human(arm.with_margin(arm.margin + padding))
+            return ArmForecast(t0, np.zeros(1), now[None], self.radii, self.human.safety_margin, np.zeros((1, 2)))
+        obs = self.motion[frame - OBSERVED_STEPS + 1:frame + 1]
+        pred = self.predictor.predict(obs, self.settings.samples, int(self.seed * 100003 + frame) % 2**62,
+                                      lengths=(self.human.upper_arm_length, self.human.forearm_length))
+        steps = pred.joints.shape[1]
+        return ArmForecast(t0, np.arange(steps + 1) * pred.dt_s, np.concatenate([now[None], pred.joints.mean(axis=0)]),
+                           self.radii, self.human.safety_margin,
+                           np.concatenate([np.zeros((1, 2)), prediction_widening(pred)]))
 
 
 def _seed(*parts: int) -> int:
     return int(np.random.SeedSequence([int(p) for p in parts]).generate_state(1)[0])
 
 
+# --- one re-plan ----------------------------------------------------------------------------------------
+class _Replanner:
+    """Plans, times and verifies the robot's next trajectory for one case (see the module docstring)."""
+
+    def __init__(self, scene: Scene, settings: Settings, planner):
+        self.scene, self.settings, self.planner = scene, settings, planner
+        self.period = settings.period_s
+
+    def free(self, traj: Trajectory, t_from: float, st: SpaceTimeChecker | None, t_to: float | None = None,
+             static: bool = True) -> bool:
+        """Whether ``traj`` from ``t_from`` (to ``t_to``, default its rest checked against the whole forecast)
+        is inside the limits, free of obstacles and itself (``static``) and of the forecast arm."""
+        if t_to is None:
+            t_to = st.checked_until(traj.t_end, self.period) if st is not None else traj.t_end
+        times, qs = traj.sample(t_from, self.period, t_to)
+        if static and not self.scene.checker.valid_batch(qs).all():
+            return False
+        return st is None or st.first_collision(times, qs) is None
+
+    def planning_views(self, fc: ArmForecast | None, t_s: float, q_s: np.ndarray) -> list[CollisionChecker]:
+        """The checkers to plan in, in order: the arm at every step from ``t_s`` on, then (if the start or
+        the goal is inside that) at the steps of the next ``near_s`` only."""
+        if fc is None:
+            return [self.scene.checker]
+        pad, window = self.settings.planning_padding_m, DT_S
+        views = []
+        for t_to in (np.inf, t_s + self.settings.near_s):
+            steps = fc.steps_between(t_s - window, t_to)
+            checker = self.scene.checker.with_human(fc.arm(steps, pad))
+            views.append(checker)
+            if checker.valid_batch(np.array([q_s, self.scene.goal])).all() or len(fc.times_s) == 1:
+                break
+        return views
+
+    def timed(self, path: np.ndarray, cont: Trajectory, t_s: float, st: SpaceTimeChecker | None,
+              blends: tuple[bool, ...] = (True, False)) -> Trajectory | None:
+        """``cont`` until ``t_s``, then ``path`` (its first waypoint replaced by where the robot is then)
+        from the robot's state there, passing the waypoints or else at rest at each; None if neither is free."""
+        path = np.vstack([cont.position(t_s), np.atleast_2d(path)[1:]])
+        for blend in blends:
+            traj = cont.then(Trajectory.from_path(path, self.settings.limits, t_s, cont.state(t_s), blend=blend))
+            if self.free(traj, t_s, st):
+                return traj
+        return None
+
+    def plan(self, fc: ArmForecast | None, cont: Trajectory, t_s: float, seed: int
+             ) -> tuple[Trajectory | None, np.ndarray | None]:
+        """A verified trajectory from ``cont``'s state at ``t_s`` to the goal and its path (None, None if none)."""
+        s = self.settings
+        q_s = cont.position(t_s)
+        st = SpaceTimeChecker(self.scene.robot, fc, DT_S, s.planning_padding_m / 2) if fc is not None else None
+        for i, checker in enumerate(self.planning_views(fc, t_s, q_s)):
+            if not checker.valid_batch(np.array([q_s, self.scene.goal])).all():
+                continue  # no planner can succeed
+            problem = planning.PlanningProblem(checker, q_s, self.scene.goal, s.time_limit_s, _seed(seed, i),
+                                               resolution_rad=s.resolution_rad)
+            outcome = planning.solve(self.planner, problem)
+            if not outcome.success:
+                continue
+            path = shortcut(outcome.result.path, checker, s.resolution_rad, np.random.default_rng(problem.seed),
+                            s.shortcut_attempts)
+            traj = self.timed(path, cont, t_s, st)
+            if traj is not None:
+                return traj, path
+        return None, None
+
+    def way_out(self, fc: ArmForecast | None, cont: Trajectory, t_s: float, seed: int) -> tuple[Trajectory, str]:
+        """No path: stop where the robot will be if that is free in space-time ("wait"), else retreat to the
+        free configuration nearby with the most clearance from the arm of the next ``near_s`` that is
+        free in space-time ("retreat"), else stop anyway ("stuck")."""
+        s = self.settings
+        stop = cont.brake(t_s)
+        st = SpaceTimeChecker(self.scene.robot, fc, DT_S) if fc is not None else None
+        if self.free(stop, t_s, st, static=False):
+            return stop, "wait"
+        q, v, a = cont.state(t_s)
+        rng = np.random.default_rng(seed)
+        dirs = rng.normal(size=(s.retreat_directions, len(q)))
+        dirs /= np.max(np.abs(dirs), axis=1, keepdims=True)
+        targets = np.vstack([q + step * dirs for step in s.retreat_steps_rad])
+        near = self.scene.checker.with_human(fc.arm(fc.steps_between(t_s - DT_S, t_s + s.near_s)))
+        ok = near.valid_batch(targets)
+        clear = np.array([near.clearance(x, among="human")[0] if good else -np.inf for x, good in zip(targets, ok)])
+        for j in np.argsort(-clear)[:8]:
+            if not np.isfinite(clear[j]):
+                break
+            traj = cont.then(Trajectory.from_path(np.array([q, targets[j]]), s.limits, t_s, (q, v, a), blend=False))
+            if self.free(traj, t_s, st):
+                return traj, "retreat"
+        return stop, "stuck"
+
+
+# --- the loop -----------------------------------------------------------------------------------------
 def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, seed: int) -> CaseRun:
     """Simulate one case on one trial's motion (see the module docstring for the policy)."""
-    dt, n = DT_S, settings.cycles
-    n = min(n, len(arms.motion) - START_FRAME)
-    goal = scene.goal
-    traj = Trajectory([], scene.start, settings.limits, 0.0)
+    dt, n = DT_S, min(settings.cycles, len(arms.motion) - START_FRAME)
+    replanner = _Replanner(scene, settings, planner)
+    goal, period = scene.goal, replanner.period
+    traj = Trajectory.hold(scene.start, settings.limits, 0.0)
     need_plan, busy_until = True, -np.inf
-    times, qs, clear, contact, predicted = [], [], [], [], []
+    times, qs, clear, contact, forecasts = [], [], [], [], []
     run = CaseRun(case, np.zeros(0), np.zeros((0, scene.robot.dof)), np.zeros(0), np.zeros(0, bool))
     for k in range(n):
         t, frame = k * dt, START_FRAME + k
         q = traj.position(t)
-        truth = arms.truth(frame)
+        truth = arms.truth(scene.robot, frame)
         times.append(t)
         qs.append(q)
         clear.append(truth.clearance(q)[0])
         contact.append(truth.in_collision(q))
-        pred = None
+        forecasts.append(None)
         if not need_plan and t >= traj.t_end and np.max(np.abs(q - goal)) <= GOAL_TOL_RAD:
             run.completion_s = t
-            predicted.append(None)
             break
         if t < busy_until or (case == "no-human" and not need_plan):
-            predicted.append(None)
             continue
-        if case == "predicted":
-            pred = arms.predict(frame)
-        predicted.append(pred)
-        checker = arms.checker(case, frame, pred)
+        fc = arms.forecast(case, frame)
+        forecasts[-1] = fc
+        st = SpaceTimeChecker(scene.robot, fc, dt) if fc is not None else None
         if need_plan:
             reason = "initial" if not run.events else "retry"
-        elif checker.first_invalid(traj.remaining_path(t), settings.resolution_rad) is not None:
-            reason = "collision"
+        elif st is not None and not replanner.free(traj, t, st, static=False):
+            reason = "arm"
         else:
             continue
-        latency = 0.0 if not run.events else settings.planning_latency_s
-        cont = traj.brake(t + latency)
-        if latency > 0 and checker.first_invalid(cont.remaining_path(t), settings.resolution_rad) is not None:
-            cont = traj.brake(t)
-        padded = arms.checker(case, frame, pred, settings.planning_padding_m)
-        problem = planning.PlanningProblem(padded, cont.final, goal, settings.time_limit_s,
-                                           _seed(seed, CASES.index(case), len(run.events)),
-                                           resolution_rad=settings.resolution_rad)
-        wall = time.perf_counter()
-        ends_free = padded.valid_batch(np.array([problem.start, goal])).all()  # else no planner can succeed
-        outcome = planning.solve(planner, problem) if ends_free else None
-        success = outcome is not None and outcome.success
-        run.events.append(Event(t, reason, success, time.perf_counter() - wall))
-        busy_until = t + latency
-        need_plan = not success
-        if success:
-            path = shortcut(outcome.result.path, padded, settings.resolution_rad,
-                            np.random.default_rng(problem.seed), settings.shortcut_attempts)
-            traj = cont.then(Trajectory.from_path(path, settings.limits, max(cont.t_end, t + latency)))
+        nominal = 0.0 if not run.events else settings.planning_latency_s
+        cont = traj if replanner.free(traj, t, st, t + nominal + 1.0, static=False) else traj.brake(t)
+        wall0 = time.perf_counter()
+        new, path = replanner.plan(fc, cont, t + nominal, _seed(seed, CASES.index(case), len(run.events)))
+        wall = time.perf_counter() - wall0
+        latency = max(nominal, wall) if settings.latency == "measured" and run.events else nominal
+        if new is not None and latency > nominal:  # the plan is late: follow it from where the robot is then
+            pad = SpaceTimeChecker(scene.robot, fc, dt, settings.planning_padding_m / 2) if fc is not None else None
+            new = replanner.timed(path, cont, t + latency, pad)
+        if new is not None:
+            traj, outcome = new, "plan"
+        elif fc is None:
+            traj, outcome = cont.brake(t + latency), "stuck"
         else:
-            traj = cont
+            traj, outcome = replanner.way_out(fc, cont, t + latency, _seed(seed, CASES.index(case), len(run.events), 1))
+        if not run.events:
+            run.initial = traj
+        run.events.append(Event(t, reason, outcome, time.perf_counter() - wall0, latency))
+        busy_until = t + latency
+        need_plan = outcome != "plan"
     run.times_s, run.q = np.array(times), np.array(qs)
     run.clearance_m, run.contact = np.array(clear), np.array(contact, bool)
-    if case == "predicted":
-        shape = next((p.shape for p in predicted if p is not None), (settings.samples, 0, 3, 3))
-        run.predicted = np.stack([p if p is not None else np.full(shape, np.nan) for p in predicted])
+    if case != "no-human":
+        size = max((len(f.times_s) for f in forecasts if f is not None), default=1)
+        run.forecast = np.full((len(forecasts), size, 3, 3), np.nan)
+        run.widen = np.full((len(forecasts), size, 2), np.nan)
+        for i, f in enumerate(forecasts):
+            if f is not None:
+                run.forecast[i, :len(f.times_s)], run.widen[i, :len(f.times_s)] = f.joints, f.widen
     return run
 
 
@@ -259,67 +404,99 @@ def smoothness(q: np.ndarray, dt: float) -> tuple[float, float]:
             float(np.abs(jerk).mean()) if jerk.size else float("nan"))
 
 
-def case_metrics(run: CaseRun, scene: Scene, reach_s: float | None, resolution_rad: float) -> dict:
-    """The metrics of one case run (keys :data:`METRICS`, plus ``completed`` and ``events``)."""
-    first = next((e.t_s for e in run.events if e.reason == "collision"), None)
+def arrival_s(traj: Trajectory, robot, motion: np.ndarray, human: HumanSpec, cycles: int) -> float | None:
+    """When (s after the start) the true arm ``motion`` (T, 3, 3) m first comes within the safety margin
+    of the robot following ``traj``, checked at each of the first ``cycles`` frames; None if never."""
+    radii = (human.upper_arm_radius, human.forearm_radius)
+    for k in range(min(cycles, len(motion) - START_FRAME)):
+        arm = HumanArm(motion[START_FRAME + k], radii, human.safety_margin)
+        if CollisionChecker(robot, [], arm, self_collision=False, threads=1).in_collision(traj.position(k * DT_S)):
+            return k * DT_S
+    return None
+
+
+def reaction_lead_s(run: CaseRun, arrival: float | None) -> float | None:
+    """``arrival`` (s, see :func:`arrival_s` of the run's initial trajectory) minus the time of the first
+    re-plan the arm caused; positive: the robot reacted before the arm arrived. None if either is missing."""
+    first = next((e.t_s for e in run.events if e.reason == "arm"), None)
+    return None if first is None or arrival is None else arrival - first
+
+
+def case_metrics(run: CaseRun, scene: Scene, reach_s: float | None, arrival: float | None,
+                 resolution_rad: float) -> dict:
+    """The metrics of one case run (keys :data:`METRICS`, plus ``completed``, ``arrival_s`` and ``events``)."""
+    first = next((e.t_s for e in run.events if e.reason == "arm"), None)
     acc, jerk = smoothness(run.q, DT_S)
     return {"contact_cycles": int(run.contact.sum()), "contact_time_s": float(run.contact.sum() * DT_S),
             "min_clearance_m": float(run.clearance_m.min()),
+            "reaction_lead_s": reaction_lead_s(run, arrival), "arrival_s": arrival,
             "first_replan_after_reach_s": None if first is None or reach_s is None else first - reach_s,
-            "replans": max(0, len(run.events) - 1),
+            "replans": max(0, len(run.events) - 1), "retreats": sum(e.outcome == "retreat" for e in run.events),
             "completion_time_s": run.completion_s, "completed": run.completion_s is not None,
             "ee_path_length_m": planning.ee_path_length(scene.robot, run.q, resolution_rad),
             "mean_abs_acceleration_rad_s2": acc, "mean_abs_jerk_rad_s3": jerk,
-            "events": [{"t_s": e.t_s, "reason": e.reason, "success": e.success} for e in run.events],
+            "events": [{"t_s": e.t_s, "reason": e.reason, "outcome": e.outcome, "latency_s": e.latency_s}
+                       for e in run.events],
             "planning_wall_time_s": [e.wall_time_s for e in run.events]}
 
 
 def summarise(values: list) -> dict:
-    """mean, std (ddof 1; 0 for one value), min, max and n of the values that exist (None/NaN skipped)."""
+    """mean, std (ddof 1; 0 for one value), min, median, max and n of the values that exist (None/NaN skipped)."""
     v = np.array([x for x in values if x is not None and np.isfinite(x)], float)
     if not len(v):
-        return {"mean": None, "std": None, "min": None, "max": None, "n": 0}
+        return {"mean": None, "std": None, "min": None, "median": None, "max": None, "n": 0}
     return {"mean": float(v.mean()), "std": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
-            "min": float(v.min()), "max": float(v.max()), "n": int(len(v))}
+            "min": float(v.min()), "median": float(np.median(v)), "max": float(v.max()), "n": int(len(v))}
 
 
 # --- the experiment -----------------------------------------------------------------------------------
+def load_predictor():
+    """The shipped predictor, on one torch thread (one small batch per cycle: threads only contend)."""
+    import torch
+
+    from hrcplan.human.predictor import load_shipped
+
+    torch.set_num_threads(1)
+    return load_shipped()
+
+
 def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int, settings: Settings,
              progress=None) -> tuple[dict, list[dict[str, CaseRun]], list[np.ndarray]]:
-    """Run every case on every trial. Returns the ``hrcplan.simulate/1`` document, the runs of each
-    trial by case and the trials' motions (each (T, 3, 3) m). ``progress(trial)`` is called after each."""
+    """Run every case on every trial. Returns the ``hrcplan.simulate/2`` document, the runs of each
+    trial by case and the trials' motions (each (T, 3, 3) m). ``progress(trial, case)`` is called after
+    each case run."""
     human = scene.workspace.human
     if human is None:
         raise InputError("the simulation needs a person in the workspace", scene.workspace.path, "human")
-    motions, sources = trial_motions(motion, human, trials, seed, START_FRAME + settings.cycles)
+    if settings.latency not in LATENCIES:
+        raise InputError(f"unknown latency {settings.latency!r}; expected {' or '.join(LATENCIES)}", key="--latency")
+    motions, made = trial_motions(motion, human, trials, seed, START_FRAME + settings.cycles, settings.placement_m,
+                                  settings.heading_rad)
     planner = planning.get_planner(settings.planner)
-    predictor = None
-    if "predicted" in cases:
-        import torch
-
-        from hrcplan.human.predictor import load_shipped
-
-        torch.set_num_threads(1)  # one small batch per cycle: threads only contend
-        predictor = load_shipped()
+    predictor = load_predictor() if "predicted" in cases else None
     docs, runs = [], []
     for i, m in enumerate(motions):
         trial_seed = _seed(seed, i)
-        arms = _Arms(scene, m, settings, predictor, trial_seed)
+        arms = _Arms(m, human, settings, predictor, trial_seed)
         reach = reach_start_s(m)
-        by_case = {c: run_case(c, scene, arms, settings, planner, trial_seed) for c in cases}
+        by_case, metrics = {}, {}
+        for c in cases:
+            r = by_case[c] = run_case(c, scene, arms, settings, planner, trial_seed)
+            arrival = arrival_s(r.initial, scene.robot, m, human, settings.cycles) if r.initial is not None else None
+            metrics[c] = case_metrics(r, scene, reach, arrival, settings.resolution_rad)
+            if progress is not None:
+                progress(i, c)
         runs.append(by_case)
-        docs.append({"trial": i, "motion": sources[i], "reach_start_s": reach,
-                     "cases": {c: case_metrics(r, scene, reach, settings.resolution_rad) for c, r in by_case.items()}})
-        if progress is not None:
-            progress(i)
+        docs.append({"trial": i, **made[i], "reach_start_s": reach, "cases": metrics})
     summary = {c: {**{k: summarise([d["cases"][c][k] for d in docs]) for k in METRICS},
                    "collision_free_trials": sum(d["cases"][c]["contact_cycles"] == 0 for d in docs),
                    "completed_trials": sum(d["cases"][c]["completed"] for d in docs)} for c in cases}
     doc = {"schema": SCHEMA, "workspace": str(scene.workspace.path), "motion": motion, "cases": cases,
            "trials": trials, "seed": seed, "planner": settings.planner, "rate_hz": 1.0 / DT_S,
            "start_s": START_FRAME * DT_S, "horizon_s": settings.horizon_s,
-           "planning_latency_s": settings.planning_latency_s, "time_limit_s": settings.time_limit_s,
-           "samples": settings.samples, "predicted_stride": settings.predicted_stride,
+           "latency": settings.latency, "planning_latency_s": settings.planning_latency_s,
+           "time_limit_s": settings.time_limit_s, "samples": settings.samples,
+           "placement_m": settings.placement_m, "heading_rad": settings.heading_rad,
            "velocity_limit_rad_s": settings.limits.velocity, "acceleration_limit_rad_s2": settings.limits.acceleration,
-           "summary": summary, "per_trial": docs}
+           "jerk_limit_rad_s3": settings.limits.jerk, "summary": summary, "per_trial": docs}
     return doc, runs, motions

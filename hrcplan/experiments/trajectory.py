@@ -1,13 +1,18 @@
-"""Time parameterisation of joint-space paths under per-joint velocity and acceleration limits.
+"""Jerk-limited time parameterisation of joint-space paths (ruckig), from rest or from a moving state.
 
-A path (L, dof) in rad is followed exactly, segment by segment: each straight segment gets the
-time-optimal synchronised trapezoidal profile from rest to rest (all joints start and stop together,
-the limiting joint at its velocity and acceleration limit). Stopping at the corners is what keeps the
-robot on the collision-checked straight segments; blending corners would leave them.
+A path (L, dof) in rad is followed waypoint to waypoint by ruckig's time-optimal jerk-limited
+profiles: each waypoint is a target state (position, a blending velocity, zero acceleration), the
+next profile starts from the state the previous one ends in, so position, velocity and acceleration
+are continuous everywhere, including where a new trajectory is spliced onto a moving robot
+(:meth:`Trajectory.then`). Intermediate waypoints are passed at a blending velocity along the
+bisector of the two segments (slower at sharp corners), so the robot does not stop at them; with
+``blend=False`` every waypoint is reached at rest and, profiles being phase-synchronised, every
+segment is followed on its straight line (the collision-checked geometry). A blended trajectory
+leaves the straight segments near the corners: callers check its timed samples
+(:meth:`Trajectory.sample`), not the path.
 
-A :class:`Trajectory` is a list of :class:`Piece` — constant path acceleration along one straight
-segment — so positions, velocities and accelerations are exact at any time, and braking along the
-current segment (:meth:`Trajectory.brake`) is one more piece.
+A :class:`Trajectory` is a list of ruckig profiles with start times; before the first and after the
+last it rests. :meth:`Trajectory.brake` stops from any state (ruckig's velocity interface).
 """
 
 from __future__ import annotations
@@ -15,162 +20,197 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import ruckig
 
 UR5_MAX_VELOCITY_RAD_S = np.pi  # every UR5 joint: 180 deg/s
 # Defaults for a robot sharing the bench: about 1/8 of the UR5's joint speed, so the tool moves at
-# about 0.25 m/s (the reduced speed of ISO 10218-1), and a gentle acceleration.
+# about 0.25 m/s (the reduced speed of ISO 10218-1), a gentle acceleration and a jerk that reaches
+# it in 0.25 s.
 DEFAULT_VELOCITY_RAD_S = 0.4
 DEFAULT_ACCELERATION_RAD_S2 = 1.0
+DEFAULT_JERK_RAD_S3 = 4.0
+BLEND_SPEED = 0.8  # passing speed at a straight-through waypoint, as a fraction of the velocity limit
+_SOLVED = (ruckig.Result.Working, ruckig.Result.Finished)
 
 
 @dataclass(frozen=True)
 class Limits:
-    """Per-joint limits: ``velocity`` (dof,) rad/s and ``acceleration`` (dof,) rad/s^2, all > 0."""
+    """Per-joint limits: ``velocity`` (dof,) rad/s, ``acceleration`` (dof,) rad/s^2 and ``jerk`` (dof,)
+    rad/s^3, all > 0; ``jerk`` defaults to :data:`DEFAULT_JERK_RAD_S3` / :data:`DEFAULT_ACCELERATION_RAD_S2`
+    times the acceleration limit."""
 
     velocity: np.ndarray
     acceleration: np.ndarray
+    jerk: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "velocity", np.asarray(self.velocity, float))
+        object.__setattr__(self, "acceleration", np.asarray(self.acceleration, float))
+        jerk = self.acceleration * (DEFAULT_JERK_RAD_S3 / DEFAULT_ACCELERATION_RAD_S2) if self.jerk is None \
+            else np.broadcast_to(np.asarray(self.jerk, float), self.velocity.shape).copy()
+        object.__setattr__(self, "jerk", jerk)
+        for name in ("velocity", "acceleration", "jerk"):
+            if not np.all(getattr(self, name) > 0):
+                raise ValueError(f"{name} limits must be > 0")
 
     @classmethod
     def uniform(cls, dof: int, velocity: float = DEFAULT_VELOCITY_RAD_S,
-                acceleration: float = DEFAULT_ACCELERATION_RAD_S2) -> "Limits":
-        return cls(np.full(dof, float(velocity)), np.full(dof, float(acceleration)))
+                acceleration: float = DEFAULT_ACCELERATION_RAD_S2, jerk: float | None = None) -> "Limits":
+        return cls(np.full(dof, float(velocity)), np.full(dof, float(acceleration)),
+                   None if jerk is None else np.full(dof, float(jerk)))
 
 
 @dataclass(frozen=True)
-class Piece:
-    """From ``t0`` for ``duration`` s: q(t) = ``origin`` + ``delta`` * s(t), s = s0 + v0 tau + a tau^2 / 2
-    (tau = t - t0; s, v0 = ds/dt, a = d2s/dt2 along the segment ``origin`` -> ``origin + delta``)."""
+class Segment:
+    """One ruckig profile ``profile`` starting at ``t0`` (s), used until ``t1`` (s; its end unless cut)."""
 
     t0: float
-    duration: float
-    origin: np.ndarray
-    delta: np.ndarray
-    s0: float
-    v0: float
-    a: float
+    t1: float
+    profile: ruckig.Trajectory
 
-    @property
-    def t1(self) -> float:
-        return self.t0 + self.duration
-
-    def s(self, tau):
-        return self.s0 + self.v0 * tau + 0.5 * self.a * tau**2
-
-    def sd(self, tau):
-        return self.v0 + self.a * tau
+    def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        p, v, a = self.profile.at_time(min(max(t - self.t0, 0.0), self.profile.duration))
+        return np.asarray(p), np.asarray(v), np.asarray(a)
 
 
-def segment_rates(delta: np.ndarray, limits: Limits) -> tuple[float, float]:
-    """Largest path speed (1/s) and path acceleration (1/s^2) along ``delta`` within the joint limits."""
-    mag = np.abs(delta)
-    moving = mag > 1e-12
-    return float(np.min(limits.velocity[moving] / mag[moving])), float(np.min(limits.acceleration[moving] / mag[moving]))
-
-
-def segment_pieces(q0: np.ndarray, q1: np.ndarray, limits: Limits, t0: float) -> list[Piece]:
-    """The rest-to-rest time-optimal trapezoid (or triangle) along q0 -> q1, starting at ``t0``."""
-    delta = np.asarray(q1, float) - np.asarray(q0, float)
-    if np.max(np.abs(delta)) <= 1e-12:
-        return []
-    vmax, amax = segment_rates(delta, limits)
-    ta = vmax / amax
-    if vmax * ta >= 1.0:  # never reaches full speed: a triangle
-        ta = float(np.sqrt(1.0 / amax))
-        vmax, cruise = amax * ta, 0.0
+def _profile(q: np.ndarray, v: np.ndarray, a: np.ndarray, limits: Limits, target_q: np.ndarray | None = None,
+             target_v: np.ndarray | None = None) -> ruckig.Trajectory:
+    """The time-optimal jerk-limited profile from (q, v, a) to (``target_q``, ``target_v``, 0), phase-
+    synchronised where possible; without ``target_q``, the stop to rest (velocity interface)."""
+    dof = len(q)
+    inp = ruckig.InputParameter(dof)
+    inp.current_position, inp.current_velocity, inp.current_acceleration = list(q), list(v), list(a)
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = (list(limits.velocity), list(limits.acceleration),
+                                                            list(limits.jerk))
+    inp.synchronization = ruckig.Synchronization.Phase
+    if target_q is None:
+        inp.control_interface = ruckig.ControlInterface.Velocity
+        inp.target_velocity, inp.target_acceleration = [0.0] * dof, [0.0] * dof
     else:
-        cruise = (1.0 - vmax * ta) / vmax
-    q0 = np.asarray(q0, float)
-    s_acc = 0.5 * amax * ta**2
-    pieces = [Piece(t0, ta, q0, delta, 0.0, 0.0, amax)]
-    if cruise > 0:
-        pieces.append(Piece(t0 + ta, cruise, q0, delta, s_acc, vmax, 0.0))
-    pieces.append(Piece(t0 + ta + cruise, ta, q0, delta, 1.0 - s_acc, vmax, -amax))
-    return pieces
+        inp.target_position = list(target_q)
+        inp.target_velocity = list(np.zeros(dof) if target_v is None else target_v)
+        inp.target_acceleration = [0.0] * dof
+    out = ruckig.Trajectory(dof)
+    if ruckig.Ruckig(dof).calculate(inp, out) not in _SOLVED:
+        if target_q is not None and target_v is not None and np.any(target_v):
+            return _profile(q, v, a, limits, target_q, None)  # a passing velocity it cannot reach: stop there
+        raise ValueError(f"ruckig found no profile from {q} to {target_q}")
+    return out
+
+
+def blend_velocities(path: np.ndarray, limits: Limits, speed: float = BLEND_SPEED) -> np.ndarray:
+    """Passing velocities (L, dof) rad/s at the waypoints of ``path`` (L, dof): zero at both ends; at an
+    intermediate waypoint along the bisector of its two segments (in joint space scaled by the
+    velocity limits), at ``speed`` times the limit for a straight-through waypoint, less at a bend
+    (x (1 + cos angle) / 2) and on short segments (no faster than a stop from rest within the shorter
+    neighbour at the acceleration limit)."""
+    path = np.atleast_2d(np.asarray(path, float))
+    out = np.zeros_like(path)
+    for i in range(1, len(path) - 1):
+        d_in, d_out = (path[i] - path[i - 1]) / limits.velocity, (path[i + 1] - path[i]) / limits.velocity
+        n_in, n_out = np.linalg.norm(d_in), np.linalg.norm(d_out)
+        if n_in < 1e-9 or n_out < 1e-9:
+            continue
+        u_in, u_out = d_in / n_in, d_out / n_out
+        cos = float(np.clip(u_in @ u_out, -1.0, 1.0))
+        bis = u_in + u_out
+        if np.linalg.norm(bis) < 1e-9:
+            continue
+        direction = bis / np.max(np.abs(bis))  # in units of the velocity limit, largest joint at 1
+        shorter = min(np.max(np.abs(path[i] - path[i - 1])), np.max(np.abs(path[i + 1] - path[i])))
+        reachable = float(np.min(np.sqrt(2.0 * limits.acceleration * shorter) / limits.velocity))
+        scale = speed * 0.5 * (1.0 + cos) * min(1.0, reachable)
+        out[i] = direction * limits.velocity * scale
+    return out
 
 
 class Trajectory:
-    """A joint trajectory made of :class:`Piece` s; before the first piece and after the last it rests
-    at the first and last position. ``limits`` are those it was parameterised with."""
+    """A joint trajectory made of ruckig :class:`Segment` s; it rests at ``rest`` (dof,) rad before
+    ``t_start`` (s) and at its final position after :attr:`t_end`. ``limits`` are those it was made with."""
 
-    def __init__(self, pieces: list[Piece], rest: np.ndarray, limits: Limits, t_start: float):
-        self.pieces = pieces
-        self.rest_start = np.asarray(rest, float) if not pieces else pieces[0].origin + pieces[0].delta * pieces[0].s0
+    def __init__(self, segments: list[Segment], rest: np.ndarray, limits: Limits, t_start: float):
+        self.segments = segments
+        self.rest = np.asarray(rest, float)
         self.limits = limits
-        self.t_start = t_start
-        self._t0 = np.array([p.t0 for p in pieces])
+        self.t_start = float(t_start)
+        self._t0 = np.array([s.t0 for s in segments])
 
     @classmethod
-    def from_path(cls, path: np.ndarray, limits: Limits, t_start: float = 0.0) -> "Trajectory":
-        """Follow ``path`` (L, dof) rad from rest at ``t_start`` (s), stopping at every waypoint."""
+    def from_path(cls, path: np.ndarray, limits: Limits, t_start: float = 0.0,
+                  start: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None, blend: bool = True) -> "Trajectory":
+        """Follow ``path`` (L, dof) rad from ``t_start`` (s): from rest at ``path[0]`` or from the moving
+        state ``start`` = (q, qd, qdd) (then path[0] is taken to be q), through the waypoints (passing
+        them, or at rest with ``blend=False``) to rest at the last."""
         path = np.atleast_2d(np.asarray(path, float))
-        pieces: list[Piece] = []
-        t = t_start
-        for q0, q1 in zip(path[:-1], path[1:]):
-            seg = segment_pieces(q0, q1, limits, t)
-            pieces += seg
-            t = seg[-1].t1 if seg else t
-        return cls(pieces, path[0], limits, t_start)
+        q, v, a = (path[0], np.zeros(path.shape[1]), np.zeros(path.shape[1])) if start is None else \
+            tuple(np.asarray(x, float) for x in start)
+        passing = blend_velocities(path, limits) if blend else np.zeros_like(path)
+        segments, t = [], float(t_start)
+        for target, target_v in zip(path[1:], passing[1:]):
+            if np.max(np.abs(target - q)) <= 1e-12 and not np.any(v) and not np.any(target_v):
+                continue
+            prof = _profile(q, v, a, limits, target, target_v)
+            segments.append(Segment(t, t + prof.duration, prof))
+            t += prof.duration
+            q, v, a = segments[-1].state(t)
+        if start is not None and not segments and (np.any(v) or np.any(a)):  # a single point, moving: stop
+            prof = _profile(q, v, a, limits)
+            segments.append(Segment(t, t + prof.duration, prof))
+        return cls(segments, path[0] if start is None else start[0], limits, t_start)
 
     @property
     def t_end(self) -> float:
-        """When the last piece ends (s): the robot rests from then on."""
-        return self.pieces[-1].t1 if self.pieces else self.t_start
+        """When the last segment ends (s): the robot rests from then on."""
+        return self.segments[-1].t1 if self.segments else self.t_start
 
     @property
     def final(self) -> np.ndarray:
         """The configuration the trajectory ends at (rad), (dof,)."""
-        if not self.pieces:
-            return self.rest_start.copy()
-        p = self.pieces[-1]
-        return p.origin + p.delta * p.s(p.duration)
-
-    def _piece(self, t: float) -> tuple[Piece | None, float]:
-        i = int(np.searchsorted(self._t0, t, side="right")) - 1
-        if i < 0 or not self.pieces:
-            return None, 0.0
-        p = self.pieces[i]
-        return p, min(t - p.t0, p.duration)
+        return self.segments[-1].state(self.segments[-1].t1)[0] if self.segments else self.rest.copy()
 
     def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position (rad), velocity (rad/s) and acceleration (rad/s^2) at time ``t`` (s), each (dof,)."""
-        p, tau = self._piece(t)
-        if p is None:
-            zero = np.zeros_like(self.rest_start)
-            return self.rest_start.copy(), zero, zero
-        if t >= p.t1:  # resting after the last piece
-            zero = np.zeros_like(p.delta)
-            return p.origin + p.delta * p.s(p.duration), zero, zero
-        return p.origin + p.delta * p.s(tau), p.delta * p.sd(tau), p.delta * p.a
+        i = int(np.searchsorted(self._t0, t, side="right")) - 1
+        zero = np.zeros_like(self.rest)
+        if i < 0:
+            return self.rest.copy(), zero, zero.copy()
+        seg = self.segments[i]
+        if t >= seg.t1 and i == len(self.segments) - 1:
+            return seg.state(seg.t1)[0], zero, zero.copy()
+        return seg.state(min(t, seg.t1))
 
     def position(self, t: float) -> np.ndarray:
         return self.state(t)[0]
 
     def positions(self, times: np.ndarray) -> np.ndarray:
         """Positions (N, dof) rad at ``times`` (N,) s."""
-        return np.array([self.position(t) for t in np.asarray(times, float)])
+        return np.array([self.position(t) for t in np.asarray(times, float)]).reshape(-1, len(self.rest))
 
-    def remaining_path(self, t: float) -> np.ndarray:
-        """The geometric path still ahead at ``t``: the current position, then every waypoint to come, (L, dof)."""
-        pts = [self.position(t)]
-        for p in self.pieces:
-            if p.t1 > t and p.a < 0:  # a decelerating piece ends at a waypoint (or a braking stop)
-                pts.append(p.origin + p.delta * p.s(p.duration))
-        return np.array(pts)
-
-    def brake(self, t: float) -> "Trajectory":
-        """This trajectory up to ``t``, then braking along the current segment at the path acceleration
-        limit to rest (the first and only path-limited stop: never past the segment's end)."""
-        kept = [p for p in self.pieces if p.t1 <= t]
-        p, tau = self._piece(t)
-        if p is None or t >= p.t1:
-            return Trajectory(kept, self.position(t), self.limits, self.t_start)
-        s, v = p.s(tau), p.sd(tau)
-        kept.append(Piece(p.t0, tau, p.origin, p.delta, p.s0, p.v0, p.a))
-        if v > 1e-12:
-            amax = segment_rates(p.delta, self.limits)[1]
-            kept.append(Piece(t, v / amax, p.origin, p.delta, s, v, -amax))
-        return Trajectory(kept, self.position(t), self.limits, self.t_start)
+    def sample(self, t0: float, period: float, t1: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Times (N,) s from ``t0`` every ``period`` s up to ``t1`` (default :attr:`t_end`), the end
+        included, and the positions (N, dof) rad there."""
+        t1 = max(self.t_end if t1 is None else t1, t0)
+        times = np.arange(t0, t1, period)
+        times = np.append(times, t1) if not len(times) or t1 - times[-1] > 1e-9 else times
+        return times, self.positions(times)
 
     def then(self, other: "Trajectory") -> "Trajectory":
-        """This trajectory, then ``other`` (which must start at rest where and after this one ends)."""
-        return Trajectory(self.pieces + other.pieces, self.rest_start, self.limits, self.t_start)
+        """This trajectory up to ``other.t_start``, then ``other`` (which must start in this one's state there)."""
+        t = other.t_start
+        kept = [s for s in self.segments if s.t0 < t]
+        if kept and kept[-1].t1 > t:
+            kept[-1] = Segment(kept[-1].t0, t, kept[-1].profile)
+        return Trajectory(kept + other.segments, self.rest, self.limits, self.t_start)
+
+    def brake(self, t: float) -> "Trajectory":
+        """This trajectory up to ``t``, then the time-optimal jerk-limited stop from its state there."""
+        q, v, a = self.state(t)
+        if not np.any(v) and not np.any(a):
+            return self.then(Trajectory([], q, self.limits, t))
+        prof = _profile(q, v, a, self.limits)
+        return self.then(Trajectory([Segment(t, t + prof.duration, prof)], q, self.limits, t))
+
+    @classmethod
+    def hold(cls, q: np.ndarray, limits: Limits, t: float) -> "Trajectory":
+        """Resting at ``q`` (rad) from ``t`` (s)."""
+        return cls([], q, limits, t)
