@@ -1,4 +1,5 @@
-"""`hrcplan simulate`: time parameterisation, metrics on hand-made data, the closed loop through the CLI."""
+"""`hrcplan simulate`: jerk-limited re-planning from a moving state, space-time checks, the reaction
+metric on a scripted arm, metrics on hand-made data, the closed loop through the CLI."""
 
 from __future__ import annotations
 
@@ -6,50 +7,75 @@ import numpy as np
 import pytest
 from conftest import DISASSEMBLY
 
+from hrcplan.collision import CollisionChecker, HumanArm
 from hrcplan.experiments import simulate as sim
+from hrcplan.experiments.spacetime import ArmForecast, LinkCapsuleCheck, SpaceTimeChecker
 from hrcplan.experiments.trajectory import Limits, Trajectory
 from hrcplan.human.motions import DT_S
 
 LIMITS = Limits(np.array([0.4, 0.3, 0.5, 0.6, 0.6, 0.6]), np.array([1.0, 0.8, 1.2, 1.5, 1.5, 1.5]))
-# B, seed 1: the reach crosses the carry about 2 s in; 6 s of simulated time keep the test short.
-RUN = ("simulate", DISASSEMBLY, "--motion", "B", "--seed", "1", "--horizon", "6", "--planner", "rrtconnect")
+DT = 1e-3
+# A, seed 0, 7 s after the start: the reach to the tool box crosses the end of the carry.
+RUN = ("simulate", DISASSEMBLY, "--motion", "A", "--seed", "0", "--horizon", "7", "--planner", "rrtconnect")
 
 
-def _path(seed: int = 0) -> np.ndarray:
-    return np.random.default_rng(seed).uniform(-1.5, 1.5, (5, 6))
+def _path(seed: int = 0, n: int = 5) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(-1.5, 1.5, (n, 6))
 
 
-def test_time_parameterisation_respects_the_limits_and_follows_the_path():
-    path = _path()
+def _states(traj: Trajectory, t0: float, t1: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    s = [traj.state(t) for t in np.arange(t0, t1, DT)]
+    return tuple(np.array([x[i] for x in s]) for i in range(3))
+
+
+def _within_limits(q, v, a, limits, tol=1e-6):
+    jerk = np.diff(a, axis=0) / DT
+    assert np.all(np.abs(v) <= limits.velocity * (1 + tol))
+    assert np.all(np.abs(a) <= limits.acceleration * (1 + tol))
+    assert np.all(np.abs(jerk) <= limits.jerk * (1 + 1e-3))
+    assert np.allclose(np.diff(q, axis=0) / DT, (v[1:] + v[:-1]) / 2, atol=1e-3)  # positions agree with velocities
+
+
+def test_a_path_is_followed_within_the_limits_without_stopping_at_its_waypoints():
+    step = np.array([0.5, 0.4, -0.3, 0.25, 0.2, -0.15])
+    bend = np.array([0.0, 0.15, 0.1, -0.1, 0.0, 0.05])
+    path = np.cumsum([np.zeros(6), step, step + bend, step - bend, step], axis=0)  # gentle bends
     traj = Trajectory.from_path(path, LIMITS, t_start=1.0)
-    t = np.arange(1.0, traj.t_end + 1e-3, 1e-3)
-    states = [traj.state(x) for x in t]
-    v = np.array([s[1] for s in states])
-    a = np.array([s[2] for s in states])
-    assert np.all(np.abs(v) <= LIMITS.velocity * (1 + 1e-9))
-    assert np.all(np.abs(a) <= LIMITS.acceleration * (1 + 1e-9))
-    q = np.array([s[0] for s in states])
-    fd = np.diff(q, axis=0) / 1e-3  # the positions agree with the velocities
-    assert np.all(np.abs(fd) <= LIMITS.velocity * (1 + 1e-6))
+    q, v, a = _states(traj, 1.0, traj.t_end + 0.1)
+    _within_limits(q, v, a, LIMITS)
     assert np.allclose(traj.position(1.0), path[0]) and np.allclose(traj.final, path[-1])
-    assert np.allclose(traj.remaining_path(1.0)[1:], path[1:])
-    # time-optimal per segment: some joint reaches its velocity or acceleration limit
-    assert np.isclose(np.max(np.abs(v) / LIMITS.velocity), 1.0) or np.isclose(np.max(np.abs(a) / LIMITS.acceleration), 1.0)
+    assert np.allclose(traj.state(traj.t_end + 1.0)[1], 0.0)
+    for w in path[1:-1]:  # every waypoint is passed, at speed
+        i = int(np.argmin(np.abs(q - w).max(axis=1)))
+        assert np.abs(q[i] - w).max() < 1e-3 and np.abs(v[i]).max() > 0.2
+    at_rest = Trajectory.from_path(path, LIMITS, t_start=1.0, blend=False)
+    assert at_rest.t_end > traj.t_end  # passing the waypoints is faster than stopping at each
 
 
-def test_braking_stops_on_the_current_segment_within_the_limits():
-    path = _path(1)
-    traj = Trajectory.from_path(path, LIMITS)
-    t_brake = traj.pieces[1].t0 + 0.5 * traj.pieces[1].duration
-    braked = traj.brake(t_brake)
-    assert np.allclose(braked.position(t_brake), traj.position(t_brake))
-    assert braked.t_end < traj.t_end
-    _, v_end, _ = braked.state(braked.t_end)
-    assert np.allclose(v_end, 0.0)
-    a = np.array([braked.state(x)[2] for x in np.linspace(t_brake, braked.t_end, 50)])
-    assert np.all(np.abs(a) <= LIMITS.acceleration * (1 + 1e-9))
-    d0, d1 = path[1] - path[0], braked.final - path[0]  # still on the first segment
-    assert np.isclose(np.linalg.norm(np.cross(d0[:3], d1[:3])), 0.0, atol=1e-9)
+def test_without_blending_each_segment_is_followed_on_its_straight_line():
+    path = _path(1, 3)
+    traj = Trajectory.from_path(path, LIMITS, blend=False)
+    q, _, _ = _states(traj, 0.0, traj.segments[0].t1)
+    d = path[1] - path[0]
+    s = (q - path[0]) @ d / (d @ d)
+    assert np.allclose(q, path[0] + s[:, None] * d, atol=1e-6)
+
+
+def test_a_replan_from_the_moving_state_keeps_velocity_and_acceleration_continuous():
+    old = Trajectory.from_path(_path(2), LIMITS)
+    t = 0.5 * old.t_end
+    q, v, a = old.state(t)
+    assert np.abs(v).max() > 0.05  # it is moving
+    new = old.then(Trajectory.from_path(np.vstack([q, _path(3, 3)]), LIMITS, t, (q, v, a)))
+    before, after = new.state(t - 1e-9), new.state(t + 1e-9)
+    for x, y in zip(before, after):
+        assert np.allclose(x, y, atol=1e-6)
+    qs, vs, acc = _states(new, t - 0.5, new.t_end)
+    _within_limits(qs, vs, acc, LIMITS)
+    braked = old.brake(t)
+    assert braked.t_end < old.t_end and np.allclose(braked.state(braked.t_end + 0.1)[1], 0.0)
+    qs, vs, acc = _states(braked, t - 0.5, braked.t_end)
+    _within_limits(qs, vs, acc, LIMITS)
 
 
 def test_smoothness_against_a_numpy_reference():
@@ -65,21 +91,99 @@ def test_smoothness_against_a_numpy_reference():
     assert jerk == pytest.approx(np.abs(third).mean())
 
 
-def test_metrics_of_a_hand_made_run(disassembly_scene):
+@pytest.fixture(scope="module")
+def scene():
+    from hrcplan import workspace as wsmod
+    from hrcplan.scene import load_scene
+
+    return load_scene(wsmod.load(DISASSEMBLY), human="none")
+
+
+@pytest.fixture(scope="module")
+def links(scene):
+    return LinkCapsuleCheck(scene.robot)
+
+
+def _arm_on_tool(scene, q) -> np.ndarray:
+    """An arm pose (3, 3) m whose forearm ends on the robot's tool at ``q``."""
+    tool = scene.robot.ee_position(q)
+    return np.array([tool + [0.5, 0.0, 0.2], tool + [0.25, 0.0, 0.1], tool])
+
+
+def test_link_capsule_checks_agree_with_the_core_checker(scene, links):
+    from hrcplan.human.motions import synthetic_motion
+
+    motion = synthetic_motion("A", scene.workspace.human, 3, 12.0)
+    rng = np.random.default_rng(0)
+    hits = []
+    for _ in range(60):
+        q, j = scene.start + rng.normal(0.0, 0.6, 6), motion[rng.integers(50, 300)]
+        ref = CollisionChecker(scene.robot, [], HumanArm(j, (0.05, 0.04), 0.05), self_collision=False)
+        ends, radii = np.stack([j[0:2], j[1:3]]), np.array([0.1, 0.09])
+        hit = links.collides(q[None], ends, radii, np.ones((1, 2), bool))[0]
+        assert hit == ref.in_collision(q)
+        assert links.clearance(q, ends, radii) == pytest.approx(ref.clearance(q)[0], abs=1e-9)
+        hits.append(hit)
+    assert 0 < sum(hits) < len(hits)
+
+
+def test_space_time_checks_meet_the_arm_only_when_it_is_there(scene, links):
+    q = scene.start
+    far = _arm_on_tool(scene, q) + [0.0, 2.0, 0.0]
+    joints = np.stack([far] * 10 + [_arm_on_tool(scene, q)] + [far] * 10)  # at q at step 10 (0.4 s) only
+    fc = ArmForecast(1.0, np.arange(21) * DT_S, joints, (0.05, 0.04), 0.05, np.zeros((21, 2)))
+    st = SpaceTimeChecker(links, fc, DT_S)
+    times = 1.0 + np.array([0.0, 0.2, 0.36, 0.4, 0.44, 0.6, 0.8, 2.0])
+    hit = st.collides(times, np.tile(q, (len(times), 1)))
+    assert hit.tolist() == [False, False, True, True, True, False, False, False]  # the window: one step each side
+    union = CollisionChecker(scene.robot, [], fc.arm(), self_collision=False)
+    assert union.in_collision(q)  # the union over the horizon would block it throughout
+    assert not st.rest_collides(q, 1.6) and st.rest_collides(q, 1.0)
+    held = ArmForecast(1.0, np.arange(3) * DT_S, np.stack([far, far, _arm_on_tool(scene, q)]), (0.05, 0.04), 0.05,
+                       np.zeros((3, 2)))
+    assert SpaceTimeChecker(links, held, DT_S).collides(np.array([1.0, 5.0]), np.tile(q, (2, 1))).tolist() == \
+        [False, True]  # the last step holds after the horizon
+    wide = ArmForecast(1.0, np.arange(21) * DT_S, joints + [0.0, 0.0, 0.3], (0.05, 0.04), 0.05,
+                       np.full((21, 2), 0.35))
+    assert SpaceTimeChecker(links, wide, DT_S).collides(np.array([1.4]), q[None])[0]  # the calibrated widening counts
+
+
+def test_reaction_lead_on_a_scripted_arm(scene, links):
+    human = scene.workspace.human
+    traj = Trajectory.hold(scene.start, LIMITS, 0.0)
+    far = _arm_on_tool(scene, scene.start) + [0.0, 2.0, 0.0]
+    motion = np.stack([far] * (sim.START_FRAME + 40) + [_arm_on_tool(scene, scene.start)] * 30)
+    arrival = sim.arrival_s(traj, links, motion, human, 70)
+    assert arrival == pytest.approx(40 * DT_S)  # the frame the arm comes within the margin
+    run = sim.CaseRun("predicted", np.zeros(1), scene.start[None], np.zeros(1), np.zeros(1, bool),
+                      [sim.Event(0.0, "initial", "plan", 0.1, 0.0), sim.Event(0.6, "retry", "wait", 0.1, 0.2),
+                       sim.Event(0.8, "arm", "plan", 0.1, 0.2), sim.Event(1.2, "arm", "plan", 0.1, 0.2)])
+    assert sim.reaction_lead_s(run, arrival) == pytest.approx(1.6 - 0.8)  # the first re-plan the arm caused
+    late = sim.CaseRun("current", np.zeros(1), scene.start[None], np.zeros(1), np.zeros(1, bool),
+                       [sim.Event(0.0, "initial", "plan", 0.1, 0.0), sim.Event(1.76, "arm", "plan", 0.1, 0.2)])
+    assert sim.reaction_lead_s(late, arrival) == pytest.approx(-0.16)  # after the arm arrived
+    assert sim.reaction_lead_s(late, None) is None
+    assert sim.arrival_s(traj, links, np.stack([far] * 120), human, 70) is None
+
+
+def test_metrics_of_a_hand_made_run(scene):
     n = 30
-    q = np.tile(disassembly_scene.start, (n, 1))
+    q = np.tile(scene.start, (n, 1))
     contact = np.zeros(n, bool)
     contact[10:14] = True
     clearance = np.linspace(0.2, -0.05, n)
     run = sim.CaseRun("current", np.arange(n) * DT_S, q, clearance, contact,
-                      [sim.Event(0.0, "initial", True, 0.1), sim.Event(0.6, "retry", False, 0.1),
-                       sim.Event(0.8, "collision", True, 0.1)], completion_s=1.16)
-    m = sim.case_metrics(run, disassembly_scene, reach_s=1.0, resolution_rad=0.02)
+                      [sim.Event(0.0, "initial", "plan", 0.1, 0.0), sim.Event(0.6, "retry", "retreat", 0.1, 0.2),
+                       sim.Event(0.8, "arm", "plan", 0.1, 0.2)], completion_s=1.16)
+    m = sim.case_metrics(run, scene, reach_s=1.0, arrival=1.1, resolution_rad=0.02)
     assert m["contact_cycles"] == 4 and m["contact_time_s"] == pytest.approx(4 * DT_S)
     assert m["min_clearance_m"] == pytest.approx(-0.05)
-    assert m["first_replan_after_reach_s"] == pytest.approx(-0.2)  # the first collision-triggered plan
-    assert m["replans"] == 2 and m["completed"] and m["completion_time_s"] == 1.16
+    assert m["first_replan_after_reach_s"] == pytest.approx(-0.2)  # the first arm-triggered plan
+    assert m["reaction_lead_s"] == pytest.approx(0.3)
+    assert m["replans"] == 2 and m["retreats"] == 1 and m["completed"] and m["completion_time_s"] == 1.16
     assert m["ee_path_length_m"] == 0.0 and m["mean_abs_jerk_rad_s3"] == 0.0
+    s = sim.summarise([1.0, None, 3.0, float("nan"), 2.0])
+    assert s == {"mean": 2.0, "std": 1.0, "min": 1.0, "median": 2.0, "max": 3.0, "n": 3}
 
 
 def test_reach_start_is_where_the_wrist_leaves_its_spot():
@@ -91,12 +195,14 @@ def test_reach_start_is_where_the_wrist_leaves_its_spot():
     assert sim.reach_start_s(np.zeros((200, 3, 3))) is None
 
 
-@pytest.fixture(scope="module")
-def disassembly_scene():
-    from hrcplan import workspace as wsmod
-    from hrcplan.scene import load_scene
-
-    return load_scene(wsmod.load(DISASSEMBLY), human="none")
+def test_trials_place_the_person_rigidly_and_differently(scene):
+    human = scene.workspace.human
+    motions, made = sim.trial_motions("B", human, 3, 5, 120, placement_m=0.05, heading_rad=0.15)
+    same, _ = sim.trial_motions("B", human, 3, 5, 120)
+    for m, base, info in zip(motions, same, made):
+        assert np.allclose(np.linalg.norm(np.diff(m, axis=1), axis=-1), np.linalg.norm(np.diff(base, axis=1), axis=-1))
+        assert np.abs(np.array(info["shift_xy_m"])).max() <= 0.05 and abs(info["heading_rad"]) <= 0.15
+    assert len({round(i["heading_rad"], 6) for i in made}) == 3 and len({i["motion"] for i in made}) == 3
 
 
 def _without_wall_times(doc: dict) -> dict:
@@ -110,11 +216,13 @@ def test_the_three_cases_collide_replan_and_repeat_with_a_seed(cli):
     first = cli(*RUN)
     assert first.code == 0, first.stderr
     doc = first.json()
-    assert doc["schema"] == sim.SCHEMA and doc["cases"] == list(sim.CASES)
+    assert doc["schema"] == sim.SCHEMA and doc["cases"] == list(sim.CASES) and doc["latency"] == "fixed"
     cases = doc["per_trial"][0]["cases"]
     assert cases["no-human"]["contact_cycles"] > 0 and cases["no-human"]["replans"] == 0  # the arm is ignored
-    assert cases["predicted"]["replans"] >= 1 and cases["predicted"]["contact_cycles"] == 0
-    assert "no-human" in first.stderr and "predicted" in first.stderr  # the table
+    assert cases["predicted"]["contact_cycles"] == 0 and cases["current"]["contact_cycles"] == 0
+    assert any(e["reason"] == "arm" for e in cases["predicted"]["events"])
+    assert set(doc["summary"]["predicted"]["reaction_lead_s"]) == {"mean", "std", "min", "median", "max", "n"}
+    assert "reaction lead" in first.stderr and "predicted" in first.stderr  # the table
     again = cli(*RUN)
     assert _without_wall_times(again.json()) == _without_wall_times(doc)
 
@@ -123,6 +231,8 @@ def test_the_three_cases_collide_replan_and_repeat_with_a_seed(cli):
     (("--cases", "no-human,sideways"), ("--cases", "sideways")),
     (("--motion", "C"), ("--motion", "unknown motion")),
     (("--trials", "0"), ("--trials", ">= 1")),
+    (("--latency", "sometimes"), ("--latency", "fixed or measured")),
+    (("--placement", "-1"), ("--placement", ">= 0")),
 ])
 def test_bad_input_exits_2_with_one_line(cli, args, words):
     base = {"--motion": "A", "--cases": "no-human", "--trials": "1"}

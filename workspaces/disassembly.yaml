@@ -3,8 +3,11 @@
 # while a person across it works at the table (a), reaches to the tool box for a screwdriver
 # (motion A) or to the desktop for a component (motion B): both reaches cross the carry. World
 # frame: workstation top at z = 0, the person faces -x, the robot base 0.2 m toward the person.
-# The straight start -> goal motion grazes the arm's safety margin at the working pose, so the
-# arm-aware plans start on a detour. At 3 s the reach to the tool box has begun. Units: m, rad, s.
+# The straight start -> goal motion passes the arm at its working pose with about 0.12 m to spare
+# (0.11 m at the least over randomised placements), so every case starts on the same carry; the
+# reaches cross it: reach B where the carry starts, above the desktop, reach A where it ends,
+# above the tool box.
+# At 3 s the reach to the tool box has begun. Units: m, rad, s.
 name: disassembly
 description: UR5 and a person sharing a disassembly workstation, the reaches crossing the carry (paper Fig. 5)
 robot:
@@ -16,7 +19,7 @@ obstacles:
   - {name: toolbox_b, type: box, size: [0.25, 0.18, 0.14], pose: {xyz: [0.75, 0.35, 0.07]}}
   - {name: desktop_c, type: box, size: [0.30, 0.20, 0.30], pose: {xyz: [0.62, -0.40, 0.15]}}
 human:
-  shoulder: [0.95, 0.0, 0.45]
+  shoulder: [1.11, 0.0, 0.45]
   upper_arm_length: 0.30
   forearm_length: 0.27
   upper_arm_radius: 0.05
@@ -24,8 +27,8 @@ human:
   safety_margin: 0.05
   motion: {synthetic: A, seed: 0, at_s: 3.0}
 task:
-  start: [-1.172, -1.188, 1.063, -1.446, -1.571, -2.743]   # tool at (0.55, -0.55, 0.45), beyond the desktop
-  goal: [0.57, -1.115, 1.343, -1.798, -1.571, -1.001]      # tool at (0.70, 0.45, 0.30), beside the tool box
+  start: [-1.026, -1.32, 1.367, -1.618, -1.571, -2.597]    # tool at (0.60, -0.45, 0.40), above the desktop
+  goal: [0.399, -1.128, 1.496, -1.938, -1.571, -1.172]     # tool at (0.75, 0.35, 0.25), above the tool box
 planning:
   time_limit_s: 5.0
   seed: 0

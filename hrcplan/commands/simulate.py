@@ -119,5 +119,5 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file (with a 
             for written in simulate_plots.plot_runs(runs[0], scene.robot, motions[0], reach, plot):
                 console.print(f"wrote {written}")
         if animate is not None:
-            simulate_plots.animate(runs[0], scene.robot, motions[0], animate)
+            simulate_plots.animate(runs[0], scene.robot, ws.obstacles, motions[0], animate)
             console.print(f"wrote {animate}")

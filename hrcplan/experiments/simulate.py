@@ -34,9 +34,9 @@ from pathlib import Path
 import numpy as np
 
 from hrcplan import planning
-from hrcplan.collision import CollisionChecker, HumanArm
+from hrcplan.collision import CollisionChecker
 from hrcplan.errors import InputError
-from hrcplan.experiments.spacetime import ArmForecast, SpaceTimeChecker
+from hrcplan.experiments.spacetime import ArmForecast, LinkCapsuleCheck, SpaceTimeChecker
 from hrcplan.experiments.trajectory import Limits, Trajectory
 from hrcplan.human.motions import DT_S, KINDS, OBSERVED_STEPS, load_dataset, load_motion, synthetic_motion
 from hrcplan.paths import shortcut
@@ -49,6 +49,7 @@ LATENCIES = ("fixed", "measured")
 REACH_THRESHOLD_M = 0.05  # the reach starts when the wrist leaves its working spot by this much
 START_FRAME = OBSERVED_STEPS  # the robot starts at 2 s, when a full observation exists
 GOAL_TOL_RAD = 1e-6
+RESUME_EVERY = 5  # a slowed robot tries to resume full speed every 5 cycles (0.2 s)
 OUTCOMES = ("plan", "wait", "retreat", "stuck")
 METRICS = ("contact_cycles", "contact_time_s", "min_clearance_m", "reaction_lead_s", "first_replan_after_reach_s",
            "replans", "retreats", "completion_time_s", "ee_path_length_m", "mean_abs_acceleration_rad_s2",
@@ -75,10 +76,11 @@ class Settings:
     samples: int = 5
     resolution_rad: float = 0.02
     shortcut_attempts: int = 100
-    planning_padding_m: float = 0.03
+    planning_padding_m: float = 0.02
     near_s: float = 0.6
-    retreat_steps_rad: tuple[float, ...] = (0.15, 0.3)
-    retreat_directions: int = 16
+    slow_speeds: tuple[float, ...] = (0.6,)
+    retreat_steps_rad: tuple[float, ...] = (0.1, 0.25, 0.45)
+    retreat_directions: int = 8
     placement_m: float = 0.05
     heading_rad: float = 0.15
 
@@ -213,8 +215,12 @@ class _Arms:
         self.motion, self.human, self.settings, self.predictor, self.seed = motion, human, settings, predictor, seed
         self.radii = (human.upper_arm_radius, human.forearm_radius)
 
-    def truth(self, robot, frame: int) -> CollisionChecker:
-        return CollisionChecker(robot, [], HumanArm(self.motion[frame], self.radii), self_collision=False, threads=1)
+    def truth(self, links: LinkCapsuleCheck, q: np.ndarray, frame: int) -> tuple[float, bool]:
+        """The robot at ``q`` against the true arm at ``frame`` (real radii, no margin): clearance (m), contact."""
+        j = self.motion[frame]
+        ends, radii = np.stack([j[0:2], j[1:3]]), np.array(self.radii)
+        clearance = links.clearance(q, ends, radii)
+        return clearance, clearance < 0.0 and bool(links.collides(q[None], ends, radii, np.ones((1, 2), bool))[0])
 
     def forecast(self, case: str, frame: int) -> ArmForecast | None:
         """The case's arm at ``frame`` (time origin: the frame's time after the start)."""
@@ -244,17 +250,24 @@ class _Replanner:
     def __init__(self, scene: Scene, settings: Settings, planner):
         self.scene, self.settings, self.planner = scene, settings, planner
         self.period = settings.period_s
+        self.links = LinkCapsuleCheck(scene.robot)
+
+    def spacetime(self, fc: ArmForecast | None, padding: float = 0.0) -> SpaceTimeChecker | None:
+        return SpaceTimeChecker(self.links, fc, DT_S, padding) if fc is not None else None
 
     def free(self, traj: Trajectory, t_from: float, st: SpaceTimeChecker | None, t_to: float | None = None,
              static: bool = True) -> bool:
-        """Whether ``traj`` from ``t_from`` (to ``t_to``, default its rest checked against the whole forecast)
-        is inside the limits, free of obstacles and itself (``static``) and of the forecast arm."""
-        if t_to is None:
-            t_to = st.checked_until(traj.t_end, self.period) if st is not None else traj.t_end
-        times, qs = traj.sample(t_from, self.period, t_to)
+        """Whether ``traj`` from ``t_from`` (to ``t_to``, default to its end and then its rest there, checked
+        against every step to come) is inside the limits, free of obstacles and itself (``static``) and
+        of the forecast arm."""
+        times, qs = traj.sample(t_from, self.period, traj.t_end if t_to is None else t_to)
         if static and not self.scene.checker.valid_batch(qs).all():
             return False
-        return st is None or st.first_collision(times, qs) is None
+        if st is None:
+            return True
+        if st.first_collision(times, qs) is not None:
+            return False
+        return t_to is not None or not st.rest_collides(traj.final, max(traj.t_end, t_from))
 
     def planning_views(self, fc: ArmForecast | None, t_s: float, q_s: np.ndarray) -> list[CollisionChecker]:
         """The checkers to plan in, in order: the arm at every step from ``t_s`` on, then (if the start or
@@ -272,22 +285,31 @@ class _Replanner:
         return views
 
     def timed(self, path: np.ndarray, cont: Trajectory, t_s: float, st: SpaceTimeChecker | None,
-              blends: tuple[bool, ...] = (True, False)) -> Trajectory | None:
+              blends: tuple[bool, ...] = (True, False), speed: float = 1.0) -> Trajectory | None:
         """``cont`` until ``t_s``, then ``path`` (its first waypoint replaced by where the robot is then)
-        from the robot's state there, passing the waypoints or else at rest at each; None if neither is free."""
+        from the robot's state there, at ``speed`` times the velocity limits, passing the waypoints or
+        else at rest at each; None if neither is free."""
         path = np.vstack([cont.position(t_s), np.atleast_2d(path)[1:]])
+        lim = self.settings.limits
+        limits = lim if speed == 1.0 else Limits(lim.velocity * speed, lim.acceleration, lim.jerk)
         for blend in blends:
-            traj = cont.then(Trajectory.from_path(path, self.settings.limits, t_s, cont.state(t_s), blend=blend))
+            traj = cont.then(Trajectory.from_path(path, limits, t_s, cont.state(t_s), blend=blend))
             if self.free(traj, t_s, st):
                 return traj
         return None
 
-    def plan(self, fc: ArmForecast | None, cont: Trajectory, t_s: float, seed: int
-             ) -> tuple[Trajectory | None, np.ndarray | None]:
-        """A verified trajectory from ``cont``'s state at ``t_s`` to the goal and its path (None, None if none)."""
+    def plan(self, fc: ArmForecast | None, cont: Trajectory, t_s: float, seed: int, ahead: np.ndarray
+             ) -> tuple[Trajectory | None, np.ndarray | None, float]:
+        """A verified trajectory from ``cont``'s state at ``t_s`` to the goal, its path and speed (1: the
+        limits) — (None, None, 0) if none. First the path ``ahead`` (L, dof) slowed down (a moving arm may
+        be predicted to have passed by the time the robot gets there), then the planner's paths, then
+        ``ahead`` slower still."""
         s = self.settings
         q_s = cont.position(t_s)
-        st = SpaceTimeChecker(self.scene.robot, fc, DT_S, s.planning_padding_m / 2) if fc is not None else None
+        st = self.spacetime(fc, s.planning_padding_m / 2)
+        slowing = fc is not None and len(fc.times_s) > 1 and len(ahead) and np.allclose(ahead[-1], self.scene.goal)
+        if slowing and (traj := self.timed(ahead, cont, t_s, st, speed=s.slow_speeds[0])) is not None:
+            return traj, ahead, s.slow_speeds[0]
         for i, checker in enumerate(self.planning_views(fc, t_s, q_s)):
             if not checker.valid_batch(np.array([q_s, self.scene.goal])).all():
                 continue  # no planner can succeed
@@ -300,33 +322,63 @@ class _Replanner:
                             s.shortcut_attempts)
             traj = self.timed(path, cont, t_s, st)
             if traj is not None:
-                return traj, path
-        return None, None
+                return traj, path, 1.0
+        for speed in s.slow_speeds[1:] if slowing else ():
+            if (traj := self.timed(ahead, cont, t_s, st, speed=speed)) is not None:
+                return traj, ahead, speed
+        return None, None, 0.0
 
-    def way_out(self, fc: ArmForecast | None, cont: Trajectory, t_s: float, seed: int) -> tuple[Trajectory, str]:
-        """No path: stop where the robot will be if that is free in space-time ("wait"), else retreat to the
-        free configuration nearby with the most clearance from the arm of the next ``near_s`` that is
-        free in space-time ("retreat"), else stop anyway ("stuck")."""
+    def continuation(self, traj: Trajectory, t: float, st: SpaceTimeChecker | None, latency: float) -> Trajectory:
+        """What the robot does while a plan is computed from ``t`` for ``latency`` s: keep ``traj`` if it
+        is free for the latency and a second more, else stop at once if that is free, else whichever
+        of the two meets the forecast arm later (an arm coming at a stopped robot still meets it)."""
+        if st is None or self.free(traj, t, st, t + latency + 1.0, static=False):
+            return traj
+        stop = traj.brake(t)
+        if self.free(stop, t, st, static=False):
+            return stop
+        return max((stop, traj), key=lambda o: self.first_conflict_s(o, t, st))
+
+    def first_conflict_s(self, traj: Trajectory, t_from: float, st: SpaceTimeChecker) -> float:
+        """When (s) ``traj`` first meets the forecast arm after ``t_from`` (inf if never): how long it buys."""
+        times, qs = traj.sample(t_from, self.period, st.forecast.t_last + self.period)
+        first = st.first_collision(times, qs)
+        return np.inf if first is None else float(times[first])
+
+    def way_out(self, fc: ArmForecast, cont: Trajectory, t_s: float, seed: int, going: Trajectory
+                ) -> tuple[Trajectory, str]:
+        """No path: stop where the robot will be if that is free in space-time ("wait"); else retreat
+        ("retreat"): of the configurations nearby (along the direction that increases the clearance to
+        the arm of the next ``near_s`` fastest, and random ones), the first free in space-time in order
+        of that clearance; else (the last resort, "stuck") whichever of going on, stopping and those
+        retreats meets the forecast arm latest, ``going`` (the trajectory before the re-plan) among them."""
         s = self.settings
         stop = cont.brake(t_s)
-        st = SpaceTimeChecker(self.scene.robot, fc, DT_S) if fc is not None else None
+        st = self.spacetime(fc)
         if self.free(stop, t_s, st, static=False):
             return stop, "wait"
         q, v, a = cont.state(t_s)
+        ends, radii = fc.capsules(fc.steps_between(t_s - DT_S, t_s + s.near_s))
+        clear0, h = self.links.clearance(q, ends, radii), 1e-3
+        grad = np.array([self.links.clearance(q + h * e, ends, radii) - clear0 for e in np.eye(len(q))]) / h
         rng = np.random.default_rng(seed)
-        dirs = rng.normal(size=(s.retreat_directions, len(q)))
+        dirs = np.vstack([grad * s.limits.velocity, rng.normal(size=(s.retreat_directions, len(q)))])
+        dirs = dirs[np.abs(dirs).max(axis=1) > 1e-12]
         dirs /= np.max(np.abs(dirs), axis=1, keepdims=True)
         targets = np.vstack([q + step * dirs for step in s.retreat_steps_rad])
-        near = self.scene.checker.with_human(fc.arm(fc.steps_between(t_s - DT_S, t_s + s.near_s)))
-        ok = near.valid_batch(targets)
-        clear = np.array([near.clearance(x, among="human")[0] if good else -np.inf for x, good in zip(targets, ok)])
-        for j in np.argsort(-clear)[:8]:
-            if not np.isfinite(clear[j]):
-                break
-            traj = cont.then(Trajectory.from_path(np.array([q, targets[j]]), s.limits, t_s, (q, v, a), blend=False))
-            if self.free(traj, t_s, st):
-                return traj, "retreat"
-        return stop, "stuck"
+        targets = targets[self.scene.checker.valid_batch(targets)]
+        clear = np.array([self.links.clearance(x, ends, radii) for x in targets])
+        ahead = going.waypoints_after(t_s)
+        going_on = self.timed(ahead, cont, t_s, None) if len(ahead) else None  # from the robot's state at t_s
+        options = [cont, stop] + ([going_on] if going_on is not None else [])
+        for k in np.argsort(-clear)[:6]:
+            traj = cont.then(Trajectory.from_path(np.array([q, targets[k]]), s.limits, t_s, (q, v, a), blend=False))
+            if self.free(traj, t_s, None):
+                if self.free(traj, t_s, st, static=False):
+                    return traj, "retreat"
+                options.append(traj)
+        options = [o for o in options if o is stop or self.free(o, t_s, None)]
+        return max(options, key=lambda o: self.first_conflict_s(o, t_s, st)), "stuck"
 
 
 # --- the loop -----------------------------------------------------------------------------------------
@@ -336,17 +388,17 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
     replanner = _Replanner(scene, settings, planner)
     goal, period = scene.goal, replanner.period
     traj = Trajectory.hold(scene.start, settings.limits, 0.0)
-    need_plan, busy_until = True, -np.inf
+    need_plan, busy_until, slowed = True, -np.inf, False
     times, qs, clear, contact, forecasts = [], [], [], [], []
     run = CaseRun(case, np.zeros(0), np.zeros((0, scene.robot.dof)), np.zeros(0), np.zeros(0, bool))
     for k in range(n):
         t, frame = k * dt, START_FRAME + k
         q = traj.position(t)
-        truth = arms.truth(scene.robot, frame)
+        clearance, touching = arms.truth(replanner.links, q, frame)
         times.append(t)
         qs.append(q)
-        clear.append(truth.clearance(q)[0])
-        contact.append(truth.in_collision(q))
+        clear.append(clearance)
+        contact.append(touching)
         forecasts.append(None)
         if not need_plan and t >= traj.t_end and np.max(np.abs(q - goal)) <= GOAL_TOL_RAD:
             run.completion_s = t
@@ -355,28 +407,38 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
             continue
         fc = arms.forecast(case, frame)
         forecasts[-1] = fc
-        st = SpaceTimeChecker(scene.robot, fc, dt) if fc is not None else None
+        st = replanner.spacetime(fc)
         if need_plan:
             reason = "initial" if not run.events else "retry"
         elif st is not None and not replanner.free(traj, t, st, static=False):
             reason = "arm"
         else:
+            if slowed and k % RESUME_EVERY == 0:  # back to full speed once that is free again
+                ahead = traj.waypoints_after(t)
+                full = replanner.timed(ahead, traj, t, replanner.spacetime(fc, settings.planning_padding_m / 2)) \
+                    if len(ahead) else None
+                if full is not None:
+                    traj, slowed = full, False
+                    run.events.append(Event(t, "resume", "plan", 0.0, 0.0))
             continue
         nominal = 0.0 if not run.events else settings.planning_latency_s
-        cont = traj if replanner.free(traj, t, st, t + nominal + 1.0, static=False) else traj.brake(t)
+        cont = replanner.continuation(traj, t, st, nominal)
         wall0 = time.perf_counter()
-        new, path = replanner.plan(fc, cont, t + nominal, _seed(seed, CASES.index(case), len(run.events)))
+        new, path, speed = replanner.plan(fc, cont, t + nominal, _seed(seed, CASES.index(case), len(run.events)),
+                                          traj.waypoints_after(t + nominal))
         wall = time.perf_counter() - wall0
         latency = max(nominal, wall) if settings.latency == "measured" and run.events else nominal
         if new is not None and latency > nominal:  # the plan is late: follow it from where the robot is then
-            pad = SpaceTimeChecker(scene.robot, fc, dt, settings.planning_padding_m / 2) if fc is not None else None
-            new = replanner.timed(path, cont, t + latency, pad)
+            new = replanner.timed(path, cont, t + latency, replanner.spacetime(fc, settings.planning_padding_m / 2),
+                                  speed=speed)
+        slowed = new is not None and speed < 1.0
         if new is not None:
             traj, outcome = new, "plan"
         elif fc is None:
             traj, outcome = cont.brake(t + latency), "stuck"
         else:
-            traj, outcome = replanner.way_out(fc, cont, t + latency, _seed(seed, CASES.index(case), len(run.events), 1))
+            traj, outcome = replanner.way_out(fc, cont, t + latency, _seed(seed, CASES.index(case), len(run.events), 1),
+                                              traj)
         if not run.events:
             run.initial = traj
         run.events.append(Event(t, reason, outcome, time.perf_counter() - wall0, latency))
@@ -404,15 +466,16 @@ def smoothness(q: np.ndarray, dt: float) -> tuple[float, float]:
             float(np.abs(jerk).mean()) if jerk.size else float("nan"))
 
 
-def arrival_s(traj: Trajectory, robot, motion: np.ndarray, human: HumanSpec, cycles: int) -> float | None:
+def arrival_s(traj: Trajectory, links: LinkCapsuleCheck, motion: np.ndarray, human: HumanSpec, cycles: int
+              ) -> float | None:
     """When (s after the start) the true arm ``motion`` (T, 3, 3) m first comes within the safety margin
     of the robot following ``traj``, checked at each of the first ``cycles`` frames; None if never."""
-    radii = (human.upper_arm_radius, human.forearm_radius)
-    for k in range(min(cycles, len(motion) - START_FRAME)):
-        arm = HumanArm(motion[START_FRAME + k], radii, human.safety_margin)
-        if CollisionChecker(robot, [], arm, self_collision=False, threads=1).in_collision(traj.position(k * DT_S)):
-            return k * DT_S
-    return None
+    k = min(cycles, len(motion) - START_FRAME)
+    times = np.arange(k) * DT_S
+    truth = ArmForecast(0.0, times, motion[START_FRAME:START_FRAME + k], (human.upper_arm_radius, human.forearm_radius),
+                        human.safety_margin, np.zeros((k, 2)))
+    first = SpaceTimeChecker(links, truth, 0.0).first_collision(times, traj.positions(times))
+    return None if first is None else float(times[first])
 
 
 def reaction_lead_s(run: CaseRun, arrival: float | None) -> float | None:
@@ -473,6 +536,7 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
     motions, made = trial_motions(motion, human, trials, seed, START_FRAME + settings.cycles, settings.placement_m,
                                   settings.heading_rad)
     planner = planning.get_planner(settings.planner)
+    links = LinkCapsuleCheck(scene.robot)
     predictor = load_predictor() if "predicted" in cases else None
     docs, runs = [], []
     for i, m in enumerate(motions):
@@ -482,7 +546,7 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
         by_case, metrics = {}, {}
         for c in cases:
             r = by_case[c] = run_case(c, scene, arms, settings, planner, trial_seed)
-            arrival = arrival_s(r.initial, scene.robot, m, human, settings.cycles) if r.initial is not None else None
+            arrival = arrival_s(r.initial, links, m, human, settings.cycles) if r.initial is not None else None
             metrics[c] = case_metrics(r, scene, reach, arrival, settings.resolution_rad)
             if progress is not None:
                 progress(i, c)

@@ -7,22 +7,111 @@ within ``window_s`` of tau (the last step for every tau after it): with the wind
 step, the two steps around tau are both checked, so an arm moving between them stays inside their
 capsules up to half its travel per step (3 cm at 1.5 m/s and 25 Hz), which the safety margin covers.
 
-Checks are batched: the samples are grouped in bins of a few steps, one arm-only checker per bin
-(built once, on first use) holds the capsules of the steps any of its samples may meet, and each
-bin's samples are checked in one batched call. Obstacles, self-collision and joint limits do not
-depend on time: check them with the scene's checker.
+The check of many (sample, capsule) pairs is batched: :class:`LinkCapsuleCheck` bounds every moving
+robot link by a sphere (its convex hull's bounding box), keeps the pairs whose sphere reaches the
+capsule (vectorised, one NumPy pass for all samples) and runs Coal's exact narrow phase (GJK) on
+those only — the same shapes and capsule placement as :class:`hrcplan.collision.CollisionChecker`,
+with the same answers (tested). Obstacles, self-collision and joint limits do not depend on time:
+check them with the scene's checker.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import coal
 import numpy as np
+import pinocchio as pin
 
-from hrcplan.collision import CollisionChecker, HumanArm
+from hrcplan.collision import HumanArm, segment_placement
 from hrcplan.robot import Robot
 
-BIN_STEPS = 5  # robot samples are grouped by 5 forecast steps (0.2 s at 25 Hz) per checker
+
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance (m) from points ``p`` (..., 3) to segments a -> b (..., 3), broadcasting."""
+    ab = b - a
+    t = np.clip(np.sum((p - a) * ab, -1) / np.maximum(np.sum(ab * ab, -1), 1e-12), 0.0, 1.0)
+    return np.linalg.norm(p - (a + t[..., None] * ab), axis=-1)
+
+
+class LinkCapsuleCheck:
+    """Exact collision checks of the robot's moving links against capsules given per sample.
+
+    Capsules are (C, 2, 3) segment ends (m) with radii (C,) m; ``mask`` (N, C) says which capsules
+    each robot configuration (row of ``qs`` (N, dof)) meets.
+    """
+
+    def __init__(self, robot: Robot):
+        self.robot = robot
+        self.model, self.data = robot.model, robot.model.createData()
+        self.geom = robot.collision_model
+        self.gdata = self.geom.createData()
+        self.links = [i for i, go in enumerate(self.geom.geometryObjects) if go.parentJoint != 0]
+        centres, radii = [], []
+        for i in self.links:
+            shape = self.geom.geometryObjects[i].geometry
+            shape.computeLocalAABB()
+            box = shape.aabb_local
+            centres.append(np.asarray(box.center()))
+            radii.append(0.5 * float(np.linalg.norm(np.asarray(box.max_) - np.asarray(box.min_))))
+        self.centres, self.radii = np.array(centres), np.array(radii)
+        self._request = coal.CollisionRequest()
+
+    def placements(self, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World rotations (N, L, 3, 3) and translations (N, L, 3) of the moving links at ``qs``."""
+        rot = np.empty((len(qs), len(self.links), 3, 3))
+        pos = np.empty((len(qs), len(self.links), 3))
+        for n, q in enumerate(qs):
+            pin.framesForwardKinematics(self.model, self.data, q)
+            pin.updateGeometryPlacements(self.model, self.data, self.geom, self.gdata)
+            for j, i in enumerate(self.links):
+                m = self.gdata.oMg[i]
+                rot[n, j], pos[n, j] = m.rotation, m.translation
+        return rot, pos
+
+    def collides(self, qs: np.ndarray, ends: np.ndarray, radii: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """Flags (N,): configuration n meets a capsule c with ``mask[n, c]``."""
+        qs = np.atleast_2d(np.asarray(qs, float))
+        out = np.zeros(len(qs), bool)
+        if not len(qs) or not len(ends) or not mask.any():
+            return out
+        rows = np.flatnonzero(mask.any(axis=1))
+        rot, pos = self.placements(qs[rows])
+        centres = np.einsum("nlij,lj->nli", rot, self.centres) + pos  # (R, L, 3)
+        pn, pc = np.nonzero(mask[rows])  # the (sample, capsule) pairs to check
+        d = _segment_distance(centres[pn], ends[pc, None, 0], ends[pc, None, 1])  # (P, L)
+        pair, link = np.nonzero(d <= self.radii[None, :] + radii[pc, None])
+        shapes, tfs = {}, {}
+        result = coal.CollisionResult()
+        for p, lk in zip(pair, link):
+            n, c = pn[p], pc[p]
+            if out[rows[n]]:
+                continue
+            if c not in shapes:
+                e = ends[c]
+                shapes[c] = coal.Capsule(float(radii[c]), max(float(np.linalg.norm(e[1] - e[0])), 1e-6))
+                cap = segment_placement(e[0], e[1])
+                tfs[c] = coal.Transform3s(cap.rotation, cap.translation)
+            result.clear()
+            go = self.geom.geometryObjects[self.links[lk]]
+            if coal.collide(go.geometry, coal.Transform3s(rot[n, lk], pos[n, lk]), shapes[c], tfs[c],
+                            self._request, result):
+                out[rows[n]] = True
+        return out
+
+    def clearance(self, q: np.ndarray, ends: np.ndarray, radii: np.ndarray) -> float:
+        """The smallest signed distance (m) between the links at ``q`` and the capsules (negative: overlap)."""
+        rot, pos = self.placements(np.atleast_2d(q))
+        request, result, best = coal.DistanceRequest(), coal.DistanceResult(), np.inf
+        for e, r in zip(ends, radii):
+            shape = coal.Capsule(float(r), max(float(np.linalg.norm(e[1] - e[0])), 1e-6))
+            cap = segment_placement(e[0], e[1])
+            tf = coal.Transform3s(cap.rotation, cap.translation)
+            for j, i in enumerate(self.links):
+                result.clear()
+                best = min(best, coal.distance(self.geom.geometryObjects[i].geometry,
+                                               coal.Transform3s(rot[0, j], pos[0, j]), shape, tf, request, result))
+        return float(best)
 
 
 @dataclass(frozen=True)
@@ -49,6 +138,14 @@ class ArmForecast:
         return HumanArm(self.joints[steps][None], self.radii, self.margin + padding, self.times_s[steps],
                         self.widen[steps])
 
+    def capsules(self, steps: np.ndarray | None = None, padding: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """Segment ends (2S', 2, 3) m and radii (2S',) m of the upper arms then the forearms of ``steps``
+        (default all), margin + ``padding`` and widening included."""
+        steps = np.arange(len(self.times_s)) if steps is None else np.asarray(steps, int)
+        j = self.joints[steps]
+        radii = np.array(self.radii) + self.margin + padding + self.widen[steps]  # (S', 2)
+        return np.concatenate([j[:, 0:2], j[:, 1:3]]), np.concatenate([radii[:, 0], radii[:, 1]])
+
     def steps_between(self, t_from: float, t_to: float) -> np.ndarray:
         """Indices of the steps whose time is in [t_from, t_to] (s), and the last step if t_to is past it."""
         t = self.t0 + self.times_s
@@ -62,62 +159,36 @@ class SpaceTimeChecker:
 
     Parameters
     ----------
-    robot : Robot
+    robot : Robot, or a :class:`LinkCapsuleCheck` of it to share
     forecast : ArmForecast
     window_s : a sample at tau meets the steps within this many seconds of tau
     padding : m added to every capsule beyond the forecast's margin
     """
 
-    def __init__(self, robot: Robot, forecast: ArmForecast, window_s: float, padding: float = 0.0):
-        self.robot, self.forecast, self.window_s, self.padding = robot, forecast, float(window_s), float(padding)
-        step = float(np.median(np.diff(forecast.times_s))) if len(forecast.times_s) > 1 else 1.0
-        self._bin_s = BIN_STEPS * step
-        self._bins = int(np.ceil((forecast.t_last - forecast.t0) / self._bin_s)) if len(forecast.times_s) > 1 else 0
-        self._checkers: dict[int, CollisionChecker] = {}
+    def __init__(self, robot: Robot | LinkCapsuleCheck, forecast: ArmForecast, window_s: float, padding: float = 0.0):
+        self.links = robot if isinstance(robot, LinkCapsuleCheck) else LinkCapsuleCheck(robot)
+        self.forecast, self.window_s, self.padding = forecast, float(window_s), float(padding)
+        self.ends, self.cap_radii = forecast.capsules(padding=padding)  # (2S, 2, 3), (2S,)
+        self.step_times = forecast.t0 + forecast.times_s
 
-    def _bin(self, times: np.ndarray) -> np.ndarray:
-        """Bin of each time (N,): 0.._bins - 1 inside the forecast, _bins past its last step + window."""
-        rel = (np.asarray(times, float) - self.forecast.t0) / self._bin_s
-        b = np.clip(np.floor(rel), 0, self._bins).astype(int)
-        b[np.asarray(times) > self.forecast.t_last + self.window_s] = self._bins
-        return b
-
-    def _checker(self, b: int) -> CollisionChecker:
-        if b not in self._checkers:
-            fc = self.forecast
-            if b >= self._bins:
-                lo, hi = fc.t_last - self.window_s, np.inf
-            else:
-                lo = fc.t0 + b * self._bin_s - self.window_s
-                hi = fc.t0 + (b + 1) * self._bin_s + self.window_s
-            steps = fc.steps_between(lo, hi)
-            self._checkers[b] = CollisionChecker(self.robot, [], fc.arm(steps, self.padding), self_collision=False,
-                                                 threads=1)
-        return self._checkers[b]
+    def mask(self, times: np.ndarray) -> np.ndarray:
+        """(N, 2S): which capsules a sample at each of ``times`` (N,) s meets."""
+        t = np.asarray(times, float)[:, None]
+        steps = np.abs(self.step_times[None] - t) <= self.window_s + 1e-9
+        steps[:, -1] |= t[:, 0] >= self.step_times[-1]
+        return np.concatenate([steps, steps], axis=1)
 
     def collides(self, times: np.ndarray, qs: np.ndarray) -> np.ndarray:
         """Flags (N,): the robot at ``qs[i]`` (rad) at ``times[i]`` (s) meets the arm there."""
-        times, qs = np.asarray(times, float), np.atleast_2d(np.asarray(qs, float))
-        out = np.zeros(len(times), bool)
-        bins = self._bin(times)
-        for b in np.unique(bins):
-            sel = bins == b
-            out[sel] = self._checker(int(b)).check_batch(qs[sel])
-        return out
+        return self.links.collides(qs, self.ends, self.cap_radii, self.mask(times))
 
     def first_collision(self, times: np.ndarray, qs: np.ndarray) -> int | None:
-        """Index of the first sample that meets the arm, or None; bins are checked in time order, so a
-        collision early on costs only the bins up to it."""
-        times, qs = np.asarray(times, float), np.atleast_2d(np.asarray(qs, float))
-        bins = self._bin(times)
-        for b in np.unique(bins):
-            idx = np.flatnonzero(bins == b)
-            hit = self._checker(int(b)).check_batch(qs[idx])
-            if hit.any():
-                return int(idx[np.argmax(hit)])
-        return None
+        """Index of the first sample that meets the arm, or None."""
+        hit = self.collides(times, qs)
+        return int(np.argmax(hit)) if hit.any() else None
 
-    def checked_until(self, t_end: float, period: float) -> float:
-        """How far (s) to sample a trajectory ending at ``t_end`` so that its rest there is checked
-        against every step to come (one period past the last step)."""
-        return max(t_end, self.forecast.t_last + period)
+    def rest_collides(self, q: np.ndarray, t_from: float) -> bool:
+        """Whether the robot resting at ``q`` (rad) from ``t_from`` (s) on meets the arm at any step to come."""
+        mask = self.step_times >= t_from - self.window_s - 1e-9
+        mask[-1] = True
+        return bool(self.links.collides(np.atleast_2d(q), self.ends, self.cap_radii, np.tile(mask, 2)[None])[0])

@@ -62,11 +62,13 @@ class Limits:
 
 @dataclass(frozen=True)
 class Segment:
-    """One ruckig profile ``profile`` starting at ``t0`` (s), used until ``t1`` (s; its end unless cut)."""
+    """One ruckig profile ``profile`` starting at ``t0`` (s), used until ``t1`` (s; its end unless cut),
+    heading for the path waypoint ``target`` (dof,) rad (None: a stop)."""
 
     t0: float
     t1: float
     profile: ruckig.Trajectory
+    target: np.ndarray | None = None
 
     def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         p, v, a = self.profile.at_time(min(max(t - self.t0, 0.0), self.profile.duration))
@@ -150,7 +152,7 @@ class Trajectory:
             if np.max(np.abs(target - q)) <= 1e-12 and not np.any(v) and not np.any(target_v):
                 continue
             prof = _profile(q, v, a, limits, target, target_v)
-            segments.append(Segment(t, t + prof.duration, prof))
+            segments.append(Segment(t, t + prof.duration, prof, target))
             t += prof.duration
             q, v, a = segments[-1].state(t)
         if start is not None and not segments and (np.any(v) or np.any(a)):  # a single point, moving: stop
@@ -194,12 +196,17 @@ class Trajectory:
         times = np.append(times, t1) if not len(times) or t1 - times[-1] > 1e-9 else times
         return times, self.positions(times)
 
+    def waypoints_after(self, t: float) -> np.ndarray:
+        """The path waypoints (L, dof) rad still to be reached after ``t`` (s), in order."""
+        ahead = [s.target for s in self.segments if s.t1 > t and s.target is not None]
+        return np.array(ahead).reshape(-1, len(self.rest))
+
     def then(self, other: "Trajectory") -> "Trajectory":
         """This trajectory up to ``other.t_start``, then ``other`` (which must start in this one's state there)."""
         t = other.t_start
         kept = [s for s in self.segments if s.t0 < t]
         if kept and kept[-1].t1 > t:
-            kept[-1] = Segment(kept[-1].t0, t, kept[-1].profile)
+            kept[-1] = Segment(kept[-1].t0, t, kept[-1].profile, kept[-1].target)
         return Trajectory(kept + other.segments, self.rest, self.limits, self.t_start)
 
     def brake(self, t: float) -> "Trajectory":
