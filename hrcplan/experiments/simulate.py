@@ -12,17 +12,21 @@ then. A conflict triggers a re-plan from the robot's moving state.
 
 Re-planning (time counts). A plan costs ``planning_latency_s`` of simulated time (``latency`` "fixed",
 the deterministic default) or its measured wall time, but never less ("measured"). During it the
-robot keeps its trajectory if that is free for the latency and a stop, else it stops at once
-(jerk-limited). The planner plans from where the robot will be when the plan is ready; each path it
-returns is shortcut and time-parameterised by ruckig from the robot's state there (velocity and
-acceleration continuous, jerk-limited, passing the waypoints), then accepted only if its timed
-samples are free of the obstacles and, in space-time, of the forecast arm with half the planning
-padding (else the same path at rest at each waypoint, on its straight segments). In the predicted
-case the planner sees the arm at every step from the plan's start on; if the robot's own
-configuration or the goal lies inside that, at the steps of the next ``near_s`` only. With no
-acceptable path the robot stops where it will be if the stop is free in space-time, else it
-retreats to the free configuration nearby farthest from the arm, else (the last resort) it stops
-anyway; it tries again after the latency. The first plan (from rest at the start) is free.
+robot keeps its trajectory if that is free for the latency and a second more, else it stops at once
+(jerk-limited) — unless the arm is forecast to come at the stopped robot sooner than at the moving
+one. The re-plan starts from the robot's state when the plan is ready; every candidate trajectory is
+time-parameterised by ruckig from that state (velocity and acceleration continuous, jerk-limited,
+passing the waypoints) and accepted only if its timed samples are free of the obstacles and, in
+space-time, of the forecast arm with half the planning padding (else the same path at rest at each
+waypoint, on its straight segments). Candidates in order: the path ahead slowed down (only when
+the forecast moves: an arm predicted to pass lets a slower robot through; full speed resumes once
+that is free), then the planner's path (shortcut) in the arm at every step from the plan's start on,
+or — if the robot's own configuration or the goal lies inside that — at the steps of the next
+``near_s`` only. With none acceptable the robot finds a way out: it stops if the stop is free in
+space-time; else it retreats to a free configuration nearby (along the clearance gradient or at
+random, most clearance first); else, the last resort, it takes whichever of going on, stopping and
+those retreats meets the forecast arm latest. It tries again after the latency. The first plan (from
+rest at the start) is free.
 """
 
 from __future__ import annotations
@@ -378,7 +382,10 @@ class _Replanner:
                     return traj, "retreat"
                 options.append(traj)
         options = [o for o in options if o is stop or self.free(o, t_s, None)]
-        return max(options, key=lambda o: self.first_conflict_s(o, t_s, st)), "stuck"
+        # the latest meeting, and between meetings equally soon, the most clearance where it ends up
+        score = [(round(self.first_conflict_s(o, t_s, st), 6), self.links.clearance(o.final, ends, radii))
+                 for o in options]
+        return options[max(range(len(options)), key=lambda i: score[i])], "stuck"
 
 
 # --- the loop -----------------------------------------------------------------------------------------
