@@ -37,3 +37,8 @@ def cli():
         return Run(runner.invoke(app, [str(a) for a in args]))
 
     return run
+
+
+def pytest_addoption(parser):
+    parser.addoption("--regen-golden", action="store_true",
+                     help="rewrite tests/golden/*.json from the current code (see tests/test_golden.py)")
