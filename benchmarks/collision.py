@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from hrcplan import workspace
-from hrcplan.collision import HumanArm
+from hrcplan.collision import CollisionChecker, HumanArm
 from hrcplan.scene import load_scene
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -38,9 +38,8 @@ def main() -> None:
     checker = scene.checker
     rng = np.random.default_rng(0)
     qs = rng.uniform(scene.robot.lower / 2, scene.robot.upper / 2, (args.n, scene.robot.dof))
-    free = qs[~checker.check_batch(qs)]  # free configurations cost the most: every pair is tested
-    one = checker.with_human(checker.human)
-    one.threads = 1
+    free = qs[~checker.collides_batch(qs)]  # free configurations cost the most: every pair is tested
+    one = CollisionChecker(scene.robot, scene.workspace.obstacles, checker.human, threads=1)
     arm = checker.human
     rng_arm = np.random.default_rng(1)
     samples = np.repeat(np.repeat(arm.joints, 5, 0), 10, 1) + rng_arm.normal(0.0, 0.01, (5, 10, 3, 3))
@@ -51,10 +50,10 @@ def main() -> None:
     for label, qset in (("random", qs), ("collision-free", free)):
         n_loop = min(len(qset), 3000)
         loop = rate(lambda q: [checker.in_collision(x) for x in q], qset[:n_loop])
-        b1 = rate(one.check_batch, qset)
-        bn = rate(checker.check_batch, qset)
-        bp = rate(predicted.check_batch, qset)
-        be = rate(exact.check_batch, qset)
+        b1 = rate(one.collides_batch, qset)
+        bn = rate(checker.collides_batch, qset)
+        bp = rate(predicted.collides_batch, qset)
+        be = rate(exact.collides_batch, qset)
         rows.append((label, len(qset), loop, b1, bn, bp, be))
     print(f"workspace {Path(args.workspace).name}: {checker.num_pairs} pairs with the current arm; 5 samples x 10 "
           f"predicted steps: {predicted.num_pairs} pairs merged per step, {exact.num_pairs} each sample apart; "

@@ -21,7 +21,7 @@ import numpy as np
 
 from hrcplan import workspace
 from hrcplan.collision import CollisionChecker
-from hrcplan.experiments.scenarios import scenarios
+from hrcplan.scenarios import scenarios
 from hrcplan.planning import PlanningProblem, get_planner, solve
 from hrcplan.robot import load_robot
 

@@ -162,7 +162,7 @@ class CollisionChecker:
         self.human = human
         self.self_collision = self_collision
         self.merge_samples = merge_samples
-        self.threads = threads or _threads()
+        self._threads = threads or _threads()
         self.geom = self._build_geometry()
         self.gdata = self.geom.createData()
         self.data = robot.model.createData()
@@ -221,6 +221,11 @@ class CollisionChecker:
         return self.with_human(self.human.at_steps(steps))
 
     @property
+    def threads(self) -> int:
+        """Threads of batched checks, fixed at construction (the broad-phase pool is built for them)."""
+        return self._threads
+
+    @property
     def pool(self):
         if self._pool is None:
             self._pool = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(
@@ -245,7 +250,7 @@ class CollisionChecker:
         return bool(pin.computeCollisions(self.robot.model, self.data, self.geom, self.gdata,
                                           np.asarray(q, dtype=float), True))
 
-    def check_batch(self, qs: np.ndarray) -> np.ndarray:
+    def collides_batch(self, qs: np.ndarray) -> np.ndarray:
         """Collision flags (N,) for configurations ``qs`` (N, dof), in parallel over the broad-phase pool."""
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
         if len(qs) == 0:
@@ -263,7 +268,7 @@ class CollisionChecker:
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
         ok = self.within_limits(qs)
         if ok.any():
-            ok[ok] = ~self.check_batch(qs[ok])
+            ok[ok] = ~self.collides_batch(qs[ok])
         return ok
 
     def is_valid(self, q: np.ndarray) -> bool:
@@ -271,28 +276,28 @@ class CollisionChecker:
 
     # --- motions and paths ----------------------------------------------------------------------
     @staticmethod
-    def interpolate(q0: np.ndarray, q1: np.ndarray, resolution: float) -> np.ndarray:
+    def interpolate(q0: np.ndarray, q1: np.ndarray, resolution_rad: float) -> np.ndarray:
         """Straight joint-space samples from q0 to q1 (both included), no joint moving more than
-        ``resolution`` rad between neighbours: (n, dof)."""
+        ``resolution_rad`` between neighbours: (n, dof)."""
         q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
-        n = max(1, int(np.ceil(np.max(np.abs(q1 - q0)) / resolution)))
+        n = max(1, int(np.ceil(np.max(np.abs(q1 - q0)) / resolution_rad)))
         return q0 + np.linspace(0.0, 1.0, n + 1)[:, None] * (q1 - q0)
 
     @classmethod
-    def densify(cls, path: np.ndarray, resolution: float) -> np.ndarray:
-        """A path (L, dof) with every segment interpolated at ``resolution`` rad: (n, dof)."""
+    def densify(cls, path: np.ndarray, resolution_rad: float) -> np.ndarray:
+        """A path (L, dof) with every segment interpolated at ``resolution_rad``: (n, dof)."""
         path = np.atleast_2d(np.asarray(path, float))
         if len(path) == 1:
             return path.copy()
-        parts = [cls.interpolate(a, b, resolution)[:-1] for a, b in zip(path[:-1], path[1:])]
+        parts = [cls.interpolate(a, b, resolution_rad)[:-1] for a, b in zip(path[:-1], path[1:])]
         return np.vstack(parts + [path[-1:]])
 
-    def motion_valid(self, q0: np.ndarray, q1: np.ndarray, resolution: float) -> bool:
-        """Whether the straight motion q0 -> q1 is inside the limits and collision-free at ``resolution`` rad.
+    def motion_valid(self, q0: np.ndarray, q1: np.ndarray, resolution_rad: float) -> bool:
+        """Whether the straight motion q0 -> q1 is inside the limits and collision-free at ``resolution_rad``.
 
         Coarse to fine: every ``COARSE_STRIDE``-th sample and the end first, then the rest, so a
         motion costs at most two batched calls and a colliding one usually a fraction of one."""
-        qs = self.interpolate(q0, q1, resolution)
+        qs = self.interpolate(q0, q1, resolution_rad)
         coarse = np.zeros(len(qs), dtype=bool)
         coarse[::COARSE_STRIDE] = True
         coarse[-1] = True
@@ -300,16 +305,16 @@ class CollisionChecker:
             return False
         return bool(coarse.all() or self.valid_batch(qs[~coarse]).all())
 
-    def path_valid(self, path: np.ndarray, resolution: float) -> bool:
-        """Whether every segment of ``path`` (L, dof) is valid at ``resolution`` rad."""
-        return self.first_invalid(path, resolution) is None
+    def path_valid(self, path: np.ndarray, resolution_rad: float) -> bool:
+        """Whether every segment of ``path`` (L, dof) is valid at ``resolution_rad``."""
+        return self.first_invalid(path, resolution_rad) is None
 
-    def first_invalid(self, path: np.ndarray, resolution: float) -> int | None:
+    def first_invalid(self, path: np.ndarray, resolution_rad: float) -> int | None:
         """Index of the first segment of ``path`` (L, dof) with an invalid sample, or None if all are valid."""
         path = np.atleast_2d(np.asarray(path, float))
         samples, seg_of = [], []
         for i in range(max(1, len(path) - 1)):
-            pts = self.interpolate(path[i], path[min(i + 1, len(path) - 1)], resolution)
+            pts = self.interpolate(path[i], path[min(i + 1, len(path) - 1)], resolution_rad)
             samples.append(pts)
             seg_of.append(np.full(len(pts), i))
         ok = self.valid_batch(np.vstack(samples))

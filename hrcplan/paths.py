@@ -15,7 +15,7 @@ class MotionCheck(Protocol):
     def motion_valid(self, q0: np.ndarray, q1: np.ndarray, resolution_rad: float) -> bool: ...
 
 
-def contract(path: np.ndarray, checker: MotionCheck, resolution: float) -> np.ndarray:
+def contract(path: np.ndarray, checker: MotionCheck, resolution_rad: float) -> np.ndarray:
     """Lazy state contraction: from each kept waypoint, jump to the farthest later waypoint that it
     connects to in a straight, valid motion; the waypoints skipped are dropped. (L', dof), L' <= L."""
     path = np.atleast_2d(np.asarray(path, float))
@@ -24,14 +24,14 @@ def contract(path: np.ndarray, checker: MotionCheck, resolution: float) -> np.nd
         i = kept[-1]
         nxt = i + 1
         for j in range(len(path) - 1, i + 1, -1):
-            if checker.motion_valid(path[i], path[j], resolution):
+            if checker.motion_valid(path[i], path[j], resolution_rad):
                 nxt = j
                 break
         kept.append(nxt)
     return path[kept]
 
 
-def shortcut(path: np.ndarray, checker: MotionCheck, resolution: float, rng: np.random.Generator,
+def shortcut(path: np.ndarray, checker: MotionCheck, resolution_rad: float, rng: np.random.Generator,
              attempts: int = 100) -> np.ndarray:
     """Random shortcutting: join two random points on the path (anywhere along its segments) by a
     straight motion where that motion is valid, ``attempts`` times, then contract."""
@@ -49,9 +49,9 @@ def shortcut(path: np.ndarray, checker: MotionCheck, resolution: float, rng: np.
             continue
         p0 = path[i0] + (path[i0 + 1] - path[i0]) * (s0 - cum[i0]) / max(seg_len[i0], 1e-12)
         p1 = path[i1] + (path[i1 + 1] - path[i1]) * (s1 - cum[i1]) / max(seg_len[i1], 1e-12)
-        if checker.motion_valid(p0, p1, resolution):
+        if checker.motion_valid(p0, p1, resolution_rad):
             path = np.vstack([path[: i0 + 1], p0, p1, path[i1 + 1:]])
-    return contract(path, checker, resolution)
+    return contract(path, checker, resolution_rad)
 
 
 def resample(path: np.ndarray, step: float) -> np.ndarray:

@@ -20,13 +20,14 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from hrcplan import settings
 from hrcplan.collision import CollisionChecker, HumanArm
 from hrcplan.errors import InputError
 from hrcplan.robot import Robot
 from hrcplan.workspace import Obstacle
 
 ENTRY_POINT_GROUP = "hrcplan.planners"
-DEFAULT_PLANNER = "graph"
+DEFAULT_PLANNER = settings.DEFAULT_PLANNER  # a setting naming an entry point (HRCPLAN_PLANNER)
 ENDPOINT_TOL_RAD = 1e-6  # a path's first and last waypoints must match start and goal this closely
 VALIDATION_REFINEMENT = 2  # the core checks paths at resolution / this
 
@@ -173,7 +174,8 @@ def get_planner(name: str) -> Planner:
     """The planner registered as ``name``; an InputError listing the known names if there is none."""
     known = discover()
     if name not in known:
-        raise InputError(f"unknown planner {name!r}; known: {', '.join(known) or 'none'}", key="--planner")
+        hint = " (the default; set HRCPLAN_PLANNER or give --planner)" if name == DEFAULT_PLANNER else ""
+        raise InputError(f"unknown planner {name!r}{hint}; known: {', '.join(known) or 'none'}", key="--planner")
     return known[name].load()
 
 
@@ -257,6 +259,13 @@ class Outcome:
     @property
     def waypoints(self) -> int:
         return len(self.result.path)
+
+    def fields(self) -> dict[str, Any]:
+        """The measured fields every run report carries (``plan`` documents, ``compare`` rows)."""
+        return {"success": self.success, "validated": self.validation.valid,
+                "validation_error": self.validation.reason, "planning_time_s": self.result.planning_time_s,
+                "ee_path_length_m": self.ee_path_length_m, "joint_path_length_rad": self.joint_path_length_rad,
+                "waypoints": self.waypoints, "stats": self.result.stats}
 
 
 def solve(planner: Planner, problem: PlanningProblem) -> Outcome:

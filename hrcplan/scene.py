@@ -47,19 +47,21 @@ def predicted_arm(ws: Workspace, samples: int = 5, seed: int = 0, predictor=None
     return HumanArm.now_and_ahead(h, observed[-1], pred.joints, np.arange(1, pred.joints.shape[1] + 1) * pred.dt_s)
 
 
-def load_scene(ws: Workspace, human: str | HumanArm | None = "current", check_task: bool = True) -> Scene:
+def load_scene(ws: Workspace, human: str | HumanArm | None = "current", check_task: bool = True,
+               threads: int | None = None) -> Scene:
     """Build the robot and checker of ``ws``.
 
     ``human``: "current" (the arm at its current pose), "predicted" (now and the shipped
     predictor's samples, see :func:`predicted_arm`), "none" or None (no arm), or a HumanArm. With ``check_task`` the start and goal must be within the joint
     limits and collision-free, else an InputError names the key and the colliding pair.
+    ``threads``: of the checker's batched checks (default: the CPUs this process may use).
     """
     robot = load_robot(ws.robot, ws.path)
     if isinstance(human, HumanArm) or human is None:
         arm = human
     else:
         arm = {"current": current_arm, "predicted": predicted_arm, "none": lambda _: None}[human](ws)
-    checker = CollisionChecker(robot, ws.obstacles, arm)
+    checker = CollisionChecker(robot, ws.obstacles, arm, threads=threads)
     lo, hi = robot.lower, robot.upper
     for key in ("start", "goal"):
         check_joint_vector(ws, ("task", key), getattr(ws.task, key), lo, hi)

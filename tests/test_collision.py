@@ -107,7 +107,7 @@ def scene():
 def test_batched_equals_single_on_1000_random_configurations(scene):
     rng = np.random.default_rng(0)
     qs = rng.uniform(scene.robot.lower / 2, scene.robot.upper / 2, (1000, 6))
-    batched = scene.checker.check_batch(qs)
+    batched = scene.checker.collides_batch(qs)
     single = np.array([scene.checker.check(q).in_collision for q in qs])
     assert 0.1 < single.mean() < 0.9  # both outcomes are well represented
     np.testing.assert_array_equal(batched, single)
@@ -174,7 +174,7 @@ def test_sample_envelope_contains_every_sample(scene):
     exact = scene.checker.with_human(arm, merge_samples=False)
     assert merged.num_pairs < exact.num_pairs
     qs = rng.uniform(scene.robot.lower / 2, scene.robot.upper / 2, (3000, 6))
-    hit_exact, hit_merged = exact.check_batch(qs), merged.check_batch(qs)
+    hit_exact, hit_merged = exact.collides_batch(qs), merged.collides_batch(qs)
     assert np.all(hit_merged[hit_exact])
     assert hit_merged.sum() - hit_exact.sum() < 0.1 * len(qs)  # and not much more
     env = arm.envelope()

@@ -7,6 +7,7 @@ from typing import Optional
 
 import typer
 
+from hrcplan import settings
 from hrcplan.io import console, emit_json
 
 
@@ -16,13 +17,14 @@ def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
 
 def compare_cmd(
         files: Optional[list[Path]] = typer.Argument(
-            None, metavar="WS.yaml", help="workspace files (default: workspaces/static/*.yaml)", show_default=False),
-        planners: str = typer.Option("graph,rrt,rrtstar,bfmt", "--planners", help="comma-separated planner names"),
+            None, metavar="WS.yaml", help="workspace files (default: the shipped static workspaces)", show_default=False),
+        planners: str = typer.Option(",".join(settings.COMPARE_PLANNERS), "--planners",
+                                     help="comma-separated planner names (setting: HRCPLAN_COMPARE_PLANNERS)"),
         scenarios: int = typer.Option(10, "--scenarios", help="random start/goal pairs per workspace"),
         seed: int = typer.Option(0, "--seed", help="seed of the scenarios and the planners"),
         time_limit: Optional[float] = typer.Option(None, "--time-limit",
                                                    help="s per run (default: each workspace's planning.time_limit_s)"),
-        reference: str = typer.Option("graph", "--reference",
+        reference: str = typer.Option(settings.REFERENCE_PLANNER, "--reference",
                                       help="planner whose EE path length (+10 %) is RRT*'s and BFMT*'s cost threshold"),
         workers: int = typer.Option(1, "--workers", help="parallel workers (processes, or Ray CPUs for a local Ray)"),
         executor: str = typer.Option("processes", "--executor", help="processes | ray"),

@@ -23,13 +23,7 @@ def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
 
 def plan_document(name: str, seed: int, outcome: planning.Outcome) -> dict:
     """The ``hrcplan.plan/1`` document of one planning run."""
-    result = outcome.result
-    return {"schema": PLAN_SCHEMA, "planner": name, "success": outcome.success,
-            "validated": outcome.validation.valid, "validation_error": outcome.validation.reason,
-            "path": result.path, "planning_time_s": result.planning_time_s,
-            "ee_path_length_m": outcome.ee_path_length_m,
-            "joint_path_length_rad": outcome.joint_path_length_rad,
-            "waypoints": outcome.waypoints, "seed": seed, "stats": result.stats}
+    return {"schema": PLAN_SCHEMA, "planner": name, **outcome.fields(), "path": outcome.result.path, "seed": seed}
 
 
 def plan(path: Path = typer.Argument(..., help="workspace YAML file"),

@@ -1,15 +1,16 @@
 """The planner comparison of the paper's Table I: every planner on the same seeded scenarios and checker.
 
-A *scenario* is a seeded collision-free start/goal pair of a workspace
-(:mod:`hrcplan.experiments.scenarios`); a *run* is one planner on one scenario, a JSON row keyed
+It is built on the one experiment harness (:mod:`hrcplan.experiments.harness`). A *scenario* is a
+seeded collision-free start/goal pair of a workspace (:mod:`hrcplan.scenarios`); a *run* is one planner on one scenario, a JSON row keyed
 ``workspace/seed/scenario/planner``; a *task* is one scenario with all its planners, so tasks are
 independent and run in parallel (:mod:`hrcplan.parallel`).
 
-The paper's rule: the reference planner (the graph planner by default) runs first in a scenario;
-RRT* and BFMT* get a cost threshold of ``threshold_factor`` (1.1: +10 %) times its end-effector
-path length there, or none (they plan to the time limit) when the reference is not compared or
-failed; RRT stops at its first solution. A run succeeds only if the core validated its path
-(:func:`hrcplan.planning.solve`). Path length (m) and planning time (s) statistics are over the
+The paper's rule (:class:`~hrcplan.experiments.harness.ThresholdRule`): the reference planner (a
+setting, the graph planner by default) runs first in a scenario; RRT* and BFMT* get a cost
+threshold of ``threshold_factor`` (1.1: +10 %) times its end-effector path length there, or none
+(they plan to the time limit) when the reference is not compared or failed; RRT stops at its first
+solution. A run succeeds only if the core validated its path (:func:`hrcplan.planning.solve`); a
+planner that crashes is a failed run with its message, and the comparison goes on. Path length (m) and planning time (s) statistics are over the
 successful runs; std is the population standard deviation.
 
 Outputs besides the summary: JSON Lines of the runs (appended and flushed as tasks finish, so a
@@ -24,7 +25,6 @@ import platform
 import socket
 import sqlite3
 import time
-import zlib
 from contextlib import closing
 from dataclasses import dataclass
 from datetime import datetime
@@ -33,19 +33,17 @@ from pathlib import Path
 
 import numpy as np
 
-from hrcplan import __version__, planning
+from hrcplan import __version__, planning, settings
 from hrcplan import workspace as wsmod
 from hrcplan.errors import InputError
-from hrcplan.experiments.scenarios import scenarios
+from hrcplan.experiments import harness
+from hrcplan.scenarios import scenarios
 from hrcplan.io import atomic_save, atomic_write_bytes, console, to_json
 from hrcplan.parallel import map_tasks
 from hrcplan.scene import Scene, load_scene
 
 SUMMARY_SCHEMA = "hrcplan.compare/1"
 ROW_SCHEMA = "hrcplan.compare.run/1"
-STATIC_WORKSPACES = Path(__file__).resolve().parents[2] / "workspaces" / "static"
-DEFAULT_PLANNERS = ("graph", "rrt", "rrtstar", "bfmt")
-THRESHOLD_PLANNERS = ("rrtstar", "bfmt")
 CHECKER_THREADS = 1  # one core per task: parallelism is across scenarios, and a motion is a small batch
 LABELS = {"graph": "Graph Planner", "rrt": "RRT", "rrtstar": "RRT*", "bfmt": "BFMT*", "rrtconnect": "RRT-Connect"}
 # Table I of the paper: (mean, std) of path length (m) and planning time (s), success rate.
@@ -61,13 +59,13 @@ PAPER = {
 class CompareSettings:
     """What to compare. ``time_limit_s`` None: each workspace's ``planning.time_limit_s``."""
 
-    planners: tuple[str, ...] = DEFAULT_PLANNERS
+    planners: tuple[str, ...] = settings.COMPARE_PLANNERS
     scenarios: int = 10
     seed: int = 0
     time_limit_s: float | None = None
-    reference: str = "graph"
+    reference: str = settings.REFERENCE_PLANNER
     threshold_factor: float = 1.1
-    threshold_planners: tuple[str, ...] = THRESHOLD_PLANNERS
+    threshold_planners: tuple[str, ...] = settings.THRESHOLD_PLANNERS
 
     def __post_init__(self) -> None:
         if not self.planners:
@@ -88,13 +86,17 @@ class CompareSettings:
             raise InputError(f"must be > 0, got {self.threshold_factor:g}", key="threshold_factor")
 
     @property
+    def rule(self) -> harness.ThresholdRule:
+        return harness.ThresholdRule(self.reference, self.threshold_factor, self.threshold_planners)
+
+    @property
     def thresholded(self) -> bool:
         """Whether the reference runs, so RRT* and BFMT* get its length as their threshold."""
         return self.reference in self.planners
 
     def order(self) -> tuple[str, ...]:
         """The planners in the order a scenario runs them: the reference first."""
-        return tuple(sorted(self.planners, key=lambda p: p != self.reference))
+        return self.rule.order(self.planners)
 
 
 @dataclass(frozen=True)
@@ -123,9 +125,9 @@ def run_key(workspace: str, seed: int, scenario: int, planner: str) -> str:
 def load_workspaces(files: list[Path] | None) -> list[tuple[Path, str, wsmod.Workspace]]:
     """(file, YAML text, workspace) of each file, by default the shipped static workspaces; names must differ."""
     if not files:
-        files = sorted(STATIC_WORKSPACES.glob("*.yaml"))
+        files = harness.shipped_workspaces("static")
         if not files:
-            raise InputError(f"no workspace files given and none shipped in {STATIC_WORKSPACES}", key="WS.yaml")
+            raise InputError("no workspace files given and none shipped with hrcplan", key="WS.yaml")
     loaded, names = [], set()
     for path in files:
         ws = wsmod.load(path)
@@ -136,19 +138,14 @@ def load_workspaces(files: list[Path] | None) -> list[tuple[Path, str, wsmod.Wor
     return loaded
 
 
-def _stream_seed(*parts: int) -> int:
-    return int(np.random.SeedSequence(list(parts)).generate_state(1)[0])
-
-
 def make_tasks(workspaces: list[tuple[Path, str, wsmod.Workspace]], settings: CompareSettings,
                done: dict[str, dict]) -> list[Task]:
     """The tasks of every scenario with a run not in ``done`` (rows by key); the scenarios of a
     workspace depend only on the seed and the workspace's name, not on the other workspaces."""
     tasks = []
     for path, text, ws in workspaces:
-        name_hash = zlib.crc32(ws.name.encode())
         scene = _scene(str(path), text)
-        pairs = scenarios(scene.checker, settings.scenarios, _stream_seed(settings.seed, name_hash))
+        pairs = scenarios(scene.checker, settings.scenarios, harness.scenario_seed(settings.seed, ws.name))
         limit = settings.time_limit_s or ws.planning.time_limit_s
         for k, (start, goal) in enumerate(pairs):
             keys = {p: run_key(ws.name, settings.seed, k, p) for p in settings.order()}
@@ -158,16 +155,14 @@ def make_tasks(workspaces: list[tuple[Path, str, wsmod.Workspace]], settings: Co
             ref = done.get(keys.get(settings.reference, ""))
             ref_len = ref["ee_path_length_m"] if ref and ref["success"] else None
             tasks.append(Task(ws.name, str(path), text, k, tuple(start), tuple(goal),
-                              _stream_seed(settings.seed, name_hash, k), limit, ws.planning.resolution_rad,
+                              harness.scenario_seed(settings.seed, ws.name, k), limit, ws.planning.resolution_rad,
                               todo, ref_len, settings))
     return tasks
 
 
 @lru_cache(maxsize=32)
 def _scene(file: str, text: str) -> Scene:
-    scene = load_scene(wsmod.parse(text, file), check_task=False)
-    scene.checker.threads = CHECKER_THREADS
-    return scene
+    return load_scene(wsmod.parse(text, file), check_task=False, threads=CHECKER_THREADS)
 
 
 @lru_cache(maxsize=None)
@@ -178,30 +173,16 @@ def _planner(name: str) -> planning.Planner:
 def run_task(task: Task) -> list[dict]:
     """Run the task's planners on its scenario (the reference first); one row per run."""
     scene = _scene(task.file, task.text)
-    s = task.settings
-    ref_len = task.reference_length_m
-    rows = []
-    for name in task.planners:
-        threshold = s.threshold_factor * ref_len if name in s.threshold_planners and ref_len else None
-        problem = planning.PlanningProblem(scene.checker, np.array(task.start), np.array(task.goal),
-                                           task.time_limit_s, task.seed, threshold, task.resolution_rad)
-        outcome = planning.solve(_planner(name), problem)
-        if name == s.reference:
-            ref_len = outcome.ee_path_length_m if outcome.success else None
-        rows.append(_row(task, name, threshold, outcome))
-    return rows
+    runs = harness.run_scenario(task.planners, _planner, scene.checker, np.array(task.start), np.array(task.goal),
+                                task.time_limit_s, task.seed, task.resolution_rad, task.settings.rule,
+                                task.reference_length_m)
+    return [_row(task, run) for run in runs]
 
 
-def _row(task: Task, name: str, threshold: float | None, outcome: planning.Outcome) -> dict:
-    met = None if threshold is None else bool(outcome.success and outcome.ee_path_length_m <= threshold)
-    return {"schema": ROW_SCHEMA, "key": run_key(task.workspace, task.settings.seed, task.scenario, name),
-            "workspace": task.workspace, "scenario": task.scenario, "planner": name, "seed": task.seed,
-            "start": list(task.start), "goal": list(task.goal), "time_limit_s": task.time_limit_s,
-            "success": outcome.success, "validated": outcome.validation.valid,
-            "validation_error": outcome.validation.reason, "planning_time_s": outcome.result.planning_time_s,
-            "ee_path_length_m": outcome.ee_path_length_m, "joint_path_length_rad": outcome.joint_path_length_rad,
-            "waypoints": outcome.waypoints, "cost_threshold_m": threshold, "threshold_met": met,
-            "stats": outcome.result.stats}
+def _row(task: Task, run: harness.Run) -> dict:
+    return {"schema": ROW_SCHEMA, "key": run_key(task.workspace, task.settings.seed, task.scenario, run.planner),
+            "workspace": task.workspace, "scenario": task.scenario, "seed": task.seed,
+            "start": list(task.start), "goal": list(task.goal), "time_limit_s": task.time_limit_s, **run.fields()}
 
 
 # --- JSON Lines -------------------------------------------------------------------------------------

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from hrcplan.collision import CollisionChecker, HumanArm
-from hrcplan.experiments.scenarios import random_pair
+from hrcplan.scenarios import random_pair
 from hrcplan.io import atomic_save, console
 from hrcplan.paths import resample, shortcut
 from hrcplan.planning import PlanningProblem, get_planner, solve
