@@ -19,6 +19,7 @@ import pytest
 from conftest import WORKSPACES
 
 GOLDEN = Path(__file__).resolve().parent / "golden"
+ROOT = str(GOLDEN.parents[1])
 PLAN_WORKSPACES = ("01_shelf", "05_window", "09_passage")
 PLANNERS = ("graph", "rrt", "rrtstar", "bfmt", "rrtconnect")
 # Timings vary from run to run; so do the counters of work done before a time check.
@@ -36,11 +37,13 @@ CASES["build_graph_disassembly"] = ("build-graph", str(WORKSPACES / "disassembly
 
 
 def stable(doc):
-    """``doc`` without the volatile keys (at any depth)."""
+    """``doc`` without the volatile keys (at any depth), paths inside the checkout made relative to it."""
     if isinstance(doc, dict):
         return {k: stable(v) for k, v in doc.items() if k not in VOLATILE}
     if isinstance(doc, list):
         return [stable(v) for v in doc]
+    if isinstance(doc, str) and doc.startswith(ROOT + "/"):
+        return doc[len(ROOT) + 1:]
     return doc
 
 
