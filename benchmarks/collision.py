@@ -1,11 +1,16 @@
-"""Collision-check throughput: the single-call loop vs the batched call, side by side in one run.
+"""Collision-check throughput: the single-call loop vs the batched call, and what exact answers
+cost over hulls alone, side by side in one run.
 
-    python benchmarks/collision.py [--n 20000] [--workspace workspaces/disassembly.yaml]
+    python benchmarks/collision.py [--n 20000] [--workspace workspaces/disassembly.yaml] [--motions 2000]
 
 Prints configurations per second for: Pinocchio's narrow phase called per configuration from
 Python (stop at first contact), the batched tree broad phase on 1 thread and on every thread,
 and the arm as K x M predicted capsules (merged per step, the default, and each sample apart);
-then the ratios.
+then the ratios. Then, on every shipped static workspace (1 thread): the exact checker (hulls,
+then the meshes of configurations whose hulls collide) against hulls alone, on random
+configurations (``valid_batch``) and on a planner's work, straight motions of at most 0.3 rad per
+joint from valid configurations (``motion_valid`` at 0.02 rad); the best of three alternating
+rounds; and how many configurations the two disagree on (hull-colliding, mesh-free).
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ import numpy as np
 
 from hrcplan import workspace
 from hrcplan.collision import CollisionChecker, HumanArm
+from hrcplan.experiments.harness import shipped_workspaces
 from hrcplan.scene import load_scene
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -33,6 +39,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=20000)
     ap.add_argument("--workspace", default=str(ROOT / "workspaces" / "disassembly.yaml"))
+    ap.add_argument("--motions", type=int, default=2000, help="motions per static workspace")
     args = ap.parse_args()
     scene = load_scene(workspace.load(args.workspace))
     checker = scene.checker
@@ -63,6 +70,44 @@ def main() -> None:
     for label, n, loop, b1, bn, bp, be in rows:
         print(f"{label:>15} {n:>6} {loop:>10.0f} {b1:>11.0f} {bn:>10.0f} {bp:>14.0f} {be:>13.0f} "
               f"{bn / loop:>10.1f}x {b1 / loop:>7.1f}x")
+    exact_cost(args.n // 4, args.motions)
+
+
+def best_rate(fn, items, rounds: int = 3) -> float:
+    return max(rate(fn, items) for _ in range(rounds))
+
+
+def exact_cost(n: int, motions: int) -> None:
+    """Exact (hulls, then meshes) against hulls alone on the static workspaces, 1 thread."""
+    print(f"\nexact vs hulls alone, 1 thread: {n} random configurations and {motions} motions per workspace")
+    print(f"{'workspace':>22} {'hull cfg/s':>11} {'exact cfg/s':>12} {'ratio':>6} {'hull mot/s':>11} "
+          f"{'exact mot/s':>12} {'ratio':>6} {'hull-only hits':>15}")
+    totals = np.zeros(4)
+    for path in shipped_workspaces("static"):
+        ws = workspace.load(path)
+        scene = load_scene(ws, check_task=False, threads=1)
+        exact = scene.checker
+        hulls = CollisionChecker(scene.robot, ws.obstacles, exact.human, threads=1, exact=False)
+        rng = np.random.default_rng(0)
+        qs = rng.uniform(scene.robot.lower, scene.robot.upper, (n, scene.robot.dof))
+        starts = qs[exact.valid_batch(qs)][:motions]
+        ends = starts + rng.uniform(-0.3, 0.3, starts.shape)
+        pairs = list(zip(starts, ends))
+
+        def motion_rate(checker):
+            return lambda ps: [checker.motion_valid(a, b, 0.02) for a, b in ps]
+
+        cfg = [0.0, 0.0]
+        mot = [0.0, 0.0]
+        for _ in range(3):  # alternate, so that a busy moment of the machine hits both
+            cfg = [max(cfg[0], rate(hulls.valid_batch, qs)), max(cfg[1], rate(exact.valid_batch, qs))]
+            mot = [max(mot[0], rate(motion_rate(hulls), pairs)), max(mot[1], rate(motion_rate(exact), pairs))]
+        only_hull = int((exact.valid_batch(qs) & ~hulls.valid_batch(qs)).sum())
+        totals += [len(qs) / cfg[0], len(qs) / cfg[1], len(pairs) / mot[0], len(pairs) / mot[1]]
+        print(f"{ws.name:>22} {cfg[0]:>11.0f} {cfg[1]:>12.0f} {cfg[1] / cfg[0]:>6.2f} {mot[0]:>11.0f} "
+              f"{mot[1]:>12.0f} {mot[1] / mot[0]:>6.2f} {only_hull:>15}")
+    print(f"all static workspaces: exact throughput / hull throughput = {totals[0] / totals[1]:.2f} "
+          f"(configurations), {totals[2] / totals[3]:.2f} (motions)")
 
 
 if __name__ == "__main__":

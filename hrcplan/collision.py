@@ -1,8 +1,10 @@
 """The one collision checker every planner shares (Pinocchio GeometryModel + Coal).
 
-It checks the robot (convex hulls of its links) against the static obstacles, against itself
-(pairs the SRDF does not disable) and against the person's arm: two capsules per arm pose
-(upper arm, forearm) whose radii carry the safety margin. The arm can be one pose or a set of
+It checks the robot against the static obstacles, against itself (pairs the SRDF does not
+disable) and against the person's arm: two capsules per arm pose (upper arm, forearm) whose radii
+carry the safety margin. Exact at hull speed: the convex hulls of the links are the fast test, and
+only where a hull pair collides are the real meshes (Coal BVHs) asked, so a configuration is in
+collision exactly when its meshes are (a hull contains its mesh: a free hull proves a free mesh). The arm can be one pose or a set of
 poses (K samples x M predicted steps); :meth:`CollisionChecker.at_steps` restricts a checker to
 some time steps. Geometry fixed to the world (the robot's base link) is never paired with the
 world's obstacles or the arm: nothing the robot does can change such a contact.
@@ -134,6 +136,17 @@ class HumanArm:
 
 
 @dataclass(frozen=True)
+class Clearances:
+    """The room (m) a configuration leaves: to the world (obstacles and the person's arm, margin
+    included) and to the robot itself, each with its closest pair (None: no such pairs)."""
+
+    world_m: float
+    world_pair: tuple[str, str] | None
+    self_m: float
+    self_pair: tuple[str, str] | None
+
+
+@dataclass(frozen=True)
 class CollisionReport:
     """The result of one configuration's check: whether it collides and which named pairs do."""
 
@@ -152,27 +165,34 @@ class CollisionChecker:
     self_collision : check the robot against itself (pairs the SRDF does not disable)
     merge_samples : check K > 1 arm samples as their per-step :meth:`HumanArm.envelope`, which
         contains every sample's capsules: conservative, with K times fewer pairs
-    threads : threads for batched checks (default: the CPUs this process may use)
+    threads : threads for batched checks, fixed at construction (default: the CPUs this process may use)
+    exact : confirm hull collisions with the links' real meshes (False: the hulls' conservative answer)
     """
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle] = (), human: HumanArm | None = None,
-                 self_collision: bool = True, threads: int | None = None, merge_samples: bool = True):
+                 self_collision: bool = True, threads: int | None = None, merge_samples: bool = True,
+                 exact: bool = True):
         self.robot = robot
         self.obstacles = list(obstacles)
         self.human = human
         self.self_collision = self_collision
         self.merge_samples = merge_samples
         self._threads = threads or _threads()
-        self.geom = self._build_geometry()
+        self.geom = self._build_geometry(robot.collision_model)
         self.gdata = self.geom.createData()
+        # the same objects and pairs with the real meshes, asked only where hulls collide
+        self.exact = bool(exact and robot.mesh_model is not None)
+        self.mesh_geom = self._build_geometry(robot.mesh_model) if self.exact else None
+        self.mesh_gdata = self.mesh_geom.createData() if self.exact else None
         self.data = robot.model.createData()
         self.pair_names = [(self.geom.geometryObjects[p.first].name, self.geom.geometryObjects[p.second].name)
                            for p in self.geom.collisionPairs]
-        self._pool = None
+        n_robot = robot.collision_model.ngeoms
+        self.world_pairs = np.array([p.second >= n_robot for p in self.geom.collisionPairs], dtype=bool)
+        self._pool = self._mesh_pool = None
 
     # --- construction -------------------------------------------------------------------------
-    def _build_geometry(self) -> pin.GeometryModel:
-        robot_geom = self.robot.collision_model
+    def _build_geometry(self, robot_geom: pin.GeometryModel) -> pin.GeometryModel:
         geom = pin.GeometryModel()
         for go in robot_geom.geometryObjects:
             geom.addGeometryObject(go.copy())
@@ -212,7 +232,8 @@ class CollisionChecker:
     def with_human(self, human: HumanArm | None, merge_samples: bool | None = None) -> "CollisionChecker":
         """A checker of the same robot and obstacles with another arm (or none)."""
         merge = self.merge_samples if merge_samples is None else merge_samples
-        return CollisionChecker(self.robot, self.obstacles, human, self.self_collision, self.threads, merge)
+        return CollisionChecker(self.robot, self.obstacles, human, self.self_collision, self.threads, merge,
+                                self.exact)
 
     def at_steps(self, steps: Sequence[int]) -> "CollisionChecker":
         """A checker whose arm holds only the given predicted time steps (all samples)."""
@@ -227,10 +248,19 @@ class CollisionChecker:
 
     @property
     def pool(self):
+        """The broad-phase pool of the hulls (built on first use)."""
         if self._pool is None:
             self._pool = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(
                 self.robot.model, self.geom, self.threads)
         return self._pool
+
+    @property
+    def mesh_pool(self):
+        """The broad-phase pool of the meshes (built on first use; exact checkers only)."""
+        if self._mesh_pool is None:
+            self._mesh_pool = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(
+                self.robot.model, self.mesh_geom, self.threads)
+        return self._mesh_pool
 
     @property
     def num_pairs(self) -> int:
@@ -241,23 +271,36 @@ class CollisionChecker:
         """Check one configuration (rad) against every pair and name the colliding ones."""
         q = np.asarray(q, dtype=float)
         hit = pin.computeCollisions(self.robot.model, self.data, self.geom, self.gdata, q, False)
-        pairs = [self.pair_names[i] for i, r in enumerate(self.gdata.collisionResults) if r.isCollision()] \
+        gdata = self.gdata
+        if hit and self.exact:
+            hit = pin.computeCollisions(self.robot.model, self.data, self.mesh_geom, self.mesh_gdata, q, False)
+            gdata = self.mesh_gdata
+        pairs = [self.pair_names[i] for i, r in enumerate(gdata.collisionResults) if r.isCollision()] \
             if hit else []
         return CollisionReport(bool(hit), pairs)
 
     def in_collision(self, q: np.ndarray) -> bool:
         """Whether one configuration collides (stops at the first colliding pair)."""
-        return bool(pin.computeCollisions(self.robot.model, self.data, self.geom, self.gdata,
-                                          np.asarray(q, dtype=float), True))
+        q = np.asarray(q, dtype=float)
+        hit = pin.computeCollisions(self.robot.model, self.data, self.geom, self.gdata, q, True)
+        if hit and self.exact:
+            hit = pin.computeCollisions(self.robot.model, self.data, self.mesh_geom, self.mesh_gdata, q, True)
+        return bool(hit)
 
     def collides_batch(self, qs: np.ndarray) -> np.ndarray:
-        """Collision flags (N,) for configurations ``qs`` (N, dof), in parallel over the broad-phase pool."""
+        """Collision flags (N,), True where a configuration of ``qs`` (N, dof) collides, in parallel over
+        the broad-phase pool: hulls first, then the meshes of the configurations whose hulls collide."""
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
         if len(qs) == 0:
             return np.zeros(0, dtype=bool)
+        hit = self._collides(self.pool, qs)
+        if self.exact and hit.any():
+            hit[hit] = self._collides(self.mesh_pool, qs[hit])
+        return hit
+
+    def _collides(self, pool, qs: np.ndarray) -> np.ndarray:
         threads = self.threads if len(qs) >= PARALLEL_MIN_BATCH else 1
-        res = pin.computeCollisionsInParallel(threads, self.pool, np.asfortranarray(qs.T), True)
-        return np.asarray(res, dtype=bool)
+        return np.asarray(pin.computeCollisionsInParallel(threads, pool, np.asfortranarray(qs.T), True), dtype=bool)
 
     def within_limits(self, qs: np.ndarray) -> np.ndarray:
         qs = np.atleast_2d(qs)
@@ -323,9 +366,12 @@ class CollisionChecker:
 
     # --- distances ------------------------------------------------------------------------------
     def distances(self, q: np.ndarray) -> np.ndarray:
-        """Signed distance (m) of every collision pair at ``q`` (negative: penetration), (num_pairs,)."""
-        pin.computeDistances(self.robot.model, self.data, self.geom, self.gdata, np.asarray(q, dtype=float))
-        return np.array([r.min_distance for r in self.gdata.distanceResults])
+        """Signed distance (m) of every collision pair at ``q`` (negative: penetration), (num_pairs,):
+        between the real meshes for an exact checker, else between the hulls (never more than the
+        meshes' distance)."""
+        geom, gdata = (self.mesh_geom, self.mesh_gdata) if self.exact else (self.geom, self.gdata)
+        pin.computeDistances(self.robot.model, self.data, geom, gdata, np.asarray(q, dtype=float))
+        return np.array([r.min_distance for r in gdata.distanceResults])
 
     def clearance(self, q: np.ndarray, among: str | None = None) -> tuple[float, tuple[str, str] | None]:
         """The smallest distance (m) over all pairs at ``q`` (or over the pairs whose second geometry's
@@ -339,3 +385,17 @@ class CollisionChecker:
         d = self.distances(q)[keep]
         i = int(np.argmin(d))
         return float(d[i]), self.pair_names[keep[i]]
+
+    def clearances(self, q: np.ndarray) -> Clearances:
+        """The smallest distance (m) at ``q`` to the world (obstacles, the arm with its margin) and,
+        apart, to the robot itself, each with its pair; inf and None where there are no such pairs."""
+        d = self.distances(q)
+
+        def closest(mask: np.ndarray) -> tuple[float, tuple[str, str] | None]:
+            if not mask.any():
+                return float("inf"), None
+            i = np.flatnonzero(mask)[int(np.argmin(d[mask]))]
+            return float(d[i]), self.pair_names[i]
+
+        world, self_ = closest(self.world_pairs), closest(~self.world_pairs)
+        return Clearances(world[0], world[1], self_[0], self_[1])

@@ -1,9 +1,9 @@
 """The robot: a Pinocchio kinematic model with its collision geometry.
 
-The UR5 comes from example-robot-data; any other arm from a URDF (with an optional SRDF). Link
-meshes are replaced by their convex hulls (Coal/Qhull): a hull contains its mesh, so a hull that is
-free of contact proves the mesh is too (conservative), and GJK on hulls is several times faster
-than mesh BVH traversal.
+The UR5 comes from example-robot-data; any other arm from a URDF (with an optional SRDF). Each
+link has two collision geometries: the convex hull of its mesh (Coal/Qhull), the fast test, and
+the mesh itself (a Coal BVH), the exact one. A hull contains its mesh, so a hull that is free of
+contact proves the mesh is too; the checker confirms with the meshes only where hulls collide.
 """
 
 from __future__ import annotations
@@ -27,8 +27,9 @@ def se3(pose: Pose) -> pin.SE3:
 
 @dataclass
 class Robot:
-    """A fixed-base arm: ``model`` (kinematics), ``collision_model`` (hull geometry), ``srdf`` (or None),
-    ``base`` its mounting placement in the world."""
+    """A fixed-base arm: ``model`` (kinematics), ``collision_model`` (link hulls), ``mesh_model`` (the
+    same objects with their real meshes; None when no link has a mesh), ``srdf`` (or None), ``base``
+    its mounting placement in the world."""
 
     name: str
     model: pin.Model
@@ -36,6 +37,7 @@ class Robot:
     ee_frame: str
     srdf: Path | None = None
     base: pin.SE3 = pin.SE3.Identity()
+    mesh_model: pin.GeometryModel | None = None
 
     def __post_init__(self) -> None:
         self.data = self.model.createData()
@@ -93,15 +95,21 @@ def _from_urdf(urdf: Path, srdf: Path | None, package_dirs: tuple[Path, ...]
     return model, geom, srdf, model.frames[len(model.frames) - 1].name
 
 
-def _to_convex_hulls(geom: pin.GeometryModel) -> None:
+def _to_convex_hulls(geom: pin.GeometryModel) -> pin.GeometryModel | None:
+    """Replace every mesh of ``geom`` by its convex hull; return a copy with the meshes (or None if
+    there were none)."""
+    meshes = geom.clone()
+    found = False
     for go in geom.geometryObjects:
         g = go.geometry
         if isinstance(g, coal.BVHModelBase):
             g.buildConvexHull(True, "Qt")
             go.geometry = g.convex
+            found = True
+    return meshes if found else None
 
 
-def _place_base(model: pin.Model, geom: pin.GeometryModel, base: pin.SE3) -> None:
+def _place_base(model: pin.Model, geoms: list[pin.GeometryModel], base: pin.SE3) -> None:
     """Move the whole arm to ``base`` by re-placing everything attached to the universe."""
     for j in range(1, model.njoints):
         if model.parents[j] == 0:
@@ -109,34 +117,36 @@ def _place_base(model: pin.Model, geom: pin.GeometryModel, base: pin.SE3) -> Non
     for f in model.frames:
         if f.parentJoint == 0 and f.name != "universe":
             f.placement = base * f.placement
-    for go in geom.geometryObjects:
-        if go.parentJoint == 0:
-            go.placement = base * go.placement
+    for geom in geoms:
+        for go in geom.geometryObjects:
+            if go.parentJoint == 0:
+                go.placement = base * go.placement
 
 
 @lru_cache(maxsize=8)
 def _load_source(urdf: Path | None, srdf: Path | None, package_dirs: tuple[Path, ...]
-                 ) -> tuple[pin.Model, pin.GeometryModel, Path | None, str]:
-    """Model and hull geometry of a robot source (the UR5 when ``urdf`` is None), loaded once per
-    process since building hulls is slow."""
+                 ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel | None, Path | None, str]:
+    """Model, hull geometry and mesh geometry of a robot source (the UR5 when ``urdf`` is None),
+    loaded once per process since building hulls is slow."""
     if urdf is None:
         model, geom, srdf, ee = _ur5()
     else:
         model, geom, srdf, ee = _from_urdf(urdf, srdf, package_dirs)
-    _to_convex_hulls(geom)
-    return model, geom, srdf, ee
+    meshes = _to_convex_hulls(geom)
+    return model, geom, meshes, srdf, ee
 
 
 def load_robot(spec: RobotSpec | None = None, workspace_file: Path | None = None) -> Robot:
     """Build the robot of a workspace's ``robot`` section (the UR5 by default)."""
     spec = spec or RobotSpec()
-    model, geom, srdf, ee = _load_source(spec.urdf, spec.srdf, tuple(spec.package_dirs))
+    model, geom, meshes, srdf, ee = _load_source(spec.urdf, spec.srdf, tuple(spec.package_dirs))
     model, geom = model.copy(), geom.clone()
+    meshes = meshes.clone() if meshes is not None else None
     ee = spec.ee_frame or ee
     if not model.existFrame(ee):
         raise InputError(f"frame {ee!r} not in the robot model", workspace_file, "robot.ee_frame")
     base = se3(spec.base)
-    _place_base(model, geom, base)
+    _place_base(model, [geom] + ([meshes] if meshes is not None else []), base)
     if spec.joint_limits is not None:
         lim = spec.joint_limits
         if len(lim.lower) != model.nq:
@@ -145,4 +155,4 @@ def load_robot(spec: RobotSpec | None = None, workspace_file: Path | None = None
         model.lowerPositionLimit = np.asarray(lim.lower, dtype=float)
         model.upperPositionLimit = np.asarray(lim.upper, dtype=float)
     return Robot(name=spec.source if spec.urdf is None else Path(spec.source).stem,
-                 model=model, collision_model=geom, ee_frame=ee, srdf=srdf, base=base)
+                 model=model, collision_model=geom, ee_frame=ee, srdf=srdf, base=base, mesh_model=meshes)

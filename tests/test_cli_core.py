@@ -33,3 +33,21 @@ def test_check_bad_q_is_one_line(cli):
     for q in ("1,2", "a,b,c,d,e,f", "0,0,9,0,0,0"):
         run = cli("check", DISASSEMBLY, "--q", q)
         assert run.code == 2 and len(run.stderr.strip().splitlines()) == 1 and "--q" in run.stderr
+
+
+def test_check_reports_world_and_self_clearance_apart(cli):
+    """The world clearance is to obstacles or the person, never a self pair; self-clearance is apart."""
+    from hrcplan import workspace
+    from hrcplan.scene import load_scene
+
+    doc = cli("check", DISASSEMBLY).json()
+    scene = load_scene(workspace.load(DISASSEMBLY))
+    robot_links = {go.name for go in scene.robot.collision_model.geometryObjects}
+    a, b = doc["closest_pair"]
+    assert a in robot_links and b not in robot_links
+    s1, s2 = doc["closest_self_pair"]
+    assert s1 in robot_links and s2 in robot_links
+    d = scene.checker.distances(scene.start)
+    world = [d[i] for i, (_, other) in enumerate(scene.checker.pair_names) if other not in robot_links]
+    own = [d[i] for i, (_, other) in enumerate(scene.checker.pair_names) if other in robot_links]
+    assert doc["clearance_m"] == min(world) and doc["self_clearance_m"] == min(own)

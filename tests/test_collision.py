@@ -179,3 +179,29 @@ def test_sample_envelope_contains_every_sample(scene):
     assert hit_merged.sum() - hit_exact.sum() < 0.1 * len(qs)  # and not much more
     env = arm.envelope()
     assert env.samples == 1 and np.all(env.extra_radius > 0)
+
+
+def test_a_goal_free_of_the_meshes_but_not_of_the_hulls_validates_and_plans(ur5, tmp_path, cli):
+    """Hulls are only the fast test: a configuration collides exactly when its meshes do."""
+    # found by sampling points inside the shoulder link's hull at the goal: the ball of 3 cm is
+    # 13 mm clear of the mesh and 75 mm deep in the hull
+    goal = np.array([-0.789, -2.091, -0.177, -2.85, -0.56, 1.238])
+    start = np.array([-1.2, -1.4, 1.2, -1.4, -1.5, 0.0])
+    link, p = "shoulder_link_0", [0.0118, 0.0237, 0.0696]
+    ball = _sphere(*p, 0.03)
+    hulls_only = CollisionChecker(ur5, [ball], threads=1, exact=False)
+    exact = CollisionChecker(ur5, [ball], threads=1)
+    assert hulls_only.in_collision(goal) and hulls_only.check(goal).pairs == [(link, "ball")]
+    assert not exact.in_collision(goal) and not exact.check(goal).in_collision
+    assert not exact.collides_batch(goal[None])[0] and hulls_only.collides_batch(goal[None])[0]
+    assert exact.clearance(goal)[0] > 0.01 and hulls_only.clearance(goal)[0] < -0.05
+    assert exact.is_valid(start)
+
+    ws = tmp_path / "between.yaml"
+    ws.write_text(f"name: between\nrobot: {{model: ur5}}\nobstacles:\n- name: ball\n  type: sphere\n"
+                  f"  size: [0.03]\n  pose: {{xyz: {p}, rpy: [0, 0, 0]}}\n"
+                  f"task: {{start: {start.tolist()}, goal: {goal.tolist()}}}\nplanning: {{time_limit_s: 5.0, seed: 0}}\n")
+    assert cli("validate", ws).code == 0
+    run = cli("plan", ws, "--planner", "rrtconnect")
+    assert run.code == 0, run.stderr
+    assert run.json()["success"] and run.json()["validated"]

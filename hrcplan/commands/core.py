@@ -45,7 +45,10 @@ def validate(path: Path = typer.Argument(..., help="workspace YAML file")) -> No
 def check(path: Path = typer.Argument(..., help="workspace YAML file"),
           q: str = typer.Option(None, "--q", help="joint configuration 'q1,...,q6' in rad (default: the task's start)"),
           no_human: bool = typer.Option(False, "--no-human", help="leave the person's arm out")) -> None:
-    """Collision-check one configuration against the workspace, the person's arm at its current pose."""
+    """Collision-check one configuration against the workspace, the person's arm at its current pose.
+
+    Reports the colliding pairs (real meshes), the clearance to the world (obstacles and the
+    person, margin included) with its closest pair, and apart the robot's self-clearance."""
     ws = wsmod.load(path)
     scene = load_scene(ws, human="none" if no_human else "current", check_task=False)
     config = np.asarray(parse_q(q) if q is not None else ws.task.start, float)
@@ -55,7 +58,9 @@ def check(path: Path = typer.Argument(..., help="workspace YAML file"),
     if not np.all(np.isfinite(config)) or np.any(config < lo) or np.any(config > hi):
         raise InputError("joint values must be finite and inside the joint limits", key="--q")
     report = scene.checker.check(config)
-    clearance, pair = scene.checker.clearance(config)
+    room = scene.checker.clearances(config)
     emit_json({"schema": "hrcplan.check/1", "q": config, "in_collision": report.in_collision,
-               "pairs": [list(p) for p in report.pairs], "clearance_m": clearance,
-               "closest_pair": list(pair) if pair else None})
+               "pairs": [list(p) for p in report.pairs],
+               "clearance_m": room.world_m, "closest_pair": list(room.world_pair) if room.world_pair else None,
+               "self_clearance_m": room.self_m,
+               "closest_self_pair": list(room.self_pair) if room.self_pair else None})
