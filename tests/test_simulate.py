@@ -110,7 +110,7 @@ def _arm_on_tool(scene, q) -> np.ndarray:
     return np.array([tool + [0.5, 0.0, 0.2], tool + [0.25, 0.0, 0.1], tool])
 
 
-def test_link_capsule_checks_agree_with_the_core_checker(scene, links):
+def test_link_capsule_checks_agree_with_the_core_checker_on_the_hulls(scene, links):
     from hrcplan.human.motions import synthetic_motion
 
     motion = synthetic_motion("A", scene.workspace.human, 3, 12.0)
@@ -118,10 +118,12 @@ def test_link_capsule_checks_agree_with_the_core_checker(scene, links):
     hits = []
     for _ in range(60):
         q, j = scene.start + rng.normal(0.0, 0.6, 6), motion[rng.integers(50, 300)]
-        ref = CollisionChecker(scene.robot, [], HumanArm(j, (0.05, 0.04), 0.05), self_collision=False)
+        arm = HumanArm(j, (0.05, 0.04), 0.05)
+        ref = CollisionChecker(scene.robot, [], arm, self_collision=False, exact=False)  # the links' hulls
         ends, radii = np.stack([j[0:2], j[1:3]]), np.array([0.1, 0.09])
         hit = links.collides(q[None], ends, radii, np.ones((1, 2), bool))[0]
         assert hit == ref.in_collision(q)
+        assert hit or not CollisionChecker(scene.robot, [], arm, self_collision=False).in_collision(q)  # conservative
         assert links.clearance(q, ends, radii) == pytest.approx(ref.clearance(q)[0], abs=1e-9)
         hits.append(hit)
     assert 0 < sum(hits) < len(hits)
@@ -218,9 +220,11 @@ def test_the_three_cases_collide_replan_and_repeat_with_a_seed(cli):
     doc = first.json()
     assert doc["schema"] == sim.SCHEMA and doc["cases"] == list(sim.CASES) and doc["latency"] == "fixed"
     cases = doc["per_trial"][0]["cases"]
-    assert cases["no-human"]["contact_cycles"] > 0 and cases["no-human"]["replans"] == 0  # the arm is ignored
-    assert cases["predicted"]["contact_cycles"] == 0 and cases["current"]["contact_cycles"] == 0
-    assert any(e["reason"] == "arm" for e in cases["predicted"]["events"])
+    margin = 0.05  # the workspace's safety margin
+    assert cases["no-human"]["min_clearance_m"] < margin and cases["no-human"]["replans"] == 0  # the arm is ignored
+    for case in ("current", "predicted"):  # both react to the arm and keep their distance
+        assert cases[case]["contact_cycles"] == 0 and cases[case]["min_clearance_m"] > margin
+        assert any(e["reason"] == "arm" for e in cases[case]["events"]) and cases[case]["reaction_lead_s"] > 0
     assert set(doc["summary"]["predicted"]["reaction_lead_s"]) == {"mean", "std", "min", "median", "max", "n"}
     assert "reaction lead" in first.stderr and "predicted" in first.stderr  # the table
     again = cli(*RUN)

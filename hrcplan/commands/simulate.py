@@ -83,6 +83,7 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file (with a 
     """Replay the person's motion at 25 Hz while the robot carries its part from start to goal, re-planning
     when the path ahead collides with the arm (ignored / current pose / predicted samples); JSON on stdout."""
     case_list = sim.parse_cases(cases)
+    sim.check_motion(motion)
     if trials < 1:
         raise InputError(f"must be >= 1, got {trials}", key="--trials")
     for value, option, unit in ((latency, "--planning-latency", "s"), (max_velocity, "--max-velocity", "rad/s"),

@@ -144,6 +144,16 @@ def parse_cases(text: str) -> list[str]:
     return cases
 
 
+def check_motion(motion: str) -> Path | None:
+    """None for a synthetic motion ("A", "B"), else the motion file's path; an InputError if it is neither."""
+    if motion in KINDS:
+        return None
+    path = Path(motion)
+    if not path.is_file():
+        raise InputError(f"unknown motion {motion!r}: expected {' or '.join(KINDS)} or a motion file", key="--motion")
+    return path
+
+
 def place(motion: np.ndarray, pivot: np.ndarray, shift_xy: np.ndarray, heading_rad: float) -> np.ndarray:
     """``motion`` (T, 3, 3) m turned by ``heading_rad`` about the vertical through ``pivot`` (3,) m, then
     shifted by ``shift_xy`` (2,) m: the same motion by a person standing elsewhere (rigid, lengths kept)."""
@@ -170,10 +180,7 @@ def trial_motions(motion: str, human: HumanSpec, trials: int, seed: int, frames:
         picked = [synthetic_motion(motion, human, s, frames * DT_S) for s in seeds]
         sources = [f"{motion}[seed {s}]" for s in seeds]
     else:
-        path = Path(motion)
-        if not path.is_file():
-            raise InputError(f"unknown motion {motion!r}: expected {' or '.join(KINDS)} or a motion file",
-                             key="--motion")
+        path = check_motion(motion)
         if path.suffix.lower() == ".npz":
             motions, _ = load_dataset(path)
             picked = [motions[i % len(motions)] for i in range(trials)]

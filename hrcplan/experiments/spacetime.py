@@ -10,8 +10,8 @@ capsules up to half its travel per step (3 cm at 1.5 m/s and 25 Hz), which the s
 The check of many (sample, capsule) pairs is batched: :class:`LinkCapsuleCheck` bounds every moving
 robot link by a sphere (its convex hull's bounding box), keeps the pairs whose sphere reaches the
 capsule (vectorised, one NumPy pass for all samples) and runs Coal's exact narrow phase (GJK) on
-those only — the same shapes and capsule placement as :class:`hrcplan.collision.CollisionChecker`,
-with the same answers (tested). Obstacles, self-collision and joint limits do not depend on time:
+those only — the links' convex hulls and the capsule placement of :class:`hrcplan.collision.CollisionChecker`,
+with the answers of its hull checks (tested): a hull contains its mesh, so this is conservative. Obstacles, self-collision and joint limits do not depend on time:
 check them with the scene's checker.
 """
 
