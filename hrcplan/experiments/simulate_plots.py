@@ -92,7 +92,7 @@ def _robot_points(robot: Robot, q: np.ndarray) -> np.ndarray:
     return np.vstack([robot.joint_positions(q), robot.ee_position(q)])
 
 
-VIEW = np.array([[0.0, 1.25], [-0.75, 0.75], [-0.05, 0.9]])  # the animation's x, y, z limits, m
+VIEW = np.array([[0.1, 1.3], [-0.7, 0.7], [-0.05, 0.8]])  # the animation's x, y, z limits, m
 
 
 def _obstacle_faces(obstacles) -> list[np.ndarray]:
@@ -119,12 +119,13 @@ def animate(runs: dict[str, CaseRun], robot: Robot, obstacles, motion: np.ndarra
     path = Path(path)
     cases = list(runs)
     n = max(len(r.times_s) for r in runs.values())
-    fig = plt.figure(figsize=(3.9 * len(cases), 4.1))
+    fig = plt.figure(figsize=(max(3.9 * len(cases), 6.0), 4.3))
     axes = [fig.add_subplot(1, len(cases), i + 1, projection="3d") for i in range(len(cases))]
     faces = _obstacle_faces(obstacles)
     artists = []
     for ax, case in zip(axes, cases):
-        ax.set(xlim=VIEW[0], ylim=VIEW[1], zlim=VIEW[2], title=case, box_aspect=tuple(np.ptp(VIEW, axis=1)))
+        ax.set(xlim=VIEW[0], ylim=VIEW[1], zlim=VIEW[2], title=case)
+        ax.set_box_aspect(tuple(np.ptp(VIEW, axis=1)), zoom=1.2)
         ax.set_xticklabels([]), ax.set_yticklabels([]), ax.set_zticklabels([])
         ax.view_init(elev=30, azim=-160)
         ax.add_collection3d(Poly3DCollection(faces, facecolor="0.6", edgecolor="0.35", alpha=0.25, lw=0.4))
@@ -136,11 +137,11 @@ def animate(runs: dict[str, CaseRun], robot: Robot, obstacles, motion: np.ndarra
     fig.legend(handles=[Patch(facecolor="0.6", alpha=0.4, label="obstacles"),
                         Line2D([], [], color="tab:blue", lw=3, marker="o", ms=3, label="robot"),
                         Line2D([], [], color="tab:red", lw=4, label="arm now (true)"),
-                        Line2D([], [], color="tab:orange", lw=2.5, label="arm checked ahead (every 0.4 s; "
-                               "marker: calibrated radius)")],
-               loc="lower center", ncol=4, fontsize=7, frameon=False)
-    fig.subplots_adjust(left=0.0, right=1.0, top=0.9, bottom=0.07, wspace=0.0)
-    title = fig.suptitle("")
+                        Line2D([], [], color="tab:orange", lw=3, label="arm checked ahead, every 0.4 s "
+                               "(marker: calibrated radius)")],
+               loc="lower center", ncol=2 if len(cases) < 3 else 4, fontsize=7, frameon=False)
+    fig.subplots_adjust(left=0.0, right=1.0, top=0.86, bottom=0.15 if len(cases) < 3 else 0.08, wspace=0.0)
+    title = fig.suptitle("", y=0.985)
 
     def draw(frame: int):
         for (robot_line, arm_line, ahead, wrist), case in zip(artists, cases):
@@ -166,8 +167,8 @@ def animate(runs: dict[str, CaseRun], robot: Robot, obstacles, motion: np.ndarra
         title.set_text(f"t = {frame * DT_S:.2f} s after the robot starts")
         return []
 
-    if path.suffix.lower() == ".html":  # JPEG frames of about 40 KB: keep the page under the limit, every frame whole
-        stride = max(stride, int(np.ceil(n * 0.045 / HTML_LIMIT_MB)))
+    if path.suffix.lower() == ".html":  # JPEG frames of up to 60 KB: keep the page under the limit, every frame whole
+        stride = max(stride, int(np.ceil(n * 0.06 / HTML_LIMIT_MB)))
     frames = list(range(0, n, stride))
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)
     fps = max(1, int(round(1.0 / (DT_S * stride))))
