@@ -77,6 +77,8 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file (with a 
                                              "workspace's place in x and y, per trial, m"),
              heading: float = typer.Option(8.6, "--heading", help="and turned within +- this about the vertical, deg"),
              horizon: float = typer.Option(14.0, "--horizon", help="simulated time after the robot starts, s"),
+             jsonl: Optional[Path] = typer.Option(None, "--jsonl", help="also write each trial's document here "
+                                                  "(one JSON line) as it finishes"),
              plot: Optional[Path] = typer.Option(None, "--plot", help="write PNGs of trial 0 into this folder"),
              animate: Optional[Path] = typer.Option(None, "--animate", help="write an animation of trial 0 (.gif or .html)")
              ) -> None:
@@ -109,7 +111,8 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file (with a 
         bar = progress.add_task("", total=trials * len(case_list))
         doc, runs, motions = sim.simulate(scene, motion, case_list, trials, seed, settings,
                                           lambda i, c: progress.update(bar, advance=1,
-                                                                       description=f"trial {i + 1}/{trials} {c}"))
+                                                                       description=f"trial {i + 1}/{trials} {c}"),
+                                          jsonl)
     emit_json(doc)
     console.print(table(doc))
     if plot is not None or animate is not None:

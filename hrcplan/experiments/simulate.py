@@ -538,10 +538,12 @@ def load_predictor():
 
 
 def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int, settings: Settings,
-             progress=None) -> tuple[dict, list[dict[str, CaseRun]], list[np.ndarray]]:
+             progress=None, jsonl: Path | None = None) -> tuple[dict, list[dict[str, CaseRun]], list[np.ndarray]]:
     """Run every case on every trial. Returns the ``hrcplan.simulate/2`` document, the runs of each
     trial by case and the trials' motions (each (T, 3, 3) m). ``progress(trial, case)`` is called after
-    each case run."""
+    each case run; each trial's document is also written to ``jsonl`` (one JSON line) as it finishes."""
+    from hrcplan.io import to_json
+
     human = scene.workspace.human
     if human is None:
         raise InputError("the simulation needs a person in the workspace", scene.workspace.path, "human")
@@ -553,6 +555,7 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
     links = LinkCapsuleCheck(scene.robot)
     predictor = load_predictor() if "predicted" in cases else None
     docs, runs = [], []
+    sink = open(jsonl, "w") if jsonl is not None else None
     for i, m in enumerate(motions):
         trial_seed = _seed(seed, i)
         arms = _Arms(m, human, settings, predictor, trial_seed)
@@ -566,6 +569,11 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
                 progress(i, c)
         runs.append(by_case)
         docs.append({"trial": i, **made[i], "reach_start_s": reach, "cases": metrics})
+        if sink is not None:
+            sink.write(to_json(docs[-1]) + "\n")
+            sink.flush()
+    if sink is not None:
+        sink.close()
     summary = {c: {**{k: summarise([d["cases"][c][k] for d in docs]) for k in METRICS},
                    "collision_free_trials": sum(d["cases"][c]["contact_cycles"] == 0 for d in docs),
                    "completed_trials": sum(d["cases"][c]["completed"] for d in docs)} for c in cases}
