@@ -2,7 +2,7 @@
 motion while the robot carries a part from the task's start to its goal, in three cases —
 ``no-human`` (the arm is ignored), ``current`` (the arm's current pose, held, with the safety margin)
 and ``predicted`` (the arm now and where the predictor puts it at each step of its 2 s horizon:
-the mean of its K Monte Carlo samples widened by the calibrated radius, held after the horizon).
+the mean of its K Monte Carlo samples widened by the calibrated radius; the horizon recedes).
 
 The loop runs at the 25 Hz observation rate. Each cycle the robot's position on its trajectory is
 measured against the TRUE arm (real radii, no margin) and, unless a plan is being computed, the
@@ -240,14 +240,14 @@ class _Arms:
         if case == "no-human":
             return None
         if case == "current":
-            return ArmForecast(t0, np.zeros(1), now[None], self.radii, self.human.safety_margin, np.zeros((1, 2)))
+            return ArmForecast(t0, np.zeros(1), now[None], self.radii, self.human.safety_margin, np.zeros((1, 2)), True)
         obs = self.motion[frame - OBSERVED_STEPS + 1:frame + 1]
         pred = self.predictor.predict(obs, self.settings.samples, int(self.seed * 100003 + frame) % 2**62,
                                       lengths=(self.human.upper_arm_length, self.human.forearm_length))
         steps = pred.joints.shape[1]
         return ArmForecast(t0, np.arange(steps + 1) * pred.dt_s, np.concatenate([now[None], pred.joints.mean(axis=0)]),
                            self.radii, self.human.safety_margin,
-                           np.concatenate([np.zeros((1, 2)), prediction_widening(pred)]))
+                           np.concatenate([np.zeros((1, 2)), prediction_widening(pred)]), False)
 
 
 def _seed(*parts: int) -> int:
@@ -319,6 +319,7 @@ class _Replanner:
         q_s = cont.position(t_s)
         st = self.spacetime(fc, s.planning_padding_m / 2)
         slowing = fc is not None and len(fc.times_s) > 1 and len(ahead) and np.allclose(ahead[-1], self.scene.goal)
+        ahead = np.vstack([q_s, ahead]) if len(ahead) else ahead  # timed() replaces the first waypoint
         if slowing and (traj := self.timed(ahead, cont, t_s, st, speed=s.slow_speeds[0])) is not None:
             return traj, ahead, s.slow_speeds[0]
         for i, checker in enumerate(self.planning_views(fc, t_s, q_s)):
@@ -380,7 +381,7 @@ class _Replanner:
         targets = targets[self.scene.checker.valid_batch(targets)]
         clear = np.array([self.links.clearance(x, ends, radii) for x in targets])
         ahead = going.waypoints_after(t_s)
-        going_on = self.timed(ahead, cont, t_s, None) if len(ahead) else None  # from the robot's state at t_s
+        going_on = self.timed(np.vstack([q, ahead]), cont, t_s, None) if len(ahead) else None  # from the state at t_s
         options = [cont, stop] + ([going_on] if going_on is not None else [])
         for k in np.argsort(-clear)[:6]:
             traj = cont.then(Trajectory.from_path(np.array([q, targets[k]]), s.limits, t_s, (q, v, a), blend=False))
@@ -429,8 +430,8 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         else:
             if slowed and k % RESUME_EVERY == 0:  # back to full speed once that is free again
                 ahead = traj.waypoints_after(t)
-                full = replanner.timed(ahead, traj, t, replanner.spacetime(fc, settings.planning_padding_m / 2)) \
-                    if len(ahead) else None
+                full = replanner.timed(np.vstack([q, ahead]), traj, t,
+                                       replanner.spacetime(fc, settings.planning_padding_m / 2)) if len(ahead) else None
                 if full is not None:
                     traj, slowed = full, False
                     run.events.append(Event(t, "resume", "plan", 0.0, 0.0))

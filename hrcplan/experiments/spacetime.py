@@ -1,9 +1,10 @@
 """Space-time collision checks: a timed robot trajectory against the arm where a forecast puts it then.
 
 An :class:`ArmForecast` is one pose per step ahead of a time origin (the arm now, then the predicted
-steps, or just the arm now), each capsule widened by the prediction's calibrated radius; beyond its
-last step the arm is taken to stay there. A robot sample at time tau is checked against every step
-within ``window_s`` of tau (the last step for every tau after it): with the window at least one
+steps, or just the arm now), each capsule widened by the prediction's calibrated radius. The
+current pose holds for ever; a prediction says nothing past its horizon, which recedes each cycle
+(whatever comes into it is checked then, 2 s ahead). A robot sample at time tau is checked against
+every step within ``window_s`` of tau (a held pose for every tau after it): with the window at least one
 step, the two steps around tau are both checked, so an arm moving between them stays inside their
 capsules up to half its travel per step (3 cm at 1.5 m/s and 25 Hz), which the safety margin covers.
 
@@ -118,7 +119,9 @@ class LinkCapsuleCheck:
 class ArmForecast:
     """The arm from time ``t0`` (s): ``joints`` (S, 3, 3) m at ``t0 + times_s`` ((S,) s, increasing, the
     first 0), real capsule ``radii`` (upper arm, forearm) m, the safety ``margin`` (m) and ``widen``
-    (S, 2) m: each step's further widening of the two capsules (the calibrated prediction radius)."""
+    (S, 2) m: each step's further widening of the two capsules (the calibrated prediction radius).
+    ``holds``: the arm stays at its last step after it (the current pose, held), else nothing is
+    known past the horizon (a prediction: the horizon recedes, and what comes into it is checked then)."""
 
     t0: float
     times_s: np.ndarray
@@ -126,6 +129,7 @@ class ArmForecast:
     radii: tuple[float, float]
     margin: float
     widen: np.ndarray
+    holds: bool = True
 
     @property
     def t_last(self) -> float:
@@ -175,7 +179,8 @@ class SpaceTimeChecker:
         """(N, 2S): which capsules a sample at each of ``times`` (N,) s meets."""
         t = np.asarray(times, float)[:, None]
         steps = np.abs(self.step_times[None] - t) <= self.window_s + 1e-9
-        steps[:, -1] |= t[:, 0] >= self.step_times[-1]
+        if self.forecast.holds:
+            steps[:, -1] |= t[:, 0] >= self.step_times[-1]
         return np.concatenate([steps, steps], axis=1)
 
     def collides(self, times: np.ndarray, qs: np.ndarray) -> np.ndarray:
@@ -188,7 +193,8 @@ class SpaceTimeChecker:
         return int(np.argmax(hit)) if hit.any() else None
 
     def rest_collides(self, q: np.ndarray, t_from: float) -> bool:
-        """Whether the robot resting at ``q`` (rad) from ``t_from`` (s) on meets the arm at any step to come."""
+        """Whether the robot resting at ``q`` (rad) from ``t_from`` (s) on meets the arm at any step to come
+        (and, if the forecast holds, at its last step)."""
         mask = self.step_times >= t_from - self.window_s - 1e-9
-        mask[-1] = True
+        mask[-1] |= self.forecast.holds
         return bool(self.links.collides(np.atleast_2d(q), self.ends, self.cap_radii, np.tile(mask, 2)[None])[0])
