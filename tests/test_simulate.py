@@ -78,6 +78,21 @@ def test_a_replan_from_the_moving_state_keeps_velocity_and_acceleration_continuo
     _within_limits(qs, vs, acc, LIMITS)
 
 
+def test_the_path_ahead_is_known_and_can_be_slowed_down_from_the_moving_state():
+    path = _path(4, 4)
+    traj = Trajectory.from_path(path, LIMITS)
+    t = 0.5 * traj.t_end
+    ahead = traj.waypoints_after(t)
+    assert len(ahead) >= 1 and np.allclose(ahead[-1], path[-1])
+    assert all(any(np.allclose(w, p) for p in path[1:]) for w in ahead)
+    slow = Limits(LIMITS.velocity * 0.5, LIMITS.acceleration, LIMITS.jerk)
+    q = traj.position(t)
+    slower = traj.then(Trajectory.from_path(np.vstack([q, ahead]), slow, t, traj.state(t)))
+    assert np.allclose(slower.final, path[-1]) and slower.t_end > traj.t_end
+    _, v, _ = _states(slower, t + 2.0, slower.t_end)
+    assert np.all(np.abs(v) <= slow.velocity * (1 + 1e-6))  # once it has slowed down
+
+
 def test_smoothness_against_a_numpy_reference():
     t = np.arange(40) * DT_S
     q = np.stack([t**3, 2 * t**2, np.sin(t), np.zeros_like(t), -t**3, t], axis=1)
@@ -166,6 +181,21 @@ def test_reaction_lead_on_a_scripted_arm(scene, links):
     assert sim.reaction_lead_s(late, arrival) == pytest.approx(-0.16)  # after the arm arrived
     assert sim.reaction_lead_s(late, None) is None
     assert sim.arrival_s(traj, links, np.stack([far] * 120), human, 70) is None
+
+
+def test_each_case_forecasts_what_it_knows(scene):
+    from hrcplan.human.motions import synthetic_motion
+
+    human = scene.workspace.human
+    motion = synthetic_motion("A", human, 0, 8.0)
+    arms = sim._Arms(motion, human, sim.Settings(LIMITS, "rrtconnect"), None, 0)
+    frame = sim.START_FRAME + 10
+    assert arms.forecast("no-human", frame) is None
+    now = arms.forecast("current", frame)
+    assert now.holds and np.allclose(now.joints, motion[frame][None]) and now.t0 == pytest.approx(10 * DT_S)
+    oracle = arms.forecast(sim.ORACLE, frame)
+    assert not oracle.holds and np.allclose(oracle.joints, motion[frame:frame + 51])
+    assert np.allclose(oracle.times_s, np.arange(51) * DT_S) and sim.parse_cases("oracle,current") == ["oracle", "current"]
 
 
 def test_metrics_of_a_hand_made_run(scene):

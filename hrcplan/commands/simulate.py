@@ -60,7 +60,8 @@ def table(doc: dict) -> Table:
 
 def simulate(path: Path = typer.Argument(..., help="workspace YAML file (with a person)"),
              motion: str = typer.Option(..., "--motion", help="A, B, a captured motion file or a motion dataset .npz"),
-             cases: str = typer.Option(",".join(sim.CASES), "--cases", help="comma-separated: " + ", ".join(sim.CASES)),
+             cases: str = typer.Option(",".join(sim.CASES), "--cases", help="comma-separated: " + ", ".join(sim.CASES)
+                                 + f" (and {sim.ORACLE}: the true future arm, an ablation)"),
              trials: int = typer.Option(1, "--trials", help="trials (synthetic motions: one generator seed each)"),
              seed: int = typer.Option(0, "--seed", help="random seed: trial motions, predictor samples, planners"),
              planner: Optional[str] = typer.Option(None, "--planner",

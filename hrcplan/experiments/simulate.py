@@ -49,6 +49,7 @@ from hrcplan.workspace import HumanSpec
 
 SCHEMA = "hrcplan.simulate/2"
 CASES = ("no-human", "current", "predicted")
+ORACLE = "oracle"  # an ablation, not one of the paper's cases: the true arm over the next 2 s as the forecast
 LATENCIES = ("fixed", "measured")
 REACH_THRESHOLD_M = 0.05  # the reach starts when the wrist leaves its working spot by this much
 START_FRAME = OBSERVED_STEPS  # the robot starts at 2 s, when a full observation exists
@@ -137,7 +138,7 @@ class CaseRun:
 def parse_cases(text: str) -> list[str]:
     """"no-human,current,predicted" -> the cases, in the given order, each once."""
     cases = list(dict.fromkeys(c.strip() for c in text.split(",") if c.strip()))
-    bad = [c for c in cases if c not in CASES]
+    bad = [c for c in cases if c not in CASES + (ORACLE,)]
     if bad or not cases:
         raise InputError(f"unknown case {bad[0] if bad else text!r}; expected a comma-separated subset of "
                          f"{', '.join(CASES)}", key="--cases")
@@ -241,6 +242,10 @@ class _Arms:
             return None
         if case == "current":
             return ArmForecast(t0, np.zeros(1), now[None], self.radii, self.human.safety_margin, np.zeros((1, 2)), True)
+        if case == ORACLE:  # what a perfect predictor would say: the true motion, no widening
+            ahead = self.motion[frame:frame + OBSERVED_STEPS + 1]
+            return ArmForecast(t0, np.arange(len(ahead)) * DT_S, ahead, self.radii, self.human.safety_margin,
+                               np.zeros((len(ahead), 2)), False)
         obs = self.motion[frame - OBSERVED_STEPS + 1:frame + 1]
         pred = self.predictor.predict(obs, self.settings.samples, int(self.seed * 100003 + frame) % 2**62,
                                       lengths=(self.human.upper_arm_length, self.human.forearm_length))
@@ -439,7 +444,7 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         nominal = 0.0 if not run.events else settings.planning_latency_s
         cont = replanner.continuation(traj, t, st, nominal)
         wall0 = time.perf_counter()
-        new, path, speed = replanner.plan(fc, cont, t + nominal, _seed(seed, CASES.index(case), len(run.events)),
+        new, path, speed = replanner.plan(fc, cont, t + nominal, _seed(seed, (CASES + (ORACLE,)).index(case), len(run.events)),
                                           traj.waypoints_after(t + nominal))
         wall = time.perf_counter() - wall0
         latency = max(nominal, wall) if settings.latency == "measured" and run.events else nominal
@@ -452,7 +457,7 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         elif fc is None:
             traj, outcome = cont.brake(t + latency), "stuck"
         else:
-            traj, outcome = replanner.way_out(fc, cont, t + latency, _seed(seed, CASES.index(case), len(run.events), 1),
+            traj, outcome = replanner.way_out(fc, cont, t + latency, _seed(seed, (CASES + (ORACLE,)).index(case), len(run.events), 1),
                                               traj)
         if not run.events:
             run.initial = traj
