@@ -46,13 +46,21 @@ class JointLimits(_Strict):
 
 
 class RobotSpec(_Strict):
-    """The robot: an example-robot-data model by name, or a URDF file (with an optional SRDF)."""
+    """The robot: an example-robot-data model by name, or a URDF file (with an optional SRDF); and
+    its planning group: the joints planned for (the rest, e.g. a gripper's, are locked)."""
 
-    model: Literal["ur5"] | None = Field(None, description="example-robot-data model name")
+    model: Literal["ur5", "ur5_gripper", "ur5_limited", "ur10", "ur10_limited", "panda", "xarm7"] | None = Field(
+        None, description="example-robot-data model name (fixed-base arms with one value per joint)")
     urdf: Path | None = Field(None, description="URDF file; relative to the workspace file")
     srdf: Path | None = Field(None, description="SRDF whose disable_collisions prune self-collision pairs")
     package_dirs: list[Path] = Field(default_factory=list, description="folders that package:// URIs resolve in")
-    ee_frame: str | None = Field(None, description="end-effector frame (default: tool0 for ur5, else the last frame)")
+    ee_frame: str | None = Field(None, description="end-effector frame (default: the SRDF's end effector, "
+                                                   "else tool0, else the last frame)")
+    group: str | None = Field(None, description="SRDF planning group (default: the SRDF end effector's group, "
+                                                "else every joint)")
+    joints: list[str] | None = Field(None, min_length=1, description="the planned joints, instead of a group")
+    locked: dict[str, float] = Field(default_factory=dict, description="values (rad or m) of joints outside "
+                                     "the group (default: the SRDF's reference configuration, else 0)")
     base: Pose = Pose()
     joint_limits: JointLimits | None = None
 
@@ -60,6 +68,8 @@ class RobotSpec(_Strict):
     def _one_source(self) -> "RobotSpec":
         if self.model is not None and self.urdf is not None:
             raise ValueError("give either model or urdf, not both")
+        if self.group is not None and self.joints is not None:
+            raise ValueError("give either group or joints, not both")
         return self
 
     @property

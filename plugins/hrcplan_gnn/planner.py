@@ -25,6 +25,7 @@ import numpy as np
 import torch
 
 from hrcplan_gnn.graph import SceneGraph, graph_arm, scene_graph, state_features
+from hrcplan.errors import InputError
 from hrcplan.paths import contract, shortcut
 from hrcplan.planning import PlanningProblem, PlanResult, Validity, get_planner, validation_resolution
 from hrcplan_gnn.model import GraphConv, GraphPlannerNet
@@ -115,6 +116,12 @@ class GraphPlanner:
         t0 = time.perf_counter()
         deadline = t0 + problem.time_limit_s
         torch.set_num_threads(1)
+        if self.net.config.dof != problem.robot.dof:
+            raise InputError(f"the graph planner's weights are for {self.net.config.dof}-joint robots, not "
+                             f"{problem.robot.name} ({problem.robot.dof} joints): train weights for it with "
+                             "`hrcplan dataset paths --workspaces WS.yaml --out paths.npz` and "
+                             "`hrcplan train planner --data paths.npz --out DIR`, or plan with --planner rrtconnect",
+                             key="--planner")
         checker, res = problem.validity, problem.resolution_rad
         scene = scene_graph(problem.robot.dof, list(problem.scene.obstacles), graph_arm(problem.scene.arm))
         policy = _Policy(self.net, scene, problem.robot)
