@@ -77,12 +77,19 @@ class Robot:
 
 
 def _example_robot(name: str) -> tuple[pin.Model, pin.GeometryModel, Path | None]:
-    """Model, collision geometry and SRDF (None if it ships none) of an example-robot-data robot."""
-    from example_robot_data.robots_loader import ROBOTS
+    """Model, collision geometry and SRDF (None if it ships none) of an example-robot-data robot.
 
-    loader = ROBOTS[name]()
-    srdf = Path(loader.srdf_path) if loader.srdf_path and Path(loader.srdf_path).is_file() else None
-    return loader.robot.model, loader.robot.collision_model, srdf
+    Built from the loader's files directly: its own constructor also loads the visual meshes,
+    which take most of a second and which a planner never needs."""
+    from example_robot_data.robots_loader import ROBOTS
+    from example_robot_data.utils import getModelPath
+
+    loader = ROBOTS[name]
+    relative = Path(loader.path) / loader.urdf_subpath / loader.urdf_filename
+    root = Path(loader.model_path or getModelPath(str(relative)))
+    model, geom = _from_urdf(root / relative, (root.parent.parent,))
+    srdf = root / loader.path / loader.srdf_subpath / loader.srdf_filename if loader.srdf_filename else None
+    return model, geom, srdf if srdf is not None and srdf.is_file() else None
 
 
 def _from_urdf(urdf: Path, package_dirs: tuple[Path, ...]) -> tuple[pin.Model, pin.GeometryModel]:

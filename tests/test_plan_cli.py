@@ -76,3 +76,32 @@ def test_start_in_collision_exits_2_naming_the_pair(cli, tmp_path):
     bad.write_text(FREE_WORKSPACE.replace("start: [0.431, -1.26, 1.549, -1.859, -1.571, -1.14]",
                                           "start: [0, 0, 0, 0, 0, 0]"))
     assert one_line_error(cli("plan", bad), "task.start", "workstation")
+
+
+def test_plan_queries_gives_one_result_per_line_equal_to_single_plans(cli, tmp_path):
+    import json as _json
+
+    from conftest import STATIC
+
+    lines = [{"workspace": str(STATIC[0]), "planner": "rrtconnect", "seed": 1},
+             {"workspace": str(STATIC[1]), "planner": "rrt", "seed": 2, "time_limit_s": 5.0},
+             {"workspace": str(STATIC[0]), "planner": "rrtconnect", "seed": 4, "human": "none"}]
+    file = tmp_path / "q.jsonl"
+    file.write_text("".join(_json.dumps(q) + "\n" for q in lines))
+    run = cli("plan", "--queries", file)
+    assert run.code == 0, run.stderr
+    docs = [_json.loads(line) for line in run.stdout.splitlines()]
+    assert [d["line"] for d in docs] == [1, 2, 3] and all(d["schema"] == "hrcplan.plan/1" for d in docs)
+    for q, doc in zip(lines, docs):
+        single = cli("plan", q["workspace"], "--planner", q["planner"], "--seed", str(q["seed"])).json()
+        assert doc["path"] == single["path"] and doc["ee_path_length_m"] == single["ee_path_length_m"]
+
+
+def test_a_bad_query_line_is_one_error_and_nothing_is_planned(cli, tmp_path):
+    from conftest import STATIC
+
+    file = tmp_path / "q.jsonl"
+    file.write_text(f'{{"workspace": "{STATIC[0]}"}}\n{{"workspace": "{STATIC[0]}", "seed": -1}}\n')
+    run = cli("plan", "--queries", file)
+    assert run.code == 2 and run.stdout == ""
+    assert "q.jsonl: seed (line 2)" in run.stderr and len(run.stderr.strip().splitlines()) == 1

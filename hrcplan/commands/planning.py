@@ -11,9 +11,8 @@ from hrcplan import planning
 from hrcplan import workspace as wsmod
 from hrcplan.errors import InputError
 from hrcplan.io import atomic_write_text, console, emit_json, to_json
+from hrcplan.queries import plan_document
 from hrcplan.scene import load_scene, predicted_arm
-
-PLAN_SCHEMA = "hrcplan.plan/1"
 
 
 def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
@@ -21,12 +20,8 @@ def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
     app.command("planners")(planners)
 
 
-def plan_document(name: str, seed: int, outcome: planning.Outcome) -> dict:
-    """The ``hrcplan.plan/1`` document of one planning run."""
-    return {"schema": PLAN_SCHEMA, "planner": name, **outcome.fields(), "path": outcome.result.path, "seed": seed}
-
-
-def plan(path: Path = typer.Argument(..., help="workspace YAML file"),
+def plan(path: Optional[Path] = typer.Argument(None, help="workspace YAML file (or give --queries)",
+                                              show_default=False),
          planner: str = typer.Option(planning.DEFAULT_PLANNER, "--planner",
                                      help="planner name (see `hrcplan planners`)"),
          time_limit: Optional[float] = typer.Option(None, "--time-limit",
@@ -39,12 +34,22 @@ def plan(path: Path = typer.Argument(..., help="workspace YAML file"),
          no_human: bool = typer.Option(False, "--no-human", help="leave the person's arm out"),
          with_prediction: bool = typer.Option(False, "--with-prediction",
                                               help="avoid the arm now and where the shipped predictor says it goes"),
-         samples: int = typer.Option(5, "--samples", min=2, help="Monte Carlo samples K with --with-prediction")) -> None:
+         samples: int = typer.Option(5, "--samples", min=2, help="Monte Carlo samples K with --with-prediction"),
+         queries: Optional[Path] = typer.Option(None, "--queries", help="plan every query of this JSON Lines file "
+                                                "in one process; one JSON result per line")) -> None:
     """Plan from the workspace's start to its goal; exit 1 if no validated path was found.
 
     With --with-prediction the arm's K predicted samples over the next 2 s join the graph and the
     collision checks (as the per-step envelope of the samples), and the JSON reports the path's
-    smallest clearance to every single sample's capsules (margin included: >= 0 keeps the margin)."""
+    smallest clearance to every single sample's capsules (margin included: >= 0 keeps the margin).
+
+    --queries FILE.jsonl plans many queries in one process (start-up paid once): each line a JSON
+    object with "workspace" and optionally "planner", "seed", "time_limit_s", "cost_threshold_m",
+    "start", "goal", "human" ("current" or "none"); see hrcplan.queries. Exit 1 if any found no path."""
+    if queries is not None:
+        return plan_queries(path, queries)
+    if path is None:
+        raise InputError("give a workspace file or --queries FILE", key="WS.yaml")
     if time_limit is not None and not time_limit > 0:
         raise InputError(f"must be > 0 s, got {time_limit:g}", key="--time-limit")
     if cost_threshold is not None and not cost_threshold > 0:
@@ -78,6 +83,21 @@ def plan(path: Path = typer.Argument(..., help="workspace YAML file"),
                       f"{outcome.ee_path_length_m:.3f} m, {outcome.result.planning_time_s:.3f} s")
     else:
         console.print(f"[red]{planner}[/red]: no valid path ({outcome.validation.reason})")
+        raise typer.Exit(1)
+
+
+def plan_queries(path: Optional[Path], queries: Path) -> None:
+    """``plan --queries``: one ``hrcplan.plan/1`` document per line on stdout, in the file's order."""
+    from hrcplan.queries import run_queries
+
+    if path is not None:
+        raise InputError("give either a workspace file or --queries", key="--queries")
+    failed = 0
+    for doc in run_queries(queries):
+        emit_json(doc)
+        failed += not doc["success"]
+    console.print(f"{failed} of the queries found no valid path" if failed else "every query planned")
+    if failed:
         raise typer.Exit(1)
 
 

@@ -1,0 +1,70 @@
+"""Start-up: process wall time of a few `hrcplan` calls, side by side in one run.
+
+    python benchmarks/startup.py [--repeats 5] [--workspace workspaces/static/01_shelf.yaml]
+
+Runs each command ``--repeats`` times as a fresh process, interleaved (so that a busy moment of
+the machine hits every command alike), and prints the median and the best wall time (s):
+``python -c pass`` (the interpreter alone), ``hrcplan --version`` (the CLI's imports),
+``hrcplan plan WS --planner rrtconnect`` (a classical plan: no torch) and ``--planner graph``
+(torch and the network), and the batch form: N queries of one JSON Lines file in one process
+(``plan --queries``), per query. The goals (issue 15) are <= 0.6 s for the classical plan and <= 1.5 s
+for the graph plan on this machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def wall(cmd: list[str]) -> float:
+    t = time.perf_counter()
+    subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False)
+    return time.perf_counter() - t
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--queries", type=int, default=20, help="queries in the batch file")
+    ap.add_argument("--workspace", default=str(ROOT / "workspaces" / "static" / "01_shelf.yaml"))
+    args = ap.parse_args()
+    hrcplan = shutil.which("hrcplan") or str(Path(sys.executable).parent / "hrcplan")
+    with tempfile.TemporaryDirectory() as tmp:
+        batch = Path(tmp) / "queries.jsonl"
+        batch.write_text("".join(json.dumps({"workspace": args.workspace, "planner": "rrtconnect", "seed": k}) + "\n"
+                                 for k in range(args.queries)))
+        commands = {
+            "python -c pass": [sys.executable, "-c", "pass"],
+            "hrcplan --version": [hrcplan, "--version"],
+            "plan --planner rrtconnect": [hrcplan, "plan", args.workspace, "--planner", "rrtconnect"],
+            "plan --planner graph": [hrcplan, "plan", args.workspace, "--planner", "graph"],
+            f"plan --queries ({args.queries})": [hrcplan, "plan", "--queries", str(batch)],
+        }
+        times = {name: [] for name in commands}
+        for _ in range(args.repeats):
+            for name, cmd in commands.items():
+                times[name].append(wall(cmd))
+    print(f"{'command':>28} {'median s':>9} {'best s':>8}", file=sys.stderr)
+    doc = {"schema": "hrcplan.bench.startup/1", "repeats": args.repeats, "queries": args.queries, "commands": {}}
+    for name, ts in times.items():
+        doc["commands"][name] = {"median_s": statistics.median(ts), "best_s": min(ts)}
+        print(f"{name:>28} {statistics.median(ts):>9.3f} {min(ts):>8.3f}", file=sys.stderr)
+    per_query = doc["commands"][f"plan --queries ({args.queries})"]["median_s"] / args.queries
+    print(f"batch: {per_query:.3f} s per query against {doc['commands']['plan --planner rrtconnect']['median_s']:.3f} s "
+          "for one process per query", file=sys.stderr)
+    doc["batch_per_query_s"] = per_query
+    print(json.dumps(doc))
+
+
+if __name__ == "__main__":
+    main()

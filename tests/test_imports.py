@@ -1,0 +1,37 @@
+"""What importing costs: the library layer and a classical plan stay free of the heavy modules."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+
+from conftest import ROOT, STATIC
+
+HEAVY = ("torch", "matplotlib")
+
+
+def imported(code: str) -> tuple[subprocess.CompletedProcess, set[str]]:
+    """Run ``code`` in a fresh interpreter with -X importtime; the top-level names of what it imported."""
+    run = subprocess.run([sys.executable, "-X", "importtime", "-c", code], capture_output=True, text=True,
+                         cwd=ROOT, timeout=120)
+    names = {m.group(1).split(".")[0] for m in re.finditer(r"^import time:\s+\d+ \|\s+\d+ \|\s+(\S+)$", run.stderr,
+                                                           re.MULTILINE)}
+    return run, names
+
+
+def test_the_library_layer_imports_no_heavy_module():
+    run, names = imported("import hrcplan.workspace, hrcplan.robot, hrcplan.collision, hrcplan.planning, "
+                          "hrcplan.scene, hrcplan.human.arm, hrcplan.human.motions")
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "numpy" in names  # the parse of -X importtime works
+    assert not names & set(HEAVY), names & set(HEAVY)
+
+
+def test_a_classical_plan_imports_no_torch():
+    code = (f"import sys; sys.argv = ['hrcplan', 'plan', {str(STATIC[0])!r}, '--planner', 'rrtconnect']; "
+            "from hrcplan.cli import main; main()")
+    run, names = imported(code)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert '"success": true' in run.stdout and "ompl" in names
+    assert not names & set(HEAVY), names & set(HEAVY)
