@@ -15,6 +15,7 @@ minimises.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from importlib.metadata import EntryPoint, entry_points
 from typing import Any, Protocol, runtime_checkable
 
@@ -161,7 +162,13 @@ class PlannerInfo:
 
 def discover() -> dict[str, PlannerInfo]:
     """Every planner registered in the ``hrcplan.planners`` entry-point group, by name (sorted); where two
-    distributions register one name, the first on the path wins."""
+    distributions register one name, the first on the path wins. Scanned once per process (a scan
+    of the installed distributions takes tens of milliseconds)."""
+    return dict(_discover())
+
+
+@lru_cache(maxsize=1)
+def _discover() -> dict[str, PlannerInfo]:
     found = {}
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         dist = ep.dist
