@@ -31,16 +31,16 @@ def seed_ompl(seed: int) -> None:
 
 
 class BatchMotionValidator(ob.MotionValidator):
-    """Straight joint-space motions checked by the problem's validity at ``resolution`` rad, batched."""
+    """Straight joint-space motions checked by the problem's validity at ``resolution_rad``, batched."""
 
-    def __init__(self, si: ob.SpaceInformation, validity: Validity, resolution: float, dof: int):
+    def __init__(self, si: ob.SpaceInformation, validity: Validity, resolution_rad: float, dof: int):
         super().__init__(si)
-        self.validity, self.resolution, self.dof = validity, resolution, dof
+        self.validity, self.resolution_rad, self.dof = validity, resolution_rad, dof
         self.checked = 0
 
     def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:
         self.checked += 1
-        return self.validity.motion_valid(np.array(s1[0:self.dof]), np.array(s2[0:self.dof]), self.resolution)
+        return self.validity.motion_valid(np.array(s1[0:self.dof]), np.array(s2[0:self.dof]), self.resolution_rad)
 
 
 class OmplProblem:
