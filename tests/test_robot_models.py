@@ -50,7 +50,8 @@ def test_bad_groups_are_input_errors(spec, key):
 
 @pytest.mark.parametrize("planner", ["rrtconnect", "rrt", "bfmt"])
 def test_the_panda_workspace_validates_and_plans(cli, planner):
-    assert cli("validate", PANDA).json()["dof"] == 7
+    doc = cli("validate", PANDA).json()
+    assert doc["dof"] == 7 and doc["joints"] == [f"panda_joint{i}" for i in range(1, 8)]
     run = cli("plan", PANDA, "--planner", planner, "--seed", "0")
     assert run.code == 0, run.stderr
     doc = run.json()

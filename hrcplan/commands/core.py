@@ -37,7 +37,8 @@ def validate(path: Path = typer.Argument(..., help="workspace YAML file")) -> No
     ws = wsmod.load(path)
     scene = load_scene(ws)
     emit_json({"schema": "hrcplan.validate/1", "file": str(path), "valid": True, "name": ws.name,
-               "robot": scene.robot.name, "dof": scene.robot.dof, "obstacles": len(ws.obstacles),
+               "robot": scene.robot.name, "dof": scene.robot.dof, "joints": list(scene.robot.model.names[1:]),
+               "obstacles": len(ws.obstacles),
                "human": ws.human is not None})
     console.print(f"[green]ok[/green] {path}")
 
