@@ -379,23 +379,35 @@ class CollisionChecker:
 
         Arm capsules include the safety margin, so this is the room left before the margin is entered.
         """
-        keep = [i for i, (_, b) in enumerate(self.pair_names) if among is None or b.startswith(among)]
-        if not keep:
-            return float("inf"), None
-        d = self.distances(q)[keep]
-        i = int(np.argmin(d))
-        return float(d[i]), self.pair_names[keep[i]]
+        keep = np.array([among is None or b.startswith(among) for _, b in self.pair_names], dtype=bool)
+        return self._closest(q, keep)
 
     def clearances(self, q: np.ndarray) -> Clearances:
         """The smallest distance (m) at ``q`` to the world (obstacles, the arm with its margin) and,
         apart, to the robot itself, each with its pair; inf and None where there are no such pairs."""
-        d = self.distances(q)
-
-        def closest(mask: np.ndarray) -> tuple[float, tuple[str, str] | None]:
-            if not mask.any():
-                return float("inf"), None
-            i = np.flatnonzero(mask)[int(np.argmin(d[mask]))]
-            return float(d[i]), self.pair_names[i]
-
-        world, self_ = closest(self.world_pairs), closest(~self.world_pairs)
+        world, self_ = self._closest(q, self.world_pairs), self._closest(q, ~self.world_pairs)
         return Clearances(world[0], world[1], self_[0], self_[1])
+
+    def _closest(self, q: np.ndarray, mask: np.ndarray) -> tuple[float, tuple[str, str] | None]:
+        """The smallest distance (m) over the pairs in ``mask`` and its pair (inf, None if none).
+
+        Exact checkers branch and bound: a hull is never farther than its mesh, so the meshes are
+        measured in the order of their hulls' distances until the next hull is farther than the
+        closest mesh found (a handful of mesh distances instead of one per pair)."""
+        candidates = np.flatnonzero(mask)
+        if not len(candidates):
+            return float("inf"), None
+        pin.computeDistances(self.robot.model, self.data, self.geom, self.gdata, np.asarray(q, dtype=float))
+        hull = np.array([self.gdata.distanceResults[int(i)].min_distance for i in candidates])
+        if not self.exact:
+            i = candidates[int(np.argmin(hull))]
+            return float(hull.min()), self.pair_names[i]
+        pin.updateGeometryPlacements(self.robot.model, self.data, self.mesh_geom, self.mesh_gdata)
+        best, best_pair = float("inf"), None
+        for k in np.argsort(hull, kind="stable"):
+            if hull[k] >= best:
+                break
+            d = pin.computeDistance(self.mesh_geom, self.mesh_gdata, int(candidates[k])).min_distance
+            if d < best:
+                best, best_pair = float(d), self.pair_names[candidates[k]]
+        return best, best_pair

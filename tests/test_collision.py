@@ -205,3 +205,15 @@ def test_a_goal_free_of_the_meshes_but_not_of_the_hulls_validates_and_plans(ur5,
     run = cli("plan", ws, "--planner", "rrtconnect")
     assert run.code == 0, run.stderr
     assert run.json()["success"] and run.json()["validated"]
+
+
+def test_clearance_by_branch_and_bound_is_the_smallest_mesh_distance(scene):
+    """Meshes are measured only until no hull is closer; the answer is the brute-force minimum."""
+    c = scene.checker
+    for q in np.random.default_rng(3).uniform(scene.robot.lower / 2, scene.robot.upper / 2, (20, 6)):
+        d = c.distances(q)  # every pair's mesh distance
+        room = c.clearances(q)
+        assert room.world_m == pytest.approx(d[c.world_pairs].min(), abs=1e-12)
+        assert room.self_m == pytest.approx(d[~c.world_pairs].min(), abs=1e-12)
+        human = [i for i, (_, b) in enumerate(c.pair_names) if b.startswith("human")]
+        assert c.clearance(q, among="human")[0] == pytest.approx(d[human].min(), abs=1e-12)

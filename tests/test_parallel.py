@@ -79,7 +79,8 @@ def test_ray_gives_the_same_results(local_ray):
 
 
 def test_compare_tasks_on_ray_give_what_they_give_serially(local_ray):
-    settings = CompareSettings(("rrtconnect", "rrt"), 2, seed=1, time_limit_s=1.0, reference="rrtconnect")
+    # a generous limit: on a loaded machine a run that hits the deadline differs from run to run
+    settings = CompareSettings(("rrtconnect", "rrt"), 2, seed=1, time_limit_s=10.0, reference="rrtconnect")
     tasks = make_tasks(load_workspaces(STATIC[:1]), settings, {})
     serial = dict(map_tasks(run_task, tasks))
     on_ray = dict(map_tasks(run_task, tasks, executor="ray"))
