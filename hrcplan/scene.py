@@ -34,7 +34,11 @@ def current_arm(ws: Workspace) -> HumanArm | None:
 def predicted_arm(ws: Workspace, samples: int = 5, seed: int = 0, predictor=None) -> HumanArm:
     """The arm now and as predicted: joints (K, 1 + M, 3, 3), step 0 the current pose of every
     sample, steps 1..M the K Monte Carlo samples of the predictor (the shipped one by default),
-    reconstructed with the workspace's arm lengths; ``times_s`` 0, dt, ..., M dt."""
+    reconstructed with the workspace's arm lengths; ``times_s`` 0, dt, ..., M dt.
+
+    ``extra_radius`` (1 + M, 2) widens each step's capsules so that the checker's per-step envelope
+    about the mean pose is exactly the prediction's ``capsule_radius_m``: the calibrated interval
+    radius that ``hrcplan predict`` reports (see :meth:`hrcplan.human.predictor.ArmPrediction.arm`)."""
     from hrcplan.human.motions import observation
     from hrcplan.human.predictor import load_shipped
 
@@ -44,7 +48,7 @@ def predicted_arm(ws: Workspace, samples: int = 5, seed: int = 0, predictor=None
     h = ws.human
     observed = observation(h)  # ends with the current pose
     pred = predictor.predict(observed, samples, seed, lengths=(h.upper_arm_length, h.forearm_length))
-    return HumanArm.now_and_ahead(h, observed[-1], pred.joints, np.arange(1, pred.joints.shape[1] + 1) * pred.dt_s)
+    return pred.arm(h, observed[-1])
 
 
 def load_scene(ws: Workspace, human: str | HumanArm | None = "current", check_task: bool = True) -> Scene:

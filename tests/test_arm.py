@@ -43,3 +43,21 @@ def test_arm_segments_endpoints_and_radii():
     np.testing.assert_allclose(ends[0, 0], joints[:2])
     np.testing.assert_allclose(ends[0, 1], joints[1:])
     np.testing.assert_allclose(radii, [0.10, 0.09])
+
+
+def test_body_frame_moves_with_the_observation():
+    rng = np.random.default_rng(3)
+    obs = _random_joints(rng, (2, 50))
+    origin, heading = arm.body_frame(obs)
+    local = arm.to_frame(obs, origin, heading)
+    np.testing.assert_allclose(arm.from_frame(local, origin, heading), obs, atol=1e-12)
+    rot, shift = arm.rot_z(np.asarray(0.9)), np.array([2.0, -1.0, 0.3])
+    moved = obs @ rot.T + shift
+    origin2, heading2 = arm.body_frame(moved)
+    np.testing.assert_allclose(origin2, origin @ rot.T + shift, atol=1e-12)
+    np.testing.assert_allclose(np.angle(np.exp(1j * (heading2 - heading))), 0.9, atol=1e-12)
+    np.testing.assert_allclose(arm.to_frame(moved, origin2, heading2), local, atol=1e-12)
+    # in its own frame the mean horizontal arm direction is +x
+    mean_arm = (local[:, :, 1] + local[:, :, 2] - 2 * local[:, :, 0]).mean(axis=1)
+    np.testing.assert_allclose(mean_arm[:, 1], 0.0, atol=1e-12)
+    assert (mean_arm[:, 0] > 0).all()

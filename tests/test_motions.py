@@ -120,3 +120,28 @@ def test_motion_from_file_spec(tmp_path):
     obs = motions.observation(human)
     assert obs.shape == (50, 3, 3)
     np.testing.assert_allclose(obs[-1], (x[74] + x[76]) / 2, atol=1e-9)  # 3.0 s lies between two 12.5 Hz samples
+
+
+def test_varied_motion_draws_whole_scenes():
+    from hrcplan.human.generator import varied_motion
+
+    trials = [varied_motion(s) for s in range(12)]
+    lengths = np.array([arm.bone_lengths(x)[0] for x in trials])
+    for x, (upper, fore) in zip(trials, lengths):
+        assert x.shape == (300, 3, 3)
+        np.testing.assert_allclose(arm.bone_lengths(x), np.broadcast_to([upper, fore], (300, 2)), atol=1e-9)
+    assert lengths[:, 0].std() > 0.01 and lengths[:, 1].std() > 0.01  # body sizes vary
+    places = np.array([x[0, 0, :2] for x in trials])
+    assert np.ptp(places, axis=0).min() > 1.0  # people stand in different places
+    origin, heading = arm.body_frame(np.stack([x[:50] for x in trials]))
+    assert np.ptp(np.cos(heading)) > 1.0  # and face different ways
+    # net wrist speed over 0.48 s (tremor averages out): still pauses and brisk reaches
+    speeds = np.concatenate([np.linalg.norm(x[12:, 2] - x[:-12, 2], axis=1) / 0.48 for x in trials])
+    assert (speeds < 0.02).mean() > 0.05 and speeds.max() > 0.5
+    np.testing.assert_array_equal(varied_motion(4), trials[4])
+
+
+def test_dataset_mixes_named_tasks_and_varied_scenes():
+    data = motions.motion_dataset(2, seed=1, varied=3)
+    assert list(data["kinds"]) == ["A", "A", "B", "B", "varied", "varied", "varied"]
+    assert int(data["varied"]) == 3 and data["trajectories"].shape == (7, 300, 3, 3)

@@ -35,7 +35,9 @@ def test_predict_motion_file_json_shape(capture, tmp_path):
     assert doc["samples_k"] == 4 and doc["steps"] == 50 and doc["dt_s"] == pytest.approx(0.04)
     assert np.array(doc["mean"]).shape == (50, 3, 3)
     assert np.array(doc["std_m"]).shape == (50, 3)
-    assert np.array(doc["interval_radius_m"]).shape == (50, 3)
+    assert np.array(doc["interval_radius_m"]).shape == (50, 3) and doc["interval_level"] == 0.95
+    assert np.array(doc["capsule_radius_m"]).shape == (50, 2) and doc["capsules"] == ["upper_arm", "forearm"]
+    assert (np.array(doc["capsule_radius_m"]) >= np.array(doc["interval_radius_m"])[:, 1:] - 1e-12).all()
     assert doc["at_s"] == pytest.approx(6.0) and doc["inference_time_s"] > 0
     assert doc["lengths_m"]["upper_arm"] == pytest.approx(0.30)
     assert png.read_bytes()[:4] == b"\x89PNG"
@@ -77,33 +79,73 @@ def test_predict_needs_exactly_one_source(tmp_path):
     assert _run("predict", "--motion", tmp_path / "missing.csv").exit_code == 2
 
 
-def test_dataset_and_eval_commands(tmp_path):
+def test_dataset_and_eval_on_a_capture_file(tmp_path, capture):
     data = tmp_path / "m.npz"
-    res = _run("dataset", "motions", "--out", data, "--per-kind", 4, "--seed", 1)
+    res = _run("dataset", "motions", "--out", data, "--per-kind", 1, "--varied", 2, "--seed", 1)
     assert res.exit_code == 0, res.output
-    assert json.loads(res.stdout)["trajectories"] == 8
+    assert json.loads(res.stdout)["trajectories"] == 4
     png = tmp_path / "fig4.png"
-    res = _run("eval", "predictor", "--data", data, "--plot", png)
+    res = _run("eval", "predictor", "--data", capture, "--rate", 100, "--columns", "1,2,3,4,5,6,7,8,9", "--plot", png)
     assert res.exit_code == 0, res.output
     doc = json.loads(res.stdout)
-    assert doc["schema"] == "hrcplan.eval.predictor/1"
-    assert [r["samples_k"] for r in doc["table_ii"]] == [5, 10, 20]
-    assert set(doc["accuracy"]["methods"]) == {"lstm_mc_mean", "constant_velocity", "zero_velocity"}
-    assert set(doc["calibration"]["scale"]) == {"elbow", "wrist"}
-    assert png.exists()
+    assert doc["schema"] == "hrcplan.eval.predictor/1" and doc["windows"] > 0
+    assert doc["data"][0]["scored"].startswith("all windows") and len(doc["data"][0]["sha256"]) == 64
+    assert set(doc["accuracy"]["methods"]) == {"model_mc_mean", "constant_velocity", "zero_velocity"}
+    assert set(doc["uncertainty"]["variants"]) == {"mc_dropout", "heteroscedastic", "combined"}
+    assert 0.0 <= doc["uncertainty"]["variants"]["combined"]["coverage"]["wrist"] <= 1.0
+    assert max(r["wrist_drift_2s_m"] for r in doc["still_arm"]) <= 0.02
+    assert png.exists() and "windows" in res.stderr  # the progress bar
+
+
+def _captures(tmp_path, n=4):
+    paths = []
+    for i in range(n):
+        x = motions.synthetic_motion("AB"[i % 2], seed=40 + i) + np.random.default_rng(i).normal(0, 0.005, (300, 3, 3))
+        paths.append(tmp_path / f"cap{i}.txt")
+        np.savetxt(paths[-1], x.reshape(300, 9))
+    return paths
+
+
+def test_train_predict_and_eval_a_new_model(tmp_path):
+    data = tmp_path / "m.npz"
+    assert _run("dataset", "motions", "--out", data, "--per-kind", 3, "--varied", 4, "--seed", 2).exit_code == 0
+    paths = _captures(tmp_path)
+    out = tmp_path / "model"
+    res = _run("train", "predictor", "--data", data, *[a for p in paths[:3] for a in ("--data", p)],
+               "--test", paths[3], "--epochs", 1, "--windows-per-epoch", 64, "--hidden", 8, "--out", out, "--seed", 3)
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    assert doc["trajectories"] == 13 and (out / "model.pt").exists()
+    card = (out / "model_card.md").read_text()
+    assert "- seed: 3" in card and "m.npz" in card and "test files (never trained on)" in card
+    res = _run("predict", "--motion", paths[0], "--model", out)
+    assert res.exit_code == 0, res.output
+    res = _run("eval", "predictor", "--model", out, "--data", paths[0])
+    assert res.exit_code == 2 and "trained on this capture file" in res.stderr and res.stdout == ""
+    res = _run("eval", "predictor", "--model", out, "--data", data)
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["data"][0]["scored"] == "test split of the training dataset"
+    res = _run("eval", "predictor", "--model", out)  # the synthetic dataset rebuilt from the model's record
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["windows"] == json.loads(_run("eval", "predictor", "--model", out, "--data",
+                                                                data).stdout)["windows"]
 
 
 def test_fine_tune_shipped_on_capture_files(tmp_path):
-    paths = []
-    for i, kind in enumerate("ABA"):
-        x = motions.synthetic_motion(kind, seed=40 + i) + np.random.default_rng(i).normal(0, 0.005, (300, 3, 3))
-        paths.append(tmp_path / f"cap{i}.txt")
-        np.savetxt(paths[-1], x.reshape(300, 9))
+    paths = _captures(tmp_path)
     out = tmp_path / "tuned"
     args = [a for p in paths for a in ("--data", p)]
-    res = _run("train", "predictor", *args, "--init", "shipped", "--epochs", 1, "--out", out, "--seed", 3)
+    res = _run("train", "predictor", *args, "--init", "shipped", "--epochs", 1, "--windows-per-epoch", 64,
+               "--out", out, "--seed", 3)
     assert res.exit_code == 0, res.output
     doc = json.loads(res.stdout)
-    assert doc["trajectories"] == 3 and (out / "model.pt").exists() and (out / "model_card.md").exists()
+    assert doc["trajectories"] == 4 and (out / "model.pt").exists() and (out / "model_card.md").exists()
     res = _run("predict", "--motion", paths[0], "--model", out)
     assert res.exit_code == 0, res.output
+
+
+def test_bad_checkpoint_exits_2_with_one_line(tmp_path, capture):
+    bad = tmp_path / "model.pt"
+    bad.write_bytes(b"garbage")
+    res = _run("predict", "--motion", capture, "--rate", 100, "--columns", "1,2,3,4,5,6,7,8,9", "--model", bad)
+    assert res.exit_code == 2 and len(res.stderr.strip().splitlines()) == 1 and str(bad) in res.stderr

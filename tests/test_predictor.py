@@ -2,7 +2,9 @@ import numpy as np
 import pytest
 import torch
 
-from hrcplan.human import arm, evaluation, motions, training
+from hrcplan.errors import InputError
+from hrcplan.human import arm, calibration, evaluation, motions, training
+from hrcplan.human.generator import varied_motion
 from hrcplan.human.predictor import ArmLSTM, Predictor, PredictorConfig, load_shipped, mc_statistics
 
 torch.set_num_threads(1)  # a shared 2-core machine: one thread is faster than two fighting
@@ -16,43 +18,55 @@ def shipped():
 @pytest.fixture(scope="module")
 def held_out_windows():
     """Trials the shipped model never saw (another generator seed), cut into 2 s + 2 s windows."""
-    trajs = list(motions.motion_dataset(8, seed=12345)["trajectories"])
+    trajs = list(motions.motion_dataset(4, seed=12345, varied=24)["trajectories"])
     return training.cut_windows(trajs, 20)
 
 
 def _tiny_predictor(hidden=16):
     torch.manual_seed(0)
-    norm = {"in_mean": np.zeros(6), "in_std": np.ones(6), "out_std": np.full(6, 0.1)}
-    return Predictor(ArmLSTM(PredictorConfig(hidden=hidden)), norm)
+    model = ArmLSTM(PredictorConfig(hidden=hidden))
+    for p in model.head.parameters():  # the head starts at zero (zero velocity); make it say something
+        torch.nn.init.normal_(p, std=0.1)
+    return Predictor(model)
+
+
+def _moving_observation(seed=3):
+    """2 s of a reach: the arm moves, so the gate is open and the network decides the prediction."""
+    x = varied_motion(seed)
+    speed = np.linalg.norm(np.diff(x[:, 2], axis=0), axis=1)
+    end = int(np.clip(np.argmax(speed) + 5, 50, len(x) - 1))
+    return x[end - 49:end + 1]
 
 
 def test_one_batched_pass_equals_per_sample_passes_with_the_same_masks():
     model = _tiny_predictor().model
-    x = torch.randn(1, 50, 6)
+    x = torch.randn(1, 50, 15)
     k = 7
     masks = model.sample_masks(k, torch.Generator().manual_seed(3))
     batched = model(x.repeat(k, 1, 1), masks)
-    single = torch.cat([model(x, [m[i:i + 1] for m in masks]) for i in range(k)])
-    torch.testing.assert_close(batched, single, rtol=1e-5, atol=1e-6)
+    single = [model(x, [m[i:i + 1] for m in masks]) for i in range(k)]
+    for part in range(2):
+        torch.testing.assert_close(batched[part], torch.cat([s[part] for s in single]), rtol=1e-5, atol=1e-6)
 
 
 def test_dropout_follows_every_layer_including_the_last():
     model = _tiny_predictor().model
     masks = model.sample_masks(2)
     assert len(masks) == 3 and masks[-1].shape == (2, 16)
-    x = torch.randn(1, 50, 6)
+    x = torch.randn(1, 50, 15)
     ones = [torch.ones_like(m[:1]) for m in masks]
     last_only = [*ones[:2], masks[-1][:1] * 0]  # dropping every unit of the last layer leaves the bias
-    torch.testing.assert_close(model(x, last_only)[0].flatten(), model.head.bias.detach())
+    increments, _ = model(x, last_only)
+    torch.testing.assert_close(increments[0].flatten(), (model.head.bias.view(50, 9) * model.out_std).flatten())
 
 
 def test_sampling_is_stochastic_in_eval_mode_and_seeded():
     pred = _tiny_predictor()
-    obs = motions.synthetic_motion("A", seed=0)[:50]
-    a = pred.sample_bones(obs[None], 5, seed=1)
+    obs = _moving_observation()[None]
+    a, _ = pred.sample(obs, 5, seed=1)
     assert not pred.model.training
-    np.testing.assert_array_equal(a, pred.sample_bones(obs[None], 5, seed=1))
-    assert np.abs(a - pred.sample_bones(obs[None], 5, seed=2)).max() > 0
+    np.testing.assert_array_equal(a, pred.sample(obs, 5, seed=1)[0])
+    assert np.abs(a - pred.sample(obs, 5, seed=2)[0]).max() > 0
     assert np.abs(a[0, 0] - a[0, 1]).max() > 0
 
 
@@ -68,51 +82,139 @@ def test_prediction_keeps_anthropometric_lengths(shipped):
     p = shipped.predict(obs, samples=5, lengths=(0.31, 0.26))
     assert p.samples.shape == (5, 50, 6) and p.joints.shape == (5, 50, 3, 3)
     assert p.mean.shape == p.variance.shape == (50, 6) and p.std_m.shape == (50, 3)
+    assert p.radius_m.shape == (50, 3) and p.capsule_radius_m.shape == (50, 2) and p.level == 0.95
     np.testing.assert_allclose(arm.bone_lengths(p.joints), np.broadcast_to([0.31, 0.26], (5, 50, 2)), atol=1e-6)
 
 
-def test_shipped_samples_differ_and_spread_grows_with_horizon(shipped, held_out_windows):
-    obs = held_out_windows[::4, :50]
-    joints = evaluation.sample_joints(shipped, obs, 10, seed=0)  # (B, K, M, 3, 3)
-    assert np.abs(joints[:, 0] - joints[:, 1]).max() > 1e-4
-    std = np.sqrt(joints.var(axis=1, ddof=1).sum(-1)).mean(0)  # (M, 3)
-    for j in (arm.ELBOW, arm.WRIST):
-        assert std[-10:, j].mean() > 1.5 * std[:10, j].mean()
+@pytest.mark.parametrize("shift, angle", [((1.3, -0.7, 0.2), 0.0), ((0.0, 0.0, 0.0), 2.1), ((-2.0, 0.5, -0.1), -1.2)])
+def test_moving_or_turning_the_person_moves_the_prediction_the_same_way(shipped, shift, angle):
+    obs = _moving_observation()
+    rot = arm.rot_z(np.asarray(angle))
+    pivot = np.array([0.4, -0.3, 0.0])  # any vertical axis
+    moved = (obs - pivot) @ rot.T + pivot + np.array(shift)
+    a = shipped.predict(obs, 5, seed=4)
+    b = shipped.predict(moved, 5, seed=4)
+    expected = (a.joints - pivot) @ rot.T + pivot + np.array(shift)
+    assert np.abs(b.joints - expected).max() < 1e-3
+    assert np.abs(a.mean_joints[-1] - obs[-1]).max() > 0.01  # the prediction does move: the test means something
+    np.testing.assert_allclose(b.radius_m, a.radius_m, atol=1e-3)
 
 
-def test_shipped_beats_the_better_baseline_on_held_out_trials(shipped, held_out_windows):
-    acc = evaluation.accuracy(shipped, held_out_windows, samples=5)
+def test_a_still_arm_stays_still_at_bench_places_and_headings(shipped):
+    rows = evaluation.still_arm(shipped)
+    assert len({tuple(r["shoulder_m"]) for r in rows}) >= 3 and len({r["heading_rad"] for r in rows}) >= 3
+    assert max(r["wrist_drift_2s_m"] for r in rows) <= 0.02
+
+
+def test_shipped_beats_the_better_baseline_and_its_radius_covers_held_out_trials(shipped, held_out_windows):
+    doc = evaluation.evaluate_windows(shipped, held_out_windows, samples=5)
+    acc = doc["accuracy"]
     assert acc["ade_ratio_to_best_baseline"] < 1.0
-    lstm = acc["methods"]["lstm_mc_mean"]
-    best = acc["methods"][acc["best_baseline"]]
-    assert lstm["wrist"]["ade_m"] < best["wrist"]["ade_m"]
+    model, best = acc["methods"]["model_mc_mean"], acc["methods"][acc["best_baseline"]]
+    assert model["wrist"]["ade_m"] < best["wrist"]["ade_m"]
+    combined = doc["uncertainty"]["variants"]["combined"]
+    assert 0.85 <= combined["coverage"]["wrist"] <= 1.0
+    assert combined["pearson_r"]["wrist"] > 0.2
+
+
+def test_predicted_arm_gives_the_checker_exactly_the_reported_radius(shipped):
+    from hrcplan import workspace
+    from hrcplan.scene import predicted_arm
+    from tests.conftest import DISASSEMBLY
+
+    ws = workspace.load(DISASSEMBLY)
+    h = ws.human
+    pred = shipped.predict(motions.observation(h), 5, 0, lengths=(h.upper_arm_length, h.forearm_length))
+    checked = predicted_arm(ws, 5, 0, shipped).envelope()  # what CollisionChecker builds for K > 1
+    np.testing.assert_allclose(checked.extra_radius[1:], pred.capsule_radius_m, atol=1e-12)
+    np.testing.assert_allclose(checked.extra_radius[0], [0.0, 0.0], atol=1e-12)  # now: no widening
+    ends = np.stack([pred.radius_m[:, :2].max(1), pred.radius_m[:, 1:].max(1)], axis=1)
+    assert (pred.capsule_radius_m >= ends - 1e-12).all() and (pred.capsule_radius_m > 0).all()
 
 
 def test_save_and_load_round_trip(tmp_path):
     pred = _tiny_predictor()
     pred.meta = {"seed": 3}
+    pred.calibration = {"level": 0.9, "quantile": np.full((50, 3), 2.0).tolist(), "samples_k": 5, "n": 10,
+                        "variant": "combined", "variants": {}}
     pred.save(tmp_path)
     back = Predictor.load(tmp_path)
-    obs = motions.synthetic_motion("A", seed=1)[:50]
-    np.testing.assert_array_equal(pred.sample_bones(obs[None], 3), back.sample_bones(obs[None], 3))
-    assert back.meta == {"seed": 3}
+    obs = _moving_observation()[None]
+    np.testing.assert_array_equal(pred.sample(obs, 3)[0], back.sample(obs, 3)[0])
+    assert back.meta == {"seed": 3} and back.calibration["level"] == 0.9
 
 
-def test_training_on_tiny_data_makes_the_loss_fall():
-    trajs = list(motions.motion_dataset(3, seed=5)["trajectories"])
-    settings = training.TrainSettings(epochs=6, hidden=16, windows_per_epoch=256, batch=32, patience=10, seed=1,
-                                      lr=1e-2, augment=False)
+def test_corrupt_checkpoints_give_a_clear_error(tmp_path):
+    pred = _tiny_predictor()
+    path = pred.save(tmp_path / "ok")
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint at all")
+    with pytest.raises(InputError, match="not a readable checkpoint"):
+        Predictor.load(tmp_path / "junk.pt")
+    blob = torch.load(path, weights_only=True)
+    blob["state_dict"]["head.bias"][0] = float("nan")
+    torch.save(blob, tmp_path / "nan.pt")
+    with pytest.raises(InputError, match="head.bias holds NaN"):
+        Predictor.load(tmp_path / "nan.pt")
+    blob = torch.load(path, weights_only=True)
+    del blob["state_dict"]["sigma_head.weight"]
+    torch.save(blob, tmp_path / "missing.pt")
+    with pytest.raises(InputError, match="missing sigma_head.weight"):
+        Predictor.load(tmp_path / "missing.pt")
+    blob = torch.load(path, weights_only=True)
+    blob["config"]["hidden"] = "many"
+    torch.save(blob, tmp_path / "badtype.pt")
+    with pytest.raises(InputError, match="config"):
+        Predictor.load(tmp_path / "badtype.pt")
+    with pytest.raises(InputError, match="not found"):
+        Predictor.load(tmp_path / "nowhere.pt")
+
+
+def _swings(n, seed):
+    """Tiny, learnable data: the wrist circling a spot (0.3-0.5 Hz, 8-15 cm), 8 s per trajectory."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(200) * motions.DT_S
+    out = []
+    for _ in range(n):
+        centre = np.array([0.35, -0.1, -0.3]) + rng.normal(0, 0.03, 3)
+        f, r, phase = rng.uniform(0.3, 0.5), rng.uniform(0.08, 0.15), rng.uniform(0, 2 * np.pi)
+        wrist = centre + r * np.stack([np.cos(2 * np.pi * f * t + phase), np.sin(2 * np.pi * f * t + phase),
+                                       np.zeros_like(t)], -1)
+        shoulder = np.zeros((len(t), 3)) + [0.0, 0.0, 1.4]
+        out.append(motions.arm_ik(shoulder, shoulder + wrist, 0.3, 0.27))
+    return out
+
+
+def test_training_on_tiny_data_learns_to_beat_zero_velocity():
+    trajs = _swings(12, seed=5)
+    settings = training.TrainSettings(epochs=10, hidden=16, windows_per_epoch=256, batch=32, patience=10, seed=1,
+                                      lr=5e-3, augment=False)
     result = training.train(trajs, settings, progress=False)
-    losses = [h["train_loss_m2"] for h in result.history]
-    assert losses[-1] < 0.75 * losses[0]
-    assert result.best_epoch >= 1
+    held_out = training.cut_windows(_swings(3, seed=99), 10)
+    acc = evaluation.evaluate_windows(result.predictor, held_out, samples=3)["accuracy"]
+    zero = acc["methods"]["zero_velocity"]["wrist"]["ade_m"]
+    assert acc["methods"]["model_mc_mean"]["wrist"]["ade_m"] < 0.8 * zero
+    assert result.fit.best_epoch >= 1
 
 
-def test_split_is_70_15_15_seeded_and_disjoint():
+def test_split_is_70_15_15_with_the_validation_halved_seeded_and_disjoint():
     parts = training.split(240, seed=0)
-    assert [len(parts[k]) for k in ("train", "val", "test")] == [168, 36, 36]
+    assert [len(parts[k]) for k in ("train", "val", "calib", "test")] == [168, 18, 18, 36]
     assert len(set(np.concatenate(list(parts.values())))) == 240
     np.testing.assert_array_equal(parts["test"], training.split(240, seed=0)["test"])
+
+
+def test_conformal_quantile_covers_a_known_distribution():
+    rng = np.random.default_rng(0)
+    cal = rng.exponential(size=(2000, 19, 2))  # 2000 repeats of n = 19 calibration scores, 2 columns
+    fresh = rng.exponential(size=(2000, 500, 2))
+    q = np.stack([calibration.conformal_quantile(c, 0.9) for c in cal])  # (2000, 2)
+    covered = (fresh <= q[:, None]).mean()
+    naive = (fresh <= np.quantile(cal, 0.9, axis=1)[:, None]).mean()
+    # rank ceil((n + 1) 0.9) = 18 of 19: coverage 18 / 20 = 0.90 exactly in expectation; the plain
+    # empirical quantile under-covers (about 17.2 / 20)
+    assert abs(covered - 0.90) < 0.005 and naive < 0.88
+    assert np.isinf(calibration.conformal_quantile(np.arange(18.0), 0.95))  # rank ceil(19 * 0.95) = 19 > 18
+    assert calibration.conformal_quantile(np.arange(19.0)[::-1], 0.95) == 18.0
 
 
 def test_cleaning_removes_spikes_and_keeps_the_current_pose():

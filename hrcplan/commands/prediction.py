@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-import time
-from dataclasses import asdict
 from pathlib import Path
 from typing import Optional
 
-import numpy as np
 import typer
 
 from hrcplan import workspace as wsmod
@@ -50,95 +47,68 @@ def _human(workspace: Optional[Path]):
 
 def dataset_motions(
     out: Path = typer.Option(..., "--out", help="the .npz file to write"),
-    per_kind: int = typer.Option(120, "--per-kind", min=1, help="trajectories of each motion kind (A, B)"),
+    per_kind: int = typer.Option(120, "--per-kind", min=0, help="trajectories of each named task (A, B)"),
+    varied: int = typer.Option(0, "--varied", min=0, help="trajectories of varied scenes (random benches, people, tasks)"),
     seed: int = typer.Option(0, "--seed", help="seed of the trial generator"),
     workspace: Optional[Path] = typer.Option(None, "--workspace", help="take the arm (shoulder, lengths) from this file"),
 ) -> None:
-    """Write synthetic disassembly motions A and B (25 Hz, world-frame joints) to an .npz file."""
+    """Write synthetic motions (tasks A and B, varied scenes; 25 Hz, world-frame joints) to an .npz file."""
     from hrcplan.human.motions import DURATION_S, motion_dataset, save_dataset
 
+    if per_kind + varied < 1:
+        raise InputError("nothing to write: give --per-kind and/or --varied >= 1", key="--per-kind")
     human = _human(workspace)
-    data = motion_dataset(per_kind, human, seed)
+    data = motion_dataset(per_kind, human, seed, varied)
     save_dataset(out, data)
     console.print(f"[green]wrote[/green] {out}: {len(data['kinds'])} trajectories of {DURATION_S:g} s")
     emit_json({"schema": "hrcplan.dataset.motions/1", "file": str(out), "trajectories": len(data["kinds"]),
-               "per_kind": per_kind, "seed": seed, "frames": data["trajectories"].shape[1], "rate_hz": 25.0,
+               "per_kind": per_kind, "varied": varied, "seed": seed, "frames": data["trajectories"].shape[1], "rate_hz": 25.0,
                "upper_arm_length_m": human.upper_arm_length, "forearm_length_m": human.forearm_length})
 
 
 def train_predictor(
     data: list[Path] = typer.Option(..., "--data", help="motion datasets (.npz) and/or capture files; repeatable"),
     out: Path = typer.Option(..., "--out", help="folder for model.pt and model_card.md"),
+    test: Optional[list[Path]] = typer.Option(None, "--test", help="capture files never trained on, scored for the "
+                                              "model card (same --rate and --columns); repeatable"),
     epochs: int = typer.Option(60, "--epochs", min=1),
+    minutes: Optional[float] = typer.Option(None, "--minutes", min=0.1, help="stop after the epoch that passes this"),
+    patience: int = typer.Option(8, "--patience", min=1, help="epochs without a validation gain before stopping"),
     seed: int = typer.Option(0, "--seed", help="seeds the split, initialisation, augmentation and batches"),
     init: Optional[str] = typer.Option(None, "--init", help="fine-tune from 'shipped' or a model folder"),
-    hidden: int = typer.Option(64, "--hidden", min=4, help="LSTM hidden size (ignored with --init)"),
+    hidden: int = typer.Option(48, "--hidden", min=4, help="LSTM hidden size (ignored with --init)"),
+    windows: int = typer.Option(4000, "--windows-per-epoch", min=32, help="training windows drawn per epoch"),
+    capture_share: float = typer.Option(0.2, "--capture-share", min=0.0, max=1.0,
+                                        help="share of each epoch's windows from capture files (with datasets too)"),
     lr: Optional[float] = typer.Option(None, "--lr", help="learning rate (default 2e-3, 5e-4 with --init)"),
     rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of capture files, Hz (default 25)"),
     columns: Optional[str] = typer.Option(None, "--columns", help="9 column indices of capture files"),
-    augment: bool = typer.Option(True, "--augment/--no-augment", help="noise, spike, rate and speed augmentation"),
+    augment: bool = typer.Option(True, "--augment/--no-augment", help="noise, dropout, rate, speed, size, mirror"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
 ) -> None:
-    """Train the arm-motion predictor (70/15/15 split by trajectory, early stopping on validation)."""
-    import torch
-
-    from hrcplan.human import evaluation, model_card, training
+    """Train the arm-motion predictor, calibrate it (split conformal) and write it with its model card."""
+    from hrcplan.human import pipeline, training
     from hrcplan.human.predictor import load_model
 
-    trajs, sources = training.load_training_data(data, rate, _columns(columns))
-    start_model = load_model(init) if init is not None else None
     settings = training.TrainSettings(epochs=epochs, seed=seed, hidden=hidden, augment=augment, threads=threads,
+                                      windows_per_epoch=windows, max_minutes=minutes or float("inf"), patience=patience,
+                                      capture_share=capture_share,
                                       lr=lr if lr is not None else (5e-4 if init is not None else 2e-3))
-    start = time.perf_counter()
-    result = training.train(trajs, settings, start_model)
-    elapsed = time.perf_counter() - start
-    predictor = result.predictor
-    rep = evaluation.report(predictor, trajs, seed, seed)
-    synthetic = _synthetic_record(data)
-    predictor.meta = {
-        "command": command_line(),
-        "seed": seed, "split_seed": seed, "data": sources, "synthetic": synthetic, "init": init,
-        "settings": asdict(settings), "config": asdict(predictor.config),
-        "parameters": sum(p.numel() for p in predictor.model.parameters()), "torch": str(torch.__version__),
-        "best_epoch": result.best_epoch, "history": result.history, "training_time_s": elapsed,
-        "report": _without_arrays(rep), "calibration": rep["calibration"],
-    }
-    predictor.save(out)
-    model_card.write(out, predictor.meta)
-    _accuracy_table(rep["accuracy"])
-    emit_json({"schema": "hrcplan.train.predictor/1", "out": str(out), "seed": seed, "epochs_run": len(result.history),
-               "best_epoch": result.best_epoch, "training_time_s": elapsed, "trajectories": len(trajs),
-               "accuracy": rep["accuracy"], "calibration": rep["calibration"]})
+    doc = pipeline.train_predictor(data, out, settings, command_line(), load_model(init) if init else None, init,
+                                   rate, _columns(columns), test)
+    for name, score in doc["scores"].items():
+        _accuracy_table(name, score["accuracy"])
+    emit_json(doc)
 
 
-def _synthetic_record(paths: list[Path]) -> Optional[dict]:
-    """The generator settings when the only data is one synthetic motion dataset, so eval can rebuild it."""
-    if len(paths) != 1 or Path(paths[0]).suffix.lower() != ".npz":
-        return None
-    with np.load(paths[0], allow_pickle=False) as f:
-        if "per_kind" not in f:
-            return None
-        return {"per_kind": int(f["per_kind"]), "seed": int(f["seed"]),
-                "shoulder": f["shoulder"].tolist(), "upper_arm_length": float(f["upper_arm_length"]),
-                "forearm_length": float(f["forearm_length"])}
-
-
-def _without_arrays(doc):
-    if isinstance(doc, dict):
-        return {k: _without_arrays(v) for k, v in doc.items() if not isinstance(v, np.ndarray)}
-    if isinstance(doc, list):
-        return [_without_arrays(v) for v in doc]
-    return doc
-
-
-def _accuracy_table(acc: dict) -> None:
+def _accuracy_table(name: str, acc: dict) -> None:
     from rich.table import Table
 
-    table = Table(title=f"test split: {acc['windows']} windows, K = {acc['samples_k']}")
+    table = Table(title=f"{name}: {acc['windows']} windows, K = {acc['samples_k']}")
     for col in ("method", "elbow ADE m", "elbow FDE m", "wrist ADE m", "wrist FDE m"):
         table.add_column(col, justify="right" if col != "method" else "left")
-    for name, m in acc["methods"].items():
-        table.add_row(name, *(f"{m[j][k]:.4f}" for j in ("elbow", "wrist") for k in ("ade_m", "fde_m")))
+    for method, m in acc["methods"].items():
+        table.add_row(method, *(f"{m[j][k]:.4f}" for j in ("elbow", "wrist") for k in ("ade_m", "fde_m")))
     console.print(table)
 
 
@@ -196,12 +166,14 @@ def predict(
            "steps": result.joints.shape[1], "dt_s": result.dt_s, "at_s": at_s, "joints": JOINT_NAMES,
            "lengths_m": {"upper_arm": lengths[0], "forearm": lengths[1]},
            "current_pose": obs[-1], "mean": result.mean_joints, "std_m": result.std_m,
+           "capsules": ["upper_arm", "forearm"],
            "inference_time_s": result.inference_time_s}
-    calibration = predictor.meta.get("calibration")
-    if calibration:
-        scale = calibration["scale"]
-        doc["interval_level"] = calibration["level"]
-        doc["interval_radius_m"] = result.std_m * np.array([0.0, scale["elbow"], scale["wrist"]])
+    doc["sigma_m"] = result.sigma_m.mean(axis=0)
+    doc["uncertainty_m"] = result.uncertainty_m
+    if result.radius_m is not None:
+        doc["interval_level"] = result.level
+        doc["interval_radius_m"] = result.radius_m
+    doc["capsule_radius_m"] = result.capsule_radius_m
     if include_samples:
         doc["samples"] = result.joints
     if plot is not None:
@@ -213,63 +185,32 @@ def predict(
 
 
 def eval_predictor(
-    data: Optional[list[Path]] = typer.Option(None, "--data", help="the data the model was trained on (default: "
-                                              "the synthetic set rebuilt from the model's record)"),
+    data: Optional[list[Path]] = typer.Option(None, "--data", help="capture files or motion datasets to score (default: "
+                                              "the test split of the model's synthetic dataset, rebuilt); repeatable"),
     model: Optional[str] = typer.Option(None, "--model", help="model folder (default: the shipped one)"),
     seed: int = typer.Option(0, "--seed", help="seeds the dropout masks and the 200-pose selection"),
-    split_seed: Optional[int] = typer.Option(None, "--split-seed", help="default: the model's training seed"),
-    rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of capture files, Hz"),
+    rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of capture files, Hz (default 25)"),
     columns: Optional[str] = typer.Option(None, "--columns", help="9 column indices of capture files"),
     plot: Optional[Path] = typer.Option(None, "--plot", help="PNG of the error-vs-uncertainty study (Fig. 4)"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
 ) -> None:
-    """ADE/FDE vs baselines, Table II, the Fig. 4 study and calibration on the test split."""
+    """ADE/FDE vs zero and constant velocity, uncertainty-error correlation and interval coverage."""
     import torch
 
-    from hrcplan.human import evaluation, training
-    from hrcplan.human.motions import motion_dataset
+    from hrcplan.human import pipeline
     from hrcplan.human.predictor import load_model
-    from hrcplan.workspace import HumanSpec, MotionSource
 
     torch.set_num_threads(threads)
-    predictor = load_model(model)
-    if data:
-        trajs, sources = training.load_training_data(data, rate, _columns(columns))
-    else:
-        record = predictor.meta.get("synthetic")
-        if not record:
-            raise InputError("this model was not trained on one synthetic dataset; give --data", key="--data")
-        human = HumanSpec(shoulder=tuple(record["shoulder"]), upper_arm_length=record["upper_arm_length"],
-                          forearm_length=record["forearm_length"], motion=MotionSource(synthetic="A"))
-        trajs = list(motion_dataset(record["per_kind"], human, record["seed"])["trajectories"])
-        sources = [{"synthetic": record}]
-    split = predictor.meta.get("split_seed", 0) if split_seed is None else split_seed
-    rep = evaluation.report(predictor, trajs, split, seed)
+    doc = pipeline.evaluate_files(load_model(model), data, rate, _columns(columns), seed)
+    fig4 = doc.pop("fig4")
     if plot is not None:
         from hrcplan.human.plotting import plot_study
 
-        plot_study(rep["uncertainty_study"], plot)
+        plot_study({**fig4, "poses": doc["uncertainty"]["poses"], "samples_k": doc["accuracy"]["samples_k"],
+                    "pearson_r": doc["uncertainty"]["variants"]["combined"]["pearson_r"]}, plot)
         console.print(f"[green]wrote[/green] {plot}")
-    _accuracy_table(rep["accuracy"])
-    _study_tables(rep)
-    emit_json({"schema": "hrcplan.eval.predictor/1", "model": model or "shipped", "data": sources, "seed": seed,
-               **_without_arrays(rep)})
-
-
-def _study_tables(rep: dict) -> None:
-    from rich.table import Table
-
-    t2 = Table(title="Table II: MC sampling size")
-    for col in ("K", "elbow std m", "wrist std m", "inference s"):
-        t2.add_column(col, justify="right")
-    for r in rep["table_ii"]:
-        t2.add_row(str(r["samples_k"]), f"{r['elbow_std_m']:.2e}", f"{r['wrist_std_m']:.2e}",
-                   f"{r['inference_time_s']:.4f}")
-    console.print(t2)
-    r, cal = rep["uncertainty_study"]["pearson_r"], rep["calibration"]
-    rs = rep["uncertainty_study"]["pearson_r_per_step"]
-    console.print(f"Fig. 4 ({rep['uncertainty_study']['poses']} test poses): Pearson r across poses elbow "
-                  f"{r['elbow']:.3f}, wrist {r['wrist']:.3f}; across (pose, step) elbow {rs['elbow']:.3f}, "
-                  f"wrist {rs['wrist']:.3f}")
-    console.print(f"calibration ({cal['level']:.0%}): scale elbow {cal['scale']['elbow']:.2f}, wrist "
-                  f"{cal['scale']['wrist']:.2f}; test coverage {cal['coverage_test']}")
+    _accuracy_table("data", doc["accuracy"])
+    for name, v in doc["uncertainty"]["variants"].items():
+        console.print(f"{name}: r elbow {v['pearson_r']['elbow']:.3f} wrist {v['pearson_r']['wrist']:.3f}; "
+                      f"coverage {v.get('coverage')}")
+    emit_json({**doc, "model": model or "shipped"})

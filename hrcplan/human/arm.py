@@ -63,3 +63,42 @@ def arm_segments(joints: np.ndarray, upper_radius: float, forearm_radius: float,
     ends = np.stack([joints[..., SHOULDER:ELBOW + 1, :], joints[..., ELBOW:WRIST + 1, :]], axis=-3)
     radii = np.array([upper_radius, forearm_radius], dtype=float) + margin
     return ends, radii
+
+
+# ---- the heading-free frame --------------------------------------------------------------------
+
+def rot_z(angle: np.ndarray) -> np.ndarray:
+    """Rotations about the vertical (z) by ``angle`` (...,) rad -> (..., 3, 3)."""
+    angle = np.asarray(angle, dtype=float)
+    c, s = np.cos(angle), np.sin(angle)
+    rot = np.zeros(angle.shape + (3, 3))
+    rot[..., 0, 0], rot[..., 0, 1], rot[..., 1, 0], rot[..., 1, 1], rot[..., 2, 2] = c, -s, s, c, 1.0
+    return rot
+
+
+def body_frame(observed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A frame computed from an observation itself: origin (..., 3) m and heading (...,) rad.
+
+    ``observed`` (..., N, 3, 3). The origin is the mean shoulder position; the heading is the
+    direction, about the vertical, of the mean horizontal arm vector (elbow + wrist relative to the
+    shoulder). Both move exactly with the observation: translating it moves the origin by the same
+    amount; rotating it about a vertical axis rotates the origin and adds the angle to the heading.
+    """
+    observed = np.asarray(observed, dtype=float)
+    origin = observed[..., :, SHOULDER, :].mean(axis=-2)
+    arm = (observed[..., :, ELBOW, :] + observed[..., :, WRIST, :] - 2 * observed[..., :, SHOULDER, :]).mean(axis=-2)
+    return origin, np.arctan2(arm[..., 1], arm[..., 0])
+
+
+def to_frame(joints: np.ndarray, origin: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """World points ``joints`` (B, ..., 3) into the frame (origin (B, 3), heading (B,)) of each batch item."""
+    joints = np.asarray(joints, dtype=float)
+    o = np.reshape(origin, (len(joints),) + (1,) * (joints.ndim - 2) + (3,))
+    return np.einsum("b...j,bji->b...i", joints - o, rot_z(heading))  # R^T (x - o)
+
+
+def from_frame(points: np.ndarray, origin: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`to_frame`: frame points (B, ..., 3) back to the world."""
+    points = np.asarray(points, dtype=float)
+    o = np.reshape(origin, (len(points),) + (1,) * (points.ndim - 2) + (3,))
+    return np.einsum("b...j,bij->b...i", points, rot_z(heading)) + o

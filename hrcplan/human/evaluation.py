@@ -1,43 +1,59 @@
-"""The paper's prediction studies on held-out windows (2 s observed + 2 s ground truth).
+"""How good the predictor is, measured on windows it never trained on (2 s observed + 2 s truth).
 
-* accuracy: ADE/FDE (m) of elbow and wrist of the MC mean vs constant- and zero-velocity baselines;
-* Table II: mean std (m) of elbow and wrist and inference time (s) for K = 5, 10, 20;
-* Fig. 4: predictive error vs quantified uncertainty over 200 test poses, Pearson r across poses
-  (both averaged over the horizon) and across all (pose, predicted step) pairs;
-* calibration: per joint, the scale c on ``std_m`` such that a ball of radius c * std_m holds
-  ``level`` of the validation errors, and the share of test errors it holds.
+* accuracy: ADE/FDE (m) of shoulder, elbow and wrist of the MC mean beside the zero- and
+  constant-velocity extrapolations of the same cleaned observation;
+* uncertainty: for each variant — ``mc_dropout`` (the sample spread, paper Eq. 4),
+  ``heteroscedastic`` (the sigma head alone) and ``combined`` (both, what the radius scales) —
+  Pearson r between uncertainty and error across >= 200 poses (horizon means) and across (pose,
+  step) pairs, and the coverage and mean radius of its split-conformal 95 % interval;
+* still arm: the predicted wrist drift (m) at 2 s from a motionless observation at bench poses,
+  places and headings;
+* Table II: mean MC spread and inference time for K = 5, 10, 20.
 
-Errors and spreads are per window averages over the 50 predicted steps unless named "fde".
+Errors and uncertainties are per window, step and joint (B, M, 3) unless averaged.
 """
 
 from __future__ import annotations
 
 import time
+from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
-from hrcplan.human.arm import ELBOW, WRIST, bone_lengths, reconstruct
+from hrcplan.errors import InputError
+from hrcplan.human import calibration as conformal
+from hrcplan.human.arm import ELBOW, SHOULDER, WRIST, rot_z
 from hrcplan.human.filtering import clean_observation
-from hrcplan.human.motions import DT_S
-from hrcplan.human.predictor import Predictor
+from hrcplan.human.motions import DT_S, arm_ik
+from hrcplan.human.predictor import Predictor, combined_uncertainty
 
-JOINTS = {"elbow": ELBOW, "wrist": WRIST}
+JOINTS = {"shoulder": SHOULDER, "elbow": ELBOW, "wrist": WRIST}
+VARIANTS = ("mc_dropout", "heteroscedastic", "combined")
+LEVEL = 0.95
+SAMPLES_K = 5
 
 
-def sample_joints(predictor: Predictor, observed: np.ndarray, samples: int, seed: int = 0,
-                  chunk: int = 64) -> np.ndarray:
-    """MC-dropout joint samples (B, K, M, 3, 3), m, for observations (B, N, 3, 3).
-
-    Each window is reconstructed from its cleaned last shoulder and its own median bone lengths.
-    """
-    out = []
+def predict_windows(predictor: Predictor, observed: np.ndarray, samples: int = SAMPLES_K, seed: int = 0,
+                    chunk: int = 128, advance: Callable[[int], None] | None = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """MC joints (B, K, M, 3, 3) m and sigma (B, K, M, 3) m for observations (B, N, 3, 3), in chunks;
+    ``advance(n)`` is called after each chunk of n windows (a progress bar)."""
+    joints, sigma = [], []
     for i in range(0, len(observed), chunk):
-        obs = observed[i:i + chunk]
-        bones = predictor.sample_bones(obs, samples, seed + i)
-        lengths = np.median(bone_lengths(obs), axis=1)  # (b, 2)
-        shoulder = clean_observation(obs)[:, -1, 0][:, None, None, :]
-        out.append(reconstruct(shoulder, bones, lengths[:, 0, None, None, None], lengths[:, 1, None, None, None]))
-    return np.concatenate(out)
+        j, s = predictor.sample(observed[i:i + chunk], samples, seed + i)
+        joints.append(j)
+        sigma.append(s)
+        if advance is not None:
+            advance(len(j))
+    return np.concatenate(joints), np.concatenate(sigma)
+
+
+def uncertainties(joints: np.ndarray, sigma: np.ndarray) -> dict[str, np.ndarray]:
+    """Each variant's uncertainty (B, M, 3), m, from MC joints (B, K, M, 3, 3) and sigma (B, K, M, 3)."""
+    epistemic = np.sqrt(joints.var(axis=1, ddof=1).sum(-1)) if joints.shape[1] > 1 else np.zeros(sigma.shape[:1] + sigma.shape[2:])
+    return {"mc_dropout": epistemic, "heteroscedastic": np.sqrt(3.0 * np.square(sigma).mean(axis=1)),
+            "combined": combined_uncertainty(joints, sigma)}
 
 
 def baselines(observed: np.ndarray, steps: int) -> dict[str, np.ndarray]:
@@ -50,103 +66,133 @@ def baselines(observed: np.ndarray, steps: int) -> dict[str, np.ndarray]:
 
 
 def displacement_errors(pred: np.ndarray, truth: np.ndarray) -> dict[str, dict[str, float]]:
-    """ADE and FDE (m) of elbow and wrist between joints (B, M, 3, 3)."""
+    """ADE and FDE (m) of each joint between joints (B, M, 3, 3)."""
     dist = np.linalg.norm(pred - truth, axis=-1)  # (B, M, 3)
     return {name: {"ade_m": float(dist[..., j].mean()), "fde_m": float(dist[:, -1, j].mean())}
             for name, j in JOINTS.items()}
 
 
-def accuracy(predictor: Predictor, windows: np.ndarray, samples: int = 5, seed: int = 0) -> dict:
-    """ADE/FDE of the MC mean and of the baselines on ``windows`` (B, 100, 3, 3)."""
+def _accuracy(mean: np.ndarray, observed: np.ndarray, truth: np.ndarray, samples: int) -> dict:
+    methods = {"model_mc_mean": mean, **baselines(observed, truth.shape[1])}
+    out = {name: displacement_errors(pred, truth) for name, pred in methods.items()}
+    score = {m: out[m]["elbow"]["ade_m"] + out[m]["wrist"]["ade_m"] for m in methods}
+    best = min(("constant_velocity", "zero_velocity"), key=score.get)
+    per_joint = {}
+    for joint in ("elbow", "wrist"):
+        base = min(out[m][joint]["ade_m"] for m in ("constant_velocity", "zero_velocity"))
+        per_joint[joint] = out["model_mc_mean"][joint]["ade_m"] / base
+    return {"windows": len(truth), "samples_k": samples, "methods": out, "best_baseline": best,
+            "ade_ratio_to_best_baseline": score["model_mc_mean"] / score[best],
+            "ade_ratio_to_best_baseline_per_joint": per_joint}
+
+
+def _pearson(a: np.ndarray, b: np.ndarray) -> float:
+    a, b = np.ravel(a), np.ravel(b)
+    if a.std() < 1e-15 or b.std() < 1e-15:
+        return float("nan")
+    return float(np.corrcoef(a, b)[0, 1])
+
+
+def _uncertainty(error: np.ndarray, unc: dict[str, np.ndarray], poses: int, seed: int,
+                 quantiles: dict[str, np.ndarray] | None) -> dict:
+    rng = np.random.default_rng(seed)
+    pick = np.sort(rng.choice(len(error), size=min(poses, len(error)), replace=False))
+    out = {"poses": len(pick), "variants": {}}
+    for name, u in unc.items():
+        row = {"pearson_r": {j: _pearson(error[pick].mean(1)[:, i], u[pick].mean(1)[:, i])
+                             for j, i in JOINTS.items() if j != "shoulder"},
+               "pearson_r_per_step": {j: _pearson(error[pick][..., i], u[pick][..., i])
+                                      for j, i in JOINTS.items() if j != "shoulder"},
+               "mean_uncertainty_m": {j: float(u[..., i].mean()) for j, i in JOINTS.items()}}
+        if quantiles is not None and name in quantiles:
+            radius = quantiles[name][None] * u
+            cover = conformal.coverage(error, radius)  # (M, 3)
+            row["coverage"] = {j: float(cover[:, i].mean()) for j, i in JOINTS.items()}
+            row["coverage_min_step"] = {j: float(cover[:, i].min()) for j, i in JOINTS.items()}
+            row["mean_radius_m"] = {j: float(np.where(np.isfinite(radius[..., i]), radius[..., i], np.nan).mean())
+                                    for j, i in JOINTS.items()}
+        out["variants"][name] = row
+    out["pose_indices"] = pick
+    return out
+
+
+def evaluate_windows(predictor: Predictor, windows: np.ndarray, samples: int = SAMPLES_K, seed: int = 0,
+                     poses: int = 200, quantiles: dict[str, np.ndarray] | None = None,
+                     advance: Callable[[int], None] | None = None) -> dict:
+    """Accuracy and uncertainty on ``windows`` (B, 100, 3, 3). ``quantiles``: per variant (M, 3)
+    conformal quantiles for coverage (default the model's stored calibration, if any)."""
     n = predictor.config.observed
     obs, truth = windows[:, :n], windows[:, n:]
-    mean = sample_joints(predictor, obs, samples, seed).mean(axis=1)
-    methods = {"lstm_mc_mean": mean, **baselines(obs, truth.shape[1])}
-    out = {name: displacement_errors(pred, truth) for name, pred in methods.items()}
-    best = min(("constant_velocity", "zero_velocity"),
-               key=lambda m: out[m]["elbow"]["ade_m"] + out[m]["wrist"]["ade_m"])
-    score = {m: out[m]["elbow"]["ade_m"] + out[m]["wrist"]["ade_m"] for m in methods}
-    return {"windows": len(windows), "samples_k": samples, "methods": out, "best_baseline": best,
-            "ade_ratio_to_best_baseline": score["lstm_mc_mean"] / score[best]}
+    joints, sigma = predict_windows(predictor, obs, samples, seed, advance=advance)
+    mean = joints.mean(axis=1)
+    error = np.linalg.norm(mean - truth, axis=-1)
+    if quantiles is None and predictor.calibration is not None:
+        quantiles = {k: np.asarray(v, float) for k, v in predictor.calibration["variants"].items()}
+    study = _uncertainty(error, uncertainties(joints, sigma), poses, seed, quantiles)
+    pick = study.pop("pose_indices")
+    return {"accuracy": _accuracy(mean, obs, truth, samples), "uncertainty": study,
+            "level": LEVEL if quantiles is not None else None,
+            "fig4": {"error_m": {j: error[pick].mean(1)[:, i] for j, i in JOINTS.items() if j != "shoulder"},
+                     "std_m": {j: uncertainties(joints[pick], sigma[pick])["combined"].mean(1)[..., i]
+                               for j, i in JOINTS.items() if j != "shoulder"}}}
 
 
-def _spread_and_error(joints: np.ndarray, truth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per window, step and joint (B, M, 3): the sample std (m, ddof 1) and the mean's error (m)."""
-    std = np.sqrt(joints.var(axis=1, ddof=1).sum(axis=-1))
-    err = np.linalg.norm(joints.mean(axis=1) - truth, axis=-1)
-    return std, err
+def calibrate(predictor: Predictor, windows: np.ndarray, level: float = LEVEL, samples: int = SAMPLES_K,
+              seed: int = 0, advance: Callable[[int], None] | None = None) -> dict:
+    """Split-conformal quantiles per step and joint for every variant on calibration ``windows``.
+
+    Returns the calibration a :class:`Predictor` stores: ``level``, ``samples_k``, ``n`` (windows),
+    ``quantile`` (M, 3) of the combined variant (the one the radius uses) and ``variants``."""
+    n = predictor.config.observed
+    joints, sigma = predict_windows(predictor, windows[:, :n], samples, seed, advance=advance)
+    error = np.linalg.norm(joints.mean(axis=1) - windows[:, n:], axis=-1)
+    variants = {k: conformal.calibrate(error, u, level) for k, u in uncertainties(joints, sigma).items()}
+    return {"level": level, "samples_k": samples, "n": len(windows), "variant": "combined",
+            "quantile": variants["combined"].tolist(), "variants": {k: v.tolist() for k, v in variants.items()}}
+
+
+def still_arm(predictor: Predictor, samples: int = SAMPLES_K, seed: int = 0) -> list[dict]:
+    """Wrist drift (m) of the MC mean at 2 s from 50 identical frames, at bench poses (wrist on a
+    bench 0.3-0.45 m in front, to the side, at the tool box), places and headings."""
+    rows = []
+    poses = {"bench": [0.30, 0.05, -0.35], "side": [0.15, -0.35, -0.25], "high": [0.35, -0.25, -0.05]}
+    for i, (place, heading) in enumerate(((0.8, 0.0), (-1.5, 2.0), (0.3, -2.4), (2.0, 1.0))):
+        for name, wrist in poses.items():
+            shoulder = np.array([place, -0.4 * place, 1.35])
+            rot = rot_z(np.asarray(heading))
+            reference = rot @ np.array([0.0, -0.5, -1.0]) / np.sqrt(1.25)  # elbow down and out to the right
+            arm = arm_ik(shoulder[None], (shoulder + rot @ np.array(wrist))[None], 0.30, 0.27, 0.0, reference)[0]
+            obs = np.repeat(arm[None], predictor.config.observed, axis=0)
+            pred = predictor.predict(obs, samples, seed + i)
+            rows.append({"pose": name, "shoulder_m": shoulder.tolist(), "heading_rad": heading,
+                         "wrist_drift_2s_m": float(np.linalg.norm(pred.mean_joints[-1, WRIST] - arm[WRIST]))})
+    return rows
 
 
 def sampling_table(predictor: Predictor, windows: np.ndarray, ks=(5, 10, 20), seed: int = 0,
-                   timing_repeats: int = 20) -> list[dict]:
-    """Table II: for each K, mean std (m) of elbow and wrist and the inference time (s) of one prediction."""
-    n = predictor.config.observed
-    rows = []
+                   timing_repeats: int = 5) -> list[dict]:
+    """Paper Table II: mean MC spread (m) of elbow and wrist and inference time (s) for each K."""
+    n, rows = predictor.config.observed, []
     for k in ks:
-        std, _ = _spread_and_error(sample_joints(predictor, windows[:, :n], k, seed), windows[:, n:])
+        joints, _ = predict_windows(predictor, windows[:, :n], k, seed)
+        std = np.sqrt(joints.var(axis=1, ddof=1).sum(-1))
         obs = windows[0, :n]
         predictor.predict(obs, k, seed)  # warm-up
         times = [predictor.predict(obs, k, seed + r).inference_time_s for r in range(timing_repeats)]
         rows.append({"samples_k": k, "elbow_std_m": float(std[..., ELBOW].mean()),
-                     "wrist_std_m": float(std[..., WRIST].mean()),
-                     "inference_time_s": float(np.median(times))})
-    base = rows[0]
-    for row in rows:
-        row["increase_vs_first"] = {key: row[key] / base[key] - 1.0
-                                    for key in ("elbow_std_m", "wrist_std_m", "inference_time_s")}
+                     "wrist_std_m": float(std[..., WRIST].mean()), "inference_time_s": float(np.median(times))})
     return rows
-
-
-def uncertainty_study(predictor: Predictor, windows: np.ndarray, poses: int = 200, samples: int = 5,
-                      seed: int = 0) -> dict:
-    """Fig. 4: error vs uncertainty (both averaged over the horizon) for ``poses`` random windows."""
-    rng = np.random.default_rng(seed)
-    pick = np.sort(rng.choice(len(windows), size=min(poses, len(windows)), replace=False))
-    n = predictor.config.observed
-    std_steps, err_steps = _spread_and_error(sample_joints(predictor, windows[pick, :n], samples, seed),
-                                             windows[pick, n:])  # (P, M, 3)
-    std, err = std_steps.mean(axis=1), err_steps.mean(axis=1)  # (P, 3)
-    return {"poses": len(pick), "samples_k": samples,
-            "pearson_r": {name: float(np.corrcoef(err[:, j], std[:, j])[0, 1]) for name, j in JOINTS.items()},
-            "pearson_r_per_step": {name: float(np.corrcoef(err_steps[..., j].ravel(), std_steps[..., j].ravel())[0, 1])
-                                   for name, j in JOINTS.items()},
-            "error_m": {name: err[:, j] for name, j in JOINTS.items()},
-            "std_m": {name: std[:, j] for name, j in JOINTS.items()}}
-
-
-def calibrate(predictor: Predictor, val_windows: np.ndarray, test_windows: np.ndarray,
-              level: float = 0.95, samples: int = 5, seed: int = 0) -> dict:
-    """Fit, per joint, the radius scale c (radius = c * std_m) on validation; report test coverage."""
-    n = predictor.config.observed
-
-    def ratios(windows):
-        std, err = _spread_and_error(sample_joints(predictor, windows[:, :n], samples, seed), windows[:, n:])
-        return err / np.maximum(std, 1e-9)
-
-    val = ratios(val_windows)
-    test = ratios(test_windows) if len(test_windows) else None
-    out = {"level": level, "samples_k": samples, "scale": {}, "coverage_val": {}, "coverage_test": {},
-           "coverage_test_uncalibrated": {}}
-    gaussian = 1.6142  # isotropic 3D Gaussian: P(|e| < 1.6142 * std_m) = 0.95 (chi2_3 quantile, sqrt(7.815 / 3))
-    for name, j in JOINTS.items():
-        scale = float(np.quantile(val[..., j], level))
-        out["scale"][name] = scale
-        out["coverage_val"][name] = float((val[..., j] <= scale).mean())
-        if test is not None:
-            out["coverage_test"][name] = float((test[..., j] <= scale).mean())
-            out["coverage_test_uncalibrated"][name] = float((test[..., j] <= gaussian).mean())
-    return out
 
 
 def inference_timing(predictor: Predictor, observed: np.ndarray, samples: int = 20, repeats: int = 10,
                      seed: int = 0) -> dict:
     """Seconds for K samples as one batched pass vs K sequential single-sample passes (median of repeats)."""
     def batched():
-        predictor.sample_bones(observed[None], samples, seed)
+        predictor.sample(observed[None], samples, seed)
 
     def sequential():
         for k in range(samples):
-            predictor.sample_bones(observed[None], 1, seed + k)
+            predictor.sample(observed[None], 1, seed + k)
 
     batched(), sequential()  # warm-up
     result = {}
@@ -161,23 +207,23 @@ def inference_timing(predictor: Predictor, observed: np.ndarray, samples: int = 
     return result
 
 
-def held_out(trajs: list[np.ndarray], split_seed: int, stride: int = 10) -> dict[str, np.ndarray]:
-    """Validation and test windows (W, 100, 3, 3) of the seeded 70/15/15 split of ``trajs``."""
+# ---- which windows of a file may be scored -----------------------------------------------------
+
+def held_out_windows(predictor: Predictor, path: Path, trajs: list[np.ndarray], sha256: str,
+                     stride: int) -> tuple[np.ndarray, str]:
+    """The windows of a file the model may be scored on, and which part that is.
+
+    A motion dataset the model was trained on (same sha256) gives its test split, rebuilt with the
+    training seed; a capture file it was trained on is refused; any other file gives all windows.
+    """
     from hrcplan.human.training import cut_windows, split
 
-    parts = split(len(trajs), split_seed)
-    return {name: cut_windows([trajs[i] for i in parts[name]], stride) for name in ("val", "test")}
-
-
-def report(predictor: Predictor, trajs: list[np.ndarray], split_seed: int, seed: int = 0,
-           studies: bool = True) -> dict:
-    """Accuracy and calibration on the split of ``trajs``; with ``studies`` also Table II and Fig. 4."""
-    sets = held_out(trajs, split_seed)
-    test = sets["test"] if len(sets["test"]) else sets["val"]
-    doc = {"split_seed": split_seed, "windows": {k: len(v) for k, v in sets.items()},
-           "accuracy": accuracy(predictor, test, 5, seed),
-           "calibration": calibrate(predictor, sets["val"], sets["test"], seed=seed)}
-    if studies:
-        doc["table_ii"] = sampling_table(predictor, test, seed=seed)
-        doc["uncertainty_study"] = uncertainty_study(predictor, test, seed=seed)
-    return doc
+    record = predictor.meta
+    for source in record.get("data", []):
+        if source.get("sha256") != sha256:
+            continue
+        if path.suffix.lower() != ".npz":
+            raise InputError("the model was trained on this capture file; evaluate it on files it has not seen", path)
+        part = split(len(trajs), int(record["split_seed"]))["test"]
+        return cut_windows([trajs[i] for i in part], stride), "test split of the training dataset"
+    return cut_windows(trajs, stride), "all windows (not in the model's training data)"

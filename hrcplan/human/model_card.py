@@ -4,65 +4,90 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from hrcplan.io import atomic_write_text
+from hrcplan.learning import write_model_card
+
+CMU_ACKNOWLEDGEMENT = [
+    "Real captured arm motion: CMU Graphics Lab Motion Capture Database (mocap.cs.cmu.edu), retargeted by "
+    "DragonForgedTheArtist/IClone-CMU-Mocap (commit 79529f96); see data/cmu-arm/README.md.",
+    "",
+    "\"The data used in this project was obtained from mocap.cs.cmu.edu. The database was created with funding "
+    "from NSF EIA-0196217.\"",
+    "",
+    "CMU's terms: \"This data is free for use in research projects. You may include this data in commercially-sold "
+    "products, but you may not resell this data directly, even in converted form.\"",
+]
+SUMMARY = (
+    "Three stacked LSTMs (dropout p = 0.1 after each, Monte Carlo dropout at prediction time) over bone unit "
+    "vectors, their increments and the shoulder's displacement, in a frame computed from the observation itself "
+    "(origin at the mean shoulder, heading of the mean horizontal arm direction): 50 observed steps (2 s at "
+    "25 Hz) -> 50 predicted steps of residual increments (zero output = the zero-velocity prediction, gated to "
+    "zero for a still arm), plus a heteroscedastic head (Gaussian NLL). The calibrated radius (finite-sample "
+    "split-conformal per step and joint, on a calibration split) is what `predict` reports and what the planner's "
+    "collision checker widens the arm capsules by.")
 
 
-def _accuracy_rows(acc: dict) -> list[str]:
-    rows = ["| method | elbow ADE (m) | elbow FDE (m) | wrist ADE (m) | wrist FDE (m) |", "|---|---|---|---|---|"]
-    for name, m in acc["methods"].items():
-        rows.append(f"| {name} | {m['elbow']['ade_m']:.4f} | {m['elbow']['fde_m']:.4f} | "
-                    f"{m['wrist']['ade_m']:.4f} | {m['wrist']['fde_m']:.4f} |")
-    return rows
+def _accuracy_table(name: str, acc: dict) -> dict:
+    rows = []
+    for method, m in acc["methods"].items():
+        rows.append([method, *(m[j][k] for j in ("shoulder", "elbow", "wrist") for k in ("ade_m", "fde_m"))])
+    ratio = acc["ade_ratio_to_best_baseline_per_joint"]
+    return {"title": f"Accuracy: {name} ({acc['windows']} windows, K = {acc['samples_k']}, MC mean)",
+            "columns": ["method", "shoulder ADE m", "shoulder FDE m", "elbow ADE m", "elbow FDE m", "wrist ADE m",
+                        "wrist FDE m"], "rows": rows,
+            "note": f"ADE (elbow + wrist) / better baseline ({acc['best_baseline']}): "
+                    f"{acc['ade_ratio_to_best_baseline']:.3f}; per joint vs its better baseline: elbow "
+                    f"{ratio['elbow']:.3f}, wrist {ratio['wrist']:.3f}."}
 
 
-def render(meta: dict) -> str:
-    """Markdown for a predictor's ``meta`` (as stored in its checkpoint)."""
-    cfg, rep, cal = meta["config"], meta["report"], meta["report"]["calibration"]
-    acc = rep["accuracy"]
-    lines = [
-        "# hrcplan arm-motion predictor", "",
-        "LSTM (3 stacked layers, dropout after each, dense head) predicting 50 steps (2 s) of arm bone",
-        "vectors from 50 observed steps at 25 Hz, with Monte Carlo dropout for uncertainty (paper Sec. III).",
-        "", "## Made by", "", f"```\n{meta['command']}\n```", "",
-        f"- seed: {meta['seed']} (split seed {rep['split_seed']}); torch {meta['torch']}; "
-        f"{meta['training_time_s']:.0f} s on {meta['settings']['threads']} CPU thread(s)",
-        *([f"- synthetic data made by: `hrcplan dataset motions --out FILE --per-kind {syn['per_kind']} "
-             f"--seed {syn['seed']}`"] if (syn := meta.get("synthetic")) else []),
-        "- data: " + "; ".join(f"{s['file']} ({s['trajectories']} trajectories, sha256 {s['sha256'][:12]})"
-                               for s in meta["data"]),
-        f"- network: hidden {cfg['hidden']}, layers {cfg['layers']}, dropout {cfg['dropout']}, "
-        f"{meta['parameters']} parameters",
-        f"- training: {meta['settings']}; best validation epoch {meta['best_epoch']} of {len(meta['history'])}",
-        f"- initialised from: {meta.get('init') or 'random'}",
-        "", f"## Test split ({rep['windows']['test']} windows, K = {acc['samples_k']}, MC mean)", "",
-        *_accuracy_rows(acc), "",
-        f"ADE (elbow + wrist) relative to the better baseline ({acc['best_baseline']}): "
-        f"{acc['ade_ratio_to_best_baseline']:.3f}", "",
-        f"## Calibration ({cal['level']:.0%} ball of radius c * std_m, K = {cal['samples_k']})", "",
-        "| joint | c (fitted on validation) | coverage val | coverage test | test coverage, Gaussian c = 1.614 |",
-        "|---|---|---|---|---|",
-    ]
-    for j in ("elbow", "wrist"):
-        lines.append(f"| {j} | {cal['scale'][j]:.3f} | {cal['coverage_val'][j]:.3f} | "
-                     f"{cal['coverage_test'].get(j, float('nan')):.3f} | "
-                     f"{cal['coverage_test_uncalibrated'].get(j, float('nan')):.3f} |")
-    if "table_ii" in rep:
-        lines += ["", "## Table II (mean std over test windows and steps)", "",
-                  "| K | elbow std (m) | wrist std (m) | inference time (s) |", "|---|---|---|---|"]
-        lines += [f"| {r['samples_k']} | {r['elbow_std_m']:.2e} | {r['wrist_std_m']:.2e} | "
-                  f"{r['inference_time_s']:.4f} |" for r in rep["table_ii"]]
-        r, rs = rep["uncertainty_study"]["pearson_r"], rep["uncertainty_study"]["pearson_r_per_step"]
-        lines += ["", f"## Fig. 4 study ({rep['uncertainty_study']['poses']} test poses)", "",
-                  f"Pearson r between predictive error and std, across poses (horizon means): elbow {r['elbow']:.3f}, "
-                  f"wrist {r['wrist']:.3f}; across (pose, step) pairs: elbow {rs['elbow']:.3f}, wrist {rs['wrist']:.3f}"]
-    if meta.get("notes"):
-        lines += ["", "## Notes", "", *(f"- {note}" for note in meta["notes"])]
-    lines += ["", "Reproduce the numbers: `hrcplan eval predictor --data <the same data>` "
-              "(or without --data for the synthetic set, regenerated from its seed).", ""]
-    return "\n".join(lines)
+def _uncertainty_table(name: str, unc: dict) -> dict:
+    rows = []
+    for variant, v in unc["variants"].items():
+        cov, rad = v.get("coverage", {}), v.get("mean_radius_m", {})
+        rows.append([variant, v["pearson_r"]["elbow"], v["pearson_r"]["wrist"], v["pearson_r_per_step"]["elbow"],
+                     v["pearson_r_per_step"]["wrist"], cov.get("elbow"), cov.get("wrist"), rad.get("elbow"),
+                     rad.get("wrist")])
+    return {"title": f"Uncertainty: {name} ({unc['poses']} poses for r)",
+            "columns": ["variant", "r elbow (poses)", "r wrist (poses)", "r elbow (pose, step)", "r wrist (pose, step)",
+                        "95 % coverage elbow", "95 % coverage wrist", "mean radius elbow m", "mean radius wrist m"],
+            "rows": rows}
 
 
-def write(folder: str | Path, meta: dict) -> Path:
-    path = Path(folder) / "model_card.md"
-    atomic_write_text(path, render(meta))
-    return path
+def card(meta: dict, calibration: dict | None) -> dict:
+    """The :func:`hrcplan.learning.model_card` dict of a trained predictor's ``meta``."""
+    cfg, settings = meta["config"], meta["settings"]
+    facts = [f"torch {meta['torch']}; {meta['training_time_s']:.0f} s of training on {settings['threads']} CPU thread(s); "
+             f"best validation epoch {meta['best_epoch']} of {len(meta['history'])}",
+             f"network: hidden {cfg['hidden']}, layers {cfg['layers']}, dropout {cfg['dropout']}, "
+             f"{meta['parameters']} parameters; still-arm gate speed {cfg['still_speed_m_s']} m/s",
+             f"training settings: {settings}", f"initialised from: {meta.get('init') or 'random'}",
+             f"split: per dataset, 70 % train / 7.5 % validation (early stopping) / 7.5 % calibration / 15 % test, "
+             f"by trajectory, seed {meta['split_seed']}; windows {meta['windows']}"]
+    for syn in meta.get("synthetic", []):
+        if syn:
+            facts.append(f"`{syn['file']}` made by: `hrcplan dataset motions --out {syn['file']} --per-kind "
+                         f"{syn['per_kind']} --varied {syn['varied']} --seed {syn['seed']}`")
+    if calibration is not None:
+        facts.append(f"calibration: level {calibration['level']}, K = {calibration['samples_k']}, "
+                     f"{calibration['n']} calibration windows, variant {calibration['variant']}")
+    tables = []
+    for name, score in meta["scores"].items():
+        tables += [_accuracy_table(name, score["accuracy"]), _uncertainty_table(name, score["uncertainty"])]
+    tables.append({"title": "Still arm (50 identical frames)", "columns": ["pose", "shoulder m", "heading rad",
+                                                                         "wrist drift at 2 s m"],
+                   "rows": [[r["pose"], [round(v, 2) for v in r["shoulder_m"]], r["heading_rad"], r["wrist_drift_2s_m"]]
+                            for r in meta["still_arm"]]})
+    if meta.get("table_ii"):
+        tables.append({"title": "Table II (MC spread and inference time)",
+                       "columns": ["K", "elbow std m", "wrist std m", "inference time s"],
+                       "rows": [[r["samples_k"], r["elbow_std_m"], r["wrist_std_m"], r["inference_time_s"]]
+                                for r in meta["table_ii"]]})
+    data = list(meta["data"]) + [{**t, "use": "test only"} for t in meta.get("test_files", [])]
+    uses_cmu = any("cmu" in d.get("file", "").lower() or d.get("file", "")[:3].isdigit() for d in data)
+    return {"title": "hrcplan arm-motion predictor", "summary": SUMMARY, "command": meta["command"],
+            "seed": meta["seed"], "facts": facts, "data": data, "tables": tables, "notes": meta.get("notes", []),
+            "acknowledgements": CMU_ACKNOWLEDGEMENT if uses_cmu else []}
+
+
+def write(folder: str | Path, meta: dict, calibration: dict | None) -> Path:
+    """Write ``folder``/model_card.md."""
+    return write_model_card(Path(folder) / "model_card.md", card(meta, calibration))

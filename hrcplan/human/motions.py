@@ -27,7 +27,8 @@ RATE_HZ = 25.0
 DT_S = 1.0 / RATE_HZ
 OBSERVED_STEPS = 50  # 2 s of observation
 DURATION_S = 12.0  # length of a synthetic trial
-KINDS = ("A", "B")
+KINDS = ("A", "B")  # the paper's named tasks
+VARIED = "varied"  # the label of varied_motion trials in a dataset
 DATASET_SCHEMA = "hrcplan.motions/1"
 
 # Wrist targets as offsets from the shoulder in world axes, m.
@@ -112,12 +113,13 @@ def _wrist_offsets(kind: str, rng: np.random.Generator, t: np.ndarray) -> np.nda
 
 
 def arm_ik(shoulder: np.ndarray, wrist: np.ndarray, upper_arm_length: float, forearm_length: float,
-           swivel: np.ndarray | float = 0.0) -> np.ndarray:
+           swivel: np.ndarray | float = 0.0, reference: np.ndarray = _ELBOW_REFERENCE) -> np.ndarray:
     """Joints (T, 3, 3) of a two-link arm from shoulder and wrist positions (T, 3), m.
 
     The elbow sits on the circle of solutions at ``swivel`` (rad, (T,) or scalar) from the
-    natural pose (below and outward). A wrist out of reach is pulled in along the shoulder-wrist
-    line, so both bone lengths are always exact.
+    natural pose, the direction ``reference`` ((3,) or (T, 3) unit vector; default below and
+    outward to the person's right, +y). A wrist out of reach is pulled in along the
+    shoulder-wrist line, so both bone lengths are always exact.
     """
     l1, l2 = upper_arm_length, forearm_length
     span = wrist - shoulder
@@ -126,7 +128,8 @@ def arm_ik(shoulder: np.ndarray, wrist: np.ndarray, upper_arm_length: float, for
     d = np.clip(dist, abs(l1 - l2) + 1e-3, 0.995 * (l1 + l2))
     a = (l1**2 - l2**2 + d**2) / (2 * d)  # distance along n from the shoulder to the circle's centre
     r = np.sqrt(np.maximum(l1**2 - a**2, 0.0))
-    e1 = _ELBOW_REFERENCE - (n @ _ELBOW_REFERENCE)[:, None] * n
+    reference = np.broadcast_to(np.asarray(reference, dtype=float), span.shape)
+    e1 = reference - np.sum(n * reference, axis=-1, keepdims=True) * n
     degenerate = np.linalg.norm(e1, axis=-1) < 1e-6  # arm along the reference: any side will do
     e1[degenerate] = np.cross(n[degenerate], [1.0, 0.0, 0.0])
     e1 /= np.linalg.norm(e1, axis=-1, keepdims=True)
@@ -165,18 +168,24 @@ def synthetic_motion(kind: str, human: HumanSpec = DEFAULT_HUMAN, seed: int = 0,
     return arm_ik(shoulder, wrist, human.upper_arm_length, human.forearm_length, swivel)
 
 
-def motion_dataset(n_per_kind: int = 120, human: HumanSpec = DEFAULT_HUMAN, seed: int = 0) -> dict:
-    """``n_per_kind`` trials of each motion kind, as the arrays of a motion dataset file.
+def motion_dataset(n_per_kind: int = 120, human: HumanSpec = DEFAULT_HUMAN, seed: int = 0, varied: int = 0) -> dict:
+    """``n_per_kind`` trials of each motion kind and ``varied`` trials of
+    :func:`hrcplan.human.generator.varied_motion`, as the arrays of a motion dataset file.
 
-    Keys: ``trajectories`` (N, T, 3, 3) m, ``kinds`` (N,) "A"/"B", ``trial_seeds`` (N,), ``seed``, ``per_kind``,
-    ``rate_hz``, ``upper_arm_length``, ``forearm_length`` (m), ``shoulder`` (3,) m, ``schema``.
+    Keys: ``trajectories`` (N, T, 3, 3) m, ``kinds`` (N,) "A"/"B"/"varied", ``trial_seeds`` (N,), ``seed``,
+    ``per_kind``, ``varied``, ``rate_hz``, ``upper_arm_length``, ``forearm_length`` (m, of A and B),
+    ``shoulder`` (3,) m, ``schema``.
     """
-    trial_seeds = np.random.SeedSequence(seed).generate_state(n_per_kind * len(KINDS)).astype(np.int64)
-    kinds = np.repeat(np.array(KINDS), n_per_kind)
-    trajectories = np.stack([synthetic_motion(k, human, int(s)) for k, s in zip(kinds, trial_seeds)])
+    from hrcplan.human.generator import varied_motion
+
+    total = n_per_kind * len(KINDS) + varied
+    trial_seeds = np.random.SeedSequence(seed).generate_state(total).astype(np.int64)
+    kinds = np.array([*np.repeat(np.array(KINDS), n_per_kind), *([VARIED] * varied)])
+    trajectories = np.stack([varied_motion(int(s)) if k == VARIED else synthetic_motion(k, human, int(s))
+                             for k, s in zip(kinds, trial_seeds)])
     return {"schema": np.array(DATASET_SCHEMA), "trajectories": trajectories, "kinds": kinds,
             "trial_seeds": trial_seeds, "seed": np.array(seed), "per_kind": np.array(n_per_kind),
-            "rate_hz": np.array(RATE_HZ),
+            "varied": np.array(varied), "rate_hz": np.array(RATE_HZ),
             "upper_arm_length": np.array(human.upper_arm_length),
             "forearm_length": np.array(human.forearm_length),
             "shoulder": np.asarray(human.shoulder, dtype=float)}

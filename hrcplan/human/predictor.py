@@ -1,13 +1,30 @@
-"""The LSTM arm-motion predictor with Monte Carlo dropout (paper Sec. III).
+"""The LSTM arm-motion predictor with Monte Carlo dropout and a heteroscedastic head (paper Sec. III).
 
-Input: 50 observed bone-vector frames (N, 6) (2 s at 25 Hz); output: 50 predicted frames (M, 6).
-Three stacked single-layer LSTMs, each followed by dropout (p = 0.1, also after the last one),
-then a dense layer from the last hidden state to M x 6 per-step increments of the bone vectors,
-summed from the last observed frame, so a perturbation early in the horizon carries on and the MC
-spread grows with the horizon (measured: direct offsets from the last frame gave a flat ~5 mm
-spread from the first step at a similar ADE). Dropout uses explicit Bernoulli masks: random in training, drawn from a
-seeded generator at sampling time, so the K Monte Carlo passes are one batched pass with a
-different mask per sample, deliberately stochastic whatever the module's train/eval mode.
+From 50 observed frames (2 s at 25 Hz) it predicts 50 frames (2 s). What the network sees and
+says is tied to the motion, not to where the person stands:
+
+* **A frame from the observation itself** (:func:`hrcplan.human.arm.body_frame`): the origin at
+  the mean shoulder, the x axis along the mean horizontal arm direction. The observation is
+  moved into that frame, cleaned (:func:`hrcplan.human.filtering.clean_observation`), predicted
+  and mapped back, so translating or rotating the motion about the vertical moves the prediction
+  the same way, exactly.
+* **Inputs** (N, 15) per frame: the bone unit vectors (the paper's x = (phi1, phi2)), their
+  per-frame increments and the shoulder's per-frame displacement (m), in that frame.
+* **Residual outputs**: per-step increments of the bone vectors and of the shoulder position,
+  summed from the last observed frame, so a zero output is the zero-velocity prediction. The
+  increments are scaled by a motion gate g = s^2 / (s^2 + s0^2), s the fastest joint's net speed
+  over the last 0.48 s of the cleaned observation (m/s) and s0 = ``still_speed_m_s``: a still arm
+  (s = 0) stays exactly still, whatever the weights.
+* **Uncertainty**: three stacked LSTMs each followed by dropout (p = 0.1, also after the last),
+  sampled with explicit Bernoulli masks at prediction time (K Monte Carlo passes in one batched
+  pass: epistemic spread), and a second dense head giving, per step and joint, the standard
+  deviation per axis of an isotropic Gaussian position error (aleatoric, trained with a Gaussian
+  negative log-likelihood). The combined uncertainty of a joint at a step is
+  u = sqrt(trace of the sample covariance + 3 * mean over samples of sigma^2), in m.
+* **Calibrated radius**: per step and joint, radius = q * u, with q the finite-sample
+  split-conformal quantile of |error| / u on a calibration split (stored with the weights, see
+  :mod:`hrcplan.human.calibration`): a ball of that radius about the MC mean holds the true joint
+  with probability >= ``level`` on data like the calibration split.
 """
 
 from __future__ import annotations
@@ -21,38 +38,64 @@ import torch
 from torch import nn
 
 from hrcplan.errors import InputError
-from hrcplan.human.arm import bone_vectors, measure_lengths, reconstruct
+from hrcplan.human.arm import bone_vectors, body_frame, from_frame, measure_lengths, to_frame
 from hrcplan.human.filtering import clean_observation
 from hrcplan.human.motions import DT_S, OBSERVED_STEPS
-from hrcplan.io import atomic_save
+from hrcplan.learning import load_checkpoint, save_checkpoint
 
 SHIPPED_DIR = Path(__file__).resolve().parent.parent / "assets" / "predictor"
 CHECKPOINT = "model.pt"
-CHECKPOINT_SCHEMA = "hrcplan.predictor/1"
+CHECKPOINT_SCHEMA = "hrcplan.predictor/2"
+INPUTS = 15  # bone vectors (6), their increments (6), shoulder displacement (3)
+OUTPUTS = 9  # increments of the bone vectors (6) and of the shoulder position (3)
+JOINTS = 3  # shoulder, elbow, wrist: one aleatoric sigma each
+GATE_FRAMES = 12  # the motion gate looks at the net displacement over the last 12 frames (0.48 s)
+SIGMA_FLOOR_M = 1e-3
 
 
 @dataclass(frozen=True)
 class PredictorConfig:
-    """Network shape. ``lengths_m``: the nominal (upper arm, forearm) lengths the loss weighs with."""
+    """Network shape and the motion gate's speed scale ``still_speed_m_s`` (m/s)."""
 
-    hidden: int = 64
+    hidden: int = 48
     layers: int = 3
     dropout: float = 0.1
     observed: int = OBSERVED_STEPS
     predicted: int = 50
-    features: int = 6
-    lengths_m: tuple[float, float] = (0.30, 0.27)
+    still_speed_m_s: float = 0.02
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "PredictorConfig":
+        unknown = set(d) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise KeyError(f"unknown config keys {sorted(unknown)}")
+        return cls(**d)
 
 
 class ArmLSTM(nn.Module):
-    """Stacked LSTMs with dropout after every layer and a dense head. Shapes: (B, N, 6) -> (B, M, 6)."""
+    """Stacked LSTMs with dropout after every layer, a mean head and a sigma head.
+
+    Shapes: features (B, N, 15) -> increments (B, M, 9) (bone-vector units and m) and sigma
+    (B, M, 3) m. The input normalisation (``in_mean``, ``in_std``) and the output scale
+    (``out_std``) are buffers, so they travel in the state_dict.
+    """
 
     def __init__(self, config: PredictorConfig):
         super().__init__()
         self.config = config
-        sizes = [config.features] + [config.hidden] * config.layers
+        sizes = [INPUTS] + [config.hidden] * config.layers
         self.lstms = nn.ModuleList(nn.LSTM(i, o, batch_first=True) for i, o in zip(sizes, sizes[1:]))
-        self.head = nn.Linear(config.hidden, config.predicted * config.features)
+        self.head = nn.Linear(config.hidden, config.predicted * OUTPUTS)
+        self.sigma_head = nn.Linear(config.hidden, config.predicted * JOINTS)
+        nn.init.zeros_(self.head.weight)  # start at the zero-velocity prediction
+        nn.init.zeros_(self.head.bias)
+        self.register_buffer("in_mean", torch.zeros(INPUTS))
+        self.register_buffer("in_std", torch.ones(INPUTS))
+        self.register_buffer("out_std", torch.ones(OUTPUTS))
+
+    def set_normalisation(self, in_mean, in_std, out_std) -> None:
+        for name, value in (("in_mean", in_mean), ("in_std", in_std), ("out_std", out_std)):
+            getattr(self, name).copy_(torch.as_tensor(np.asarray(value), dtype=torch.float32))
 
     def sample_masks(self, batch: int, generator: torch.Generator | None = None) -> list[torch.Tensor]:
         """Inverted-dropout masks, one per layer: (B, N, H) after the inner layers, (B, H) after the last."""
@@ -61,34 +104,84 @@ class ArmLSTM(nn.Module):
         shapes = [(batch, n, h)] * (self.config.layers - 1) + [(batch, h)]
         return [torch.bernoulli(torch.full(s, keep), generator=generator) / keep for s in shapes]
 
-    def forward(self, x: torch.Tensor, masks: list[torch.Tensor] | None = None) -> torch.Tensor:
-        """``x`` (B, N, 6) normalised bone vectors -> (B, M, 6) normalised per-step increments.
+    def forward(self, x: torch.Tensor, masks: list[torch.Tensor] | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """``x`` (B, N, 15) features -> (increments (B, M, 9), sigma (B, M, 3) m).
 
         ``masks`` (from :meth:`sample_masks`) apply dropout; ``None`` is the deterministic network.
         """
-        h = x
+        h = (x - self.in_mean) / self.in_std
         for i, lstm in enumerate(self.lstms):
             h, _ = lstm(h)
             if i == len(self.lstms) - 1:
                 h = h[:, -1]
             if masks is not None:
                 h = h * masks[i]
-        return self.head(h).view(len(x), self.config.predicted, self.config.features)
+        m = self.config.predicted
+        increments = self.head(h).view(len(x), m, OUTPUTS) * self.out_std
+        sigma = SIGMA_FLOOR_M + 0.05 * nn.functional.softplus(self.sigma_head(h).view(len(x), m, JOINTS))
+        return increments, sigma
+
+
+@dataclass
+class Encoded:
+    """An observation batch in its own frame: network ``x`` (B, N, 15), the motion ``gate`` (B,),
+    the last cleaned frame-joints ``last`` (B, 3, 3) m, and the frame (``origin`` (B, 3), ``heading`` (B,))."""
+
+    x: torch.Tensor
+    gate: torch.Tensor
+    last: np.ndarray
+    origin: np.ndarray
+    heading: np.ndarray
+
+
+def features(frame_joints: np.ndarray) -> np.ndarray:
+    """Network inputs (B, N, 15) of cleaned joints (B, N, 3, 3) in the observation's frame."""
+    bones = bone_vectors(frame_joints)
+    d_bones = np.diff(bones, axis=1, prepend=bones[:, :1])
+    d_shoulder = np.diff(frame_joints[:, :, 0], axis=1, prepend=frame_joints[:, :1, 0])
+    return np.concatenate([bones, d_bones, d_shoulder], axis=-1)
+
+
+def motion_gate(frame_joints: np.ndarray, still_speed_m_s: float) -> np.ndarray:
+    """g = s^2 / (s^2 + s0^2) (B,), s the fastest joint's net speed (m/s) over the last 0.48 s."""
+    span = min(GATE_FRAMES, frame_joints.shape[1] - 1)
+    speed = np.linalg.norm(frame_joints[:, -1] - frame_joints[:, -1 - span], axis=-1).max(axis=-1) / (span * DT_S)
+    return speed**2 / (speed**2 + still_speed_m_s**2)
+
+
+def decode(increments: torch.Tensor, gate: torch.Tensor, last: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
+    """Frame joints (B, M, 3, 3) from gated increments (B, M, 9), the last frame joints (B, 3, 3)
+    and bone lengths (B, 2) m: bone vectors and shoulder summed from the last frame, renormalised."""
+    inc = increments * gate[:, None, None]
+    last_bones = last[:, 1:] - last[:, :-1]
+    last_bones = last_bones / last_bones.norm(dim=-1, keepdim=True).clamp_min(1e-9)  # (B, 2, 3)
+    bones = last_bones[:, None] + torch.cumsum(inc[..., :6], dim=1).view(*inc.shape[:2], 2, 3)
+    bones = bones / bones.norm(dim=-1, keepdim=True).clamp_min(1e-8)
+    shoulder = last[:, None, 0] + torch.cumsum(inc[..., 6:], dim=1)
+    elbow = shoulder + lengths[:, None, 0:1] * bones[:, :, 0]
+    wrist = elbow + lengths[:, None, 1:2] * bones[:, :, 1]
+    return torch.stack([shoulder, elbow, wrist], dim=-2)
 
 
 @dataclass(frozen=True)
 class ArmPrediction:
     """K Monte Carlo predictions of the arm over M steps of ``dt_s`` seconds.
 
-    ``samples`` (K, M, 6) bone vectors; ``mean`` and ``variance`` (M, 6) per paper Eq. 4
-    (unbiased, K - 1); ``joints`` (K, M, 3, 3) m, reconstructed from the samples with the
-    shoulder held at its last observed position and the given bone lengths.
+    ``joints`` (K, M, 3, 3) m, world frame (shoulder, elbow, wrist), each sample's bone lengths
+    exactly the given ones; ``samples`` (K, M, 6) their bone unit vectors and ``mean``,
+    ``variance`` (M, 6) per paper Eq. 4 (unbiased, K - 1); ``sigma_m`` (K, M, 3) the aleatoric
+    per-axis std of each joint's position; ``radius_m`` (M, 3) the calibrated interval radius of
+    each joint (shoulder, elbow, wrist) about :attr:`mean_joints` at probability ``level``, or
+    None for an uncalibrated model.
     """
 
     samples: np.ndarray
     mean: np.ndarray
     variance: np.ndarray
     joints: np.ndarray
+    sigma_m: np.ndarray
+    radius_m: np.ndarray | None
+    level: float | None
     dt_s: float
     inference_time_s: float
 
@@ -99,12 +192,50 @@ class ArmPrediction:
 
     @property
     def std_m(self) -> np.ndarray:
-        """(M, 3) m: per step and joint, the spread of the sampled positions about their mean,
-        sqrt(sum over xyz of the unbiased variance)."""
-        k = len(self.joints)
-        if k < 2:
+        """(M, 3) m: the MC-dropout (epistemic) spread per step and joint, sqrt(sum over xyz of the
+        unbiased variance of the sampled positions)."""
+        if len(self.joints) < 2:
             return np.zeros(self.joints.shape[1:3])
         return np.sqrt(self.joints.var(axis=0, ddof=1).sum(axis=-1))
+
+    @property
+    def uncertainty_m(self) -> np.ndarray:
+        """(M, 3) m: the combined uncertainty sqrt(std_m^2 + 3 mean sigma^2) the radius scales."""
+        return combined_uncertainty(self.joints, self.sigma_m)
+
+    @property
+    def capsule_radius_m(self) -> np.ndarray:
+        """(M, 2) m: how much the collision checker widens the upper-arm and forearm capsules about
+        the mean pose at each step — the larger of the calibrated radius of the capsule's ends and
+        the samples' largest distance from the mean there (the checker's sample envelope). Zeros
+        for an uncalibrated model's calibrated part."""
+        dev = np.linalg.norm(self.joints - self.mean_joints, axis=-1).max(axis=0)  # (M, 3)
+        spread = np.stack([dev[:, :2].max(1), dev[:, 1:].max(1)], axis=1)
+        if self.radius_m is None:
+            return spread
+        r = self.radius_m
+        return np.maximum(np.stack([r[:, :2].max(1), r[:, 1:].max(1)], axis=1), spread)
+
+    def arm(self, spec, now: np.ndarray, steps: np.ndarray | None = None):
+        """The :class:`~hrcplan.collision.HumanArm` the checker uses: step 0 ``now`` (3, 3), then the
+        K samples at ``steps`` (default all), each capsule widened so that the checker's envelope
+        about the mean is exactly :attr:`capsule_radius_m` at those steps."""
+        from hrcplan.collision import HumanArm
+
+        steps = np.arange(self.joints.shape[1]) if steps is None else np.asarray(steps)
+        dev = np.linalg.norm(self.joints - self.mean_joints, axis=-1).max(axis=0)
+        spread = np.stack([dev[:, :2].max(1), dev[:, 1:].max(1)], axis=1)
+        extra = np.concatenate([np.zeros((1, 2)), (self.capsule_radius_m - spread)[steps]])
+        arm = HumanArm.now_and_ahead(spec, now, self.joints[:, steps], (steps + 1) * self.dt_s)
+        return HumanArm(arm.joints, arm.radii, arm.margin, arm.times_s, extra)
+
+
+def combined_uncertainty(joints: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+    """sqrt(trace of the sample covariance + 3 * mean sigma^2) over the sample axis -3 of
+    ``joints`` (..., K, M, 3, 3) and ``sigma`` (..., K, M, 3) -> (..., M, 3) m."""
+    k = joints.shape[-4]
+    epistemic = joints.var(axis=-4, ddof=1).sum(axis=-1) if k > 1 else np.zeros(joints.shape[:-4] + joints.shape[-3:-1])
+    return np.sqrt(epistemic + 3.0 * np.square(sigma).mean(axis=-3))
 
 
 def mc_statistics(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -116,94 +247,98 @@ def mc_statistics(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 class Predictor:
-    """A trained :class:`ArmLSTM` with its input/output normalisation.
+    """A trained :class:`ArmLSTM` with its record ``meta`` (command, data, metrics) and its
+    ``calibration`` (``level``, ``quantile`` (M, 3) per step and joint, ``samples_k``, ``n``)."""
 
-    ``norm``: ``in_mean``, ``in_std`` (6,) of the observed bone vectors and ``out_std`` (6,) of the
-    per-step increments. ``meta``: training record (command, data, split seed, metrics, calibration).
-    """
-
-    def __init__(self, model: ArmLSTM, norm: dict[str, np.ndarray], meta: dict | None = None):
+    def __init__(self, model: ArmLSTM, meta: dict | None = None, calibration: dict | None = None):
         self.model = model.eval()
         self.config = model.config
-        self.norm = {k: np.asarray(v, dtype=np.float32) for k, v in norm.items()}
         self.meta = meta or {}
+        self.calibration = calibration
 
     # -- tensors in and out ------------------------------------------------------------------
-    def encode(self, observed_joints: np.ndarray, clean: bool = True) -> tuple[torch.Tensor, np.ndarray]:
-        """Observed joints (B, N, 3, 3) -> network input (B, N, 6) and the last bone vectors (B, 6)."""
-        joints = clean_observation(observed_joints) if clean else np.asarray(observed_joints, dtype=float)
-        bones = bone_vectors(joints)
-        x = (bones - self.norm["in_mean"]) / self.norm["in_std"]
-        return torch.as_tensor(x, dtype=torch.float32), bones[:, -1]
-
-    def decode(self, out: torch.Tensor, last: torch.Tensor) -> torch.Tensor:
-        """Network output (B, M, 6) and last observed bones (B, 6) -> unit bone vectors (B, M, 6)."""
-        bones = last[:, None, :] + torch.cumsum(out * torch.as_tensor(self.norm["out_std"]), dim=1)
-        pairs = bones.view(*bones.shape[:-1], 2, 3)
-        return (pairs / pairs.norm(dim=-1, keepdim=True).clamp_min(1e-8)).view(bones.shape)
+    def encode(self, observed_joints: np.ndarray, clean: bool = True) -> Encoded:
+        """Observed joints (B, N, 3, 3), m, world -> network input in the observation's own frame."""
+        obs = np.asarray(observed_joints, dtype=float)
+        origin, heading = body_frame(obs)
+        local = to_frame(obs, origin, heading)
+        if clean:
+            local = clean_observation(local)
+        return Encoded(torch.as_tensor(features(local), dtype=torch.float32),
+                       torch.as_tensor(motion_gate(local, self.config.still_speed_m_s), dtype=torch.float32),
+                       local[:, -1], origin, heading)
 
     @torch.no_grad()
-    def sample_bones(self, observed_joints: np.ndarray, samples: int, seed: int = 0,
-                     clean: bool = True) -> np.ndarray:
-        """MC-dropout bone vectors (B, K, M, 6) for observations (B, N, 3, 3), in ONE batched pass."""
-        x, last = self.encode(observed_joints, clean)
-        b = len(x)
-        generator = torch.Generator().manual_seed(seed)
+    def sample(self, observed_joints: np.ndarray, samples: int, seed: int = 0, lengths: np.ndarray | None = None,
+               clean: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """MC-dropout joints (B, K, M, 3, 3), m, world, and sigma (B, K, M, 3), m, in ONE batched pass.
+
+        ``lengths`` (B, 2) or (2,) m: (upper arm, forearm); default each observation's medians.
+        """
+        obs = np.asarray(observed_joints, dtype=float)
+        b = len(obs)
+        lengths = np.median(np.linalg.norm(np.diff(obs, axis=-2), axis=-1), axis=1) if lengths is None \
+            else np.broadcast_to(np.asarray(lengths, dtype=float), (b, 2))
+        enc = self.encode(obs, clean)
+        generator = torch.Generator().manual_seed(int(seed))
         masks = self.model.sample_masks(b * samples, generator)
-        out = self.model(x.repeat_interleave(samples, dim=0), masks)
-        bones = self.decode(out, torch.as_tensor(last, dtype=torch.float32).repeat_interleave(samples, dim=0))
-        return bones.view(b, samples, *bones.shape[1:]).numpy().astype(float)
+        increments, sigma = self.model(enc.x.repeat_interleave(samples, dim=0), masks)
+        rep = lambda a: torch.as_tensor(np.array(a) if isinstance(a, np.ndarray) else a,  # noqa: E731
+                                      dtype=torch.float32).repeat_interleave(samples, dim=0)
+        local = decode(increments, rep(enc.gate), rep(enc.last), rep(lengths)).numpy().astype(float)
+        local = local.reshape(b, samples, *local.shape[1:])
+        return from_frame(local, enc.origin, enc.heading), sigma.numpy().astype(float).reshape(b, samples, -1, JOINTS)
 
     def predict(self, observed_joints: np.ndarray, samples: int = 5, seed: int = 0,
                 lengths: tuple[float, float] | None = None, clean: bool = True) -> ArmPrediction:
         """Predict the next M steps from observed joints (N, 3, 3), m, with K = ``samples`` MC passes.
 
-        ``lengths``: (upper arm, forearm) m for the reconstruction; default the observation's medians.
+        ``lengths``: (upper arm, forearm) m of the predicted arm; default the observation's medians.
         """
         obs = np.asarray(observed_joints, dtype=float)
         if obs.shape != (self.config.observed, 3, 3):
             raise InputError(f"the observation must be ({self.config.observed}, 3, 3) joints, got {obs.shape}")
+        if not np.isfinite(obs).all():
+            raise InputError("the observation holds NaN or infinite values")
         if samples < 1:
             raise InputError(f"the number of samples must be >= 1, got {samples}", key="samples")
         if lengths is None:
             lengths = measure_lengths(obs)
         start = time.perf_counter()
-        bones = self.sample_bones(obs[None], samples, seed, clean)[0]
+        joints, sigma = self.sample(obs[None], samples, seed, np.asarray(lengths, dtype=float), clean)
         elapsed = time.perf_counter() - start
-        shoulder = clean_observation(obs)[-1, 0] if clean else obs[-1, 0]
+        joints, sigma = joints[0], sigma[0]
+        bones = bone_vectors(joints)
         mean, variance = mc_statistics(bones)
-        joints = reconstruct(shoulder, bones, *lengths)
-        return ArmPrediction(bones, mean, variance, joints, DT_S, elapsed)
+        radius, level = None, None
+        if self.calibration is not None:
+            q = np.asarray(self.calibration["quantile"], dtype=float)
+            radius, level = q * combined_uncertainty(joints, sigma), float(self.calibration["level"])
+        return ArmPrediction(bones, mean, variance, joints, sigma, radius, level, DT_S, elapsed)
 
     # -- files -------------------------------------------------------------------------------
     def save(self, folder: str | Path) -> Path:
-        """Write ``folder``/model.pt (weights, config, normalisation, meta), atomically."""
-        path = Path(folder) / CHECKPOINT
-        blob = {"schema": CHECKPOINT_SCHEMA, "config": asdict(self.config),
-                "state_dict": self.model.state_dict(),
-                "norm": {k: torch.as_tensor(v) for k, v in self.norm.items()}, "meta": self.meta}
-        atomic_save(path, lambda tmp: torch.save(blob, tmp))
-        return path
+        """Write ``folder``/model.pt (weights with normalisation, config, calibration, meta), atomically."""
+        meta = {"record": self.meta, "calibration": self.calibration}
+        return save_checkpoint(Path(folder) / CHECKPOINT, CHECKPOINT_SCHEMA, self.model, asdict(self.config), meta)
 
     @classmethod
     def load(cls, folder: str | Path) -> "Predictor":
-        """Read a predictor saved by :meth:`save` (a folder or the model.pt in it)."""
+        """Read a predictor saved by :meth:`save` (a folder or the model.pt in it); InputError if bad."""
         path = Path(folder)
         path = path / CHECKPOINT if path.is_dir() else path
-        try:
-            blob = torch.load(path, map_location="cpu", weights_only=True)
-            config = PredictorConfig(**{**blob["config"], "lengths_m": tuple(blob["config"]["lengths_m"])})
-            model = ArmLSTM(config)
-            model.load_state_dict(blob["state_dict"])
-        except FileNotFoundError:
-            raise InputError("predictor checkpoint not found", path) from None
-        except Exception as exc:  # torch raises many types for a bad file
-            raise InputError(f"not a predictor checkpoint: {exc}".splitlines()[0], path) from None
-        return cls(model, {k: v.numpy() for k, v in blob["norm"].items()}, blob.get("meta", {}))
+        model, _, meta = load_checkpoint(path, CHECKPOINT_SCHEMA, lambda c: ArmLSTM(PredictorConfig.from_dict(c)))
+        calibration = meta.get("calibration")
+        if calibration is not None:
+            q = np.asarray(calibration.get("quantile"), dtype=float)
+            if q.shape != (model.config.predicted, JOINTS) or not (q > 0).all():
+                raise InputError(f"calibration quantile must be positive ({model.config.predicted}, {JOINTS}), "
+                                 f"got shape {q.shape}", path, "meta.calibration")
+        return cls(model, meta.get("record", {}), calibration)
 
 
 def load_shipped() -> Predictor:
-    """The predictor shipped in hrcplan/assets/predictor/ (trained on the synthetic motions)."""
+    """The predictor shipped in hrcplan/assets/predictor/ (see its model_card.md)."""
     return Predictor.load(SHIPPED_DIR)
 
 

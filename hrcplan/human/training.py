@@ -1,35 +1,49 @@
-"""Training the arm predictor: data, the paper's 70/15/15 split, windows, augmentation, early stopping.
+"""Training the arm predictor: data, the split, windows, augmentation, the loss; the loop is
+:func:`hrcplan.learning.fit`.
 
-Windows are 2 s observed + 2 s predicted (100 frames at 25 Hz) cut from each trajectory with a
-stride. For robustness to real captures, the observed part of every training window is, each
-epoch: rotated about z by up to +-10 deg (with its target), played back at a random capture rate
-(8-25 Hz, linearly interpolated back to 25 Hz), jittered (Gaussian, sigma up to 1.5 cm) and given
-marker-dropout spikes (1-3 frames off by 5-30 cm, or at the origin), then cleaned by
-:func:`hrcplan.human.filtering.clean_observation` exactly as at inference. Training trajectories
-are also used at playback speeds 0.8x and 1.25x. Targets stay clean.
+Trajectories are split by trajectory, seeded, 70/15/15 as in the paper: train, validation,
+test, with the validation 15 % halved into an early-stopping half (``val``) and a conformal
+calibration half (``calib``). Windows are 2 s observed + 2 s predicted (100 frames at 25 Hz).
+
+Each epoch the training windows are drawn afresh (capture files a fixed share, 20 % by default,
+so a few real captures are neither drowned by a large synthetic set nor drown it) and augmented: played back at 0.8x and 1.25x
+speed (at the trajectory level), scaled by 0.85-1.15 (body size: lengths and speeds), mirrored
+(x -> -x: a left arm) with probability 1/2; then the observed part alone is corrupted like a real
+capture (:func:`corrupt`: capture rate 8-25 Hz, jitter up to 1.5 cm, marker dropouts) and cleaned
+exactly as at inference. Targets stay clean. Rotations and translations need no augmentation:
+the predictor works in the observation's own frame.
+
+The loss, in that frame: per window, the mean squared shoulder, elbow and wrist position error
+(m^2) of the dropout-masked prediction relative to the zero-velocity prediction's (plus
+``REFERENCE_M``^2), so that fast captures and slow bench work weigh alike; plus ``NLL_WEIGHT``
+times the Gaussian negative log-likelihood of the sigma head, 3 log sigma + |e|^2 / (2 sigma^2),
+on the detached error (so the sigma head learns the error's scale without pulling the mean).
+Validation, the early-stopping criterion, is the relative error alone, averaged over equal
+numbers of windows of each split group.
 """
 
 from __future__ import annotations
 
-import copy
-import hashlib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from hrcplan.errors import InputError
-from hrcplan.human.arm import bone_vectors
+from hrcplan.human.arm import bone_vectors, to_frame
 from hrcplan.human.motions import RATE_HZ, load_dataset, load_motion, resample
-from hrcplan.human.predictor import ArmLSTM, Predictor, PredictorConfig
-from hrcplan.io import console
+from hrcplan.human.predictor import ArmLSTM, Predictor, PredictorConfig, decode
+from hrcplan.learning import FitResult, FitSettings, file_record, fit
 
 WINDOW = 100  # observed + predicted frames
 PIECE = 300  # long captures are cut into 12 s pieces before the split
 SPEEDS = (0.8, 1.25)  # extra playback speeds of the training trajectories
+NLL_WEIGHT = 1e-2
+REFERENCE_M = 0.03  # the error scale below which a window's relative error stops growing
+VAL_WINDOWS = 512  # per split group
+VAL_BATCH = 128
 
 
 @dataclass(frozen=True)
@@ -37,53 +51,82 @@ class TrainSettings:
     epochs: int = 60
     batch: int = 128
     lr: float = 2e-3
-    patience: int = 8  # epochs without validation improvement before stopping
+    patience: int = 8
     stride: int = 4  # frames between the starts of training windows
     windows_per_epoch: int = 4000  # a fresh random subset of the training windows each epoch
     seed: int = 0
-    hidden: int = 64
+    hidden: int = 48
     augment: bool = True
     threads: int = 1
+    max_minutes: float = math.inf
+    capture_share: float = 0.2  # of each epoch's windows drawn from capture files, when there are both kinds
 
 
 @dataclass
 class TrainResult:
     predictor: Predictor
-    history: list[dict] = field(default_factory=list)
-    best_epoch: int = 0
+    fit: FitResult
+    parts: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 # ---- data -------------------------------------------------------------------------------------
 
-def load_training_data(paths: list[Path], rate_hz: float | None = None,
-                       columns: list[int] | None = None) -> tuple[list[np.ndarray], list[dict]]:
+def load_file(path: Path, rate_hz: float | None = None, columns: list[int] | None = None) -> list[np.ndarray]:
+    """Trajectories (each (T, 3, 3), m, 25 Hz) of a motion dataset (.npz) or a capture file (cut
+    into 12 s pieces; none from a capture shorter than 4 s)."""
+    if path.suffix.lower() == ".npz":
+        return load_dataset(path)[0]
+    motion = load_motion(path, rate_hz, columns)
+    return [motion[i:i + PIECE] for i in range(0, len(motion), PIECE) if len(motion) - i >= WINDOW]
+
+
+def load_training_data(paths: list[Path], rate_hz: float | None = None, columns: list[int] | None = None
+                       ) -> tuple[list[np.ndarray], list[dict], np.ndarray]:
     """Trajectories (each (T, 3, 3), m, 25 Hz) from motion datasets (.npz) and capture files.
 
-    Captures longer than 12 s are cut into 12 s pieces. Returns the trajectories and a record of
-    each file (path, sha256, trajectories).
+    Returns the trajectories, a record of each file (name, sha256, trajectories, split group) and
+    the split group of each trajectory: every .npz file is a group of its own, all capture files
+    together one more, and each group is split on its own (so a dataset's test split can be rebuilt
+    from that dataset alone).
     """
-    trajs, sources = [], []
+    trajs, sources, groups = [], [], []
+    npz = [p for p in map(Path, paths) if p.suffix.lower() == ".npz"]
     for path in map(Path, paths):
-        if path.suffix.lower() == ".npz":
-            found, _ = load_dataset(path)
-        else:
-            motion = load_motion(path, rate_hz, columns, min_frames=WINDOW)
-            found = [motion[i:i + PIECE] for i in range(0, len(motion), PIECE) if len(motion) - i >= WINDOW]
-        digest = hashlib.sha256(path.read_bytes()).hexdigest()
-        sources.append({"file": path.name, "sha256": digest, "trajectories": len(found)})
+        found = load_file(path, rate_hz, columns)
+        group = npz.index(path) if path in npz else len(npz)
+        sources.append(file_record(path, trajectories=len(found), group=group))
         trajs.extend(found)
-    if len(trajs) < 2:
-        raise InputError("need at least 2 trajectories of >= 4 s to train and validate", paths[0] if paths else None)
-    return trajs, sources
+        groups += [group] * len(found)
+    if len(trajs) < 4:
+        raise InputError("need at least 4 trajectories of >= 4 s to train, validate, calibrate and test",
+                         paths[0] if paths else None)
+    return trajs, sources, np.array(groups, dtype=int)
 
 
 def split(n: int, seed: int) -> dict[str, np.ndarray]:
-    """The paper's 70/15/15 split of ``n`` trajectories, seeded; validation always gets one."""
+    """70/15/15 of ``n`` trajectories, seeded, with the 15 % validation halved into val and calib."""
     order = np.random.default_rng(seed).permutation(n)
-    n_train = max(1, min(n - 1, round(0.70 * n)))
-    n_val = max(1, min(n - n_train, round(0.15 * n)))
-    return {"train": np.sort(order[:n_train]), "val": np.sort(order[n_train:n_train + n_val]),
-            "test": np.sort(order[n_train + n_val:])}
+    n_train = max(1, min(n - 3, round(0.70 * n)))
+    n_held = max(2, min(n - n_train - 1, round(0.15 * n)))
+    n_val = max(1, n_held // 2)
+    cuts = np.cumsum([n_train, n_val, n_held - n_val])
+    parts = np.split(order, cuts)
+    return {name: np.sort(p) for name, p in zip(("train", "val", "calib", "test"), parts)}
+
+
+def grouped_split(groups: np.ndarray, seed: int) -> dict[str, np.ndarray]:
+    """:func:`split` applied to each group of trajectories on its own; indices into the whole list.
+    A group of fewer than 4 trajectories goes to training whole."""
+    groups = np.asarray(groups)
+    out = {name: [] for name in ("train", "val", "calib", "test")}
+    for g in np.unique(groups):
+        members = np.flatnonzero(groups == g)
+        if len(members) < 4:
+            out["train"].append(members)
+            continue
+        for name, idx in split(len(members), seed).items():
+            out[name].append(members[idx])
+    return {name: np.sort(np.concatenate(v)) if v else np.empty(0, int) for name, v in out.items()}
 
 
 def cut_windows(trajs: list[np.ndarray], stride: int, length: int = WINDOW) -> np.ndarray:
@@ -93,13 +136,6 @@ def cut_windows(trajs: list[np.ndarray], stride: int, length: int = WINDOW) -> n
 
 
 # ---- augmentation -----------------------------------------------------------------------------
-
-def _rotate_z(windows: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    c, s = np.cos(angles), np.sin(angles)
-    rot = np.zeros((len(angles), 3, 3))
-    rot[:, 0, 0], rot[:, 0, 1], rot[:, 1, 0], rot[:, 1, 1], rot[:, 2, 2] = c, -s, s, c, 1.0
-    return np.einsum("bij,btkj->btki", rot, windows)
-
 
 def _capture_rate(obs: np.ndarray, rate_hz: float, phase: float) -> np.ndarray:
     """``obs`` (B, N, 3, 3) as if captured at ``rate_hz`` and linearly interpolated back to 25 Hz."""
@@ -116,11 +152,12 @@ def _capture_rate(obs: np.ndarray, rate_hz: float, phase: float) -> np.ndarray:
     return back.reshape(obs.shape)
 
 
-def augment(windows: np.ndarray, n_obs: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """Corrupt a batch of windows (B, 100, 3, 3) like a real capture -> (observed (B, N, 3, 3), whole window)."""
-    b = len(windows)
-    windows = _rotate_z(windows, rng.uniform(-np.pi / 18, np.pi / 18, b))
-    obs = windows[:, :n_obs].copy()
+def corrupt(obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A copy of observations (B, N, 3, 3) made to look like a real capture: 30 % re-captured at
+    8-25 Hz, Gaussian jitter (sigma 0-1.5 cm per window), 30 % with 1-3 marker dropouts (1-3
+    frames of a joint off by 5-30 cm, or at the origin)."""
+    b, n_obs = obs.shape[:2]
+    obs = obs.copy()
     slow = rng.random(b) < 0.3
     if slow.any():
         obs[slow] = _capture_rate(obs[slow], rng.uniform(8.0, 25.0), rng.uniform(0.0, 0.04))
@@ -133,94 +170,131 @@ def augment(windows: np.ndarray, n_obs: int, rng: np.random.Generator) -> tuple[
                 obs[i, frames, joint] = 0.0  # a dropped marker exported as the origin
             else:
                 obs[i, frames, joint] += rng.normal(0.0, 1.0, 3) * rng.uniform(0.05, 0.3) / math.sqrt(3)
-    return obs, windows
+    return obs
 
 
-# ---- training ---------------------------------------------------------------------------------
-
-def _loss(predictor: Predictor, out: torch.Tensor, last: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-    """Mean squared elbow + wrist position error (m^2) of predicted bone vectors with nominal lengths."""
-    l1, l2 = predictor.config.lengths_m
-    err = (predictor.decode(out, last) - target).view(*target.shape[:-1], 2, 3)
-    elbow = l1 * err[..., 0, :]
-    wrist = elbow + l2 * err[..., 1, :]
-    return (elbow.square().sum(-1) + wrist.square().sum(-1)).mean()
-
-
-def _normalisation(windows: np.ndarray, n_obs: int) -> dict[str, np.ndarray]:
-    bones = bone_vectors(windows)
-    increments = np.diff(bones[:, n_obs - 1:], axis=1)
-    observed = bones[:, :n_obs].reshape(-1, 6)
-    return {"in_mean": observed.mean(0), "in_std": observed.std(0) + 1e-3,
-            "out_std": increments.reshape(-1, 6).std(0) + 1e-4}
+def reshape_body(windows: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Windows (B, T, 3, 3) scaled about their first shoulder by 0.85-1.15 and half of them mirrored."""
+    b = len(windows)
+    anchor = windows[:, :1, :1]
+    scale = rng.uniform(0.85, 1.15, (b, 1, 1, 1))
+    mirror = np.where(rng.random(b) < 0.5, -1.0, 1.0)
+    out = anchor + (windows - anchor) * scale
+    out[..., 0] *= mirror[:, None, None]
+    return out
 
 
-def _tensors(predictor: Predictor, obs: np.ndarray, windows: np.ndarray):
-    x, last = predictor.encode(obs)
-    target = torch.as_tensor(bone_vectors(windows[:, predictor.config.observed:]), dtype=torch.float32)
-    return x, torch.as_tensor(last, dtype=torch.float32), target
+# ---- batches and the loss ---------------------------------------------------------------------
+
+def make_batch(predictor: Predictor, windows: np.ndarray, observed: np.ndarray | None = None) -> tuple:
+    """Tensors (x, gate, last, lengths, target) of windows (B, 100, 3, 3); ``observed`` (B, N, 3, 3)
+    replaces the clean observed part (a corrupted copy). The target is in the observation's frame."""
+    n = predictor.config.observed
+    enc = predictor.encode(windows[:, :n] if observed is None else observed)
+    lengths = np.median(np.linalg.norm(np.diff(windows, axis=-2), axis=-1), axis=1)
+    target = to_frame(windows[:, n:], enc.origin, enc.heading)
+    as_t = lambda a: torch.as_tensor(np.asarray(a), dtype=torch.float32)  # noqa: E731
+    return enc.x, enc.gate, as_t(enc.last), as_t(lengths), as_t(target)
+
+
+def loss(model: ArmLSTM, batch: tuple, training: bool) -> torch.Tensor:
+    """Relative position error + NLL_WEIGHT * Gaussian NLL of the sigma head (see the module docstring).
+
+    Each window's mean squared joint error (m^2) is divided by its zero-velocity prediction's plus
+    REFERENCE_M^2, so windows of fast whole-body motion do not drown the rest. Validation
+    (``training`` False) scores the relative error alone: the early-stopping criterion.
+    """
+    x, gate, last, lengths, target = batch
+    increments, sigma = model(x, model.sample_masks(len(x)) if training else None)
+    err = decode(increments, gate, last, lengths) - target  # (B, M, 3, 3)
+    sq = err.square().sum(-1)  # (B, M, 3)
+    zero = (target - last[:, None]).square().sum(-1).mean(dim=(1, 2))  # (B,) the zero-velocity error
+    relative = (sq.mean(dim=(1, 2)) / (zero + REFERENCE_M**2)).mean()
+    if not training:
+        return relative
+    nll = 3.0 * torch.log(sigma) + sq.detach() / (2.0 * sigma.square())
+    return relative + NLL_WEIGHT * nll.mean()
+
+
+def normalisation(predictor: Predictor, windows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Input mean and std (15,) and output-increment std (9,) of clean windows (B, 100, 3, 3)."""
+    x, _, _, _, target = make_batch(predictor, windows)
+    feats = x.numpy().reshape(-1, x.shape[-1])
+    target = target.numpy()
+    bones = bone_vectors(target)
+    inc = np.concatenate([np.diff(bones, axis=1), np.diff(target[:, :, 0], axis=1)], axis=-1).reshape(-1, 9)
+    return feats.mean(0), feats.std(0) + 1e-3, inc.std(0) + 1e-4
 
 
 def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | None = None,
-          progress: bool = True) -> TrainResult:
-    """Train on ``trajs`` (each (T, 3, 3)) with the seeded 70/15/15 split; keeps the best validation epoch.
+          progress: bool = True, groups: np.ndarray | None = None, capture_group: int | None = None
+          ) -> TrainResult:
+    """Train on the train part of ``trajs`` (each (T, 3, 3)); keeps the best validation epoch.
 
-    ``init``: fine-tune from this predictor (its shape and normalisation are kept).
+    ``groups``: the split group of each trajectory (:func:`load_training_data`; default one group);
+    ``capture_group``: the group of capture files, which draws ``settings.capture_share`` of each
+    epoch's windows (the other groups share the rest equally). ``init``: fine-tune from this
+    predictor (its shape and normalisation are kept).
     """
-    torch.set_num_threads(settings.threads)
-    torch.manual_seed(settings.seed)
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from hrcplan.io import console
+
     rng = np.random.default_rng(settings.seed)
-    parts = split(len(trajs), settings.seed)
-    train_trajs = [trajs[i] for i in parts["train"]]
-    if settings.augment:
-        train_trajs += [resample(x, RATE_HZ * s) for x in train_trajs for s in SPEEDS]
-    windows = cut_windows(train_trajs, settings.stride)
-    val_windows = cut_windows([trajs[i] for i in parts["val"]], 10)
-    if not len(windows) or not len(val_windows):
+    groups = np.zeros(len(trajs), int) if groups is None else np.asarray(groups)
+    parts = grouped_split(groups, settings.seed)
+    speeds = (1.0, *SPEEDS) if settings.augment else (1.0,)
+    per_group, names = [], np.unique(groups[parts["train"]])
+    for g in names:
+        members = [trajs[i] for i in parts["train"] if groups[i] == g]
+        per_group.append(cut_windows([x if s == 1.0 else resample(x, RATE_HZ * s) for x in members for s in speeds],
+                                     settings.stride))
+    windows = np.concatenate(per_group)
+    mixed = capture_group in names and len(names) > 1
+    share = [(settings.capture_share if g == capture_group else (1 - settings.capture_share) / (len(names) - 1))
+             if mixed else 1.0 / len(names) for g in names]
+    weights = np.concatenate([np.full(len(w), s / len(w)) for w, s in zip(per_group, share)])
+    weights /= weights.sum()
+    val_sets = [cut_windows([trajs[i] for i in parts["val"] if groups[i] == g], 10) for g in np.unique(groups)]
+    val_sets = [v[np.sort(rng.permutation(len(v))[:VAL_WINDOWS])] for v in val_sets if len(v)]
+    if not len(windows) or not val_sets:
         raise InputError("no training or validation windows: trajectories must be >= 4 s")
+    torch.manual_seed(settings.seed)
     if init is not None:
-        predictor = Predictor(copy.deepcopy(init.model), init.norm, dict(init.meta))
+        model = ArmLSTM(init.config)
+        model.load_state_dict(init.model.state_dict())
+        predictor = Predictor(model, dict(init.meta))
     else:
-        config = PredictorConfig(hidden=settings.hidden)
-        predictor = Predictor(ArmLSTM(config), _normalisation(windows, config.observed))
-    model, n_obs = predictor.model, predictor.config.observed
-    val = _tensors(predictor, val_windows[:, :n_obs], val_windows)
-    optimiser = torch.optim.Adam(model.parameters(), lr=settings.lr)
-    scheduler = torch.optim.lr_scheduler.ReduceLROnPlateau(optimiser, factor=0.5, patience=3)
-    result = TrainResult(predictor)
-    best, best_state, stale = math.inf, copy.deepcopy(model.state_dict()), 0
-    batches = math.ceil(min(len(windows), settings.windows_per_epoch) / settings.batch)
+        predictor = Predictor(ArmLSTM(PredictorConfig(hidden=settings.hidden)))
+        sample = windows[rng.permutation(len(windows))[:2000]]
+        predictor.model.set_normalisation(*normalisation(predictor, sample))
+    val_batches = [make_batch(predictor, v[i:i + VAL_BATCH]) for v in val_sets for i in range(0, len(v), VAL_BATCH)]
+    per_epoch = min(len(windows), settings.windows_per_epoch)
+    batches = math.ceil(per_epoch / settings.batch)
+
+    def train_batches(epoch):
+        order = rng.choice(len(windows), size=per_epoch, replace=True, p=weights)
+        for start in range(0, per_epoch, settings.batch):
+            batch = windows[order[start:start + settings.batch]]
+            if settings.augment:
+                batch = reshape_body(batch, rng)
+                yield make_batch(predictor, batch, corrupt(batch[:, :predictor.config.observed], rng))
+            else:
+                yield make_batch(predictor, batch)
+
+    fit_settings = FitSettings(epochs=settings.epochs, lr=settings.lr, patience=settings.patience,
+                               seed=settings.seed, threads=settings.threads, max_seconds=settings.max_minutes * 60)
     with Progress(TextColumn("[bold]train predictor"), BarColumn(), TextColumn("{task.description}"),
                   TimeElapsedColumn(), console=console, disable=not progress) as bar:
         task = bar.add_task("", total=settings.epochs * batches)
-        for epoch in range(1, settings.epochs + 1):
-            model.train()
-            order = rng.permutation(len(windows))[:settings.windows_per_epoch]
-            total = 0.0
-            for start in range(0, len(order), settings.batch):
-                batch = windows[order[start:start + settings.batch]]
-                obs, batch = augment(batch, n_obs, rng) if settings.augment else (batch[:, :n_obs], batch)
-                x, last, target = _tensors(predictor, obs, batch)
-                loss = _loss(predictor, model(x, model.sample_masks(len(x))), last, target)
-                optimiser.zero_grad()
-                loss.backward()
-                torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
-                optimiser.step()
-                total += loss.item() * len(x)
+
+        def on_step(epoch, row):
+            if row is None:
                 bar.advance(task)
-            model.eval()
-            with torch.no_grad():
-                val_loss = _loss(predictor, model(val[0]), val[1], val[2]).item()
-            scheduler.step(val_loss)
-            train_loss = total / len(order)
-            result.history.append({"epoch": epoch, "train_loss_m2": train_loss, "val_loss_m2": val_loss})
-            bar.update(task, description=f"epoch {epoch} train {train_loss:.2e} val {val_loss:.2e} m^2")
-            if val_loss < best - 1e-9:
-                best, best_state, stale, result.best_epoch = val_loss, copy.deepcopy(model.state_dict()), 0, epoch
             else:
-                stale += 1
-                if stale >= settings.patience:
-                    break
-    model.load_state_dict(best_state)
-    model.eval()
-    return result
+                bar.update(task, completed=epoch * batches,
+                           description=f"epoch {epoch} train {row['train_loss']:.2e} val {row['val_loss']:.2e}")
+
+        result = fit(predictor.model, loss, train_batches, val_batches, fit_settings, on_step)
+    predictor.model.eval()
+    return TrainResult(predictor, result, parts)
