@@ -120,7 +120,7 @@ def test_shipped_beats_the_better_baseline_and_its_radius_covers_held_out_trials
 def test_predicted_arm_gives_the_checker_exactly_the_reported_radius(shipped):
     from hrcplan import workspace
     from hrcplan.scene import predicted_arm
-    from tests.conftest import DISASSEMBLY
+    from conftest import DISASSEMBLY
 
     ws = workspace.load(DISASSEMBLY)
     h = ws.human
