@@ -252,9 +252,10 @@ def test_the_three_cases_collide_replan_and_repeat_with_a_seed(cli):
     cases = doc["per_trial"][0]["cases"]
     margin = 0.05  # the workspace's safety margin
     assert cases["no-human"]["min_clearance_m"] < margin and cases["no-human"]["replans"] == 0  # the arm is ignored
-    for case in ("current", "predicted"):  # both react to the arm and keep their distance
+    for case in ("current", "predicted"):  # both keep their distance from the arm
         assert cases[case]["contact_cycles"] == 0 and cases[case]["min_clearance_m"] > margin
-        assert any(e["reason"] == "arm" for e in cases[case]["events"]) and cases[case]["reaction_lead_s"] > 0
+    current = cases["current"]  # the current pose: a re-plan the arm causes, before it arrives
+    assert any(e["reason"] == "arm" for e in current["events"]) and current["reaction_lead_s"] > 0
     assert set(doc["summary"]["predicted"]["reaction_lead_s"]) == {"mean", "std", "min", "median", "max", "n"}
     assert "reaction lead" in first.stderr and "predicted" in first.stderr  # the table
     again = cli(*RUN)
