@@ -26,10 +26,13 @@ PLANNERS = ("graph", "rrt", "rrtstar", "bfmt", "rrtconnect")
 VOLATILE = {"planning_time_s", "wall_time_s", "inference_time_s", "time_s"}
 REL_TOL, ABS_TOL = 1e-6, 1e-9
 
-# A generous cost threshold stops RRT* and BFMT* at their first solution, so that no run depends
-# on how much the machine did before the time limit.
+# A generous cost threshold stops RRT* and BFMT* at their first solution, and a time limit far above
+# the few CPU seconds any case needs keeps the (wall-clock) limit from stopping a planner on a loaded
+# machine (load 16 on 2 cores gives a process a tenth of a core: 2 s of work take 20 s), so that no run
+# depends on how much the machine did before the time limit.
+TIME_LIMIT_S = 120
 CASES = {f"plan_{ws}_{p}": ("plan", str(WORKSPACES / "static" / f"{ws}.yaml"), "--planner", p, "--seed", "3",
-                            "--time-limit", "20", "--cost-threshold", "100")
+                            "--time-limit", str(TIME_LIMIT_S), "--cost-threshold", "100")
          for ws in PLAN_WORKSPACES for p in PLANNERS}
 CASES["predict_disassembly"] = ("predict", str(WORKSPACES / "disassembly.yaml"), "--samples", "3", "--seed", "4")
 CASES["build_graph_disassembly"] = ("build-graph", str(WORKSPACES / "disassembly.yaml"), "--with-prediction",
@@ -69,6 +72,8 @@ def test_golden(name, cli, request):
     run = cli(*CASES[name])
     assert run.code in (0, 1), run.stderr
     got = stable(run.json())
+    assert not got.get("stats", {}).get("time_limit_reached"), \
+        f"{name}: the time limit stopped the planner (a machine too loaded for a {TIME_LIMIT_S} s limit?)"
     file = GOLDEN / f"{name}.json"
     if request.config.getoption("--regen-golden"):
         file.write_text(json.dumps(got, indent=1, sort_keys=True) + "\n")

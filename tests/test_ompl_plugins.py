@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 from conftest import DISASSEMBLY, STATIC
@@ -95,3 +97,47 @@ def test_batched_motion_validator_agrees_with_the_checker():
         expected = problem._checker.motion_valid(a, b, problem.resolution_rad)  # the core side of the seam
         agree.append(op.motions.checkMotion(op.state(a), op.state(b)) == expected)
     assert all(agree)
+
+
+class SlowValidity(planning.Validity):
+    """The same answers as the core's validity, some of them late (a loaded machine, a slow checker)."""
+
+    def __init__(self, checker, every: int = 5, delay_s: float = 0.002):
+        super().__init__(checker)
+        self.calls, self.every, self.delay_s = 0, every, delay_s
+
+    def _wait(self):
+        self.calls += 1
+        if self.calls % self.every == 0:
+            time.sleep(self.delay_s)
+
+    def is_valid(self, q):
+        self._wait()
+        return super().is_valid(q)
+
+    def motion_valid(self, q0, q1, resolution_rad):
+        self._wait()
+        return super().motion_valid(q0, q1, resolution_rad)
+
+
+@pytest.mark.parametrize("name", OMPL)
+def test_a_slow_checker_changes_nothing_the_time_limit_did_not_stop(name):
+    """Same seed, same path and the same work done, however slow the checks, while the (generous) time
+    limit is not what stops the planner; and the plan says that it was not."""
+    def run(slow: bool):
+        problem = scene_problem(STATIC[8], seed=3, time_limit=120.0)  # 09_passage
+        problem.cost_threshold_m = 100.0  # RRT* and BFMT* stop at their first solution
+        if slow:
+            problem.validity = SlowValidity(problem._checker)
+        return planning.get_planner(name).plan(problem)
+
+    fast, slow = run(False), run(True)
+    assert fast.success and slow.success
+    np.testing.assert_array_equal(fast.path, slow.path)
+    assert fast.stats == slow.stats and fast.stats["time_limit_reached"] is False
+
+
+def test_a_plan_the_time_limit_stopped_says_so(free):
+    robot, checker, start, goal, straight = free
+    result = planning.get_planner("rrtstar").plan(PlanningProblem(checker, start, goal, time_limit_s=0.3, seed=1))
+    assert result.stats["time_limit_reached"] is True

@@ -32,15 +32,34 @@ SLICE_ITERATIONS = 50
 BFMT_SAMPLES = 1000
 
 
-def until(deadline: float, iterations: int | None = None) -> ob.PlannerTerminationCondition:
-    """Stop at ``deadline`` (time.perf_counter) or after ``iterations`` evaluations, whichever comes first."""
-    calls = [0]
+class Deadline:
+    """The time limit of one plan: wall-clock ``seconds`` from now (time.perf_counter), remembering whether
+    it stopped the planner.
 
-    def done() -> bool:
-        calls[0] += 1
-        return time.perf_counter() >= deadline or (iterations is not None and calls[0] > iterations)
+    A plan the deadline did not stop depends on the seed alone; one it did stop depends on how fast the
+    machine was (a loaded machine gets less done in the same seconds), so every plan reports
+    ``time_limit_reached``.
+    """
 
-    return ob.PlannerTerminationCondition(done)
+    def __init__(self, seconds: float):
+        self.at = time.perf_counter() + seconds
+        self.reached = False
+
+    def passed(self) -> bool:
+        """Whether the time limit is up (and, if so, remember that it stopped the planner)."""
+        self.reached = self.reached or time.perf_counter() >= self.at
+        return self.reached
+
+    def condition(self, iterations: int | None = None) -> ob.PlannerTerminationCondition:
+        """Stop at the deadline or after ``iterations`` evaluations, whichever comes first; a stop by
+        the count does not count as reaching the time limit."""
+        calls = [0]
+
+        def done() -> bool:
+            calls[0] += 1
+            return (iterations is not None and calls[0] > iterations) or self.passed()
+
+        return ob.PlannerTerminationCondition(done)
 
 
 class OmplPlanner:
@@ -56,12 +75,13 @@ class OmplPlanner:
 
     def plan(self, problem: PlanningProblem) -> PlanResult:
         t0 = time.perf_counter()
-        deadline = t0 + problem.time_limit_s
+        deadline = Deadline(problem.time_limit_s)
         seed_ompl(problem.seed)
         op = OmplProblem(problem)
         run = {"first": self._first, "anytime": self._anytime, "rounds": self._rounds}[self.mode]
         path, stats = run(op, problem, deadline)
         stats.update(op.counts())
+        stats["time_limit_reached"] = deadline.reached
         return PlanResult(path, len(path) > 0, time.perf_counter() - t0, stats)
 
     # --- the three ways of running ----------------------------------------------------------------
@@ -76,7 +96,7 @@ class OmplPlanner:
 
     def _first(self, op, problem, deadline):
         planner, pdef = self._start(op)
-        status = planner.solve(until(deadline))
+        status = planner.solve(deadline.condition())
         if not pdef.hasExactSolution():
             return _none(op), {"status": status.asString()}
         path = pdef.getSolutionPath()
@@ -88,12 +108,12 @@ class OmplPlanner:
         planner, pdef = self._start(op)
         threshold = problem.cost_threshold_m
         if threshold is None:
-            status = planner.solve(until(deadline))
+            status = planner.solve(deadline.condition())
             met = None
         else:
             met, last, status = False, None, None
-            while not met and time.perf_counter() < deadline:
-                status = planner.solve(until(deadline, SLICE_ITERATIONS))
+            while not met and not deadline.passed():
+                status = planner.solve(deadline.condition(SLICE_ITERATIONS))
                 if pdef.hasExactSolution() and pdef.getSolutionPath().length() != last:
                     last = pdef.getSolutionPath().length()
                     met = _ee(problem, op.to_array(pdef.getSolutionPath())) <= threshold
@@ -106,10 +126,10 @@ class OmplPlanner:
     def _rounds(self, op, problem, deadline):
         threshold = problem.cost_threshold_m
         best, best_ee, samples, rounds, status = _none(op), math.inf, BFMT_SAMPLES // 2, 0, None
-        while time.perf_counter() < deadline:
+        while not deadline.passed():
             samples *= 2
             planner, pdef = self._start(op, setNumSamples=samples)
-            status = planner.solve(until(deadline))
+            status = planner.solve(deadline.condition())
             rounds += 1
             if pdef.hasExactSolution():
                 path = op.to_array(pdef.getSolutionPath())
