@@ -12,7 +12,7 @@ from importlib.metadata import entry_points
 import typer
 
 from hrcplan import __version__
-from hrcplan.commands import compare, core, graphs, planning, prediction, simulate
+from hrcplan.commands import compare, core, graphs, planning, prediction, simulate, view
 
 COMMANDS_GROUP = "hrcplan.commands"
 app = typer.Typer(
@@ -44,7 +44,7 @@ def _root(version: bool = typer.Option(False, "--version", callback=_version, is
     """Human-aware motion planning for a robot arm sharing a workstation with a person."""
 
 
-for module in (core, graphs, planning, prediction, compare, simulate):
+for module in (core, graphs, planning, prediction, compare, simulate, view):
     module.register(app, groups)
 for entry in entry_points(group=COMMANDS_GROUP):  # plugins' own commands, e.g. `train planner`
     entry.load()(app, groups)

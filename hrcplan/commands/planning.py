@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from hrcplan import planning
+from hrcplan import planning, timing
 from hrcplan import workspace as wsmod
 from hrcplan.errors import InputError
 from hrcplan.io import atomic_write_text, console, emit_json, to_json
@@ -45,18 +45,30 @@ def plan(path: Path = typer.Argument(..., help="workspace YAML file"),
          no_human: bool = typer.Option(False, "--no-human", help="leave the person's arm out"),
          with_prediction: bool = typer.Option(False, "--with-prediction",
                                               help="avoid the arm now and where the shipped predictor says it goes"),
-         samples: int = typer.Option(5, "--samples", min=2, help="Monte Carlo samples K with --with-prediction")) -> None:
+         samples: int = typer.Option(5, "--samples", min=2, help="Monte Carlo samples K with --with-prediction"),
+         trajectory: Optional[Path] = typer.Option(None, "--trajectory", help="also write the timed joint trajectory "
+                                                   "(hrcplan.trajectory/1 JSON, or CSV for a .csv name)"),
+         rate: float = typer.Option(timing.DEFAULT_RATE_HZ, "--rate", help="trajectory sampling rate, Hz"),
+         max_acceleration: float = typer.Option(timing.DEFAULT_ACCELERATION_RAD_S2, "--max-acceleration",
+                                                help="trajectory joint acceleration limit, rad/s^2"),
+         velocity_scale: float = typer.Option(1.0, "--velocity-scale",
+                                              help="fraction (0, 1] of the URDF's joint velocity limits")) -> None:
     """Plan from the workspace's start to its goal; exit 1 if no validated path was found.
 
     With --with-prediction the arm's K predicted samples over the next 2 s join the graph and the
     collision checks (as the per-step envelope of the samples), and the JSON reports the path's
-    smallest clearance to every single sample's capsules (margin included: >= 0 keeps the margin)."""
+    smallest clearance to every single sample's capsules (margin included: >= 0 keeps the margin).
+
+    --trajectory times the path (rest to rest along each segment, within the URDF's velocity limits
+    and --max-acceleration) and samples it at --rate plus each waypoint's arrival."""
     if time_limit is not None and not time_limit > 0:
         raise InputError(f"must be > 0 s, got {time_limit:g}", key="--time-limit")
     if cost_threshold is not None and not cost_threshold > 0:
         raise InputError(f"must be > 0 m, got {cost_threshold:g}", key="--cost-threshold")
     if no_human and with_prediction:
         raise InputError("give either --no-human or --with-prediction", key="--with-prediction")
+    if not rate > 0:
+        raise InputError(f"must be > 0 Hz, got {rate:g}", key="--rate")
     chosen = planning.get_planner(planner)
     ws = wsmod.load(path)
     settings = ws.planning
@@ -65,6 +77,7 @@ def plan(path: Path = typer.Argument(..., help="workspace YAML file"),
     if with_prediction:
         human = predicted_arm(ws, samples, seed)
     scene = load_scene(ws, human=human)
+    limits = timing.robot_limits(scene.robot, max_acceleration, velocity_scale) if trajectory is not None else None
     time_limit = settings.time_limit_s if time_limit is None else time_limit
     problem = planning.PlanningProblem(scene.robot, scene.checker, scene.start, scene.goal, time_limit, seed,
                                        cost_threshold, settings.resolution_rad)
@@ -76,6 +89,10 @@ def plan(path: Path = typer.Argument(..., help="workspace YAML file"),
                              "horizon_s": float(scene.checker.human.times_s[-1])}
         if outcome.success:
             doc["min_clearance_to_predicted_samples_m"] = sample_clearance(problem, outcome.result.path)
+    if trajectory is not None and outcome.success:
+        timed = timing.sample(scene.robot, outcome.result.path, limits, rate)
+        atomic_write_text(trajectory, timing.render(timed, trajectory))
+        doc["trajectory"] = {"file": trajectory, "duration_s": timed.duration_s, "points": len(timed.times_s)}
     if out is not None:
         atomic_write_text(out, to_json(doc, indent=2) + "\n")
     emit_json(doc)

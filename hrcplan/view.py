@@ -1,0 +1,322 @@
+"""An interactive 3D scene of a workspace and a plan, drawn with meshcat (three.js in the browser).
+
+The scene holds the robot's visual meshes (from its URDF, through Pinocchio), the obstacles, the
+person's arm now and the envelope of its predicted samples (one translucent capsule pair per
+predicted step), and, given a path, the robot moving along it in real time (the same time
+parameterisation as ``plan --trajectory``) with the end effector's trace.
+
+meshcat's Python side lowers every scene command to a msgpack message; a :class:`CommandLog` keeps
+them instead of sending them to a server, and :func:`to_html` packs them with meshcat's own viewer
+script into one self-contained page (no network, about 4 MB with the UR5's meshes) that replays
+them in order. :func:`serve` serves that page on localhost.
+"""
+
+from __future__ import annotations
+
+import base64
+import http.server
+import json
+from dataclasses import dataclass, field
+from importlib.resources import files
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from hrcplan.collision import HumanArm, obstacle_geometry, segment_placement
+from hrcplan.robot import Robot, se3
+from hrcplan.scene import Scene
+from hrcplan.timing import DEFAULT_ACCELERATION_RAD_S2, robot_limits, sample
+from hrcplan.workspace import Obstacle, RobotSpec
+
+# 0xRRGGBB; distinct hues so that a screenshot shows which is which
+COLOURS = {"robot": 0x3a6fd8, "obstacle": 0xe08a1e, "arm": 0xc0392b, "envelope": 0xe74c3c,
+           "trace": 0x1e9e4a, "start": 0x1e9e4a, "goal": 0x8e44ad}
+ENVELOPE_OPACITY = 0.15
+ENVELOPE_STRIDE = 5  # draw every 5th predicted step's envelope (0.2 s apart at 25 Hz): they overlap anyway
+ANIMATION_FPS = 25
+MAX_FRAMES = 1500  # at most 60 s of animation at 25 fps: longer paths are sampled more sparsely
+MARKER_RADIUS_M = 0.025
+
+
+class CommandLog:
+    """A meshcat window that keeps each command as its msgpack message, in order, instead of
+    sending it to a meshcat server (``meshcat.Visualizer(window=CommandLog())``)."""
+
+    def __init__(self) -> None:
+        self.messages: list[bytes] = []
+
+    def send(self, command) -> None:
+        import umsgpack
+
+        self.messages.append(umsgpack.packb(command.lower()))
+
+
+@dataclass
+class SceneView:
+    """A built scene: the meshcat ``log`` of commands and what it shows (``summary``, JSON-able)."""
+
+    log: CommandLog
+    title: str
+    summary: dict = field(default_factory=dict)
+
+
+def visual_model(spec: RobotSpec, base: pin.SE3) -> pin.GeometryModel:
+    """The robot's visual geometry (meshes from its URDF), with the base link moved to ``base``."""
+    if spec.urdf is None:
+        import example_robot_data
+
+        geom = example_robot_data.load("ur5").visual_model
+    else:
+        model = pin.buildModelFromUrdf(str(spec.urdf))
+        geom = pin.buildGeomFromUrdf(model, str(spec.urdf), pin.GeometryType.VISUAL,
+                                     package_dirs=[str(d) for d in spec.package_dirs])
+    for go in geom.geometryObjects:
+        if go.parentJoint == 0:
+            go.placement = base * go.placement
+    return geom
+
+
+def _phong(colour: int, opacity: float = 1.0):
+    import meshcat.geometry as mg
+
+    material = mg.MeshPhongMaterial(color=colour)
+    if opacity < 1.0:
+        material.transparent, material.opacity = True, opacity
+        material.depthWrite = False
+    return material
+
+
+def _geometry(go: pin.GeometryObject):
+    """The meshcat geometry of a Pinocchio geometry object (mesh triangles or a primitive)."""
+    import coal
+    from pinocchio.visualize import meshcat_visualizer as pmv
+
+    if isinstance(go.geometry, coal.ShapeBase):
+        return pmv.loadPrimitive(go)
+    return pmv.loadMesh(go.geometry)
+
+
+def link_poses(robot: Robot, visual: pin.GeometryModel, q: np.ndarray) -> list[np.ndarray]:
+    """World placement (4, 4) of every visual geometry object at configuration ``q`` (rad)."""
+    data, vdata = robot.model.createData(), visual.createData()
+    pin.forwardKinematics(robot.model, data, np.asarray(q, float))
+    pin.updateGeometryPlacements(robot.model, data, visual, vdata)
+    return [vdata.oMg[i].homogeneous for i in range(len(visual.geometryObjects))]
+
+
+def add_robot(vis, robot: Robot, visual: pin.GeometryModel, q: np.ndarray) -> None:
+    """The robot's meshes under ``robot/``, placed at ``q``."""
+    for go, pose in zip(visual.geometryObjects, link_poses(robot, visual, q)):
+        node = vis["robot"][go.name]
+        node.set_object(_geometry(go), _phong(COLOURS["robot"]))
+        node.set_transform(pose)
+
+
+def add_obstacles(vis, obstacles: list[Obstacle]) -> None:
+    """Each obstacle under ``obstacles/NAME``."""
+    for ob in obstacles:
+        go = pin.GeometryObject(ob.name, 0, pin.SE3.Identity(), obstacle_geometry(ob))
+        node = vis["obstacles"][ob.name]
+        node.set_object(_geometry(go), _phong(COLOURS["obstacle"]))
+        node.set_transform(se3(ob.pose).homogeneous)
+
+
+def _capsule(node, p0: np.ndarray, p1: np.ndarray, radius: float, colour: int, opacity: float = 1.0) -> None:
+    from pinocchio.visualize.meshcat_visualizer import createCapsule
+
+    length = float(np.linalg.norm(np.asarray(p1) - np.asarray(p0)))
+    node.set_object(createCapsule(length, radius, radial_resolution=16, cap_resolution=6), _phong(colour, opacity))
+    node.set_transform(segment_placement(p0, p1).homogeneous)
+
+
+def add_arm(vis, arm: HumanArm) -> dict:
+    """The arm now (step 0, sample 0) as solid capsules of its radii under ``human/now``, and each
+    predicted step's envelope (margin and sample spread included, see :meth:`HumanArm.envelope`) as
+    translucent capsules under ``human/predicted``."""
+    now = arm.joints[0, 0]
+    for name, (a, b), radius in (("upper_arm", (0, 1), arm.radii[0]), ("forearm", (1, 2), arm.radii[1])):
+        _capsule(vis["human"]["now"][name], now[a], now[b], radius, COLOURS["arm"])
+    env = arm.envelope()
+    for m in range(1, arm.steps, ENVELOPE_STRIDE):
+        pose = env.joints[0, m]
+        for k, (a, b) in enumerate(((0, 1), (1, 2))):
+            radius = arm.radii[k] + arm.margin + env.extra_radius[m, k]
+            _capsule(vis["human"]["predicted"][f"step{m:02d}"][f"bone{k}"], pose[a], pose[b], radius,
+                     COLOURS["envelope"], ENVELOPE_OPACITY)
+    return {"samples": arm.samples, "predicted_steps": arm.steps - 1,
+            "horizon_s": float(arm.times_s[-1]) if arm.steps > 1 else 0.0}
+
+
+def add_marker(vis, name: str, point: np.ndarray, colour: int) -> None:
+    import meshcat.geometry as mg
+
+    vis["markers"][name].set_object(mg.Sphere(MARKER_RADIUS_M), _phong(colour))
+    vis["markers"][name].set_transform(pin.SE3(np.eye(3), np.asarray(point, float)).homogeneous)
+
+
+def add_trace(vis, points: np.ndarray) -> None:
+    """The end effector's trace (N, 3) m as a line under ``trace``."""
+    import meshcat.geometry as mg
+
+    pts = np.asarray(points, np.float32).T
+    vis["trace"].set_object(mg.Line(mg.PointsGeometry(pts), mg.LineBasicMaterial(color=COLOURS["trace"],
+                                                                                  linewidth=3)))
+
+
+def animate_robot(vis, robot: Robot, visual: pin.GeometryModel, path: np.ndarray,
+                  acceleration_rad_s2: float) -> dict:
+    """Keyframe the robot's links along ``path`` (L, dof) in real time (URDF velocity limits,
+    ``acceleration_rad_s2``) at :data:`ANIMATION_FPS` (fewer frames if the motion is long);
+    returns the motion's duration and frame count."""
+    from meshcat.animation import Animation
+
+    limits = robot_limits(robot, acceleration_rad_s2)
+    timed = sample(robot, path, limits, rate_hz=ANIMATION_FPS)
+    frames = np.linspace(0, len(timed.times_s) - 1, min(len(timed.times_s), MAX_FRAMES)).round().astype(int)
+    fps = ANIMATION_FPS * (len(frames) - 1) / max(len(timed.times_s) - 1, 1)
+    anim = Animation(default_framerate=max(fps, 1e-3))
+    for f, i in enumerate(frames):
+        with anim.at_frame(vis, f) as frame:
+            for go, pose in zip(visual.geometryObjects, link_poses(robot, visual, timed.positions[i])):
+                frame["robot"][go.name].set_transform(pose)
+    vis.set_animation(anim, play=True, repetitions=1000)
+    return {"duration_s": timed.duration_s, "frames": int(len(frames))}
+
+
+def set_stage(vis, target: np.ndarray, offset: np.ndarray) -> None:
+    """A light background without meshcat's grid and axes; the camera orbits around ``target`` (m,
+    world) from ``offset`` (m, world, z up) away."""
+    vis["/Background"].set_property("top_color", [0.97, 0.97, 0.97])
+    vis["/Background"].set_property("bottom_color", [0.78, 0.80, 0.82])
+    vis["/Grid"].set_property("visible", False)
+    vis["/Axes"].set_property("visible", False)
+    vis["/Cameras/default"].set_transform(pin.SE3(np.eye(3), np.asarray(target, float)).homogeneous)
+    dx, dy, dz = offset  # the camera node is y-up: world (x, y, z) is (x, z, -y) there
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [float(dx), float(dz), float(-dy)])
+
+
+def build(scene: Scene, path: np.ndarray | None = None, arm: HumanArm | None = None,
+          acceleration_rad_s2: float = DEFAULT_ACCELERATION_RAD_S2, title: str | None = None) -> SceneView:
+    """The scene of ``scene``'s workspace: robot at the start (moving along ``path`` (L, dof) rad if
+    given), obstacles, ``arm`` (the arm in ``scene.checker`` if None), start and goal markers."""
+    import meshcat
+
+    log = CommandLog()
+    vis = meshcat.Visualizer(window=log)
+    robot, ws = scene.robot, scene.workspace
+    visual = visual_model(ws.robot, robot.base)
+    add_obstacles(vis, ws.obstacles)
+    add_robot(vis, robot, visual, scene.start)
+    summary: dict = {"robot": robot.name, "links": len(visual.geometryObjects), "obstacles": len(ws.obstacles)}
+    arm = scene.checker.human if arm is None else arm
+    summary["human"] = add_arm(vis, arm) if arm is not None else None
+    add_marker(vis, "start", robot.ee_position(scene.start), COLOURS["start"])
+    add_marker(vis, "goal", robot.ee_position(scene.goal), COLOURS["goal"])
+    summary["animation"] = None
+    if path is not None:
+        from hrcplan.collision import CollisionChecker
+
+        path = np.atleast_2d(np.asarray(path, float))
+        add_trace(vis, robot.ee_positions(CollisionChecker.densify(path, ws.planning.resolution_rad)))
+        summary["animation"] = animate_robot(vis, robot, visual, path, acceleration_rad_s2)
+        summary["waypoints"] = len(path)
+    set_stage(vis, robot.base.translation + np.array([0.35, 0.0, 0.2]), np.array([0.3, -1.5, 1.1]))
+    return SceneView(log, title or f"hrcplan: {ws.name}", summary)
+
+
+PAGE = """<!DOCTYPE html>
+<html>
+<head><meta charset="utf-8"><title>{title}</title>
+<style>
+body {{ margin: 0; overflow: hidden; font-family: sans-serif; }}
+#meshcat-pane {{ width: 100vw; height: 100vh; }}
+#legend {{ position: absolute; left: 8px; bottom: 8px; background: rgba(255,255,255,0.85); padding: 6px 10px;
+          font-size: 12px; border-radius: 4px; }}
+#legend span {{ display: inline-block; width: 10px; height: 10px; margin: 0 4px 0 10px; }}
+</style></head>
+<body>
+<div id="meshcat-pane"></div>
+<div id="legend"><b>{title}</b>{legend}</div>
+<script>{viewer}</script>
+<script>
+var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+var commands = {commands};
+for (var i = 0; i < commands.length; i++) {{
+  var raw = atob(commands[i]), bytes = new Uint8Array(raw.length);
+  for (var j = 0; j < raw.length; j++) bytes[j] = raw.charCodeAt(j);
+  viewer.handle_command_bytearray(bytes);
+}}
+</script>
+</body>
+</html>
+"""
+LEGEND = (("robot", "robot"), ("obstacle", "obstacles"), ("arm", "arm now"), ("envelope", "predicted arm"),
+          ("trace", "end-effector trace / start"), ("goal", "goal"))
+
+
+def viewer_script() -> str:
+    """meshcat's bundled browser viewer (three.js included), minified."""
+    return files("meshcat").joinpath("viewer/dist/main.min.js").read_text()
+
+
+def to_html(view: SceneView) -> str:
+    """One self-contained page: meshcat's viewer and the scene's commands (base64 msgpack), replayed in order."""
+    import html
+
+    legend = "".join(f'<span style="background:#{COLOURS[k]:06x}"></span>{html.escape(label)}' for k, label in LEGEND)
+    commands = json.dumps([base64.b64encode(m).decode("ascii") for m in view.log.messages])
+    return PAGE.format(title=html.escape(view.title), legend=legend, viewer=viewer_script().replace("</script", "<\\/script"),
+                       commands=commands)
+
+
+def serve(page: str, host: str = "127.0.0.1", port: int = 7000, on_ready=None) -> None:
+    """Serve ``page`` at http://HOST:PORT/ until interrupted; ``on_ready(url)`` once listening."""
+    body = page.encode()
+
+    class Handler(http.server.BaseHTTPRequestHandler):
+        def do_GET(self) -> None:  # noqa: N802 (the stdlib's name)
+            self.send_response(200)
+            self.send_header("Content-Type", "text/html; charset=utf-8")
+            self.send_header("Content-Length", str(len(body)))
+            self.end_headers()
+            self.wfile.write(body)
+
+        def log_message(self, *args) -> None:  # keep stderr for the command's own messages
+            pass
+
+    with http.server.ThreadingHTTPServer((host, port), Handler) as server:
+        if on_ready is not None:
+            on_ready(f"http://{server.server_address[0]}:{server.server_address[1]}/")
+        try:
+            server.serve_forever()
+        except KeyboardInterrupt:
+            pass
+
+
+def read_path(file: Path) -> np.ndarray:
+    """The path of a ``hrcplan.plan/1`` document (waypoints (L, dof) rad) or of a
+    ``hrcplan.trajectory/1`` document (its points' positions)."""
+    from hrcplan.errors import InputError
+
+    try:
+        doc = json.loads(Path(file).read_text())
+    except FileNotFoundError:
+        raise InputError("file not found", file) from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"not a JSON document: {exc}", file) from None
+    schema = doc.get("schema") if isinstance(doc, dict) else None
+    if schema == "hrcplan.plan/1":
+        path, key = doc.get("path"), "path"
+    elif schema == "hrcplan.trajectory/1":
+        path, key = [p.get("positions") for p in doc.get("points", [])], "points[].positions"
+    else:
+        raise InputError(f"expected a hrcplan.plan/1 or hrcplan.trajectory/1 document, got schema {schema!r}",
+                         file, "schema")
+    try:
+        arr = np.asarray(path, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError("must be a list of joint vectors", file, key) from None
+    if arr.ndim != 2 or len(arr) == 0 or not np.all(np.isfinite(arr)):
+        raise InputError("must be a non-empty list of finite joint vectors (plan failed?)", file, key)
+    return arr

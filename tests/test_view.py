@@ -1,0 +1,124 @@
+"""`hrcplan view`: the exported page, rendered by a real headless Chromium, shows the robot, the
+obstacles and the person's arm (checked on the screenshot's pixels); --serve serves the same page."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import DISASSEMBLY
+from matplotlib.colors import rgb_to_hsv
+from matplotlib.image import imread
+
+from hrcplan.view import COLOURS
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync",
+         "--enable-unsafe-swiftshader", "--hide-scrollbars"]
+MAX_BYTES = 5_000_000
+
+
+@pytest.fixture(scope="module")
+def chromium():
+    if CHROMIUM is None:
+        if os.environ.get("CI"):
+            pytest.fail("CI must install Debian's chromium (.ci/run does)")
+        pytest.skip("no chromium: apt-get install chromium")
+    return CHROMIUM
+
+
+def screenshot(browser: str, page: Path, out: Path, profile: Path, size=(800, 600)) -> np.ndarray:
+    """Render ``page`` in headless Chromium (software WebGL) and return the screenshot, RGB (H, W, 3) in [0, 1]."""
+    subprocess.run([browser, *FLAGS, f"--user-data-dir={profile}", f"--window-size={size[0]},{size[1]}",
+                    "--virtual-time-budget=1500", f"--screenshot={out}", page.resolve().as_uri()],
+                   check=True, capture_output=True, timeout=120)
+    return imread(out)[..., :3]
+
+
+def share_of(image: np.ndarray, colour: int, hue_tol: float = 0.03) -> float:
+    """Fraction of the pixels of ``colour``'s hue (shading changes brightness, not hue) that are clearly coloured."""
+    hsv = rgb_to_hsv(image)
+    want = rgb_to_hsv(np.array([[(colour >> 16) / 255, (colour >> 8 & 255) / 255, (colour & 255) / 255]]))[0]
+    dh = np.abs(hsv[..., 0] - want[0])
+    dh = np.minimum(dh, 1 - dh)
+    return float(np.mean((dh < hue_tol) & (hsv[..., 1] > 0.45) & (hsv[..., 2] > 0.25)))
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    """plan.json from rrtconnect and the scene.html of that plan, as the README's commands make them."""
+    from typer.testing import CliRunner
+
+    from hrcplan.cli import app
+
+    folder = tmp_path_factory.mktemp("view")
+    runner = CliRunner()
+    plan = runner.invoke(app, ["plan", str(DISASSEMBLY), "--planner", "rrtconnect", "--out", str(folder / "plan.json")])
+    assert plan.exit_code == 0, plan.stderr
+    run = runner.invoke(app, ["view", str(DISASSEMBLY), "--path", str(folder / "plan.json"),
+                              "--out", str(folder / "scene.html")])
+    assert run.exit_code == 0, run.stderr
+    return folder, json.loads(run.stdout)
+
+
+def test_the_page_is_self_contained_and_small(exported):
+    folder, doc = exported
+    page = (folder / "scene.html").read_text()
+    assert doc["schema"] == "hrcplan.view/1" and doc["bytes"] == len(page.encode()) < MAX_BYTES
+    assert "<script src" not in page and "fetch(" not in page.split("var commands")[1]
+    assert doc["links"] == 7 and doc["obstacles"] == 4 and doc["waypoints"] == 3
+    assert doc["human"]["predicted_steps"] > 0 and doc["animation"]["frames"] > 10
+    plan = json.loads((folder / "plan.json").read_text())
+    assert doc["animation"]["duration_s"] > 0 and plan["success"]
+
+
+def test_chromium_shows_robot_obstacles_and_arm(exported, chromium, tmp_path):
+    folder, _ = exported
+    image = screenshot(chromium, folder / "scene.html", tmp_path / "shot.png", tmp_path / "profile")
+    assert image.std() > 0.05, "blank page"
+    robot, obstacles, arm = (share_of(image, COLOURS[k]) for k in ("robot", "obstacle", "arm"))
+    assert robot > 0.005, f"robot colour on {robot:.2%} of the pixels"
+    assert obstacles > 0.05, f"obstacle colour on {obstacles:.2%} of the pixels"
+    assert arm > 0.002, f"arm colour on {arm:.2%} of the pixels"
+
+
+def test_without_the_person_no_arm_is_drawn(chromium, tmp_path, cli):
+    page = tmp_path / "bare.html"
+    run = cli("view", DISASSEMBLY, "--no-human", "--out", page)
+    assert run.code == 0, run.stderr and run.json()["human"] is None
+    image = screenshot(chromium, page, tmp_path / "shot.png", tmp_path / "profile")
+    assert share_of(image, COLOURS["robot"]) > 0.005 and share_of(image, COLOURS["obstacle"]) > 0.05
+    assert share_of(image, COLOURS["arm"]) < 0.0005
+
+
+def test_serve_serves_the_page_on_localhost(tmp_path):
+    out = tmp_path / "scene.html"
+    proc = subprocess.Popen([sys.executable, "-c", "from hrcplan.cli import main; main()", "view", str(DISASSEMBLY), "--no-prediction",
+                             "--serve", "--port", "0", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        doc = json.loads(proc.stdout.readline())
+        assert doc["url"].startswith("http://127.0.0.1:")
+        with urllib.request.urlopen(doc["url"], timeout=10) as response:
+            body = response.read()
+        assert body == out.read_bytes() and body.startswith(b"<!DOCTYPE html>")
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+
+
+@pytest.mark.parametrize("content, problem", [("{}", "expected a hrcplan.plan/1"),
+                                              ('{"schema": "hrcplan.plan/1", "path": []}', "non-empty")])
+def test_a_bad_path_file_is_one_line(cli, tmp_path, content, problem):
+    bad, out = tmp_path / "bad.json", tmp_path / "scene.html"
+    bad.write_text(content)
+    run = cli("view", DISASSEMBLY, "--path", bad, "--out", out)
+    assert run.code == 2 and problem in run.stderr and "Traceback" not in run.stderr and not out.exists()
