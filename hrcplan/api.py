@@ -1,0 +1,177 @@
+"""The Python API behind :mod:`hrcplan`: load a workspace, plan in it, predict the person's arm.
+
+These functions run the same sequence as the CLI (``workspace.load`` -> ``scene.load_scene`` ->
+``planning.PlanningProblem`` -> ``planning.solve``, the core re-validating every path), and return
+plain objects a notebook can inspect. Import them from :mod:`hrcplan`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from hrcplan.human.predictor import ArmPrediction
+    from hrcplan.planning import Planner
+    from hrcplan.scene import Scene
+    from hrcplan.timing import TimedPath
+    from hrcplan.workspace import Workspace
+
+
+def load_workspace(path: str | Path) -> "Workspace":
+    """Read and validate a workspace YAML file (``"-"``: standard input).
+
+    Raises :class:`hrcplan.errors.InputError` naming the file, key and line of any problem.
+    """
+    from hrcplan import workspace
+
+    return workspace.load(path)
+
+
+@dataclass
+class Plan:
+    """The outcome of :func:`plan`.
+
+    Attributes
+    ----------
+    planner : str
+        The planner's name.
+    path : numpy.ndarray
+        Waypoints (L, dof), rad, from start to goal; (0, dof) if the planner found none.
+    success : bool
+        The planner found a path *and* the core's checker validated it (at half the workspace's
+        resolution, against the obstacles and every arm pose in play).
+    validated : bool
+        The core's verdict on the path alone; ``validation_error`` says why not.
+    metrics : dict
+        ``planning_time_s``, ``ee_path_length_m`` (end-effector travel, NaN without a valid path),
+        ``joint_path_length_rad``, ``waypoints``; with prediction also
+        ``min_clearance_to_predicted_samples_m`` (>= 0: the safety margin kept to every sample).
+    stats : dict
+        The planner's own statistics.
+    seed : int
+        The seed the planner ran with.
+    scene : hrcplan.scene.Scene
+        Robot, checker, start and goal the plan was made in (for :meth:`trajectory`).
+    """
+
+    planner: str
+    path: np.ndarray
+    success: bool
+    validated: bool
+    validation_error: str | None
+    metrics: dict[str, Any]
+    stats: dict[str, Any]
+    seed: int
+    scene: "Scene" = field(repr=False)
+
+    def trajectory(self, rate_hz: float | None = None, acceleration_rad_s2: float | None = None,
+                   velocity_scale: float = 1.0) -> "TimedPath":
+        """The path timed within the robot's URDF velocity limits (times ``velocity_scale``) and
+        ``acceleration_rad_s2`` (default :data:`hrcplan.timing.DEFAULT_ACCELERATION_RAD_S2`), sampled
+        at ``rate_hz`` (default 100 Hz) plus each waypoint's arrival: see :mod:`hrcplan.timing`."""
+        from hrcplan import timing
+        from hrcplan.errors import InputError
+
+        if not self.success:
+            raise InputError("no validated path to time", key="path")
+        limits = timing.robot_limits(self.scene.robot, acceleration_rad_s2 or timing.DEFAULT_ACCELERATION_RAD_S2,
+                                     velocity_scale)
+        return timing.sample(self.scene.robot, self.path, limits, rate_hz or timing.DEFAULT_RATE_HZ)
+
+
+def plan(ws: "Workspace | str | Path", planner: "str | Planner" = "graph", seed: int | None = None,
+         with_prediction: bool = False, time_limit_s: float | None = None, samples: int = 5,
+         human: bool = True, cost_threshold_m: float | None = None) -> Plan:
+    """Plan from the workspace's start to its goal, as ``hrcplan plan`` does.
+
+    Parameters
+    ----------
+    ws : Workspace or path
+        A workspace from :func:`load_workspace`, or its file.
+    planner : str or Planner
+        A registered planner's name (see :func:`planners`) or any object following the
+        :class:`hrcplan.Planner` protocol.
+    seed : int, optional
+        Planner (and predictor) seed; default the workspace's ``planning.seed``.
+    with_prediction : bool
+        Avoid the person's arm now *and* the shipped predictor's ``samples`` Monte Carlo samples of
+        the next 2 s (loads torch); else the arm at its current pose only.
+    time_limit_s : float, optional
+        Planning time limit, s; default the workspace's ``planning.time_limit_s``.
+    human : bool
+        False leaves the person out (cannot be combined with ``with_prediction``).
+    cost_threshold_m : float, optional
+        Anytime planners (RRT*, BFMT*) stop once their end-effector path is this short, m.
+    """
+    from hrcplan import planning
+    from hrcplan.errors import InputError
+    from hrcplan.scene import load_scene, predicted_arm
+
+    if with_prediction and not human:
+        raise InputError("give either human=False or with_prediction=True", key="with_prediction")
+    ws = ws if not isinstance(ws, (str, Path)) else load_workspace(ws)
+    chosen = planning.get_planner(planner) if isinstance(planner, str) else planner
+    if not isinstance(chosen, planning.Planner):
+        raise InputError("not a planner: it needs name, description and plan(problem)", key="planner")
+    seed = ws.planning.seed if seed is None else int(seed)
+    arm = predicted_arm(ws, samples, seed) if with_prediction else ("current" if human else "none")
+    scene = load_scene(ws, human=arm)
+    problem = planning.PlanningProblem(scene.robot, scene.checker, scene.start, scene.goal,
+                                       ws.planning.time_limit_s if time_limit_s is None else time_limit_s,
+                                       seed, cost_threshold_m, ws.planning.resolution_rad)
+    outcome = planning.solve(chosen, problem)
+    metrics = {"planning_time_s": outcome.result.planning_time_s, "ee_path_length_m": outcome.ee_path_length_m,
+               "joint_path_length_rad": outcome.joint_path_length_rad, "waypoints": outcome.waypoints}
+    if with_prediction and outcome.success:
+        exact = scene.checker.with_human(scene.checker.human, merge_samples=False)
+        dense = exact.densify(outcome.result.path, planning.validation_resolution(problem))
+        metrics["min_clearance_to_predicted_samples_m"] = min(exact.clearance(q, among="human")[0] for q in dense)
+    return Plan(getattr(chosen, "name", str(planner)), np.asarray(outcome.result.path, float), outcome.success,
+                outcome.validation.valid, outcome.validation.reason, metrics, dict(outcome.result.stats), seed, scene)
+
+
+def predict(ws: "Workspace | str | Path | np.ndarray", samples: int = 5, seed: int = 0,
+            model: str | Path | None = None) -> "ArmPrediction":
+    """Predict the person's arm over the next 2 s with Monte Carlo dropout (loads torch).
+
+    Parameters
+    ----------
+    ws : Workspace, path or numpy.ndarray
+        A workspace with a person (its observed 2 s ending at ``human.motion.at_s``, reconstructed
+        with its arm lengths), or an observation: joints (50, 3, 3) m, shoulder, elbow, wrist, 25 Hz.
+    samples : int
+        Monte Carlo samples K.
+    seed : int
+        Dropout seed: the same seed gives the same samples.
+    model : str or path, optional
+        A predictor folder from ``hrcplan train predictor``; default the shipped one.
+
+    Returns
+    -------
+    hrcplan.human.predictor.ArmPrediction
+        ``joints`` (K, M, 3, 3) m, ``mean`` and ``variance`` (M, 6) of the bone vectors, ``dt_s``.
+    """
+    from hrcplan.human.predictor import load_model
+
+    predictor = load_model(model)
+    if isinstance(ws, np.ndarray):
+        return predictor.predict(ws, samples, seed)
+    from hrcplan.human.motions import observation
+    from hrcplan.workspace import key_error
+
+    ws = ws if not isinstance(ws, (str, Path)) else load_workspace(ws)
+    if ws.human is None:
+        raise key_error(ws, ("human",), "prediction needs a person in the workspace")
+    h = ws.human
+    return predictor.predict(observation(h), samples, seed, lengths=(h.upper_arm_length, h.forearm_length))
+
+
+def planners() -> list[dict[str, Any]]:
+    """Every installed planner: name, distribution, version, one-line description."""
+    from hrcplan import planning
+
+    return planning.describe()
