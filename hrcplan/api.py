@@ -120,7 +120,7 @@ def plan(ws: "Workspace | str | Path", planner: "str | Planner" = "graph", seed:
     seed = ws.planning.seed if seed is None else int(seed)
     arm = predicted_arm(ws, samples, seed) if with_prediction else ("current" if human else "none")
     scene = load_scene(ws, human=arm)
-    problem = planning.PlanningProblem(scene.robot, scene.checker, scene.start, scene.goal,
+    problem = planning.PlanningProblem(scene.checker, scene.start, scene.goal,
                                        ws.planning.time_limit_s if time_limit_s is None else time_limit_s,
                                        seed, cost_threshold_m, ws.planning.resolution_rad)
     outcome = planning.solve(chosen, problem)
