@@ -22,6 +22,7 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
     rich_markup_mode=None,  # errors as one plain line on stderr, not a box
+    context_settings={"help_option_names": ["-h", "--help"]},  # inherited by every command and group
 )
 groups = {
     "dataset": typer.Typer(help="Make datasets: synthetic human motions, expert paths.", no_args_is_help=True),

@@ -8,6 +8,7 @@ as :class:`~hrcplan.errors.InputError` naming the file, the dotted key, its line
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -233,8 +234,14 @@ def parse(text: str, path: str | Path = "<workspace>") -> Workspace:
     return ws
 
 
+STDIN = "-"  # the file name that means standard input
+
+
 def load(path: str | Path) -> Workspace:
-    """Read and validate a workspace file."""
+    """Read and validate a workspace file; ``"-"`` reads standard input (relative paths in it are
+    taken from the current folder)."""
+    if str(path) == STDIN:
+        return parse(sys.stdin.read(), "<stdin>")
     path = Path(path)
     try:
         text = path.read_text()

@@ -52,7 +52,9 @@ def test_no_path_exits_1_and_still_prints_the_document(cli):
 def test_planners_lists_the_ompl_plugins(cli):
     run = cli("planners")
     assert run.code == 0
-    rows = {r["name"]: r for r in run.json()}
+    doc = run.json()
+    assert doc["schema"] == "hrcplan.planners/1"
+    rows = {r["name"]: r for r in doc["planners"]}
     assert {"rrt", "rrtstar", "bfmt", "rrtconnect"} <= set(rows)
     assert set(rows["rrt"]) == {"name", "distribution", "version", "description"}
 

@@ -55,7 +55,7 @@ def hrcplan(site: Path, *args) -> subprocess.CompletedProcess:
 def test_planners_lists_the_third_party_planner(site):
     run = hrcplan(site, "planners")
     assert run.returncode == 0, run.stderr
-    rows = {r["name"]: r for r in json.loads(run.stdout)}
+    rows = {r["name"]: r for r in json.loads(run.stdout)["planners"]}
     assert rows["straight"]["distribution"] == "hrcplan-straight" and rows["straight"]["version"] == "0.3.1"
     assert rows["straight"]["description"].startswith("Straight line (third party)")
     assert "rrtconnect" in rows

@@ -25,7 +25,7 @@ def test_shipped_workspaces_load():
 
 def test_schema_lists_sections(cli):
     run = cli("schema")
-    assert run.code == 0
+    assert run.code == 0 and run.json()["schema"] == "hrcplan.schema/1"
     props = run.json()["properties"]
     assert {"robot", "obstacles", "human", "task", "planning"} <= set(props)
     assert "path" not in props

@@ -28,8 +28,8 @@ def parse_q(text: str, option: str = "--q") -> list[float]:
 
 
 def schema() -> None:
-    """Print the JSON Schema of workspace files."""
-    emit_json(wsmod.json_schema())
+    """Print the JSON Schema of workspace files (its "schema" key names this document, as in every command)."""
+    emit_json({"schema": "hrcplan.schema/1", **wsmod.json_schema()})
 
 
 def validate(path: Path = typer.Argument(..., help="workspace YAML file")) -> None:

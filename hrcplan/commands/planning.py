@@ -113,5 +113,5 @@ def sample_clearance(checker, problem: planning.PlanningProblem, path) -> float:
 
 
 def planners() -> None:
-    """List the discovered planners as JSON: name, distribution, version, description."""
-    emit_json(planning.describe())
+    """List the discovered planners as JSON: name, distribution, version, description of each."""
+    emit_json({"schema": "hrcplan.planners/1", "planners": planning.describe()})

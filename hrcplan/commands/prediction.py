@@ -220,10 +220,10 @@ def eval_predictor(
     split_seed: Optional[int] = typer.Option(None, "--split-seed", help="default: the model's training seed"),
     rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of capture files, Hz"),
     columns: Optional[str] = typer.Option(None, "--columns", help="9 column indices of capture files"),
-    plot: Optional[Path] = typer.Option(None, "--plot", help="PNG of the error-vs-uncertainty study (Fig. 4)"),
+    plot: Optional[Path] = typer.Option(None, "--plot", help="PNG of the error-vs-uncertainty study (Fig. 6)"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
 ) -> None:
-    """ADE/FDE vs baselines, Table II, the Fig. 4 study and calibration on the test split."""
+    """ADE/FDE vs baselines, Table II, the Fig. 6 study and calibration on the test split."""
     import torch
 
     from hrcplan.human import evaluation, training
@@ -268,7 +268,7 @@ def _study_tables(rep: dict) -> None:
     console.print(t2)
     r, cal = rep["uncertainty_study"]["pearson_r"], rep["calibration"]
     rs = rep["uncertainty_study"]["pearson_r_per_step"]
-    console.print(f"Fig. 4 ({rep['uncertainty_study']['poses']} test poses): Pearson r across poses elbow "
+    console.print(f"Fig. 6 ({rep['uncertainty_study']['poses']} test poses): Pearson r across poses elbow "
                   f"{r['elbow']:.3f}, wrist {r['wrist']:.3f}; across (pose, step) elbow {rs['elbow']:.3f}, "
                   f"wrist {rs['wrist']:.3f}")
     console.print(f"calibration ({cal['level']:.0%}): scale elbow {cal['scale']['elbow']:.2f}, wrist "

@@ -1,4 +1,4 @@
-"""The dynamic disassembly scenario (paper Sec. V-B, Fig. 5-6, Table IV): the person replays an arm
+"""The dynamic disassembly scenario (paper Sec. V-B, Figs. 7-8, Table III): the person replays an arm
 motion while the robot carries a part from the task's start to its goal, in three cases —
 ``no-human`` (the arm is ignored), ``current`` (the arm's current pose, with the safety margin) and
 ``predicted`` (the current pose and the predictor's K Monte Carlo samples over the 2 s horizon,
@@ -57,7 +57,7 @@ class Settings:
 
     limits: Limits
     planner: str
-    planning_latency_s: float = 0.2  # the paper's graph planner: 0.197 s per plan (Table III)
+    planning_latency_s: float = 0.2  # the paper's graph planner: 0.197 s per plan (Table I)
     time_limit_s: float = 2.0
     horizon_s: float = 14.0
     samples: int = 5
@@ -123,7 +123,7 @@ def trial_motions(motion: str, human: HumanSpec, trials: int, seed: int, frames:
         duration = frames * DT_S
         return [synthetic_motion(motion, human, s, duration) for s in seeds], seeds
     path = Path(motion)
-    if not path.is_file():
+    if motion != "-" and not path.is_file():  # "-": a captured motion as text on standard input
         raise InputError(f"unknown motion {motion!r}: expected {' or '.join(KINDS)} or a motion file", key="--motion")
     if path.suffix.lower() == ".npz":
         motions, _ = load_dataset(path)
@@ -252,7 +252,7 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
 # --- metrics ------------------------------------------------------------------------------------------
 def smoothness(q: np.ndarray, dt: float) -> tuple[float, float]:
     """Mean absolute joint acceleration (rad/s^2) and jerk (rad/s^3) per joint per step of ``q`` (N, dof)
-    sampled every ``dt`` s, by finite differences (paper Table IV); NaN if too short."""
+    sampled every ``dt`` s, by finite differences (paper Table III); NaN if too short."""
     acc = np.diff(q, 2, axis=0) / dt**2
     jerk = np.diff(q, 3, axis=0) / dt**3
     return (float(np.abs(acc).mean()) if acc.size else float("nan"),

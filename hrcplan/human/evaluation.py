@@ -2,7 +2,7 @@
 
 * accuracy: ADE/FDE (m) of elbow and wrist of the MC mean vs constant- and zero-velocity baselines;
 * Table II: mean std (m) of elbow and wrist and inference time (s) for K = 5, 10, 20;
-* Fig. 4: predictive error vs quantified uncertainty over 200 test poses, Pearson r across poses
+* Fig. 6: predictive error vs quantified uncertainty over 200 test poses, Pearson r across poses
   (both averaged over the horizon) and across all (pose, predicted step) pairs;
 * calibration: per joint, the scale c on ``std_m`` such that a ball of radius c * std_m holds
   ``level`` of the validation errors, and the share of test errors it holds.
@@ -99,7 +99,7 @@ def sampling_table(predictor: Predictor, windows: np.ndarray, ks=(5, 10, 20), se
 
 def uncertainty_study(predictor: Predictor, windows: np.ndarray, poses: int = 200, samples: int = 5,
                       seed: int = 0) -> dict:
-    """Fig. 4: error vs uncertainty (both averaged over the horizon) for ``poses`` random windows."""
+    """Fig. 6: error vs uncertainty (both averaged over the horizon) for ``poses`` random windows."""
     rng = np.random.default_rng(seed)
     pick = np.sort(rng.choice(len(windows), size=min(poses, len(windows)), replace=False))
     n = predictor.config.observed
@@ -171,7 +171,7 @@ def held_out(trajs: list[np.ndarray], split_seed: int, stride: int = 10) -> dict
 
 def report(predictor: Predictor, trajs: list[np.ndarray], split_seed: int, seed: int = 0,
            studies: bool = True) -> dict:
-    """Accuracy and calibration on the split of ``trajs``; with ``studies`` also Table II and Fig. 4."""
+    """Accuracy and calibration on the split of ``trajs``; with ``studies`` also Table II and Fig. 6."""
     sets = held_out(trajs, split_seed)
     test = sets["test"] if len(sets["test"]) else sets["val"]
     doc = {"split_seed": split_seed, "windows": {k: len(v) for k, v in sets.items()},

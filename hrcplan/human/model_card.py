@@ -52,7 +52,7 @@ def render(meta: dict) -> str:
         lines += [f"| {r['samples_k']} | {r['elbow_std_m']:.2e} | {r['wrist_std_m']:.2e} | "
                   f"{r['inference_time_s']:.4f} |" for r in rep["table_ii"]]
         r, rs = rep["uncertainty_study"]["pearson_r"], rep["uncertainty_study"]["pearson_r_per_step"]
-        lines += ["", f"## Fig. 4 study ({rep['uncertainty_study']['poses']} test poses)", "",
+        lines += ["", f"## Fig. 6 study ({rep['uncertainty_study']['poses']} test poses)", "",
                   f"Pearson r between predictive error and std, across poses (horizon means): elbow {r['elbow']:.3f}, "
                   f"wrist {r['wrist']:.3f}; across (pose, step) pairs: elbow {rs['elbow']:.3f}, wrist {rs['wrist']:.3f}"]
     if meta.get("notes"):

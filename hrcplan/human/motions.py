@@ -14,6 +14,8 @@ are exactly the :class:`~hrcplan.workspace.HumanSpec` lengths.
 
 from __future__ import annotations
 
+import sys
+
 from pathlib import Path
 
 import numpy as np
@@ -223,7 +225,7 @@ def resample(x: np.ndarray, rate_hz: float, target_hz: float = RATE_HZ) -> np.nd
 def _read_text(path: Path) -> np.ndarray:
     """A numeric table from whitespace- or comma-separated text; '#' comments and one header row allowed."""
     try:
-        text = path.read_text()
+        text = sys.stdin.read() if str(path) == "-" else path.read_text()
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"cannot read motion file: {exc}", path) from None
     rows, width = [], None
@@ -266,13 +268,13 @@ def load_motion(path: str | Path, rate_hz: float | None = None, columns: list[in
                 min_frames: int = OBSERVED_STEPS) -> np.ndarray:
     """A captured arm motion -> joints (T, 3, 3), m, world frame, resampled to 25 Hz.
 
-    ``path``: .npy, or whitespace/CSV text, one row per frame, T x 9 (shoulder, elbow, wrist xyz)
+    ``path``: .npy, or whitespace/CSV text ("-": text on standard input), one row per frame, T x 9 (shoulder, elbow, wrist xyz)
     or wider with ``columns`` naming the 9 columns (0-based). ``rate_hz``: the file's rate, Hz
     (default 25). Raises :class:`InputError` for unreadable files, a wrong width, NaN/inf, a
     motion shorter than ``min_frames`` at 25 Hz (2 s by default) or lengths that are not metres.
     """
     path = Path(path)
-    if not path.is_file():
+    if str(path) != "-" and not path.is_file():  # "-": text from standard input
         raise InputError("motion file not found", path)
     if rate_hz is not None and not (np.isfinite(rate_hz) and rate_hz > 0):
         raise InputError(f"rate must be a positive number of Hz, got {rate_hz}", path, "rate_hz")

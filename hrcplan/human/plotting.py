@@ -44,7 +44,7 @@ def plot_prediction(observed: np.ndarray, prediction: ArmPrediction, path: str |
 
 
 def plot_study(study: dict, path: str | Path) -> None:
-    """Fig. 4: predictive error and quantified uncertainty of elbow and wrist over the selected poses."""
+    """Fig. 6: predictive error and quantified uncertainty of elbow and wrist over the selected poses."""
     fig, axes = plt.subplots(2, 2, figsize=(11, 6), gridspec_kw={"width_ratios": [3, 1]})
     for row, name in enumerate(("elbow", "wrist")):
         err, std = study["error_m"][name], study["std_m"][name]
