@@ -85,7 +85,8 @@ class Plan:
 
 def plan(ws: "Workspace | str | Path", planner: "str | Planner" = "graph", seed: int | None = None,
          with_prediction: bool = False, time_limit_s: float | None = None, samples: int = 5,
-         human: bool = True, cost_threshold_m: float | None = None) -> Plan:
+         human: bool = True, cost_threshold_m: float | None = None,
+         planner_weights: str | Path | None = None) -> Plan:
     """Plan from the workspace's start to its goal, as ``hrcplan plan`` does.
 
     Parameters
@@ -106,6 +107,9 @@ def plan(ws: "Workspace | str | Path", planner: "str | Planner" = "graph", seed:
         False leaves the person out (cannot be combined with ``with_prediction``).
     cost_threshold_m : float, optional
         Anytime planners (RRT*, BFMT*) stop once their end-effector path is this short, m.
+    planner_weights : str or path, optional
+        Trained weights for a registered planner that takes them (the graph planner: a folder from
+        ``hrcplan train planner``).
     """
     from hrcplan import planning
     from hrcplan.errors import InputError
@@ -114,7 +118,11 @@ def plan(ws: "Workspace | str | Path", planner: "str | Planner" = "graph", seed:
     if with_prediction and not human:
         raise InputError("give either human=False or with_prediction=True", key="with_prediction")
     ws = ws if not isinstance(ws, (str, Path)) else load_workspace(ws)
-    chosen = planning.get_planner(planner) if isinstance(planner, str) else planner
+    if isinstance(planner, str):
+        planning.check_weights(planner_weights, [planner])
+        chosen = planning.get_planner(planner, planner_weights)
+    else:
+        chosen = planner
     if not isinstance(chosen, planning.Planner):
         raise InputError("not a planner: it needs name, description and plan(problem)", key="planner")
     seed = ws.planning.seed if seed is None else int(seed)

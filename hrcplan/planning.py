@@ -14,8 +14,10 @@ minimises.
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass, field
 from importlib.metadata import EntryPoint, entry_points
+from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -145,10 +147,22 @@ class PlannerInfo:
     version: str | None
     entry_point: EntryPoint
 
-    def load(self) -> Planner:
-        """Import the entry point and call it; an InputError (one line) if that fails or gives no planner."""
+    @property
+    def takes_weights(self) -> bool:
+        """Whether the entry point's factory takes ``weights`` (a folder or checkpoint of trained weights)."""
         try:
-            planner = self.entry_point.load()()
+            return "weights" in inspect.signature(self.entry_point.load()).parameters
+        except Exception:  # a plugin that does not import takes nothing
+            return False
+
+    def load(self, weights: str | Path | None = None) -> Planner:
+        """Import the entry point and call it (with ``weights=`` if given); an InputError (one line) if
+        that fails, gives no planner, or the planner takes no weights."""
+        if weights is not None and not self.takes_weights:
+            raise InputError(f"planner {self.name!r} takes no weights", key="--planner-weights")
+        try:
+            factory = self.entry_point.load()
+            planner = factory() if weights is None else factory(weights=weights)
         except Exception as exc:
             raise InputError(f"cannot load planner {self.name!r} ({self.entry_point.value}): {exc}",
                              key=f"{ENTRY_POINT_GROUP}:{self.name}") from None
@@ -169,12 +183,26 @@ def discover() -> dict[str, PlannerInfo]:
     return dict(sorted(found.items()))
 
 
-def get_planner(name: str) -> Planner:
-    """The planner registered as ``name``; an InputError listing the known names if there is none."""
+def get_planner(name: str, weights: str | Path | None = None) -> Planner:
+    """The planner registered as ``name`` (made with trained ``weights``, a folder or checkpoint, if
+    given); an InputError listing the known names if there is none."""
     known = discover()
     if name not in known:
         raise InputError(f"unknown planner {name!r}; known: {', '.join(known) or 'none'}", key="--planner")
-    return known[name].load()
+    return known[name].load(weights)
+
+
+def check_weights(weights: str | Path | None, planners: list[str] | tuple[str, ...]) -> None:
+    """Raise an InputError unless ``weights`` (if given) exists and one of ``planners`` takes weights."""
+    if weights is None:
+        return
+    if not Path(weights).exists():
+        raise InputError("weights not found", weights, "--planner-weights")
+    known = discover()
+    if not any(known[p].takes_weights for p in planners if p in known):
+        problem = (f"planner {planners[0]!r} takes no weights" if len(planners) == 1
+                   else f"none of the planners {', '.join(planners)} takes weights")
+        raise InputError(problem, weights, "--planner-weights")
 
 
 def describe() -> list[dict[str, Any]]:

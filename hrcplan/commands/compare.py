@@ -34,12 +34,15 @@ def compare_cmd(
         db: Optional[Path] = typer.Option(None, "--db",
                                           help="also write an OMPL benchmark database (sqlite, for Planner Arena)"),
         plot: Optional[Path] = typer.Option(None, "--plot", help="also write box plots of time and length (PNG)"),
-        paper: bool = typer.Option(False, "--paper", help="show the paper's Table I figures beside ours")) -> None:
+        paper: bool = typer.Option(False, "--paper", help="show the paper's Table I figures beside ours"),
+        planner_weights: Optional[Path] = typer.Option(None, "--planner-weights", help="trained weights (a folder from "
+                                                       "`hrcplan train planner`) for the planners that take them")) -> None:
     """Run every planner on the same seeded scenarios; a table on stderr, the summary as JSON on stdout."""
     from hrcplan.experiments import compare as cmp
 
     settings = cmp.CompareSettings(tuple(p.strip() for p in planners.split(",") if p.strip()), scenarios, seed,
-                                   time_limit, reference)
+                                   time_limit, reference,
+                                   planner_weights=None if planner_weights is None else str(planner_weights))
     workspaces = cmp.load_workspaces(files)
     result = cmp.compare(workspaces, settings, workers, executor, ray_address, jsonl, resume)
     summary = cmp.summarize(result, paper)

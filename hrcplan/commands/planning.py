@@ -46,6 +46,8 @@ def plan(path: Path = typer.Argument(..., help="workspace YAML file"),
          with_prediction: bool = typer.Option(False, "--with-prediction",
                                               help="avoid the arm now and where the shipped predictor says it goes"),
          samples: int = typer.Option(5, "--samples", min=2, help="Monte Carlo samples K with --with-prediction"),
+         planner_weights: Optional[Path] = typer.Option(None, "--planner-weights", help="trained weights for the "
+                                                        "planner (a folder from `hrcplan train planner`)"),
          trajectory: Optional[Path] = typer.Option(None, "--trajectory", help="also write the timed joint trajectory "
                                                    "(hrcplan.trajectory/1 JSON, or CSV for a .csv name)"),
          rate: float = typer.Option(timing.DEFAULT_RATE_HZ, "--rate", help="trajectory sampling rate, Hz"),
@@ -69,7 +71,8 @@ def plan(path: Path = typer.Argument(..., help="workspace YAML file"),
         raise InputError("give either --no-human or --with-prediction", key="--with-prediction")
     if not rate > 0:
         raise InputError(f"must be > 0 Hz, got {rate:g}", key="--rate")
-    chosen = planning.get_planner(planner)
+    planning.check_weights(planner_weights, [planner])
+    chosen = planning.get_planner(planner, planner_weights)
     ws = wsmod.load(path)
     settings = ws.planning
     seed = settings.seed if seed is None else seed
@@ -83,6 +86,8 @@ def plan(path: Path = typer.Argument(..., help="workspace YAML file"),
                                        cost_threshold, settings.resolution_rad)
     outcome = planning.solve(chosen, problem)
     doc = plan_document(planner, seed, outcome)
+    if planner_weights is not None:
+        doc["planner_weights"] = planner_weights
     doc["with_prediction"] = with_prediction
     if with_prediction:
         doc["prediction"] = {"samples_k": samples, "steps": scene.checker.human.steps - 1,

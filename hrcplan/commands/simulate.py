@@ -65,6 +65,8 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file (with a 
              max_acceleration: float = typer.Option(DEFAULT_ACCELERATION_RAD_S2, "--max-acceleration",
                                                     help="joint acceleration limit, rad/s^2"),
              horizon: float = typer.Option(14.0, "--horizon", help="simulated time after the robot starts, s"),
+             planner_weights: Optional[Path] = typer.Option(None, "--planner-weights", help="trained weights for the "
+                                                            "planner (a folder from `hrcplan train planner`)"),
              plot: Optional[Path] = typer.Option(None, "--plot", help="write PNGs of trial 0 into this folder"),
              animate: Optional[Path] = typer.Option(None, "--animate", help="write an animation of trial 0 (.gif or .html)")
              ) -> None:
@@ -78,11 +80,13 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file (with a 
         _positive(value, option, unit)
     if animate is not None and animate.suffix.lower() not in (".gif", ".html"):
         raise InputError("the animation must be a .gif or .html file", animate, "--animate")
+    planning.check_weights(planner_weights, [planner or planning.DEFAULT_PLANNER])
     ws = wsmod.load(path)
     scene = load_scene(ws, human="none")
     settings = sim.Settings(Limits.uniform(scene.robot.dof, max_velocity, max_acceleration),
                             planner or planning.DEFAULT_PLANNER, latency, ws.planning.time_limit_s, horizon,
-                            resolution_rad=ws.planning.resolution_rad)
+                            resolution_rad=ws.planning.resolution_rad,
+                            planner_weights=None if planner_weights is None else str(planner_weights))
     with console.status("simulating") as status:
         doc, runs, motions = sim.simulate(scene, motion, case_list, trials, seed, settings,
                                           lambda i: status.update(f"simulating: trial {i + 1}/{trials} done"))

@@ -68,6 +68,7 @@ class CompareSettings:
     reference: str = "graph"
     threshold_factor: float = 1.1
     threshold_planners: tuple[str, ...] = THRESHOLD_PLANNERS
+    planner_weights: str | None = None  # trained weights for the planners that take them (the graph planner)
 
     def __post_init__(self) -> None:
         if not self.planners:
@@ -78,6 +79,7 @@ class CompareSettings:
         for name in self.planners:
             if name not in known:
                 raise InputError(f"unknown planner {name!r}; known: {', '.join(known) or 'none'}", key="--planners")
+        planning.check_weights(self.planner_weights, self.planners)
         if self.scenarios < 1:
             raise InputError(f"must be >= 1, got {self.scenarios}", key="--scenarios")
         if self.seed < 0:
@@ -171,8 +173,10 @@ def _scene(file: str, text: str) -> Scene:
 
 
 @lru_cache(maxsize=None)
-def _planner(name: str) -> planning.Planner:
-    return planning.get_planner(name)  # one per process, so models load once
+def _planner(name: str, weights: str | None = None) -> planning.Planner:
+    """One per process, so models load once; ``weights`` go to the planners that take them."""
+    takes = weights is not None and planning.discover()[name].takes_weights
+    return planning.get_planner(name, weights if takes else None)
 
 
 def run_task(task: Task) -> list[dict]:
@@ -185,7 +189,7 @@ def run_task(task: Task) -> list[dict]:
         threshold = s.threshold_factor * ref_len if name in s.threshold_planners and ref_len else None
         problem = planning.PlanningProblem(scene.checker, np.array(task.start), np.array(task.goal),
                                            task.time_limit_s, task.seed, threshold, task.resolution_rad)
-        outcome = planning.solve(_planner(name), problem)
+        outcome = planning.solve(_planner(name, s.planner_weights), problem)
         if name == s.reference:
             ref_len = outcome.ee_path_length_m if outcome.success else None
         rows.append(_row(task, name, threshold, outcome))
@@ -311,7 +315,7 @@ def summarize(result: CompareResult, paper: bool = False) -> dict:
     doc = {"schema": SUMMARY_SCHEMA, "seed": s.seed, "scenarios_per_workspace": s.scenarios,
            "workspaces": result.workspaces, "time_limit_s": s.time_limit_s, "reference": s.reference,
            "threshold_factor": s.threshold_factor, "runs": len(result.rows), "resumed_runs": result.resumed,
-           "wall_time_s": result.wall_time_s, "planners": per}
+           "wall_time_s": result.wall_time_s, "planner_weights": s.planner_weights, "planners": per}
     if paper:
         doc["paper"] = {name: {"path_length_m": {"mean": p["path_length_m"][0], "std": p["path_length_m"][1]},
                                "planning_time_s": {"mean": p["planning_time_s"][0], "std": p["planning_time_s"][1]},

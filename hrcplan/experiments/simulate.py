@@ -64,6 +64,7 @@ class Settings:
     predicted_stride: int = 2
     resolution_rad: float = 0.02
     shortcut_attempts: int = 100
+    planner_weights: str | None = None  # trained weights for the planner (a folder from `train planner`)
     planning_padding_m: float = 0.03
 
     @property
@@ -292,7 +293,7 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
     if human is None:
         raise InputError("the simulation needs a person in the workspace", scene.workspace.path, "human")
     motions, sources = trial_motions(motion, human, trials, seed, START_FRAME + settings.cycles)
-    planner = planning.get_planner(settings.planner)
+    planner = planning.get_planner(settings.planner, settings.planner_weights)
     predictor = None
     if "predicted" in cases:
         import torch
@@ -316,7 +317,7 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
                    "collision_free_trials": sum(d["cases"][c]["contact_cycles"] == 0 for d in docs),
                    "completed_trials": sum(d["cases"][c]["completed"] for d in docs)} for c in cases}
     doc = {"schema": SCHEMA, "workspace": str(scene.workspace.path), "motion": motion, "cases": cases,
-           "trials": trials, "seed": seed, "planner": settings.planner, "rate_hz": 1.0 / DT_S,
+           "trials": trials, "seed": seed, "planner": settings.planner, "planner_weights": settings.planner_weights, "rate_hz": 1.0 / DT_S,
            "start_s": START_FRAME * DT_S, "horizon_s": settings.horizon_s,
            "planning_latency_s": settings.planning_latency_s, "time_limit_s": settings.time_limit_s,
            "samples": settings.samples, "predicted_stride": settings.predicted_stride,

@@ -175,6 +175,7 @@ class GraphPlanner:
         return result.path if result.success and len(result.path) >= 2 else None
 
 
-def graph() -> GraphPlanner:
-    """Entry point of the ``graph`` planner (shipped weights)."""
-    return GraphPlanner()
+def graph(weights: str | Path | None = None) -> GraphPlanner:
+    """Entry point of the ``graph`` planner: the shipped weights, or ``weights`` (a folder from
+    ``hrcplan train planner``, or its model.pt)."""
+    return GraphPlanner(weights=weights)
