@@ -32,7 +32,7 @@ def schema() -> None:
     emit_json({"schema": "hrcplan.schema/1", **wsmod.json_schema()})
 
 
-def validate(path: Path = typer.Argument(..., help="workspace YAML file")) -> None:
+def validate(path: Path = typer.Argument(..., help="workspace YAML file ('-': standard input)")) -> None:
     """Check a workspace file: its keys, values, robot, joint vectors and that start and goal are free."""
     ws = wsmod.load(path)
     scene = load_scene(ws)
@@ -42,7 +42,7 @@ def validate(path: Path = typer.Argument(..., help="workspace YAML file")) -> No
     console.print(f"[green]ok[/green] {path}")
 
 
-def check(path: Path = typer.Argument(..., help="workspace YAML file"),
+def check(path: Path = typer.Argument(..., help="workspace YAML file ('-': standard input)"),
           q: str = typer.Option(None, "--q", help="joint configuration 'q1,...,q6' in rad (default: the task's start)"),
           no_human: bool = typer.Option(False, "--no-human", help="leave the person's arm out")) -> None:
     """Collision-check one configuration against the workspace, the person's arm at its current pose."""

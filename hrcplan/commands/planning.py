@@ -32,7 +32,7 @@ def plan_document(name: str, seed: int, outcome: planning.Outcome) -> dict:
             "waypoints": outcome.waypoints, "seed": seed, "stats": result.stats}
 
 
-def plan(path: Path = typer.Argument(..., help="workspace YAML file"),
+def plan(path: Path = typer.Argument(..., help="workspace YAML file ('-': standard input)"),
          planner: str = typer.Option(planning.DEFAULT_PLANNER, "--planner",
                                      help="planner name (see `hrcplan planners`)"),
          time_limit: Optional[float] = typer.Option(None, "--time-limit",

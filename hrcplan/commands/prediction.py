@@ -157,7 +157,7 @@ def _observation_from_file(motion: Path, rate: Optional[float], columns: Optiona
 
 def predict(
     workspace: Optional[Path] = typer.Argument(None, help="workspace YAML whose human motion is observed"),
-    motion: Optional[Path] = typer.Option(None, "--motion", help="a captured motion file instead of a workspace"),
+    motion: Optional[Path] = typer.Option(None, "--motion", help="a captured motion file ('-': text on standard input) instead of a workspace"),
     rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of --motion, Hz (default 25)"),
     columns: Optional[str] = typer.Option(None, "--columns", help="9 column indices of --motion"),
     at: Optional[float] = typer.Option(None, "--at", help="end of the observation, s (default: the file's end)"),

@@ -53,8 +53,8 @@ def table(doc: dict) -> Table:
     return t
 
 
-def simulate(path: Path = typer.Argument(..., help="workspace YAML file (with a person)"),
-             motion: str = typer.Option(..., "--motion", help="A, B, a captured motion file or a motion dataset .npz"),
+def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a person ('-': standard input)"),
+             motion: str = typer.Option(..., "--motion", help="A, B, a captured motion file ('-': text on standard input) or a motion dataset .npz"),
              cases: str = typer.Option(",".join(sim.CASES), "--cases", help="comma-separated: " + ", ".join(sim.CASES)),
              trials: int = typer.Option(1, "--trials", help="trials (synthetic motions: one generator seed each)"),
              seed: int = typer.Option(0, "--seed", help="random seed: trial motions, predictor samples, planners"),

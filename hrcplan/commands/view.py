@@ -19,7 +19,7 @@ def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
     app.command("view")(view)
 
 
-def view(path: Path = typer.Argument(..., help="workspace YAML file ('-' reads it from stdin)"),
+def view(path: Path = typer.Argument(..., help="workspace YAML file ('-': standard input)"),
          plan: Optional[Path] = typer.Option(None, "--path", help="a plan (hrcplan.plan/1, from `plan --out`) or a "
                                              "trajectory (hrcplan.trajectory/1) to animate"),
          out: Optional[Path] = typer.Option(None, "--out", help="write the scene as one self-contained HTML file"),

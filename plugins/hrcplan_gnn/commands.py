@@ -62,7 +62,7 @@ def train_planner(
 
 
 def build_graph_cmd(
-        path: Path = typer.Argument(..., help="workspace YAML file"),
+        path: Path = typer.Argument(..., help="workspace YAML file ('-': standard input)"),
         with_prediction: bool = typer.Option(False, "--with-prediction",
                                              help="add the predicted arm samples (shipped predictor)"),
         q: str = typer.Option(None, "--q", help="current configuration 'q1,...,q6' rad (default: the task's start)"),
