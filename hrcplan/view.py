@@ -113,12 +113,18 @@ def add_robot(vis, robot: Robot, visual: pin.GeometryModel, q: np.ndarray) -> No
         node.set_transform(pose)
 
 
+def shade(colour: int, factor: float) -> int:
+    """``colour`` (0xRRGGBB) with each channel times ``factor`` in (0, 1]: darker, same hue."""
+    return sum(int(((colour >> s) & 255) * factor) << s for s in (16, 8, 0))
+
+
 def add_obstacles(vis, obstacles: list[Obstacle]) -> None:
-    """Each obstacle under ``obstacles/NAME``."""
-    for ob in obstacles:
+    """Each obstacle under ``obstacles/NAME``, in three shades of the obstacle colour so that
+    neighbours stand apart."""
+    for i, ob in enumerate(obstacles):
         go = pin.GeometryObject(ob.name, 0, pin.SE3.Identity(), obstacle_geometry(ob))
         node = vis["obstacles"][ob.name]
-        node.set_object(_geometry(go), _phong(COLOURS["obstacle"]))
+        node.set_object(_geometry(go), _phong(shade(COLOURS["obstacle"], (1.0, 0.8, 0.62)[i % 3])))
         node.set_transform(se3(ob.pose).homogeneous)
 
 
