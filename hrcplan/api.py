@@ -83,7 +83,7 @@ class Plan:
         return timing.sample(self.scene.robot, self.path, limits, rate_hz or timing.DEFAULT_RATE_HZ)
 
 
-def plan(ws: "Workspace | str | Path", planner: "str | Planner" = "graph", seed: int | None = None,
+def plan(ws: "Workspace | str | Path", planner: "str | Planner | None" = None, seed: int | None = None,
          with_prediction: bool = False, time_limit_s: float | None = None, samples: int = 5,
          human: bool = True, cost_threshold_m: float | None = None,
          planner_weights: str | Path | None = None) -> Plan:
@@ -93,8 +93,9 @@ def plan(ws: "Workspace | str | Path", planner: "str | Planner" = "graph", seed:
     ----------
     ws : Workspace or path
         A workspace from :func:`load_workspace`, or its file.
-    planner : str or Planner
-        A registered planner's name (see :func:`planners`) or any object following the
+    planner : str or Planner, optional
+        A registered planner's name (see :func:`planners`; default ``hrcplan.settings.DEFAULT_PLANNER``,
+        the graph planner unless ``HRCPLAN_PLANNER`` names another) or any object following the
         :class:`hrcplan.Planner` protocol.
     seed : int, optional
         Planner (and predictor) seed; default the workspace's ``planning.seed``.
@@ -118,6 +119,7 @@ def plan(ws: "Workspace | str | Path", planner: "str | Planner" = "graph", seed:
     if with_prediction and not human:
         raise InputError("give either human=False or with_prediction=True", key="with_prediction")
     ws = ws if not isinstance(ws, (str, Path)) else load_workspace(ws)
+    planner = planning.DEFAULT_PLANNER if planner is None else planner
     if isinstance(planner, str):
         planning.check_weights(planner_weights, [planner])
         chosen = planning.get_planner(planner, planner_weights)

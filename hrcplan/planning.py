@@ -195,7 +195,8 @@ def get_planner(name: str, weights: str | Path | None = None) -> Planner:
 
 
 def check_weights(weights: str | Path | None, planners: list[str] | tuple[str, ...]) -> None:
-    """Raise an InputError unless ``weights`` (if given) exists and one of ``planners`` takes weights."""
+    """Raise an InputError unless ``weights`` (if given) exist, one of ``planners`` takes weights and
+    each that does loads with them (before a run, so that bad weights are one error, not failed runs)."""
     if weights is None:
         return
     if not Path(weights).exists():
@@ -205,6 +206,9 @@ def check_weights(weights: str | Path | None, planners: list[str] | tuple[str, .
         problem = (f"planner {planners[0]!r} takes no weights" if len(planners) == 1
                    else f"none of the planners {', '.join(planners)} takes weights")
         raise InputError(problem, weights, "--planner-weights")
+    for p in planners:
+        if p in known and known[p].takes_weights:
+            known[p].load(weights)
 
 
 def describe() -> list[dict[str, Any]]:

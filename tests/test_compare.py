@@ -159,7 +159,7 @@ class Fails:
 
 def test_without_a_successful_reference_there_is_no_threshold(monkeypatch):
     real = cmp._planner
-    monkeypatch.setattr(cmp, "_planner", lambda name, weights=None: Fails() if name == "rrtconnect" else real(name, weights))
+    monkeypatch.setattr(cmp, "_planner", lambda name: Fails() if name == "rrtconnect" else real(name))
     (task,) = _tasks(("rrtconnect", "bfmt"))
     rows = {r["planner"]: r for r in cmp.run_task(task)}
     assert not rows["rrtconnect"]["success"] and rows["bfmt"]["cost_threshold_m"] is None
@@ -199,7 +199,7 @@ def test_the_graph_planner_is_the_reference_by_default(monkeypatch, tmp_path):
     torch.manual_seed(0)
     weights = save(GraphPlannerNet(GNNConfig(hidden=16, layers=2)), tmp_path, {})
     real = cmp._planner
-    monkeypatch.setattr(cmp, "_planner", lambda name, w=None: GraphPlanner(weights) if name == "graph" else real(name, w))
+    monkeypatch.setattr(cmp, "_planner", lambda name: GraphPlanner(weights) if name == "graph" else real(name))
     (task,) = _tasks(("rrtstar", "graph"), reference=cmp.CompareSettings.reference)
     rows = {r["planner"]: r for r in cmp.run_task(task)}
     assert rows["graph"]["success"], rows["graph"]["validation_error"]

@@ -178,7 +178,8 @@ def run_task(task: Task) -> list[dict]:
     """Run the task's planners on its scenario (the reference first); one row per run."""
     scene = _scene(task.file, task.text)
     weights = task.settings.planner_weights
-    runs = harness.run_scenario(task.planners, lambda name: _planner(name, weights), scene.checker,
+    get = _planner if weights is None else (lambda name: _planner(name, weights))
+    runs = harness.run_scenario(task.planners, get, scene.checker,
                                 np.array(task.start), np.array(task.goal), task.time_limit_s, task.seed,
                                 task.resolution_rad, task.settings.rule, task.reference_length_m)
     return [_row(task, run) for run in runs]

@@ -178,4 +178,7 @@ class GraphPlanner:
 def graph(weights: str | Path | None = None) -> GraphPlanner:
     """Entry point of the ``graph`` planner: the shipped weights, or ``weights`` (a folder from
     ``hrcplan train planner``, or its model.pt)."""
-    return GraphPlanner(weights=weights)
+    planner = GraphPlanner(weights=weights)
+    if weights is not None:
+        planner.net  # load given weights now: a bad file fails once, here, not in every run
+    return planner
