@@ -80,11 +80,9 @@ def visual_model(spec: RobotSpec, base: pin.SE3) -> pin.GeometryModel:
 def _phong(colour: int, opacity: float = 1.0):
     import meshcat.geometry as mg
 
-    material = mg.MeshPhongMaterial(color=colour)
-    if opacity < 1.0:
-        material.transparent, material.opacity = True, opacity
-        material.depthWrite = False
-    return material
+    if opacity < 1.0:  # translucent shapes write no depth, so that they never hide one another
+        return mg.MeshPhongMaterial(color=colour, opacity=opacity, transparent=True, depthWrite=False)
+    return mg.MeshPhongMaterial(color=colour)
 
 
 def _geometry(go: pin.GeometryObject):
