@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DISASSEMBLY
+from conftest import DISASSEMBLY, FIXTURES
 from matplotlib.colors import rgb_to_hsv
 from matplotlib.image import imread
 
@@ -122,3 +122,18 @@ def test_a_bad_path_file_is_one_line(cli, tmp_path, content, problem):
     bad.write_text(content)
     run = cli("view", DISASSEMBLY, "--path", bad, "--out", out)
     assert run.code == 2 and problem in run.stderr and "Traceback" not in run.stderr and not out.exists()
+
+
+def test_a_urdf_without_visual_meshes_is_drawn_with_its_collision_geometry(cli, tmp_path):
+    (tmp_path / "robots").mkdir()
+    (tmp_path / "robots" / "arm.urdf").write_text((FIXTURES / "robots" / "two_link.urdf").read_text())
+    ws = tmp_path / "ws.yaml"
+    ws.write_text("robot: {urdf: robots/arm.urdf}\n"
+                  "obstacles: [{name: post, type: cylinder, size: [0.05, 0.4], pose: {xyz: [0.5, 0.3, 0.2]}},\n"
+                  "            {name: pill, type: capsule, size: [0.05, 0.3], pose: {xyz: [0.3, -0.5, 0.3]}}]\n"
+                  "task: {start: [0, 0], goal: [1, 1]}\n")
+    run = cli("view", ws, "--out", tmp_path / "scene.html")
+    assert run.code == 0, run.stderr
+    doc = run.json()
+    assert doc["robot_geometry"] == "collision" and doc["links"] == 2 and doc["obstacles"] == 2
+    assert cli("view", DISASSEMBLY, "--no-human", "--out", tmp_path / "ur5.html").json()["robot_geometry"] == "visual"
