@@ -204,15 +204,15 @@ def build(scene: Scene, path: np.ndarray | None = None, arm: HumanArm | None = N
           acceleration_rad_s2: float = DEFAULT_ACCELERATION_RAD_S2, title: str | None = None) -> SceneView:
     """The scene of ``scene``'s workspace: robot at the start (moving along ``path`` (L, dof) rad if
     given), obstacles, ``arm`` (the arm in ``scene.checker`` if None), start and goal markers. The
-    robot is drawn with its URDF's visual meshes, or its collision hulls if the URDF has none."""
+    robot is drawn with its URDF's visual meshes, or its collision geometry if the URDF has none."""
     import meshcat
 
     log = CommandLog()
     vis = meshcat.Visualizer(window=log)
     robot, ws = scene.robot, scene.workspace
     visual, drawn = visual_model(ws.robot, robot.base), "visual"
-    if not visual.geometryObjects:  # a URDF without <visual> elements: draw what the checker sees
-        visual, drawn = robot.collision_model, "collision"
+    if not visual.geometryObjects:  # a URDF without <visual> elements: its collision meshes (or shapes)
+        visual, drawn = robot.mesh_model or robot.collision_model, "collision"
     add_obstacles(vis, ws.obstacles)
     add_robot(vis, robot, visual, scene.start)
     summary: dict = {"robot": robot.name, "robot_geometry": drawn, "links": len(visual.geometryObjects),
