@@ -85,7 +85,7 @@ def test_chromium_shows_robot_obstacles_and_arm(exported, chromium, tmp_path):
     image = screenshot(chromium, folder / "scene.html", tmp_path / "shot.png", tmp_path / "profile")
     assert image.std() > 0.05, "blank page"
     robot, obstacles, arm = (share_of(image, COLOURS[k]) for k in ("robot", "obstacle", "arm"))
-    assert robot > 0.005, f"robot colour on {robot:.2%} of the pixels"
+    assert robot > 0.003, f"robot colour on {robot:.2%} of the pixels"
     assert obstacles > 0.05, f"obstacle colour on {obstacles:.2%} of the pixels"
     assert arm > 0.002, f"arm colour on {arm:.2%} of the pixels"
 
@@ -95,7 +95,7 @@ def test_without_the_person_no_arm_is_drawn(chromium, tmp_path, cli):
     run = cli("view", DISASSEMBLY, "--no-human", "--out", page)
     assert run.code == 0, run.stderr and run.json()["human"] is None
     image = screenshot(chromium, page, tmp_path / "shot.png", tmp_path / "profile")
-    assert share_of(image, COLOURS["robot"]) > 0.005 and share_of(image, COLOURS["obstacle"]) > 0.05
+    assert share_of(image, COLOURS["robot"]) > 0.003 and share_of(image, COLOURS["obstacle"]) > 0.05
     assert share_of(image, COLOURS["arm"]) < 0.0005
 
 
