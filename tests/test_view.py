@@ -63,7 +63,9 @@ def exported(tmp_path_factory):
     runner = CliRunner()
     plan = runner.invoke(app, ["plan", str(DISASSEMBLY), "--planner", "rrtconnect", "--out", str(folder / "plan.json")])
     assert plan.exit_code == 0, plan.stderr
-    run = runner.invoke(app, ["view", str(DISASSEMBLY), "--path", str(folder / "plan.json"),
+    # the arm now only: the calibrated envelope of the shipped predictor (0.37 m wide mid-reach)
+    # engulfs the robot and tints it; README's command with the envelope runs in test_readme.py
+    run = runner.invoke(app, ["view", str(DISASSEMBLY), "--path", str(folder / "plan.json"), "--no-prediction",
                               "--out", str(folder / "scene.html")])
     assert run.exit_code == 0, run.stderr
     return folder, json.loads(run.stdout)
@@ -75,7 +77,7 @@ def test_the_page_is_self_contained_and_small(exported):
     assert doc["schema"] == "hrcplan.view/1" and doc["bytes"] == len(page.encode()) < MAX_BYTES
     assert "<script src" not in page and "fetch(" not in page.split("var commands")[1]
     assert doc["links"] == 7 and doc["obstacles"] == 4 and doc["waypoints"] == 3
-    assert doc["human"]["predicted_steps"] > 0 and doc["animation"]["frames"] > 10
+    assert doc["human"]["predicted_steps"] == 0 and doc["animation"]["frames"] > 10
     plan = json.loads((folder / "plan.json").read_text())
     assert doc["animation"]["duration_s"] > 0 and plan["success"]
 
