@@ -12,7 +12,7 @@ from importlib.metadata import entry_points
 import typer
 
 from hrcplan import __version__
-from hrcplan.commands import compare, core, planning, prediction, simulate
+from hrcplan.commands import compare, core, planning, prediction, simulate, view
 
 COMMANDS_GROUP = "hrcplan.commands"
 app = typer.Typer(
@@ -22,6 +22,7 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
     rich_markup_mode=None,  # errors as one plain line on stderr, not a box
+    context_settings={"help_option_names": ["-h", "--help"]},  # inherited by every command and group
 )
 groups = {
     "dataset": typer.Typer(help="Make datasets: synthetic human motions, expert paths.", no_args_is_help=True),
@@ -44,7 +45,7 @@ def _root(version: bool = typer.Option(False, "--version", callback=_version, is
     """Human-aware motion planning for a robot arm sharing a workstation with a person."""
 
 
-for module in (core, planning, prediction, compare, simulate):
+for module in (core, planning, prediction, compare, simulate, view):
     module.register(app, groups)
 for entry in entry_points(group=COMMANDS_GROUP):  # plugins' own commands, e.g. `train planner`
     entry.load()(app, groups)

@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from hrcplan import planning
+from hrcplan import planning, timing
 from hrcplan import workspace as wsmod
 from hrcplan.errors import InputError
 from hrcplan.io import atomic_write_text, console, emit_json, to_json
@@ -20,8 +20,8 @@ def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
     app.command("planners")(planners)
 
 
-def plan(path: Optional[Path] = typer.Argument(None, help="workspace YAML file (or give --queries)",
-                                              show_default=False),
+def plan(path: Optional[Path] = typer.Argument(None, help="workspace YAML file ('-': standard input; "
+                                              "or give --queries)", show_default=False),
          planner: str = typer.Option(planning.DEFAULT_PLANNER, "--planner",
                                      help="planner name (see `hrcplan planners`)"),
          time_limit: Optional[float] = typer.Option(None, "--time-limit",
@@ -36,7 +36,16 @@ def plan(path: Optional[Path] = typer.Argument(None, help="workspace YAML file (
                                               help="avoid the arm now and where the shipped predictor says it goes"),
          samples: int = typer.Option(5, "--samples", min=2, help="Monte Carlo samples K with --with-prediction"),
          queries: Optional[Path] = typer.Option(None, "--queries", help="plan every query of this JSON Lines file "
-                                                "in one process; one JSON result per line")) -> None:
+                                                "in one process; one JSON result per line"),
+         planner_weights: Optional[Path] = typer.Option(None, "--planner-weights", help="trained weights for the "
+                                                        "planner (a folder from `hrcplan train planner`)"),
+         trajectory: Optional[Path] = typer.Option(None, "--trajectory", help="also write the timed joint trajectory "
+                                                   "(hrcplan.trajectory/1 JSON, or CSV for a .csv name)"),
+         rate: float = typer.Option(timing.DEFAULT_RATE_HZ, "--rate", help="trajectory sampling rate, Hz"),
+         max_acceleration: float = typer.Option(timing.DEFAULT_ACCELERATION_RAD_S2, "--max-acceleration",
+                                                help="trajectory joint acceleration limit, rad/s^2"),
+         velocity_scale: float = typer.Option(1.0, "--velocity-scale",
+                                              help="fraction (0, 1] of the URDF's joint velocity limits")) -> None:
     """Plan from the workspace's start to its goal; exit 1 if no validated path was found.
 
     With --with-prediction the arm's K predicted samples over the next 2 s join the graph and the
@@ -45,7 +54,10 @@ def plan(path: Optional[Path] = typer.Argument(None, help="workspace YAML file (
 
     --queries FILE.jsonl plans many queries in one process (start-up paid once): each line a JSON
     object with "workspace" and optionally "planner", "seed", "time_limit_s", "cost_threshold_m",
-    "start", "goal", "human" ("current" or "none"); see hrcplan.queries. Exit 1 if any found no path."""
+    "start", "goal", "human" ("current" or "none"); see hrcplan.queries. Exit 1 if any found no path.
+
+    --trajectory times the path (jerk-limited, through the waypoints, within the URDF's velocity
+    limits and --max-acceleration) and samples it at --rate plus each waypoint's arrival."""
     if queries is not None:
         return plan_queries(path, queries)
     if path is None:
@@ -56,7 +68,10 @@ def plan(path: Optional[Path] = typer.Argument(None, help="workspace YAML file (
         raise InputError(f"must be > 0 m, got {cost_threshold:g}", key="--cost-threshold")
     if no_human and with_prediction:
         raise InputError("give either --no-human or --with-prediction", key="--with-prediction")
-    chosen = planning.get_planner(planner)
+    if not rate > 0:
+        raise InputError(f"must be > 0 Hz, got {rate:g}", key="--rate")
+    planning.check_weights(planner_weights, [planner])
+    chosen = planning.get_planner(planner, planner_weights)
     ws = wsmod.load(path)
     settings = ws.planning
     seed = settings.seed if seed is None else seed
@@ -64,17 +79,24 @@ def plan(path: Optional[Path] = typer.Argument(None, help="workspace YAML file (
     if with_prediction:
         human = predicted_arm(ws, samples, seed)
     scene = load_scene(ws, human=human)
+    limits = timing.robot_limits(scene.robot, max_acceleration, velocity_scale) if trajectory is not None else None
     time_limit = settings.time_limit_s if time_limit is None else time_limit
     problem = planning.PlanningProblem(scene.checker, scene.start, scene.goal, time_limit, seed,
                                        cost_threshold, settings.resolution_rad)
     outcome = planning.solve(chosen, problem)
     doc = plan_document(planner, seed, outcome)
+    if planner_weights is not None:
+        doc["planner_weights"] = planner_weights
     doc["with_prediction"] = with_prediction
     if with_prediction:
         doc["prediction"] = {"samples_k": samples, "steps": scene.checker.human.steps - 1,
                              "horizon_s": float(scene.checker.human.times_s[-1])}
         if outcome.success:
             doc["min_clearance_to_predicted_samples_m"] = sample_clearance(scene.checker, problem, outcome.result.path)
+    if trajectory is not None and outcome.success:
+        timed = timing.sample(scene.robot, outcome.result.path, limits, rate)
+        atomic_write_text(trajectory, timing.render(timed, trajectory))
+        doc["trajectory"] = {"file": trajectory, "duration_s": timed.duration_s, "points": len(timed.times_s)}
     if out is not None:
         atomic_write_text(out, to_json(doc, indent=2) + "\n")
     emit_json(doc)
@@ -110,5 +132,5 @@ def sample_clearance(checker, problem: planning.PlanningProblem, path) -> float:
 
 
 def planners() -> None:
-    """List the discovered planners as JSON: name, distribution, version, description."""
-    emit_json(planning.describe())
+    """List the discovered planners as JSON: name, distribution, version, description of each."""
+    emit_json({"schema": "hrcplan.planners/1", "planners": planning.describe()})

@@ -127,7 +127,7 @@ def _observation_from_file(motion: Path, rate: Optional[float], columns: Optiona
 
 def predict(
     workspace: Optional[Path] = typer.Argument(None, help="workspace YAML whose human motion is observed"),
-    motion: Optional[Path] = typer.Option(None, "--motion", help="a captured motion file instead of a workspace"),
+    motion: Optional[Path] = typer.Option(None, "--motion", help="a captured motion file ('-': text on standard input) instead of a workspace"),
     rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of --motion, Hz (default 25)"),
     columns: Optional[str] = typer.Option(None, "--columns", help="9 column indices of --motion"),
     at: Optional[float] = typer.Option(None, "--at", help="end of the observation, s (default: the file's end)"),
@@ -191,7 +191,7 @@ def eval_predictor(
     seed: int = typer.Option(0, "--seed", help="seeds the dropout masks and the 200-pose selection"),
     rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of capture files, Hz (default 25)"),
     columns: Optional[str] = typer.Option(None, "--columns", help="9 column indices of capture files"),
-    plot: Optional[Path] = typer.Option(None, "--plot", help="PNG of the error-vs-uncertainty study (Fig. 4)"),
+    plot: Optional[Path] = typer.Option(None, "--plot", help="PNG of the error-vs-uncertainty study (Fig. 6)"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
 ) -> None:
     """ADE/FDE vs zero and constant velocity, uncertainty-error correlation and interval coverage."""

@@ -58,8 +58,9 @@ def table(doc: dict) -> Table:
     return t
 
 
-def simulate(path: Path = typer.Argument(..., help="workspace YAML file (with a person)"),
-             motion: str = typer.Option(..., "--motion", help="A, B, a captured motion file or a motion dataset .npz"),
+def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a person ('-': standard input)"),
+             motion: str = typer.Option(..., "--motion", help="A, B, a captured motion file ('-': text on standard "
+                                        "input) or a motion dataset .npz"),
              cases: str = typer.Option(",".join(sim.CASES), "--cases", help="comma-separated: " + ", ".join(sim.CASES)
                                  + f" (and {sim.ORACLE}: the true future arm, an ablation)"),
              trials: int = typer.Option(1, "--trials", help="trials (synthetic motions: one generator seed each)"),
@@ -80,6 +81,8 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file (with a 
              horizon: float = typer.Option(14.0, "--horizon", help="simulated time after the robot starts, s"),
              jsonl: Optional[Path] = typer.Option(None, "--jsonl", help="also write each trial's document here "
                                                   "(one JSON line) as it finishes"),
+             planner_weights: Optional[Path] = typer.Option(None, "--planner-weights", help="trained weights for the "
+                                                            "planner (a folder from `hrcplan train planner`)"),
              plot: Optional[Path] = typer.Option(None, "--plot", help="write PNGs of trial 0 into this folder"),
              animate: Optional[Path] = typer.Option(None, "--animate", help="write an animation of trial 0 (.gif or .html)")
              ) -> None:
@@ -100,12 +103,14 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file (with a 
         raise InputError(f"expected {' or '.join(sim.LATENCIES)}, got {latency_mode!r}", key="--latency")
     if animate is not None and animate.suffix.lower() not in (".gif", ".html"):
         raise InputError("the animation must be a .gif or .html file", animate, "--animate")
+    planning.check_weights(planner_weights, [planner or planning.DEFAULT_PLANNER])
     ws = wsmod.load(path)
     scene = load_scene(ws, human="none")
     settings = sim.Settings(Limits.uniform(scene.robot.dof, max_velocity, max_acceleration, max_jerk),
                             planner or planning.DEFAULT_PLANNER, latency, latency_mode, ws.planning.time_limit_s,
                             horizon, resolution_rad=ws.planning.resolution_rad, placement_m=placement,
-                            heading_rad=float(np.radians(heading)))
+                            heading_rad=float(np.radians(heading)),
+                            planner_weights=None if planner_weights is None else str(planner_weights))
     columns = (TextColumn("[bold]simulate"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
                TimeElapsedColumn(), TimeRemainingColumn())
     with Progress(*columns, console=console) as progress:

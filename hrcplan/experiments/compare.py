@@ -66,6 +66,7 @@ class CompareSettings:
     reference: str = settings.REFERENCE_PLANNER
     threshold_factor: float = 1.1
     threshold_planners: tuple[str, ...] = settings.THRESHOLD_PLANNERS
+    planner_weights: str | None = None  # trained weights for the planners that take them (the graph planner)
 
     def __post_init__(self) -> None:
         if not self.planners:
@@ -76,6 +77,7 @@ class CompareSettings:
         for name in self.planners:
             if name not in known:
                 raise InputError(f"unknown planner {name!r}; known: {', '.join(known) or 'none'}", key="--planners")
+        planning.check_weights(self.planner_weights, self.planners)
         if self.scenarios < 1:
             raise InputError(f"must be >= 1, got {self.scenarios}", key="--scenarios")
         if self.seed < 0:
@@ -166,16 +168,20 @@ def _scene(file: str, text: str) -> Scene:
 
 
 @lru_cache(maxsize=None)
-def _planner(name: str) -> planning.Planner:
-    return planning.get_planner(name)  # one per process, so models load once
+def _planner(name: str, weights: str | None = None) -> planning.Planner:
+    """One per process, so models load once; ``weights`` go to the planners that take them."""
+    takes = weights is not None and planning.discover()[name].takes_weights
+    return planning.get_planner(name, weights if takes else None)
 
 
 def run_task(task: Task) -> list[dict]:
     """Run the task's planners on its scenario (the reference first); one row per run."""
     scene = _scene(task.file, task.text)
-    runs = harness.run_scenario(task.planners, _planner, scene.checker, np.array(task.start), np.array(task.goal),
-                                task.time_limit_s, task.seed, task.resolution_rad, task.settings.rule,
-                                task.reference_length_m)
+    weights = task.settings.planner_weights
+    get = _planner if weights is None else (lambda name: _planner(name, weights))
+    runs = harness.run_scenario(task.planners, get, scene.checker,
+                                np.array(task.start), np.array(task.goal), task.time_limit_s, task.seed,
+                                task.resolution_rad, task.settings.rule, task.reference_length_m)
     return [_row(task, run) for run in runs]
 
 
@@ -292,7 +298,7 @@ def summarize(result: CompareResult, paper: bool = False) -> dict:
     doc = {"schema": SUMMARY_SCHEMA, "seed": s.seed, "scenarios_per_workspace": s.scenarios,
            "workspaces": result.workspaces, "time_limit_s": s.time_limit_s, "reference": s.reference,
            "threshold_factor": s.threshold_factor, "runs": len(result.rows), "resumed_runs": result.resumed,
-           "wall_time_s": result.wall_time_s, "planners": per}
+           "wall_time_s": result.wall_time_s, "planner_weights": s.planner_weights, "planners": per}
     if paper:
         doc["paper"] = {name: {"path_length_m": {"mean": p["path_length_m"][0], "std": p["path_length_m"][1]},
                                "planning_time_s": {"mean": p["planning_time_s"][0], "std": p["planning_time_s"][1]},

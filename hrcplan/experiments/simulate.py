@@ -1,4 +1,4 @@
-"""The dynamic disassembly scenario (paper Sec. V-B, Fig. 5-6, Table IV): the person replays an arm
+"""The dynamic disassembly scenario (paper Sec. V-B, Figs. 7-8, Table III): the person replays an arm
 motion while the robot carries a part from the task's start to its goal, in three cases —
 ``no-human`` (the arm is ignored), ``current`` (the arm's current pose, held, with the safety margin)
 and ``predicted`` (the arm now and where the predictor puts it at each step of its 2 s horizon:
@@ -74,13 +74,14 @@ class Settings:
 
     limits: Limits
     planner: str
-    planning_latency_s: float = 0.2  # the paper's graph planner: 0.197 s per plan (Table III)
+    planning_latency_s: float = 0.2  # the paper's graph planner: 0.197 s per plan (Table I)
     latency: str = "fixed"
     time_limit_s: float = 2.0
     horizon_s: float = 14.0
     samples: int = 5
     resolution_rad: float = 0.02
     shortcut_attempts: int = 100
+    planner_weights: str | None = None  # trained weights for the planner (a folder from `train planner`)
     planning_padding_m: float = 0.02
     near_s: float = 0.6
     slow_speeds: tuple[float, ...] = (0.6,)
@@ -150,7 +151,7 @@ def check_motion(motion: str) -> Path | None:
     if motion in KINDS:
         return None
     path = Path(motion)
-    if not path.is_file():
+    if motion != "-" and not path.is_file():  # "-": a captured motion as text on standard input
         raise InputError(f"unknown motion {motion!r}: expected {' or '.join(KINDS)} or a motion file", key="--motion")
     return path
 
@@ -479,7 +480,7 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
 # --- metrics ------------------------------------------------------------------------------------------
 def smoothness(q: np.ndarray, dt: float) -> tuple[float, float]:
     """Mean absolute joint acceleration (rad/s^2) and jerk (rad/s^3) per joint per step of ``q`` (N, dof)
-    sampled every ``dt`` s, by finite differences (paper Table IV); NaN if too short."""
+    sampled every ``dt`` s, by finite differences (paper Table III); NaN if too short."""
     acc = np.diff(q, 2, axis=0) / dt**2
     jerk = np.diff(q, 3, axis=0) / dt**3
     return (float(np.abs(acc).mean()) if acc.size else float("nan"),
@@ -557,7 +558,7 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
         raise InputError(f"unknown latency {settings.latency!r}; expected {' or '.join(LATENCIES)}", key="--latency")
     motions, made = trial_motions(motion, human, trials, seed, START_FRAME + settings.cycles, settings.placement_m,
                                   settings.heading_rad)
-    planner = planning.get_planner(settings.planner)
+    planner = planning.get_planner(settings.planner, settings.planner_weights)
     links = LinkCapsuleCheck(scene.robot)
     predictor = load_predictor() if "predicted" in cases else None
     docs, runs = [], []
@@ -584,7 +585,7 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
                    "collision_free_trials": sum(d["cases"][c]["contact_cycles"] == 0 for d in docs),
                    "completed_trials": sum(d["cases"][c]["completed"] for d in docs)} for c in cases}
     doc = {"schema": SCHEMA, "workspace": str(scene.workspace.path), "motion": motion, "cases": cases,
-           "trials": trials, "seed": seed, "planner": settings.planner, "rate_hz": 1.0 / DT_S,
+           "trials": trials, "seed": seed, "planner": settings.planner, "planner_weights": settings.planner_weights, "rate_hz": 1.0 / DT_S,
            "start_s": START_FRAME * DT_S, "horizon_s": settings.horizon_s,
            "latency": settings.latency, "planning_latency_s": settings.planning_latency_s,
            "time_limit_s": settings.time_limit_s, "samples": settings.samples,

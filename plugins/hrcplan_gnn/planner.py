@@ -182,6 +182,10 @@ class GraphPlanner:
         return result.path if result.success and len(result.path) >= 2 else None
 
 
-def graph() -> GraphPlanner:
-    """Entry point of the ``graph`` planner (shipped weights)."""
-    return GraphPlanner()
+def graph(weights: str | Path | None = None) -> GraphPlanner:
+    """Entry point of the ``graph`` planner: the shipped weights, or ``weights`` (a folder from
+    ``hrcplan train planner``, or its model.pt)."""
+    planner = GraphPlanner(weights=weights)
+    if weights is not None:
+        planner.net  # load given weights now: a bad file fails once, here, not in every run
+    return planner
