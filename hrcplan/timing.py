@@ -1,9 +1,10 @@
 """Timed joint trajectories of planned paths: the robot's limits, sampling, JSON and CSV export.
 
 A path (L, dof) rad is time-parameterised by :class:`hrcplan.experiments.trajectory.Trajectory`
-(rest to rest along every straight segment, so the robot stays on the collision-checked path) within
-the robot's joint velocity limits (the URDF's, from the Pinocchio model) and an acceleration limit
-(the URDF has none: :data:`DEFAULT_ACCELERATION_RAD_S2` unless given). The samples are the shape
+(ruckig's jerk-limited profiles, rest to rest along every straight segment, so the robot stays on
+the collision-checked path) within the robot's joint velocity limits (the URDF's, from the
+Pinocchio model), an acceleration limit (the URDF has none: :data:`DEFAULT_ACCELERATION_RAD_S2`
+unless given) and a jerk limit (the trajectory module's default ratio to the acceleration). The samples are the shape
 of a ROS ``trajectory_msgs/JointTrajectory``: joint names, then points with ``time_from_start_s``,
 ``positions`` (rad), ``velocities`` (rad/s) and ``accelerations`` (rad/s^2).
 """
@@ -68,8 +69,8 @@ class TimedPath:
 
 def waypoint_times(trajectory: Trajectory) -> np.ndarray:
     """When the trajectory comes to rest at each waypoint after the first (s): the ends of its
-    decelerating pieces."""
-    return np.array([p.t1 for p in trajectory.pieces if p.a < 0])
+    segments (one per waypoint)."""
+    return np.array([seg.t1 for seg in trajectory.segments])
 
 
 def sample(robot: Robot, path: np.ndarray, limits: Limits, rate_hz: float = DEFAULT_RATE_HZ) -> TimedPath:
@@ -78,7 +79,7 @@ def sample(robot: Robot, path: np.ndarray, limits: Limits, rate_hz: float = DEFA
     if not rate_hz > 0:
         raise InputError(f"must be > 0 Hz, got {rate_hz:g}", key="--rate")
     path = np.atleast_2d(np.asarray(path, float))
-    trajectory = Trajectory.from_path(path, limits)
+    trajectory = Trajectory.from_path(path, limits, blend=False)  # on the validated segments
     end = trajectory.t_end
     grid = np.arange(int(np.floor(end * rate_hz)) + 1) / rate_hz
     times = np.union1d(grid, np.concatenate([[0.0], waypoint_times(trajectory), [end]]))

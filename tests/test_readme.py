@@ -15,6 +15,7 @@ from conftest import ROOT
 # Lines that are not run here, and why: each is covered by its own tests on smaller settings.
 SLOW = {"pip install": "installs the package (CI does that itself)",
         "--trials 20": "twenty simulated trials take minutes (tests/test_simulate.py runs one)",
+        "--trials 50": "fifty simulated trials take many minutes (tests/test_simulate.py runs one)",
         "--with-prediction": "the graph planner with the predicted arm (tests/test_graph_planner.py)"}
 
 
