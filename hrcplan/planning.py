@@ -6,8 +6,10 @@ factory (or class) that, called with no arguments, returns a planner. The core n
 plugin by name.
 
 Whatever a planner says, :func:`validate_result` re-checks its path with the shared checker at a
-finer resolution than the planner used; :func:`solve` runs a planner, validates its path and
-measures it. Path length, as in the paper, is the distance the end effector travels (m) along the
+resolution derived from the robot, whatever the workspace file asks: between two configurations
+the core checks, no point of any link moves more than :func:`validation_sweep_m` (1 cm, and at most
+half the person's safety margin), and never coarser than half the planner's resolution.
+:func:`solve` runs a planner, validates its path and measures it. Path length, as in the paper, is the distance the end effector travels (m) along the
 densely interpolated path; the joint-space length (rad) is what OMPL's path-length objective
 minimises.
 """
@@ -23,12 +25,14 @@ import numpy as np
 from hrcplan.collision import CollisionChecker, HumanArm
 from hrcplan.errors import InputError
 from hrcplan.robot import Robot
-from hrcplan.workspace import Obstacle
+from hrcplan.workspace import MAX_RESOLUTION_RAD, Obstacle
 
 ENTRY_POINT_GROUP = "hrcplan.planners"
 DEFAULT_PLANNER = "graph"
 ENDPOINT_TOL_RAD = 1e-6  # a path's first and last waypoints must match start and goal this closely
-VALIDATION_REFINEMENT = 2  # the core checks paths at resolution / this
+VALIDATION_REFINEMENT = 2  # the core checks paths at least this much finer than the planner's resolution
+MAX_SWEEP_M = 0.01  # no point of the robot moves farther (m) between two configurations the core checks
+MARGIN_SWEEP_FRACTION = 0.5  # ... nor farther than this fraction of the person's safety margin
 
 
 @dataclass(frozen=True)
@@ -95,8 +99,9 @@ class PlanningProblem:
         self.cost_threshold_m, self.resolution_rad = cost_threshold_m, resolution_rad
         if not self.time_limit_s > 0:
             raise InputError(f"time limit must be > 0 s, got {self.time_limit_s:g}", key="time_limit_s")
-        if not self.resolution_rad > 0:
-            raise InputError(f"resolution must be > 0 rad, got {self.resolution_rad:g}", key="resolution_rad")
+        if not 0 < self.resolution_rad <= MAX_RESOLUTION_RAD:
+            raise InputError(f"resolution must be in (0, {MAX_RESOLUTION_RAD:g}] rad, got {self.resolution_rad:g}",
+                             key="resolution_rad")
         if self.cost_threshold_m is not None and not self.cost_threshold_m > 0:
             raise InputError(f"cost threshold must be > 0 m, got {self.cost_threshold_m:g}",
                              key="cost_threshold_m")
@@ -217,13 +222,57 @@ class Validation:
     segment: int | None = None
 
 
+def sweep_per_rad(robot: Robot) -> float:
+    """An upper bound (m/rad) on how far any point of the robot's collision geometry moves when every
+    joint moves by at most 1 rad (1 m for a prismatic joint), from any configuration.
+
+    A revolute joint turning by dq moves a point at distance r from its origin by at most r |dq|; r
+    is bounded by the joint offsets along the chain down to the point's link plus the point's
+    distance from that link's joint (its geometry's bounding sphere). The bounds add over joints.
+    """
+    model, geom = robot.model, robot.collision_model
+    reach = np.zeros(model.njoints)  # farthest geometry point from each joint's origin, m
+    for go in geom.geometryObjects:
+        g = go.geometry
+        g.computeLocalAABB()
+        centre = go.placement.act(np.asarray(g.aabb_center, float))
+        extent = float(np.linalg.norm(centre)) + float(g.aabb_radius)
+        j = go.parentJoint
+        while j > 0:
+            reach[j] = max(reach[j], extent)
+            extent += float(np.linalg.norm(model.jointPlacements[j].translation))
+            if model.joints[j].shortname().startswith("JointModelP"):  # a prismatic joint's travel
+                i = model.joints[j].idx_q
+                extent += float(np.max(np.abs([model.lowerPositionLimit[i], model.upperPositionLimit[i]])))
+            j = model.parents[j]
+    total = 0.0
+    for j in range(1, model.njoints):
+        prismatic = model.joints[j].shortname().startswith("JointModelP")
+        total += model.joints[j].nq * (1.0 if prismatic else reach[j])
+    return max(total, 1e-9)
+
+
+def validation_sweep_m(problem: PlanningProblem) -> float:
+    """The most (m) any point of the robot may move between two configurations the core checks:
+    :data:`MAX_SWEEP_M`, and with the person's arm at most MARGIN_SWEEP_FRACTION of its safety margin
+    (a margin of 0 leaves MAX_SWEEP_M)."""
+    arm = problem.scene.arm
+    if arm is not None and arm.margin > 0:
+        return min(MAX_SWEEP_M, MARGIN_SWEEP_FRACTION * arm.margin)
+    return MAX_SWEEP_M
+
+
 def validation_resolution(problem: PlanningProblem) -> float:
-    return problem.resolution_rad / VALIDATION_REFINEMENT
+    """The joint step (rad) at which the core re-checks a path: fine enough that no point of the robot
+    moves more than :func:`validation_sweep_m` between checked samples, and at least
+    VALIDATION_REFINEMENT times finer than the planner's own resolution."""
+    derived = validation_sweep_m(problem) / sweep_per_rad(problem.robot)
+    return min(problem.resolution_rad / VALIDATION_REFINEMENT, derived)
 
 
 def validate_result(problem: PlanningProblem, result: PlanResult) -> Validation:
     """Re-check ``result.path``: shape, endpoints at start and goal, every motion within the joint
-    limits and collision-free at half the problem's resolution."""
+    limits and collision-free at :func:`validation_resolution`."""
     path = np.asarray(result.path, dtype=float)
     dof = problem.robot.dof
     if path.ndim != 2 or path.shape[1] != dof or len(path) == 0:

@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from hrcplan.errors import InputError
-from hrcplan.workspace import Pose, RobotSpec
+from hrcplan.workspace import MAX_JOINT_LIMIT, Pose, RobotSpec
 
 
 def se3(pose: Pose) -> pin.SE3:
@@ -89,7 +89,7 @@ def _from_urdf(urdf: Path, srdf: Path | None, package_dirs: tuple[Path, ...]
         geom = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION,
                                     package_dirs=[str(d) for d in package_dirs])
     except (RuntimeError, ValueError) as exc:
-        raise InputError(f"cannot load URDF: {str(exc).splitlines()[0]}", urdf, "robot.urdf") from None
+        raise InputError(f"cannot load URDF: {str(exc).splitlines()[0] if str(exc) else exc}", urdf) from None
     return model, geom, srdf, model.frames[len(model.frames) - 1].name
 
 
@@ -127,21 +127,56 @@ def _load_source(urdf: Path | None, srdf: Path | None, package_dirs: tuple[Path,
     return model, geom, srdf, ee
 
 
+def _check_model(model: pin.Model, geom: pin.GeometryModel, srdf: Path | None, spec: RobotSpec,
+                 workspace_file: Path | None) -> None:
+    """A robot the planners can move: at least one joint, each revolute or prismatic with finite limits
+    within +-MAX_JOINT_LIMIT, and an SRDF (if any) that Pinocchio can read."""
+    key = "robot.urdf" if spec.urdf is not None else "robot.model"
+    if model.nq == 0:
+        raise InputError("the robot has no movable joints", workspace_file, key)
+    if model.nq != model.nv:
+        raise InputError("only revolute and prismatic joints with limits are supported (a continuous or "
+                         "floating joint has none)", workspace_file, key)
+    lo, hi = model.lowerPositionLimit, model.upperPositionLimit
+    bad = ~(np.isfinite(lo) & np.isfinite(hi) & (np.abs(lo) <= MAX_JOINT_LIMIT) & (np.abs(hi) <= MAX_JOINT_LIMIT)
+            & (lo < hi))
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise InputError(f"joint {model.names[i + 1]!r} has limits [{lo[i]:g}, {hi[i]:g}]; they must be finite, "
+                         f"ordered and within +-{MAX_JOINT_LIMIT:g}", workspace_file, key)
+    if srdf is not None:
+        try:
+            pin.removeCollisionPairs(model, geom.clone(), str(srdf))
+        except (RuntimeError, ValueError) as exc:
+            raise InputError(f"cannot read SRDF {srdf}: {str(exc).splitlines()[0] if str(exc) else exc}",
+                             workspace_file, "robot.srdf") from None
+
+
 def load_robot(spec: RobotSpec | None = None, workspace_file: Path | None = None) -> Robot:
     """Build the robot of a workspace's ``robot`` section (the UR5 by default)."""
     spec = spec or RobotSpec()
-    model, geom, srdf, ee = _load_source(spec.urdf, spec.srdf, tuple(spec.package_dirs))
+    try:
+        model, geom, srdf, ee = _load_source(spec.urdf, spec.srdf, tuple(spec.package_dirs))
+    except InputError as exc:
+        raise exc.within(workspace_file, "robot.urdf") from None
     model, geom = model.copy(), geom.clone()
     ee = spec.ee_frame or ee
     if not model.existFrame(ee):
         raise InputError(f"frame {ee!r} not in the robot model", workspace_file, "robot.ee_frame")
     base = se3(spec.base)
     _place_base(model, geom, base)
+    _check_model(model, geom, srdf, spec, workspace_file)
     if spec.joint_limits is not None:
         lim = spec.joint_limits
         if len(lim.lower) != model.nq:
             raise InputError(f"expected {model.nq} joint limits, got {len(lim.lower)}", workspace_file,
                              "robot.joint_limits")
+        for key, values in (("lower", lim.lower), ("upper", lim.upper)):
+            for i, v in enumerate(values):
+                if not model.lowerPositionLimit[i] - 1e-9 <= v <= model.upperPositionLimit[i] + 1e-9:
+                    raise InputError(f"{v:g} is outside the model's limits [{model.lowerPositionLimit[i]:g}, "
+                                     f"{model.upperPositionLimit[i]:g}]", workspace_file,
+                                     f"robot.joint_limits.{key}[{i}]")
         model.lowerPositionLimit = np.asarray(lim.lower, dtype=float)
         model.upperPositionLimit = np.asarray(lim.upper, dtype=float)
     return Robot(name=spec.source if spec.urdf is None else Path(spec.source).stem,

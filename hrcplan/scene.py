@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
 
 from hrcplan.collision import CollisionChecker, HumanArm
+from hrcplan.errors import InputError
 from hrcplan.robot import Robot, load_robot
 from hrcplan.workspace import Workspace, check_joint_vector, key_error
 
@@ -22,13 +24,32 @@ class Scene:
     goal: np.ndarray
 
 
+@contextmanager
+def motion_errors(ws: Workspace):
+    """Re-raise a problem with the person's motion at the workspace key that brought it in: a bad
+    captured file as ``WS: human.motion.file (line N): MOTION.csv: line 5: problem``."""
+    try:
+        yield
+    except InputError as exc:
+        if exc.file is not None and ws.path is not None and str(exc.file) == str(ws.path):
+            raise
+        if exc.key and exc.key.startswith("human."):
+            loc = tuple(exc.key.split("."))
+        else:
+            loc = ("human", "motion", exc.key if exc.key in ("rate_hz", "columns") else "file")
+        inner = f"{exc.file}: " if exc.file else ""
+        inner += f"line {exc.line}: " if exc.line else ""
+        raise key_error(ws, loc, inner + exc.problem) from None
+
+
 def current_arm(ws: Workspace) -> HumanArm | None:
     """The person's arm at its current pose (the end of the observation), or None without a person."""
     if ws.human is None:
         return None
     from hrcplan.human.motions import current_pose
 
-    return HumanArm.from_spec(ws.human, current_pose(ws.human))
+    with motion_errors(ws):
+        return HumanArm.from_spec(ws.human, current_pose(ws.human))
 
 
 def predicted_arm(ws: Workspace, samples: int = 5, seed: int = 0, predictor=None) -> HumanArm:
@@ -42,7 +63,8 @@ def predicted_arm(ws: Workspace, samples: int = 5, seed: int = 0, predictor=None
         raise key_error(ws, ("human",), "prediction needs a person in the workspace")
     predictor = predictor or load_shipped()
     h = ws.human
-    observed = observation(h)  # ends with the current pose
+    with motion_errors(ws):
+        observed = observation(h)  # ends with the current pose
     pred = predictor.predict(observed, samples, seed, lengths=(h.upper_arm_length, h.forearm_length))
     return HumanArm.now_and_ahead(h, observed[-1], pred.joints, np.arange(1, pred.joints.shape[1] + 1) * pred.dt_s)
 

@@ -8,6 +8,7 @@ as :class:`~hrcplan.errors.InputError` naming the file, the dotted key, its line
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -16,9 +17,48 @@ from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError,
 
 from hrcplan.errors import InputError
 
-Vec3 = tuple[float, float, float]
-PositiveLength = Annotated[float, Field(gt=0.0, description="metres, > 0")]
-NonNegativeLength = Annotated[float, Field(ge=0.0, description="metres, >= 0")]
+# --- stated limits of a workspace file (README: "Limits of workspace files") -------------------------
+MAX_FILE_BYTES = 1_000_000  # the YAML file itself
+MAX_AUX_FILE_BYTES = 64_000_000  # a URDF, SRDF or captured motion file it names
+MAX_DEPTH = 20  # nesting of mappings and lists
+MAX_ALIASES = 50  # YAML aliases (*name) in one file
+MAX_NODES = 50_000  # values in the document with every alias expanded
+MAX_INT_DIGITS = 20
+MAX_OBSTACLES = 200
+MAX_JOINTS = 32
+MAX_NAME_CHARS = 64
+MAX_TEXT_CHARS = 2_000
+MAX_PATH_CHARS = 1_024
+MAX_POSITION_M = 100.0  # |x|, |y|, |z| of any placement
+MAX_SIZE_M = 100.0  # an obstacle's extent or radius
+MAX_ANGLE_RAD = 2 * math.pi  # |roll|, |pitch|, |yaw|
+MAX_JOINT_LIMIT = 4 * math.pi  # |joint limit|, rad (or m for a prismatic joint)
+MAX_SEED = 2**32 - 1
+MAX_TIME_LIMIT_S = 3_600.0
+MIN_RESOLUTION_RAD = 1e-3  # finer makes every motion check thousands of samples long
+MAX_RESOLUTION_RAD = 0.1  # coarser and a planner's straight motions skip over thin obstacles
+MAX_RATE_HZ = 10_000.0
+MAX_AT_S = 3_600.0
+NAME_PATTERN = r"^[A-Za-z0-9_][A-Za-z0-9_.\-]*$"  # names go into messages, JSON keys and file names
+
+Real = Annotated[float, Field(strict=True)]  # a number; YAML's true/false are not numbers
+Position = Annotated[float, Field(strict=True, ge=-MAX_POSITION_M, le=MAX_POSITION_M, description="m")]
+Angle = Annotated[float, Field(strict=True, ge=-MAX_ANGLE_RAD, le=MAX_ANGLE_RAD, description="rad")]
+JointValue = Annotated[float, Field(strict=True, ge=-MAX_JOINT_LIMIT, le=MAX_JOINT_LIMIT, description="rad")]
+Seed = Annotated[int, Field(strict=True, ge=0, le=MAX_SEED)]
+Name = Annotated[str, Field(min_length=1, max_length=MAX_NAME_CHARS, pattern=NAME_PATTERN)]
+Text = Annotated[str, Field(max_length=MAX_TEXT_CHARS, pattern=r"^[^\x00-\x1f\x7f]*$")]  # one line, printable
+FilePath = Annotated[Path, Field(description="a file; relative to the workspace file")]
+Vec3 = tuple[Position, Position, Position]
+PositiveLength = Annotated[float, Field(strict=True, gt=0.0, le=MAX_SIZE_M, description="metres, > 0")]
+JointVector = Annotated[list[JointValue], Field(min_length=1, max_length=MAX_JOINTS)]
+
+
+def _check_path(p: Path | None) -> Path | None:
+    """A path must be short and free of NUL characters (the OS refuses them with a traceback)."""
+    if p is not None and (len(str(p)) > MAX_PATH_CHARS or "\x00" in str(p)):
+        raise ValueError(f"a file path must be at most {MAX_PATH_CHARS} characters, without NUL")
+    return p
 
 
 class _Strict(BaseModel):
@@ -29,12 +69,12 @@ class Pose(_Strict):
     """A rigid placement in the world frame: translation (m) and roll-pitch-yaw (rad, XYZ fixed axes)."""
 
     xyz: Vec3 = (0.0, 0.0, 0.0)
-    rpy: Vec3 = (0.0, 0.0, 0.0)
+    rpy: tuple[Angle, Angle, Angle] = (0.0, 0.0, 0.0)
 
 
 class JointLimits(_Strict):
-    lower: list[float] = Field(description="lower joint limits, rad")
-    upper: list[float] = Field(description="upper joint limits, rad")
+    lower: JointVector = Field(description="lower joint limits, rad; within the robot model's")
+    upper: JointVector = Field(description="upper joint limits, rad; within the robot model's")
 
     @model_validator(mode="after")
     def _ordered(self) -> "JointLimits":
@@ -49,12 +89,20 @@ class RobotSpec(_Strict):
     """The robot: an example-robot-data model by name, or a URDF file (with an optional SRDF)."""
 
     model: Literal["ur5"] | None = Field(None, description="example-robot-data model name")
-    urdf: Path | None = Field(None, description="URDF file; relative to the workspace file")
-    srdf: Path | None = Field(None, description="SRDF whose disable_collisions prune self-collision pairs")
-    package_dirs: list[Path] = Field(default_factory=list, description="folders that package:// URIs resolve in")
-    ee_frame: str | None = Field(None, description="end-effector frame (default: tool0 for ur5, else the last frame)")
+    urdf: FilePath | None = Field(None, description="URDF file; relative to the workspace file")
+    srdf: FilePath | None = Field(None, description="SRDF whose disable_collisions prune self-collision pairs")
+    package_dirs: list[FilePath] = Field(default_factory=list, max_length=16,
+                                         description="folders that package:// URIs resolve in")
+    ee_frame: Name | None = Field(None, description="end-effector frame (default: tool0 for ur5, else the last frame)")
     base: Pose = Pose()
     joint_limits: JointLimits | None = None
+
+    _paths = field_validator("urdf", "srdf")(_check_path)
+
+    @field_validator("package_dirs")
+    @classmethod
+    def _dirs(cls, dirs: list[Path]) -> list[Path]:
+        return [_check_path(d) for d in dirs]
 
     @model_validator(mode="after")
     def _one_source(self) -> "RobotSpec":
@@ -71,9 +119,9 @@ class Obstacle(_Strict):
     """A static obstacle. ``size``: box [x, y, z] full extents; sphere [radius];
     capsule and cylinder [radius, length] (length along the local z axis)."""
 
-    name: str = Field(min_length=1)
+    name: Name
     type: Literal["box", "sphere", "capsule", "cylinder"]
-    size: list[PositiveLength]
+    size: list[PositiveLength] = Field(max_length=3)
     pose: Pose = Pose()
 
     @model_validator(mode="after")
@@ -88,11 +136,14 @@ class MotionSource(_Strict):
     """Where the person's observed arm motion comes from: a synthetic motion or a captured file."""
 
     synthetic: Literal["A", "B"] | None = Field(None, description="synthetic disassembly motion A or B")
-    file: Path | None = Field(None, description="captured motion (.csv/.txt/.npy, T x 9 or with columns)")
-    rate_hz: float | None = Field(None, gt=0, description="sampling rate of the file, Hz")
-    columns: list[int] | None = Field(None, description="9 column indices: shoulder, elbow, wrist xyz")
-    seed: int = Field(0, ge=0, description="trial seed for the synthetic generator")
-    at_s: float = Field(2.0, ge=2.0, description="time (s) where the observation ends: the current pose")
+    file: FilePath | None = Field(None, description="captured motion (.csv/.txt/.npy, T x 9 or with columns)")
+    rate_hz: Real | None = Field(None, gt=0, le=MAX_RATE_HZ, description="sampling rate of the file, Hz")
+    columns: list[Annotated[int, Field(strict=True, ge=0, le=10_000)]] | None = Field(
+        None, max_length=9, description="9 column indices: shoulder, elbow, wrist xyz")
+    seed: Seed = Field(0, description="trial seed for the synthetic generator")
+    at_s: Real = Field(2.0, ge=2.0, le=MAX_AT_S, description="time (s) where the observation ends: the current pose")
+
+    _path = field_validator("file")(_check_path)
 
     @model_validator(mode="after")
     def _one_source(self) -> "MotionSource":
@@ -107,32 +158,34 @@ class HumanSpec(_Strict):
     """The person across the workstation: arm geometry and the observed motion."""
 
     shoulder: Vec3 = Field(description="shoulder position in the world frame, m")
-    upper_arm_length: PositiveLength = 0.30
-    forearm_length: PositiveLength = 0.27
-    upper_arm_radius: PositiveLength = 0.05
-    forearm_radius: PositiveLength = 0.04
-    safety_margin: NonNegativeLength = Field(0.05, description="added to both arm radii for collision checks, m")
+    upper_arm_length: Real = Field(0.30, ge=0.1, le=1.0, description="m")
+    forearm_length: Real = Field(0.27, ge=0.1, le=1.0, description="m")
+    upper_arm_radius: Real = Field(0.05, gt=0.0, le=0.3, description="m")
+    forearm_radius: Real = Field(0.04, gt=0.0, le=0.3, description="m")
+    safety_margin: Real = Field(0.05, ge=0.0, le=1.0, description="added to both arm radii for collision checks, m")
     motion: MotionSource
 
 
 class Task(_Strict):
-    start: list[float] = Field(description="start joint configuration, rad")
-    goal: list[float] = Field(description="goal joint configuration, rad")
+    start: JointVector = Field(description="start joint configuration, rad")
+    goal: JointVector = Field(description="goal joint configuration, rad")
 
 
 class PlanningSettings(_Strict):
-    time_limit_s: float = Field(5.0, gt=0, description="planner time limit, s")
-    seed: int = Field(0, ge=0)
-    resolution_rad: float = Field(0.02, gt=0, description="joint-space step for motion checks, rad")
+    time_limit_s: Real = Field(5.0, gt=0, le=MAX_TIME_LIMIT_S, description="planner time limit, s")
+    seed: Seed = 0
+    resolution_rad: Real = Field(0.02, ge=MIN_RESOLUTION_RAD, le=MAX_RESOLUTION_RAD,
+                                 description="largest joint step (rad) between the samples a planner checks "
+                                             "along a motion; the core re-checks finer, see planning.py")
 
 
 class Workspace(_Strict):
     """A validated workspace file."""
 
-    name: str = "workspace"
-    description: str = ""
+    name: Name = "workspace"
+    description: Text = ""
     robot: RobotSpec = RobotSpec()
-    obstacles: list[Obstacle] = Field(default_factory=list)
+    obstacles: list[Obstacle] = Field(default_factory=list, max_length=MAX_OBSTACLES)
     human: HumanSpec | None = None
     task: Task
     planning: PlanningSettings = PlanningSettings()
@@ -143,7 +196,7 @@ class Workspace(_Strict):
     @classmethod
     def _unique_names(cls, obstacles: list[Obstacle]) -> list[Obstacle]:
         names = [o.name for o in obstacles]
-        dup = {n for n in names if names.count(n) > 1}
+        dup = {n for n in names if names.count(n) > 1}  # quadratic, on at most MAX_OBSTACLES
         if dup:
             raise ValueError(f"obstacle names must be unique, repeated: {sorted(dup)}")
         return obstacles
@@ -156,8 +209,72 @@ def json_schema() -> dict:
     return schema
 
 
+class _BoundedLoader(yaml.SafeLoader):
+    """PyYAML's safe loader within budgets: nesting depth, alias count, no alias to an anchor still
+    open (a cycle), integers of at most MAX_INT_DIGITS digits, no duplicate keys."""
+
+    def __init__(self, stream):
+        super().__init__(stream)
+        self._depth, self._aliases, self._open = 0, 0, set()
+
+    def compose_node(self, parent, index):
+        event = self.peek_event()
+        if isinstance(event, yaml.AliasEvent):
+            self._aliases += 1
+            if self._aliases > MAX_ALIASES:
+                raise yaml.composer.ComposerError(None, None, f"more than {MAX_ALIASES} aliases", event.start_mark)
+            if event.anchor in self._open:
+                raise yaml.composer.ComposerError(None, None, f"alias *{event.anchor} refers to the value that "
+                                                  "holds it (a cycle)", event.start_mark)
+            return super().compose_node(parent, index)
+        self._depth += 1
+        if self._depth > MAX_DEPTH:
+            raise yaml.composer.ComposerError(None, None, f"nested deeper than {MAX_DEPTH} levels", event.start_mark)
+        anchor = getattr(event, "anchor", None)
+        if anchor:
+            self._open.add(anchor)
+        try:
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+            self._open.discard(anchor)
+
+    def construct_yaml_int(self, node):
+        if len(node.value.lstrip("+-").replace("_", "")) > MAX_INT_DIGITS:
+            raise yaml.constructor.ConstructorError(None, None, f"integer longer than {MAX_INT_DIGITS} digits",
+                                                    node.start_mark)
+        return super().construct_yaml_int(node)
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key, _ in node.value:
+            if key.tag == "tag:yaml.org,2002:merge" or not isinstance(key, yaml.ScalarNode):
+                continue
+            if key.value in seen:
+                raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key.value!r}", key.start_mark)
+            seen.add(key.value)
+        return super().construct_mapping(node, deep)
+
+
+_BoundedLoader.add_constructor("tag:yaml.org,2002:int", _BoundedLoader.construct_yaml_int)
+
+
+def _expanded_size(node: yaml.Node, memo: dict[int, int]) -> int:
+    """Number of values in ``node`` with every alias expanded (shared nodes counted each time)."""
+    if id(node) not in memo:
+        if isinstance(node, yaml.MappingNode):
+            children = [n for kv in node.value for n in kv]
+        elif isinstance(node, yaml.SequenceNode):
+            children = node.value
+        else:
+            children = []
+        memo[id(node)] = 1 + sum(_expanded_size(c, memo) for c in children)
+    return memo[id(node)]
+
+
 def _key_lines(node: yaml.Node, prefix: tuple = (), out: dict | None = None) -> dict[tuple, int]:
-    """Map each key path in a composed YAML document to its 1-based line."""
+    """Map each key path in a composed YAML document to its 1-based line (the document's expanded
+    size is bounded before this walks it)."""
     out = {} if out is None else out
     out.setdefault(prefix, node.start_mark.line + 1)
     if isinstance(node, yaml.MappingNode):
@@ -171,6 +288,26 @@ def _key_lines(node: yaml.Node, prefix: tuple = (), out: dict | None = None) -> 
     return out
 
 
+def _compose_bounded(text: str, path: Path) -> tuple[object, dict[tuple, int]]:
+    """The YAML ``text`` as Python data and the line of each key path; InputError beyond the budgets."""
+    try:
+        loader = _BoundedLoader(text)
+        try:
+            node = loader.get_single_node()
+            if node is not None and _expanded_size(node, {}) > MAX_NODES:
+                raise InputError(f"more than {MAX_NODES} values once aliases are expanded", path, line=1)
+            data = loader.construct_document(node) if node is not None else None
+        finally:
+            loader.dispose()
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise InputError(f"malformed YAML: {problem}", path, line=mark.line + 1 if mark else None) from None
+    except RecursionError:  # the budgets above should make this unreachable; keep the promise anyway
+        raise InputError(f"nested deeper than {MAX_DEPTH} levels", path) from None
+    return data, (_key_lines(node) if node is not None else {})
+
+
 def _line_of(lines: dict[tuple, int], loc: tuple) -> int | None:
     for n in range(len(loc), -1, -1):
         if loc[:n] in lines:
@@ -182,42 +319,44 @@ def dotted(loc: tuple) -> str:
     return ".".join(f"[{p}]" if isinstance(p, int) else str(p) for p in loc).replace(".[", "[")
 
 
+def _aux_file(ws: Workspace, folder: Path, p: Path, loc: tuple, what: str) -> Path:
+    """A file ``ws`` names at ``loc``, resolved against ``folder``: it must be a regular file of at most
+    MAX_AUX_FILE_BYTES."""
+    p = p if p.is_absolute() else folder / p
+    if not p.is_file():
+        raise key_error(ws, loc, f"{what} not found: {p}")
+    if p.stat().st_size > MAX_AUX_FILE_BYTES:
+        raise key_error(ws, loc, f"{what} {p} is larger than {MAX_AUX_FILE_BYTES} bytes")
+    return p
+
+
 def _resolve(ws: Workspace, folder: Path) -> Workspace:
     """Resolve the file's relative paths against its folder and check that they exist."""
     robot, human = ws.robot, ws.human
     updates: dict = {}
     if robot.urdf is not None:
-        urdf = robot.urdf if robot.urdf.is_absolute() else folder / robot.urdf
-        if not urdf.is_file():
-            raise InputError(f"URDF file not found: {urdf}", ws.path, "robot.urdf")
-        srdf = None
-        if robot.srdf is not None:
-            srdf = robot.srdf if robot.srdf.is_absolute() else folder / robot.srdf
-            if not srdf.is_file():
-                raise InputError(f"SRDF file not found: {srdf}", ws.path, "robot.srdf")
+        urdf = _aux_file(ws, folder, robot.urdf, ("robot", "urdf"), "URDF file")
+        srdf = None if robot.srdf is None else _aux_file(ws, folder, robot.srdf, ("robot", "srdf"), "SRDF file")
         dirs = [d if d.is_absolute() else folder / d for d in robot.package_dirs]
         updates["robot"] = robot.model_copy(update={"urdf": urdf, "srdf": srdf, "package_dirs": dirs})
     if human is not None and human.motion.file is not None:
-        f = human.motion.file if human.motion.file.is_absolute() else folder / human.motion.file
-        if not f.is_file():
-            raise InputError(f"motion file not found: {f}", ws.path, "human.motion.file")
+        f = _aux_file(ws, folder, human.motion.file, ("human", "motion", "file"), "motion file")
         updates["human"] = human.model_copy(update={"motion": human.motion.model_copy(update={"file": f})})
-    return ws.model_copy(update=updates) if updates else ws
+    if not updates:
+        return ws
+    resolved = ws.model_copy(update=updates)
+    resolved._lines = ws._lines
+    return resolved
 
 
 def parse(text: str, path: str | Path = "<workspace>") -> Workspace:
     """Parse and validate workspace YAML text; ``path`` names the file in errors and anchors relative paths."""
     path = Path(path)
-    try:
-        node = yaml.compose(text)
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise InputError(f"malformed YAML: {problem}", path, line=mark.line + 1 if mark else None) from None
+    if len(text) > MAX_FILE_BYTES:
+        raise InputError(f"larger than {MAX_FILE_BYTES} bytes", path)
+    data, lines = _compose_bounded(text, path)
     if not isinstance(data, dict):
         raise InputError("a workspace file must be a YAML mapping", path, line=1)
-    lines = _key_lines(node) if node is not None else {}
     try:
         ws = Workspace.model_validate(data)
     except ValidationError as exc:
@@ -226,23 +365,51 @@ def parse(text: str, path: str | Path = "<workspace>") -> Workspace:
         msg = err["msg"]
         if err["type"] == "extra_forbidden":
             msg = "unknown key"
+        elif err["type"] == "string_pattern_mismatch":
+            msg = "use letters, digits and _ . - only (starting with a letter, digit or _)" \
+                if "A-Za-z" in str(err.get("ctx", {}).get("pattern", "")) else "must be one printable line"
         raise InputError(msg, path, dotted(loc) or None, _line_of(lines, loc)) from None
     ws = ws.model_copy(update={"path": path})
-    ws = _resolve(ws, path.parent)
     ws._lines = lines
-    return ws
+    return _resolve(ws, path.parent if str(path) != STDIN_NAME else Path.cwd())
+
+
+STDIN = "-"
+STDIN_NAME = "<stdin>"
+
+
+def read_bounded(path: str | Path, limit: int = MAX_FILE_BYTES) -> bytes:
+    """The bytes of ``path`` (``-``: standard input), at most ``limit``: an InputError for a larger file,
+    a folder or a file that cannot be read, after reading no more than ``limit`` + 1 bytes."""
+    if str(path) == STDIN:
+        data = sys.stdin.buffer.read(limit + 1)
+        name = STDIN_NAME
+    else:
+        name = path
+        try:
+            if Path(path).is_dir():
+                raise InputError("is a folder, not a file", path)
+            with open(path, "rb") as f:
+                data = f.read(limit + 1)
+        except FileNotFoundError:
+            raise InputError("file not found", path) from None
+        except (OSError, ValueError) as exc:  # ValueError: a NUL in the name
+            raise InputError(f"cannot read: {getattr(exc, 'strerror', None) or exc}", path) from None
+    if len(data) > limit:
+        raise InputError(f"larger than {limit} bytes", name)
+    return data
 
 
 def load(path: str | Path) -> Workspace:
-    """Read and validate a workspace file."""
-    path = Path(path)
+    """Read and validate a workspace file (``-``: YAML on standard input, relative paths against the
+    current folder); at most MAX_FILE_BYTES are read."""
+    data = read_bounded(path)
+    name = STDIN_NAME if str(path) == STDIN else path
     try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise InputError("file not found", path) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read: {exc}", path) from None
-    return parse(text, path)
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"not UTF-8 text (byte {exc.start})", name) from None
+    return parse(text, name)
 
 
 def key_error(ws: Workspace, loc: tuple, problem: str) -> InputError:

@@ -131,11 +131,11 @@ def test_validation_rejects_malformed_paths(robot, path, reason):
 
 
 def test_validation_is_finer_than_the_planner(robot):
-    """A pin the planner's samples straddle (0.2 rad apart) is caught by the core's (0.1 rad apart)."""
+    """A pin the planner's samples straddle (0.1 rad apart) is caught by the core's (finer)."""
     q1 = Q0.copy()
-    q1[0] = 0.2
-    pin = Obstacle(name="pin", type="sphere", size=[0.01], pose=Pose(xyz=tuple(robot.ee_position((Q0 + q1) / 2))))
-    problem = PlanningProblem(CollisionChecker(robot, [pin], threads=1), Q0, q1, 1.0, resolution_rad=0.2)
+    q1[0] = 0.1
+    pin = Obstacle(name="pin", type="sphere", size=[0.001], pose=Pose(xyz=tuple(robot.ee_position((Q0 + q1) / 2))))
+    problem = PlanningProblem(CollisionChecker(robot, [pin], threads=1), Q0, q1, 1.0, resolution_rad=0.1)
     outcome = planning.solve(Honest(), problem)
     assert outcome.result.success and not outcome.validation.valid and not outcome.success
 
@@ -147,7 +147,8 @@ def test_a_free_path_validates_and_is_measured(robot):
     outcome = planning.solve(Honest(), problem)
     assert outcome.success and outcome.waypoints == 2
     assert outcome.joint_path_length_rad == pytest.approx(0.5)
-    assert outcome.ee_path_length_m == pytest.approx(planning.ee_path_length(robot, outcome.result.path, 0.01))
+    assert outcome.ee_path_length_m == pytest.approx(
+        planning.ee_path_length(robot, outcome.result.path, planning.validation_resolution(problem)))
 
 
 def test_a_plugin_that_does_not_load_is_one_line():
