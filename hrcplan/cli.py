@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 import sys
 import traceback
+import warnings
 from importlib.metadata import entry_points
 from typing import Any, Sequence
 
@@ -48,8 +49,11 @@ class ErrorsAsOneLine(TyperGroup):
              complete_var: str | None = None, standalone_mode: bool = True, **extra: Any) -> Any:
         args = list(sys.argv[1:] if args is None else args)
         debug = "--debug" in args or os.environ.get("HRCPLAN_DEBUG", "") not in ("", "0")
+        caught: list[warnings.WarningMessage] = []
         try:
-            rv = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("default")
+                rv = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
             code = rv if isinstance(rv, int) else 0
         except InputError as exc:
             _error(exc.one_line())
@@ -63,7 +67,7 @@ class ErrorsAsOneLine(TyperGroup):
         except click_exc.ClickException as exc:  # e.g. a file option click could not open
             _error(printable(exc.format_message()))
             code = EXIT_BAD_INPUT
-        except (click_exc.Abort, KeyboardInterrupt):
+        except (typer.Abort, KeyboardInterrupt):
             _error("interrupted")
             code = EXIT_INTERRUPTED
         except BrokenPipeError:  # stdout closed by the reader (`| head`): nothing left to say
@@ -78,6 +82,9 @@ class ErrorsAsOneLine(TyperGroup):
             _error(f"internal error (a bug; --debug shows the traceback): {type(exc).__name__}: "
                    f"{printable(str(exc).splitlines()[0] if str(exc) else '')}")
             code = EXIT_INTERNAL
+        if code in (0, 1):  # a run that finished may have a word to add; a refused one says only why
+            for message in dict.fromkeys(printable(w.message).split("\n")[0] for w in caught or []):
+                print(f"hrcplan: warning: {message}", file=sys.stderr)
         if standalone_mode:
             sys.exit(code)
         return code

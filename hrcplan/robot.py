@@ -8,6 +8,9 @@ than mesh BVH traversal.
 
 from __future__ import annotations
 
+import os
+import sys
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -82,12 +85,28 @@ def _ur5() -> tuple[pin.Model, pin.GeometryModel, Path, str]:
     return r.model, r.collision_model, srdf, "tool0"
 
 
+@contextmanager
+def _quiet_stderr():
+    """Silence what C++ parsers (urdfdom, tinyxml) print on file descriptor 2: their problem is
+    reported as the one-line InputError instead."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with open(os.devnull, "wb") as null:
+        os.dup2(null.fileno(), 2)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
 def _from_urdf(urdf: Path, srdf: Path | None, package_dirs: tuple[Path, ...]
                ) -> tuple[pin.Model, pin.GeometryModel, Path | None, str]:
     try:
-        model = pin.buildModelFromUrdf(str(urdf))
-        geom = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION,
-                                    package_dirs=[str(d) for d in package_dirs])
+        with _quiet_stderr():
+            model = pin.buildModelFromUrdf(str(urdf))
+            geom = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION,
+                                        package_dirs=[str(d) for d in package_dirs])
     except (RuntimeError, ValueError) as exc:
         raise InputError(f"cannot load URDF: {str(exc).splitlines()[0] if str(exc) else exc}", urdf) from None
     return model, geom, srdf, model.frames[len(model.frames) - 1].name
@@ -146,7 +165,8 @@ def _check_model(model: pin.Model, geom: pin.GeometryModel, srdf: Path | None, s
                          f"ordered and within +-{MAX_JOINT_LIMIT:g}", workspace_file, key)
     if srdf is not None:
         try:
-            pin.removeCollisionPairs(model, geom.clone(), str(srdf))
+            with _quiet_stderr():
+                pin.removeCollisionPairs(model, geom.clone(), str(srdf))
         except (RuntimeError, ValueError) as exc:
             raise InputError(f"cannot read SRDF {srdf}: {str(exc).splitlines()[0] if str(exc) else exc}",
                              workspace_file, "robot.srdf") from None

@@ -18,12 +18,12 @@ from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError,
 from hrcplan.errors import InputError
 
 # --- stated limits of a workspace file (README: "Limits of workspace files") -------------------------
-MAX_FILE_BYTES = 1_000_000  # the YAML file itself
+MAX_FILE_BYTES = 256_000  # the YAML file itself (200 obstacles take about 20 kB)
 MAX_AUX_FILE_BYTES = 64_000_000  # a URDF, SRDF or captured motion file it names
 MAX_DEPTH = 20  # nesting of mappings and lists
 MAX_ALIASES = 50  # YAML aliases (*name) in one file
 MAX_NODES = 50_000  # values in the document with every alias expanded
-MAX_INT_DIGITS = 20
+MAX_INT_DIGITS = 20  # longer decimal integers are read as floats
 MAX_OBSTACLES = 200
 MAX_JOINTS = 32
 MAX_NAME_CHARS = 64
@@ -240,9 +240,11 @@ class _BoundedLoader(yaml.SafeLoader):
             self._open.discard(anchor)
 
     def construct_yaml_int(self, node):
-        if len(node.value.lstrip("+-").replace("_", "")) > MAX_INT_DIGITS:
-            raise yaml.constructor.ConstructorError(None, None, f"integer longer than {MAX_INT_DIGITS} digits",
-                                                    node.start_mark)
+        """An integer of more than MAX_INT_DIGITS digits becomes a float (inf if it overflows), which
+        the model then refuses at its key: Python would take seconds (or refuse) to convert it."""
+        digits = node.value.lstrip("+-").replace("_", "")
+        if len(digits) > MAX_INT_DIGITS and digits.isdigit():
+            return float(node.value.replace("_", ""))
         return super().construct_yaml_int(node)
 
     def construct_mapping(self, node, deep=False):
