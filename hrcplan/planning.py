@@ -26,7 +26,7 @@ from hrcplan import settings
 from hrcplan.collision import CollisionChecker, HumanArm
 from hrcplan.errors import InputError
 from hrcplan.robot import Robot
-from hrcplan.workspace import MAX_RESOLUTION_RAD, Obstacle
+from hrcplan.workspace import MAX_RESOLUTION_RAD, MAX_SEED, MAX_TIME_LIMIT_S, Obstacle
 
 ENTRY_POINT_GROUP = "hrcplan.planners"
 DEFAULT_PLANNER = settings.DEFAULT_PLANNER  # a setting naming an entry point (HRCPLAN_PLANNER)
@@ -98,13 +98,16 @@ class PlanningProblem:
         self.goal = np.asarray(goal, dtype=float)
         self.time_limit_s, self.seed = time_limit_s, seed
         self.cost_threshold_m, self.resolution_rad = cost_threshold_m, resolution_rad
-        if not self.time_limit_s > 0:
-            raise InputError(f"time limit must be > 0 s, got {self.time_limit_s:g}", key="time_limit_s")
+        if not 0 < self.time_limit_s <= MAX_TIME_LIMIT_S:
+            raise InputError(f"time limit must be in (0, {MAX_TIME_LIMIT_S:g}] s, got {self.time_limit_s:g}",
+                             key="time_limit_s")
+        if not (isinstance(self.seed, (int, np.integer)) and 0 <= self.seed <= MAX_SEED):
+            raise InputError(f"seed must be an integer in [0, {MAX_SEED}], got {self.seed}", key="seed")
         if not 0 < self.resolution_rad <= MAX_RESOLUTION_RAD:
             raise InputError(f"resolution must be in (0, {MAX_RESOLUTION_RAD:g}] rad, got {self.resolution_rad:g}",
                              key="resolution_rad")
-        if self.cost_threshold_m is not None and not self.cost_threshold_m > 0:
-            raise InputError(f"cost threshold must be > 0 m, got {self.cost_threshold_m:g}",
+        if self.cost_threshold_m is not None and not 0 < self.cost_threshold_m < float("inf"):
+            raise InputError(f"cost threshold must be a finite length > 0 m, got {self.cost_threshold_m:g}",
                              key="cost_threshold_m")
 
     @property

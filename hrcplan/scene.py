@@ -10,7 +10,7 @@ import numpy as np
 from hrcplan.collision import CollisionChecker, HumanArm
 from hrcplan.errors import InputError
 from hrcplan.robot import Robot, load_robot
-from hrcplan.workspace import Workspace, check_joint_vector, key_error
+from hrcplan.workspace import MAX_SAMPLES, Workspace, check_joint_vector, key_error
 
 
 @dataclass
@@ -55,18 +55,30 @@ def current_arm(ws: Workspace) -> HumanArm | None:
 def predicted_arm(ws: Workspace, samples: int = 5, seed: int = 0, predictor=None) -> HumanArm:
     """The arm now and as predicted: joints (K, 1 + M, 3, 3), step 0 the current pose of every
     sample, steps 1..M the K Monte Carlo samples of the predictor (the shipped one by default),
-    reconstructed with the workspace's arm lengths; ``times_s`` 0, dt, ..., M dt."""
+    reconstructed with the workspace's arm lengths; ``times_s`` 0, dt, ..., M dt.
+
+    Each predicted step's capsules are widened by the predictor's calibrated uncertainty radius (the
+    ``interval_radius_m`` that `predict` reports): the upper arm by its joints' larger radius
+    (shoulder, elbow), the forearm by (elbow, wrist)'s."""
     from hrcplan.human.motions import observation
     from hrcplan.human.predictor import load_shipped
 
     if ws.human is None:
         raise key_error(ws, ("human",), "prediction needs a person in the workspace")
+    if not 1 <= samples <= MAX_SAMPLES:
+        raise InputError(f"Monte Carlo samples must be in [1, {MAX_SAMPLES}], got {samples}", key="--samples")
     predictor = predictor or load_shipped()
     h = ws.human
     with motion_errors(ws):
         observed = observation(h)  # ends with the current pose
     pred = predictor.predict(observed, samples, seed, lengths=(h.upper_arm_length, h.forearm_length))
-    return HumanArm.now_and_ahead(h, observed[-1], pred.joints, np.arange(1, pred.joints.shape[1] + 1) * pred.dt_s)
+    arm = HumanArm.now_and_ahead(h, observed[-1], pred.joints, np.arange(1, pred.joints.shape[1] + 1) * pred.dt_s)
+    radius = predictor.interval_radius_m(pred)  # (M, 3) per joint, or None
+    if radius is None:
+        return arm
+    per_capsule = np.stack([radius[:, :2].max(axis=1), radius[:, 1:].max(axis=1)], axis=1)
+    extra = np.vstack([np.zeros((1, 2)), per_capsule])  # step 0 is the arm now, observed
+    return HumanArm(arm.joints, arm.radii, arm.margin, arm.times_s, extra)
 
 
 def load_scene(ws: Workspace, human: str | HumanArm | None = "current", check_task: bool = True,

@@ -35,10 +35,12 @@ MAX_ANGLE_RAD = 2 * math.pi  # |roll|, |pitch|, |yaw|
 MAX_JOINT_LIMIT = 4 * math.pi  # |joint limit|, rad (or m for a prismatic joint)
 MAX_SEED = 2**32 - 1
 MAX_TIME_LIMIT_S = 3_600.0
+MAX_SAMPLES = 100  # Monte Carlo samples K of a prediction
 MIN_RESOLUTION_RAD = 1e-3  # finer makes every motion check thousands of samples long
 MAX_RESOLUTION_RAD = 0.1  # coarser and a planner's straight motions skip over thin obstacles
-MAX_RATE_HZ = 10_000.0
+MIN_RATE_HZ, MAX_RATE_HZ = 1.0, 10_000.0  # a captured motion's sampling rate
 MAX_AT_S = 3_600.0
+MIN_ARM_LENGTH_M, MAX_ARM_LENGTH_M = 0.1, 1.0  # upper arm and forearm
 NAME_PATTERN = r"^[A-Za-z0-9_][A-Za-z0-9_.\-]*$"  # names go into messages, JSON keys and file names
 
 Real = Annotated[float, Field(strict=True)]  # a number; YAML's true/false are not numbers
@@ -137,7 +139,7 @@ class MotionSource(_Strict):
 
     synthetic: Literal["A", "B"] | None = Field(None, description="synthetic disassembly motion A or B")
     file: FilePath | None = Field(None, description="captured motion (.csv/.txt/.npy, T x 9 or with columns)")
-    rate_hz: Real | None = Field(None, gt=0, le=MAX_RATE_HZ, description="sampling rate of the file, Hz")
+    rate_hz: Real | None = Field(None, ge=MIN_RATE_HZ, le=MAX_RATE_HZ, description="sampling rate of the file, Hz")
     columns: list[Annotated[int, Field(strict=True, ge=0, le=10_000)]] | None = Field(
         None, max_length=9, description="9 column indices: shoulder, elbow, wrist xyz")
     seed: Seed = Field(0, description="trial seed for the synthetic generator")
@@ -158,8 +160,8 @@ class HumanSpec(_Strict):
     """The person across the workstation: arm geometry and the observed motion."""
 
     shoulder: Vec3 = Field(description="shoulder position in the world frame, m")
-    upper_arm_length: Real = Field(0.30, ge=0.1, le=1.0, description="m")
-    forearm_length: Real = Field(0.27, ge=0.1, le=1.0, description="m")
+    upper_arm_length: Real = Field(0.30, ge=MIN_ARM_LENGTH_M, le=MAX_ARM_LENGTH_M, description="m")
+    forearm_length: Real = Field(0.27, ge=MIN_ARM_LENGTH_M, le=MAX_ARM_LENGTH_M, description="m")
     upper_arm_radius: Real = Field(0.05, gt=0.0, le=0.3, description="m")
     forearm_radius: Real = Field(0.04, gt=0.0, le=0.3, description="m")
     safety_margin: Real = Field(0.05, ge=0.0, le=1.0, description="added to both arm radii for collision checks, m")

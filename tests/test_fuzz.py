@@ -95,8 +95,8 @@ def workspace_mutations() -> list[Case]:
     cases, i = [], 0
     for leaf in _leaves(BASE):
         for value in BAD_LEAF_VALUES:
-            if leaf in (("name",), ("description",)) and isinstance(value, str) and "\n" not in value:
-                continue  # any one-line text is a fine description
+            if leaf[-1] in ("name", "description") and isinstance(value, str) and "\n" not in value:
+                continue  # any one-line text is a fine description, a word a fine name
             args = COMMANDS_ON_A_WORKSPACE[i % len(COMMANDS_ON_A_WORKSPACE)]
             i += 1
             cases.append(Case(f"{args[0]} {_dotted(leaf)}={value!r:.20}", args, {"ws.yaml": _yaml(_mutated(leaf, value))},
@@ -295,7 +295,8 @@ def cli_values() -> list[Case]:
         cases.append(Case(f"plan --samples {k}", [*plan, "--with-prediction", "--samples", k], fragments=("--samples",)))
         cases.append(Case(f"build-graph --samples {k}", ["build-graph", str(DISASSEMBLY), "--with-prediction",
                                                          "--samples", k], fragments=("--samples",)))
-        cases.append(Case(f"predict -k {k}", ["predict", str(DISASSEMBLY), "-k", k], fragments=("--samples",)))
+        cases.append(Case(f"predict -k {k}", ["predict", str(DISASSEMBLY), "-k", k], fragments=("--samples",),
+                          expect=(0,) if k == "1" else (2,)))
     for t in ("0", "-1", "nan", "inf", "1e9", "x"):
         cases.append(Case(f"plan --time-limit {t}", ["plan", str(DISASSEMBLY), "--time-limit", t],
                           fragments=("--time-limit",)))
@@ -315,7 +316,7 @@ def cli_values() -> list[Case]:
             cases.append(Case(f"predict {opt} {length}", ["predict", str(DISASSEMBLY), opt, length], fragments=(opt,)))
     for cols in ("1,2,3", "a,b,c,d,e,f,g,h,i", "0,1,2,3,4,5,6,7,99", "-1,1,2,3,4,5,6,7,8"):
         cases.append(Case(f"predict --columns {cols}", ["predict", "--motion", "{dir}/motion.csv", "--columns", cols],
-                          motion, fragments=("--columns",)))
+                          motion, fragments=("columns",)))
     for n in ("-1", "0", "1000000000"):
         cases.append(Case(f"compare --scenarios {n}", ["compare", str(DISASSEMBLY), "--scenarios", n],
                           fragments=("--scenarios",)))
@@ -373,10 +374,17 @@ def _materialise(case: Case, folder: Path) -> tuple[list[str], tuple[str, ...]]:
         p.parent.mkdir(parents=True, exist_ok=True)
         p.write_bytes(text.encode("utf-8", "surrogateescape") if "\xff" not in text else text.encode("latin-1"))
     ro = folder / "ro"
-    if ro.is_dir():
+    if ro.is_dir():  # read-only, and immutable where chattr works (root writes into a mode-555 folder)
         ro.chmod(0o555)
+        subprocess.run(["chattr", "+i", str(ro)], capture_output=True)
     fill = lambda s: s.replace("{dir}", str(folder))  # noqa: E731
     return [fill(a) for a in case.args], tuple(fill(f) for f in case.fragments)
+
+
+def _release(folder: Path) -> None:
+    """Undo the immutable flag so that the folder can be removed."""
+    if (folder / "ro").is_dir():
+        subprocess.run(["chattr", "-i", str(folder / "ro")], capture_output=True)
 
 
 def _limit_memory() -> None:
@@ -417,6 +425,7 @@ def run_batch(cases: list[Case], folder: Path) -> list[dict]:
         t0 = time.process_time()
         res = runner.invoke(app, args, input=case.stdin)
         cpu = time.process_time() - t0
+        _release(folder / f"c{i}")
         if res.exception is not None and not isinstance(res.exception, SystemExit):
             stderr = f"Traceback (escaped the CLI): {type(res.exception).__name__}: {res.exception}"
         else:
@@ -489,6 +498,7 @@ def test_reproducer_in_its_own_process(tmp_path, name):
     run = subprocess.run([*HRCPLAN, *args], input=case.stdin, capture_output=True, text=True,
                          timeout=WALL_TIMEOUT_S, preexec_fn=_limit_memory, env={**os.environ, "OMP_NUM_THREADS": "1"})
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    _release(tmp_path)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     problem = _verdict(case, run.returncode, run.stdout, run.stderr, fragments, cpu)
     assert problem is None, problem

@@ -27,6 +27,16 @@ def parse_q(text: str, option: str = "--q") -> list[float]:
         raise InputError(f"expected comma-separated numbers, got {text!r}", key=option) from None
 
 
+def joint_vector(text: str, lower: np.ndarray, upper: np.ndarray, option: str = "--q") -> np.ndarray:
+    """A joint vector from the command line: one finite value (rad) per joint, inside [lower, upper]."""
+    config = np.asarray(parse_q(text, option), float)
+    if len(config) != len(lower):
+        raise InputError(f"expected {len(lower)} joint values, got {len(config)}", key=option)
+    if not np.all(np.isfinite(config)) or np.any(config < lower) or np.any(config > upper):
+        raise InputError("joint values must be finite and inside the joint limits", key=option)
+    return config
+
+
 def schema() -> None:
     """Print the JSON Schema of workspace files."""
     emit_json(wsmod.json_schema())
@@ -48,12 +58,8 @@ def check(path: Path = typer.Argument(..., help="workspace YAML file"),
     """Collision-check one configuration against the workspace, the person's arm at its current pose."""
     ws = wsmod.load(path)
     scene = load_scene(ws, human="none" if no_human else "current", check_task=False)
-    config = np.asarray(parse_q(q) if q is not None else ws.task.start, float)
     lo, hi = scene.robot.lower, scene.robot.upper
-    if len(config) != scene.robot.dof:
-        raise InputError(f"expected {scene.robot.dof} joint values, got {len(config)}", key="--q")
-    if not np.all(np.isfinite(config)) or np.any(config < lo) or np.any(config > hi):
-        raise InputError("joint values must be finite and inside the joint limits", key="--q")
+    config = joint_vector(q, lo, hi) if q is not None else np.asarray(ws.task.start, float)
     report = scene.checker.check(config)
     clearance, pair = scene.checker.clearance(config)
     emit_json({"schema": "hrcplan.check/1", "q": config, "in_collision": report.in_collision,

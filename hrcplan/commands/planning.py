@@ -10,6 +10,7 @@ import typer
 from hrcplan import planning
 from hrcplan import workspace as wsmod
 from hrcplan.errors import InputError
+from hrcplan.commands import options
 from hrcplan.io import atomic_write_text, console, emit_json, to_json
 from hrcplan.scene import load_scene, predicted_arm
 
@@ -29,26 +30,26 @@ def plan_document(name: str, seed: int, outcome: planning.Outcome) -> dict:
 def plan(path: Path = typer.Argument(..., help="workspace YAML file"),
          planner: str = typer.Option(planning.DEFAULT_PLANNER, "--planner",
                                      help="planner name (see `hrcplan planners`)"),
-         time_limit: Optional[float] = typer.Option(None, "--time-limit",
+         time_limit: Optional[float] = typer.Option(None, "--time-limit", callback=options.time_limit,
                                                     help="s (default: the workspace's planning.time_limit_s)"),
-         seed: Optional[int] = typer.Option(None, "--seed",
+         seed: Optional[int] = typer.Option(None, "--seed", **options.SEED,
                                             help="random seed (default: the workspace's planning.seed)"),
-         cost_threshold: Optional[float] = typer.Option(None, "--cost-threshold", help="m of end-effector path; "
+         cost_threshold: Optional[float] = typer.Option(None, "--cost-threshold",
+                                                        callback=options.bounded(0.0, 1e3, " m", low_open=True),
+                                                        help="m of end-effector path; "
                                                         "RRT* and BFMT* stop once their path is within it"),
-         out: Optional[Path] = typer.Option(None, "--out", help="also write the JSON document here (atomically)"),
+         out: Optional[Path] = typer.Option(None, "--out", callback=options.output_file,
+                                            help="also write the JSON document here (atomically)"),
          no_human: bool = typer.Option(False, "--no-human", help="leave the person's arm out"),
          with_prediction: bool = typer.Option(False, "--with-prediction",
                                               help="avoid the arm now and where the shipped predictor says it goes"),
-         samples: int = typer.Option(5, "--samples", min=2, help="Monte Carlo samples K with --with-prediction")) -> None:
+         samples: int = typer.Option(5, "--samples", min=2, max=options.SAMPLES["max"],
+                                     help="Monte Carlo samples K with --with-prediction")) -> None:
     """Plan from the workspace's start to its goal; exit 1 if no validated path was found.
 
     With --with-prediction the arm's K predicted samples over the next 2 s join the graph and the
     collision checks (as the per-step envelope of the samples), and the JSON reports the path's
     smallest clearance to every single sample's capsules (margin included: >= 0 keeps the margin)."""
-    if time_limit is not None and not time_limit > 0:
-        raise InputError(f"must be > 0 s, got {time_limit:g}", key="--time-limit")
-    if cost_threshold is not None and not cost_threshold > 0:
-        raise InputError(f"must be > 0 m, got {cost_threshold:g}", key="--cost-threshold")
     if no_human and with_prediction:
         raise InputError("give either --no-human or --with-prediction", key="--with-prediction")
     chosen = planning.get_planner(planner)

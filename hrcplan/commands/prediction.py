@@ -11,6 +11,7 @@ import numpy as np
 import typer
 
 from hrcplan import workspace as wsmod
+from hrcplan.commands import options
 from hrcplan.errors import InputError
 from hrcplan.io import command_line, console, emit_json
 
@@ -37,21 +38,21 @@ def _columns(text: Optional[str]) -> Optional[list[int]]:
     return cols
 
 
-def _human(workspace: Optional[Path]):
+def _human(workspace: Optional[Path] | wsmod.Workspace):
     from hrcplan.human.motions import DEFAULT_HUMAN
 
     if workspace is None:
         return DEFAULT_HUMAN
-    ws = wsmod.load(workspace)
+    ws = workspace if isinstance(workspace, wsmod.Workspace) else wsmod.load(workspace)
     if ws.human is None:
         raise wsmod.key_error(ws, (), "the workspace has no human")
     return ws.human
 
 
 def dataset_motions(
-    out: Path = typer.Option(..., "--out", help="the .npz file to write"),
-    per_kind: int = typer.Option(120, "--per-kind", min=1, help="trajectories of each motion kind (A, B)"),
-    seed: int = typer.Option(0, "--seed", help="seed of the trial generator"),
+    out: Path = typer.Option(..., "--out", callback=options.output_file, help="the .npz file to write"),
+    per_kind: int = typer.Option(120, "--per-kind", min=1, max=100_000, help="trajectories of each motion kind (A, B)"),
+    seed: int = typer.Option(0, "--seed", **options.SEED, help="seed of the trial generator"),
     workspace: Optional[Path] = typer.Option(None, "--workspace", help="take the arm (shoulder, lengths) from this file"),
 ) -> None:
     """Write synthetic disassembly motions A and B (25 Hz, world-frame joints) to an .npz file."""
@@ -68,9 +69,9 @@ def dataset_motions(
 
 def train_predictor(
     data: list[Path] = typer.Option(..., "--data", help="motion datasets (.npz) and/or capture files; repeatable"),
-    out: Path = typer.Option(..., "--out", help="folder for model.pt and model_card.md"),
+    out: Path = typer.Option(..., "--out", callback=options.output_folder, help="folder for model.pt and model_card.md"),
     epochs: int = typer.Option(60, "--epochs", min=1),
-    seed: int = typer.Option(0, "--seed", help="seeds the split, initialisation, augmentation and batches"),
+    seed: int = typer.Option(0, "--seed", **options.SEED, help="seeds the split, initialisation, augmentation and batches"),
     init: Optional[str] = typer.Option(None, "--init", help="fine-tune from 'shipped' or a model folder"),
     hidden: int = typer.Option(64, "--hidden", min=4, help="LSTM hidden size (ignored with --init)"),
     lr: Optional[float] = typer.Option(None, "--lr", help="learning rate (default 2e-3, 5e-4 with --init)"),
@@ -158,15 +159,18 @@ def _observation_from_file(motion: Path, rate: Optional[float], columns: Optiona
 def predict(
     workspace: Optional[Path] = typer.Argument(None, help="workspace YAML whose human motion is observed"),
     motion: Optional[Path] = typer.Option(None, "--motion", help="a captured motion file instead of a workspace"),
-    rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of --motion, Hz (default 25)"),
+    rate: Optional[float] = typer.Option(None, "--rate", callback=options.bounded(wsmod.MIN_RATE_HZ, wsmod.MAX_RATE_HZ, " Hz"),
+                                         help="sampling rate of --motion, Hz (default 25)"),
     columns: Optional[str] = typer.Option(None, "--columns", help="9 column indices of --motion"),
-    at: Optional[float] = typer.Option(None, "--at", help="end of the observation, s (default: the file's end)"),
-    samples: int = typer.Option(5, "--samples", "-k", min=1, help="Monte Carlo samples K"),
-    seed: int = typer.Option(0, "--seed", help="seeds the dropout masks"),
+    at: Optional[float] = typer.Option(None, "--at", callback=options.bounded(0.0, wsmod.MAX_AT_S, " s"),
+                                       help="end of the observation, s (default: the file's end)"),
+    samples: int = typer.Option(5, "--samples", "-k", **options.SAMPLES, help="Monte Carlo samples K"),
+    seed: int = typer.Option(0, "--seed", **options.SEED, help="seeds the dropout masks"),
     model: Optional[str] = typer.Option(None, "--model", help="model folder (default: the shipped one)"),
-    upper_arm: Optional[float] = typer.Option(None, "--upper-arm", min=0.01, help="upper-arm length, m"),
-    forearm: Optional[float] = typer.Option(None, "--forearm", min=0.01, help="forearm length, m"),
-    plot: Optional[Path] = typer.Option(None, "--plot", help="PNG of observed, mean and uncertainty envelope"),
+    upper_arm: Optional[float] = typer.Option(None, "--upper-arm", callback=options.arm_length, help="upper-arm length, m"),
+    forearm: Optional[float] = typer.Option(None, "--forearm", callback=options.arm_length, help="forearm length, m"),
+    plot: Optional[Path] = typer.Option(None, "--plot", callback=options.output_file,
+                                        help="PNG of observed, mean and uncertainty envelope"),
     include_samples: bool = typer.Option(False, "--include-samples", help="add the (K, 50, 3, 3) joint samples"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
 ) -> None:
@@ -182,8 +186,13 @@ def predict(
     if workspace is not None:
         if rate is not None or columns is not None or at is not None:
             raise InputError("--rate, --columns and --at go with --motion; a workspace sets them in human.motion")
-        human = _human(workspace)
-        obs, lengths, at_s = observation(human), (human.upper_arm_length, human.forearm_length), human.motion.at_s
+        from hrcplan.scene import motion_errors
+
+        ws = wsmod.load(workspace)
+        human = _human(ws)
+        with motion_errors(ws):
+            obs = observation(human)
+        lengths, at_s = (human.upper_arm_length, human.forearm_length), human.motion.at_s
         source = {"workspace": str(workspace)}
     else:
         obs, lengths, at_s = _observation_from_file(motion, rate, _columns(columns), at, steps)
@@ -197,11 +206,10 @@ def predict(
            "lengths_m": {"upper_arm": lengths[0], "forearm": lengths[1]},
            "current_pose": obs[-1], "mean": result.mean_joints, "std_m": result.std_m,
            "inference_time_s": result.inference_time_s}
-    calibration = predictor.meta.get("calibration")
-    if calibration:
-        scale = calibration["scale"]
-        doc["interval_level"] = calibration["level"]
-        doc["interval_radius_m"] = result.std_m * np.array([0.0, scale["elbow"], scale["wrist"]])
+    radius = predictor.interval_radius_m(result)
+    if radius is not None:
+        doc["interval_level"] = predictor.meta["calibration"]["level"]
+        doc["interval_radius_m"] = radius
     if include_samples:
         doc["samples"] = result.joints
     if plot is not None:
@@ -216,11 +224,12 @@ def eval_predictor(
     data: Optional[list[Path]] = typer.Option(None, "--data", help="the data the model was trained on (default: "
                                               "the synthetic set rebuilt from the model's record)"),
     model: Optional[str] = typer.Option(None, "--model", help="model folder (default: the shipped one)"),
-    seed: int = typer.Option(0, "--seed", help="seeds the dropout masks and the 200-pose selection"),
+    seed: int = typer.Option(0, "--seed", **options.SEED, help="seeds the dropout masks and the 200-pose selection"),
     split_seed: Optional[int] = typer.Option(None, "--split-seed", help="default: the model's training seed"),
     rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of capture files, Hz"),
     columns: Optional[str] = typer.Option(None, "--columns", help="9 column indices of capture files"),
-    plot: Optional[Path] = typer.Option(None, "--plot", help="PNG of the error-vs-uncertainty study (Fig. 4)"),
+    plot: Optional[Path] = typer.Option(None, "--plot", callback=options.output_file,
+                                        help="PNG of the error-vs-uncertainty study (Fig. 4)"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
 ) -> None:
     """ADE/FDE vs baselines, Table II, the Fig. 4 study and calibration on the test split."""

@@ -10,6 +10,7 @@ from rich.table import Table
 
 from hrcplan import planning
 from hrcplan import workspace as wsmod
+from hrcplan.commands import options
 from hrcplan.errors import InputError
 from hrcplan.experiments import simulate as sim
 from hrcplan.experiments.trajectory import DEFAULT_ACCELERATION_RAD_S2, DEFAULT_VELOCITY_RAD_S, Limits
@@ -30,8 +31,8 @@ def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
 
 
 def _positive(value: float, option: str, unit: str) -> float:
-    if not value > 0:
-        raise InputError(f"must be > 0 {unit}, got {value:g}", key=option)
+    if not 0 < value < float("inf"):
+        raise InputError(f"must be finite and > 0 {unit}, got {value:g}", key=option)
     return value
 
 
@@ -56,17 +57,17 @@ def table(doc: dict) -> Table:
 def simulate(path: Path = typer.Argument(..., help="workspace YAML file (with a person)"),
              motion: str = typer.Option(..., "--motion", help="A, B, a captured motion file or a motion dataset .npz"),
              cases: str = typer.Option(",".join(sim.CASES), "--cases", help="comma-separated: " + ", ".join(sim.CASES)),
-             trials: int = typer.Option(1, "--trials", help="trials (synthetic motions: one generator seed each)"),
-             seed: int = typer.Option(0, "--seed", help="random seed: trial motions, predictor samples, planners"),
+             trials: int = typer.Option(1, "--trials", min=1, max=10_000, help="trials (synthetic motions: one generator seed each)"),
+             seed: int = typer.Option(0, "--seed", **options.SEED, help="random seed: trial motions, predictor samples, planners"),
              planner: Optional[str] = typer.Option(None, "--planner",
                                                    help="planner name (default: graph)"),
              latency: float = typer.Option(0.2, "--planning-latency", help="simulated time one plan costs, s"),
              max_velocity: float = typer.Option(DEFAULT_VELOCITY_RAD_S, "--max-velocity", help="joint speed limit, rad/s"),
              max_acceleration: float = typer.Option(DEFAULT_ACCELERATION_RAD_S2, "--max-acceleration",
                                                     help="joint acceleration limit, rad/s^2"),
-             horizon: float = typer.Option(14.0, "--horizon", help="simulated time after the robot starts, s"),
-             plot: Optional[Path] = typer.Option(None, "--plot", help="write PNGs of trial 0 into this folder"),
-             animate: Optional[Path] = typer.Option(None, "--animate", help="write an animation of trial 0 (.gif or .html)")
+             horizon: float = typer.Option(14.0, "--horizon", callback=options.bounded(0.0, 3_600.0, " s", low_open=True), help="simulated time after the robot starts, s"),
+             plot: Optional[Path] = typer.Option(None, "--plot", callback=options.output_folder, help="write PNGs of trial 0 into this folder"),
+             animate: Optional[Path] = typer.Option(None, "--animate", callback=options.output_file, help="write an animation of trial 0 (.gif or .html)")
              ) -> None:
     """Replay the person's motion at 25 Hz while the robot carries its part from start to goal, re-planning
     when the path ahead collides with the arm (ignored / current pose / predicted samples); JSON on stdout."""

@@ -9,7 +9,8 @@ import numpy as np
 import typer
 
 from hrcplan import workspace as wsmod
-from hrcplan.commands.core import parse_q
+from hrcplan.commands import options
+from hrcplan.commands.core import joint_vector
 from hrcplan.errors import InputError
 from hrcplan.io import atomic_save, command_line, console, emit_json
 
@@ -37,7 +38,7 @@ def train_planner(
         epochs: int = typer.Option(60, "--epochs", min=1),
         hidden: int = typer.Option(64, "--hidden", min=8),
         init: str = typer.Option(None, "--init", help="'shipped' or a checkpoint folder to fine-tune"),
-        seed: int = typer.Option(0, "--seed")) -> None:
+        seed: int = typer.Option(0, "--seed", **options.SEED)) -> None:
     """Train the graph planner by imitation of expert paths (paper Eq. 7); validation on held-out workspaces."""
     import torch
 
@@ -66,9 +67,11 @@ def build_graph_cmd(
         with_prediction: bool = typer.Option(False, "--with-prediction",
                                              help="add the predicted arm samples (shipped predictor)"),
         q: str = typer.Option(None, "--q", help="current configuration 'q1,...,q6' rad (default: the task's start)"),
-        samples: int = typer.Option(5, "--samples", min=2, help="Monte Carlo samples K with --with-prediction"),
-        seed: int = typer.Option(0, "--seed", help="seed of the Monte Carlo dropout masks"),
-        npz: Path = typer.Option(None, "--npz", help="also write H (N, 6) and A (N, N) to this .npz")) -> None:
+        samples: int = typer.Option(5, "--samples", min=2, max=options.SAMPLES["max"],
+                                    help="Monte Carlo samples K with --with-prediction"),
+        seed: int = typer.Option(0, "--seed", **options.SEED, help="seed of the Monte Carlo dropout masks"),
+        npz: Path = typer.Option(None, "--npz", callback=options.output_file,
+                                 help="also write H (N, 6) and A (N, N) to this .npz")) -> None:
     """Print the workspace graph (nodes with their six features, edges) as JSON."""
     from hrcplan_gnn.graph import build_graph, graph_arm
     from hrcplan.scene import current_arm, load_scene, predicted_arm
@@ -76,9 +79,7 @@ def build_graph_cmd(
     ws = wsmod.load(path)
     arm = predicted_arm(ws, samples, seed) if with_prediction else current_arm(ws)
     scene = load_scene(ws, human=arm, check_task=False)
-    config = np.asarray(parse_q(q) if q is not None else ws.task.start, float)
-    if len(config) != scene.robot.dof:
-        raise InputError(f"expected {scene.robot.dof} joint values, got {len(config)}", key="--q")
+    config = joint_vector(q, scene.robot.lower, scene.robot.upper) if q is not None else np.asarray(ws.task.start)
     g = build_graph(scene.robot, config, scene.goal, ws.obstacles, graph_arm(arm))
     if npz is not None:
         atomic_save(npz, lambda tmp: np.savez(tmp, H=g.h, A=g.a, kinds=np.array(g.kinds)))
@@ -95,7 +96,7 @@ def dataset_paths(
                                                 help="share of pairs kept whose straight motion is free"),
         out: Path = typer.Option(..., "--out", help="output .npz; shards in OUT.parts/ make reruns resume"),
         workers: int = typer.Option(1, "--workers", min=1, help="processes"),
-        seed: int = typer.Option(0, "--seed")) -> None:
+        seed: int = typer.Option(0, "--seed", **options.SEED)) -> None:
     """Plan expert paths (RRT-Connect + shortcutting) for the graph planner's training."""
     from hrcplan_gnn.datasets import DatasetSettings, make_dataset, random_workspace
 

@@ -1,0 +1,41 @@
+"""Checks shared by the commands' options: bounded numbers, seeds, sample counts, output paths.
+
+Each is a typer ``callback`` (or the ``min``/``max`` of an int option), so a bad value is refused as
+one line naming the option before the command starts its work.
+"""
+
+from __future__ import annotations
+
+import math
+
+from hrcplan.errors import InputError
+from hrcplan.io import output_file, output_folder  # noqa: F401  (re-exported: the output-path callbacks)
+from hrcplan.workspace import MAX_ARM_LENGTH_M, MAX_SAMPLES, MAX_SEED, MAX_TIME_LIMIT_S, MIN_ARM_LENGTH_M
+
+SEED = {"min": 0, "max": MAX_SEED}  # typer.Option(..., **SEED)
+SAMPLES = {"min": 1, "max": MAX_SAMPLES}
+
+
+def _name(param) -> str | None:
+    opts = getattr(param, "opts", None)
+    return max(opts, key=len) if opts else getattr(param, "name", None)
+
+
+def bounded(low: float, high: float, unit: str = "", low_open: bool = False):
+    """A callback for a float option: None, or a finite value in [low, high] ((low, high] with
+    ``low_open``); anything else is an InputError naming the option."""
+
+    def check(ctx, param, value: float | None) -> float | None:
+        if value is None:
+            return None
+        above = value > low if low_open else value >= low
+        if not (math.isfinite(value) and above and value <= high):
+            interval = f"{'(' if low_open else '['}{low:g}, {high:g}]"
+            raise InputError(f"must be in {interval}{unit}, got {value:g}", key=_name(param))
+        return value
+
+    return check
+
+
+time_limit = bounded(0.0, MAX_TIME_LIMIT_S, " s", low_open=True)
+arm_length = bounded(MIN_ARM_LENGTH_M, MAX_ARM_LENGTH_M, " m")
