@@ -55,11 +55,7 @@ def current_arm(ws: Workspace) -> HumanArm | None:
 def predicted_arm(ws: Workspace, samples: int = 5, seed: int = 0, predictor=None) -> HumanArm:
     """The arm now and as predicted: joints (K, 1 + M, 3, 3), step 0 the current pose of every
     sample, steps 1..M the K Monte Carlo samples of the predictor (the shipped one by default),
-    reconstructed with the workspace's arm lengths; ``times_s`` 0, dt, ..., M dt.
-
-    Each predicted step's capsules are widened by the predictor's calibrated uncertainty radius (the
-    ``interval_radius_m`` that `predict` reports): the upper arm by its joints' larger radius
-    (shoulder, elbow), the forearm by (elbow, wrist)'s."""
+    reconstructed with the workspace's arm lengths; ``times_s`` 0, dt, ..., M dt."""
     from hrcplan.human.motions import observation
     from hrcplan.human.predictor import load_shipped
 
@@ -72,13 +68,7 @@ def predicted_arm(ws: Workspace, samples: int = 5, seed: int = 0, predictor=None
     with motion_errors(ws):
         observed = observation(h)  # ends with the current pose
     pred = predictor.predict(observed, samples, seed, lengths=(h.upper_arm_length, h.forearm_length))
-    arm = HumanArm.now_and_ahead(h, observed[-1], pred.joints, np.arange(1, pred.joints.shape[1] + 1) * pred.dt_s)
-    radius = predictor.interval_radius_m(pred)  # (M, 3) per joint, or None
-    if radius is None:
-        return arm
-    per_capsule = np.stack([radius[:, :2].max(axis=1), radius[:, 1:].max(axis=1)], axis=1)
-    extra = np.vstack([np.zeros((1, 2)), per_capsule])  # step 0 is the arm now, observed
-    return HumanArm(arm.joints, arm.radii, arm.margin, arm.times_s, extra)
+    return HumanArm.now_and_ahead(h, observed[-1], pred.joints, np.arange(1, pred.joints.shape[1] + 1) * pred.dt_s)
 
 
 def load_scene(ws: Workspace, human: str | HumanArm | None = "current", check_task: bool = True,

@@ -17,7 +17,10 @@ import os
 import resource
 import subprocess
 import sys
+import tempfile
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -483,22 +486,51 @@ SUBPROCESS_CASES = ["/dev/zero", "billion laughs", "nesting 5000", "5000-digit i
                     "build-graph --samples 100000", "forearm 1e300", "plan --out /dev/full"]
 
 
-def _by_name(name: str) -> Case:
-    for case in all_cases():
-        if case.name == name or case.name.endswith(" " + name) or case.name.split(" ", 1)[-1] == name:
+def _by_name(name: str, cases: list[Case]) -> Case:
+    for case in cases:
+        if case.name == name or case.name.split(" ", 1)[-1] == name:
             return case
     raise KeyError(name)
 
 
+def _run_limited(args: list[str], stdin: str | None) -> tuple[int, str, str, float]:
+    """Run ``args`` under the memory limit and the wall timeout: exit code, stdout, stderr and the
+    child's own CPU seconds (from wait4, so several may run side by side)."""
+    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
+        proc = subprocess.Popen(args, stdin=subprocess.PIPE, stdout=out, stderr=err, preexec_fn=_limit_memory,
+                                env={**os.environ, "OMP_NUM_THREADS": "1"})
+        proc.stdin.write((stdin or "").encode())
+        proc.stdin.close()
+        timer = threading.Timer(WALL_TIMEOUT_S, proc.kill)
+        timer.start()
+        _, status, usage = os.wait4(proc.pid, 0)
+        timer.cancel()
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        out.seek(0)
+        err.seek(0)
+        return proc.returncode, out.read().decode(errors="replace"), err.read().decode(errors="replace"), \
+            usage.ru_utime + usage.ru_stime
+
+
+@pytest.fixture(scope="module")
+def reproducer_runs(tmp_path_factory) -> dict[str, str | None]:
+    """Every SUBPROCESS_CASES case run in its own process, two at a time: name -> problem or None."""
+    cases = all_cases()
+
+    def run(name: str) -> str | None:
+        case = _by_name(name, cases)
+        folder = tmp_path_factory.mktemp("repro")
+        args, fragments = _materialise(case, folder)
+        try:
+            code, out, err, cpu = _run_limited([*HRCPLAN, *args], case.stdin)
+        finally:
+            _release(folder)
+        return _verdict(case, code, out, err, fragments, cpu)
+
+    with ThreadPoolExecutor(2) as pool:
+        return dict(zip(SUBPROCESS_CASES, pool.map(run, SUBPROCESS_CASES)))
+
+
 @pytest.mark.parametrize("name", SUBPROCESS_CASES)
-def test_reproducer_in_its_own_process(tmp_path, name):
-    case = _by_name(name)
-    args, fragments = _materialise(case, tmp_path)
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    run = subprocess.run([*HRCPLAN, *args], input=case.stdin, capture_output=True, text=True,
-                         timeout=WALL_TIMEOUT_S, preexec_fn=_limit_memory, env={**os.environ, "OMP_NUM_THREADS": "1"})
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    _release(tmp_path)
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    problem = _verdict(case, run.returncode, run.stdout, run.stderr, fragments, cpu)
-    assert problem is None, problem
+def test_reproducer_in_its_own_process(reproducer_runs, name):
+    assert reproducer_runs[name] is None, reproducer_runs[name]

@@ -206,10 +206,11 @@ def predict(
            "lengths_m": {"upper_arm": lengths[0], "forearm": lengths[1]},
            "current_pose": obs[-1], "mean": result.mean_joints, "std_m": result.std_m,
            "inference_time_s": result.inference_time_s}
-    radius = predictor.interval_radius_m(result)
-    if radius is not None:
-        doc["interval_level"] = predictor.meta["calibration"]["level"]
-        doc["interval_radius_m"] = radius
+    calibration = predictor.meta.get("calibration")
+    if calibration:
+        scale = calibration["scale"]
+        doc["interval_level"] = calibration["level"]
+        doc["interval_radius_m"] = result.std_m * np.array([0.0, scale["elbow"], scale["wrist"]])
     if include_samples:
         doc["samples"] = result.joints
     if plot is not None:

@@ -30,6 +30,9 @@ def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
     app.command("simulate")(simulate)
 
 
+MAX_TRIALS = 10_000
+
+
 def _positive(value: float, option: str, unit: str) -> float:
     if not 0 < value < float("inf"):
         raise InputError(f"must be finite and > 0 {unit}, got {value:g}", key=option)
@@ -57,7 +60,7 @@ def table(doc: dict) -> Table:
 def simulate(path: Path = typer.Argument(..., help="workspace YAML file (with a person)"),
              motion: str = typer.Option(..., "--motion", help="A, B, a captured motion file or a motion dataset .npz"),
              cases: str = typer.Option(",".join(sim.CASES), "--cases", help="comma-separated: " + ", ".join(sim.CASES)),
-             trials: int = typer.Option(1, "--trials", min=1, max=10_000, help="trials (synthetic motions: one generator seed each)"),
+             trials: int = typer.Option(1, "--trials", help="trials (synthetic motions: one generator seed each)"),
              seed: int = typer.Option(0, "--seed", **options.SEED, help="random seed: trial motions, predictor samples, planners"),
              planner: Optional[str] = typer.Option(None, "--planner",
                                                    help="planner name (default: graph)"),
@@ -74,6 +77,8 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file (with a 
     case_list = sim.parse_cases(cases)
     if trials < 1:
         raise InputError(f"must be >= 1, got {trials}", key="--trials")
+    if trials > MAX_TRIALS:
+        raise InputError(f"must be <= {MAX_TRIALS}, got {trials}", key="--trials")
     for value, option, unit in ((latency, "--planning-latency", "s"), (max_velocity, "--max-velocity", "rad/s"),
                                 (max_acceleration, "--max-acceleration", "rad/s^2"), (horizon, "--horizon", "s")):
         _positive(value, option, unit)

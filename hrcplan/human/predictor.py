@@ -175,16 +175,6 @@ class Predictor:
         joints = reconstruct(shoulder, bones, *lengths)
         return ArmPrediction(bones, mean, variance, joints, DT_S, elapsed)
 
-    def interval_radius_m(self, prediction: ArmPrediction) -> np.ndarray | None:
-        """(M, 3) m: the calibrated uncertainty radius of each predicted joint (shoulder, elbow, wrist),
-        the spread ``std_m`` times the model's calibration scale; None for an uncalibrated model.
-        `predict` reports it and the planner's checker widens the arm's capsules by it."""
-        calibration = self.meta.get("calibration")
-        if not calibration:
-            return None
-        scale = calibration["scale"]
-        return prediction.std_m * np.array([0.0, float(scale["elbow"]), float(scale["wrist"])])
-
     # -- files -------------------------------------------------------------------------------
     def save(self, folder: str | Path) -> Path:
         """Write ``folder``/model.pt (weights, config, normalisation, meta), atomically."""
