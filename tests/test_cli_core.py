@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import numpy as np
+import pytest
 from conftest import DISASSEMBLY
 
 import hrcplan
+from hrcplan import workspace
+from hrcplan.collision import CollisionChecker
+from hrcplan.errors import InputError
 
 
 def test_version(cli):
@@ -33,3 +38,77 @@ def test_check_bad_q_is_one_line(cli):
     for q in ("1,2", "a,b,c,d,e,f", "0,0,9,0,0,0"):
         run = cli("check", DISASSEMBLY, "--q", q)
         assert run.code == 2 and len(run.stderr.strip().splitlines()) == 1 and "--q" in run.stderr
+
+
+# --- soundness of the core's path validation (issue 11) ------------------------------------------
+
+class ClaimsTheStraightLine:
+    """A planner that returns start -> goal and says it succeeded, whatever lies between."""
+
+    name, description = "claims", "the straight line, unchecked"
+
+    def plan(self, problem):
+        from hrcplan.planning import PlanResult
+
+        return PlanResult(np.stack([problem.start, problem.goal]), True, 0.0, {})
+
+
+def _hull_points(robot, q) -> np.ndarray:
+    """World positions (m) of every vertex of the robot's hull geometry at ``q``: (P, 3)."""
+    import pinocchio as pin
+
+    data, gdata = robot.model.createData(), robot.collision_model.createData()
+    pin.updateGeometryPlacements(robot.model, data, robot.collision_model, gdata, np.asarray(q, float))
+    points = []
+    for go, placement in zip(robot.collision_model.geometryObjects, gdata.oMg):
+        g = go.geometry
+        local = np.array([g.point(i) for i in range(g.num_points)]) if hasattr(g, "num_points") else np.zeros((1, 3))
+        points.append(local @ placement.rotation.T + placement.translation)
+    return np.vstack(points)
+
+
+def test_no_point_of_the_robot_moves_more_than_the_stated_sweep_between_checked_samples():
+    """The bound the validation resolution rests on, measured on the hull vertices themselves."""
+    from hrcplan import planning
+    from hrcplan.scene import load_scene
+
+    scene = load_scene(workspace.load(DISASSEMBLY))
+    problem = planning.PlanningProblem(scene.checker, scene.start, scene.goal,
+                                       resolution_rad=workspace.MAX_RESOLUTION_RAD)
+    step, sweep = planning.validation_resolution(problem), planning.validation_sweep_m(problem)
+    assert sweep == pytest.approx(min(planning.MAX_SWEEP_M, 0.5 * workspace.load(DISASSEMBLY).human.safety_margin))
+    rng = np.random.default_rng(0)
+    lo, hi = scene.robot.lower, scene.robot.upper
+    worst = 0.0
+    for _ in range(200):
+        q = rng.uniform(lo, hi)
+        dq = rng.choice([-step, step], size=len(q))  # every joint at the largest step: the worst corner
+        moved = np.linalg.norm(_hull_points(scene.robot, q + dq) - _hull_points(scene.robot, q), axis=1).max()
+        worst = max(worst, moved)
+    assert worst <= sweep
+    assert worst > 0.3 * sweep  # the bound is not vacuous: the step is not far finer than it needs to be
+
+
+def test_a_path_asked_to_be_checked_at_100_rad_is_never_validated(cli, tmp_path):
+    """The straight start -> goal of the disassembly passes through the person's arm (issue 11, item 1)."""
+    from hrcplan import planning
+    from hrcplan.scene import load_scene
+
+    text = DISASSEMBLY.read_text().replace("  seed: 0\n", "  seed: 0\n  resolution_rad: 100\n")
+    ws_file = tmp_path / "ws.yaml"
+    ws_file.write_text(text)
+    run = cli("plan", ws_file)
+    assert run.code == 2 and "planning.resolution_rad" in run.stderr and str(ws_file) in run.stderr
+    assert run.stdout == ""
+
+    scene = load_scene(workspace.load(DISASSEMBLY))
+    with pytest.raises(InputError, match="resolution"):
+        planning.PlanningProblem(scene.checker, scene.start, scene.goal, resolution_rad=100.0)
+    coarsest = planning.PlanningProblem(scene.checker, scene.start, scene.goal,
+                                        resolution_rad=workspace.MAX_RESOLUTION_RAD)
+    assert coarsest.validity.motion_valid(scene.start, scene.goal, 100.0)  # at 100 rad the line looks free
+    outcome = planning.solve(ClaimsTheStraightLine(), coarsest)
+    assert outcome.result.success and not outcome.validation.valid and not outcome.success
+    hit = CollisionChecker.interpolate(scene.start, scene.goal, 0.01)
+    pairs = {p for q in hit for p in scene.checker.check(q).pairs}
+    assert any(b.startswith("human/") for _, b in pairs)  # what validation caught is the person
