@@ -142,6 +142,16 @@ def test_rrtstar_and_bfmt_get_110_percent_of_the_reference_length():
         assert rows["rrtstar"]["ee_path_length_m"] <= rows["rrtstar"]["cost_threshold_m"]
 
 
+def test_resume_refuses_rows_made_with_another_time_limit(cli, tmp_path):
+    jsonl = tmp_path / "runs.jsonl"
+    args = ["compare", TWO[0], "--scenarios", "1", "--planners", "rrtconnect", "--reference", "rrtconnect",
+            "--jsonl", str(jsonl)]
+    assert cli(*args, "--time-limit", "1").code == 0
+    run = cli(*args, "--time-limit", "5", "--resume")
+    assert run.code == 2 and str(jsonl) in run.stderr and "--resume" in run.stderr and "time limit" in run.stderr
+    assert cli(*args, "--time-limit", "1", "--resume").json()["resumed_runs"] == 1
+
+
 def test_a_resumed_reference_still_sets_the_threshold():
     (task,) = _tasks(("rrtconnect", "bfmt"))
     key = cmp.run_key(task.workspace, 3, 0, "rrtconnect")

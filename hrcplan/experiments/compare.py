@@ -240,6 +240,12 @@ def compare(workspaces: list[tuple[Path, str, wsmod.Workspace]], settings: Compa
     keys = [run_key(ws.name, settings.seed, k, p) for _, _, ws in workspaces for k in range(settings.scenarios)
             for p in settings.order()]
     resumed = {k: done[k] for k in keys if k in done}
+    limits = {ws.name: settings.time_limit_s or ws.planning.time_limit_s for _, _, ws in workspaces}
+    for key, row in resumed.items():  # a row made with another time limit measures another thing
+        if row.get("time_limit_s") != limits[row.get("workspace")]:
+            raise InputError(f"run {key} was made with a time limit of {row.get('time_limit_s')} s, this run asks "
+                             f"{limits[row.get('workspace')]:g} s; resume with the same settings or use another "
+                             "file", jsonl, "--resume")
     fresh: list[dict] = []
     columns = [TextColumn("compare"), BarColumn(), MofNCompleteColumn(), TextColumn("runs, {task.fields[ok]} ok"),
                TimeRemainingColumn()]
@@ -262,7 +268,6 @@ def compare(workspaces: list[tuple[Path, str, wsmod.Workspace]], settings: Compa
             sink.close()
     by_key = {**resumed, **{r["key"]: r for r in fresh}}
     ordered = [by_key[k] for k in keys if k in by_key]
-    limits = {ws.name: settings.time_limit_s or ws.planning.time_limit_s for _, _, ws in workspaces}
     return CompareResult(settings, [ws.name for _, _, ws in workspaces], ordered, len(resumed),
                          time.perf_counter() - t0, limits)
 
