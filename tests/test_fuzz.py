@@ -10,7 +10,10 @@ under the same limits and a wall-clock timeout.
 
 from __future__ import annotations
 
+import base64
 import copy
+import io
+import pickle
 import json
 import math
 import os
@@ -50,6 +53,7 @@ class Case:
     expect: tuple[int, ...] = (2,)
     fragments: tuple[str, ...] = ()
     stdin: str | None = None
+    binary: dict[str, str] = field(default_factory=dict)  # name -> base64 of the bytes to write
 
 
 def _yaml(doc) -> str:
@@ -277,6 +281,61 @@ def motion_files() -> list[Case]:
     return cases
 
 
+def _b64(data: bytes) -> str:
+    return base64.b64encode(data).decode()
+
+
+def _npy(array) -> str:
+    import numpy as np
+
+    buf = io.BytesIO()
+    np.save(buf, array, allow_pickle=True)
+    return _b64(buf.getvalue())
+
+
+class _RunsCode:
+    """Unpickling this would run a shell command: a loader that runs pickles would create the marker file."""
+
+    def __init__(self, marker: str):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (os.system, (f"touch {self.marker}",))
+
+
+def npy_and_model_files() -> list[Case]:
+    """Binary inputs: .npy motions of the wrong kind and predictor model files that are not one."""
+    import numpy as np
+
+    motion = np.array(_motion_rows())
+    npys = {"complex": motion.astype(complex) + 1j, "objects": np.array([{"a": 1}] * 60, dtype=object),
+            "booleans": motion > 0.5, "one row": motion[:1], "1-D": motion[:, 0], "strings": motion.astype(str),
+            "4-D": motion.reshape(100, 1, 3, 3)}
+    cases = []
+    for name, array in npys.items():
+        ws = _ws_text(**{"synthetic: A, seed: 0, at_s: 3.0": "file: motion.npy, at_s: 3.0"})
+        bins = {"motion.npy": _npy(array)}
+        cases.append(Case(f"predict --motion .npy {name}", ["predict", "--motion", "{dir}/motion.npy"], binary=bins,
+                          fragments=("{dir}/motion.npy",)))
+        cases.append(Case(f"plan .npy motion {name}", ["plan", WS, *FAST_PLAN], {"ws.yaml": ws}, binary=bins,
+                          fragments=(WS, "human.motion.file", "motion.npy")))
+    import torch
+
+    buf = io.BytesIO()
+    torch.save({"x": torch.zeros(2)}, buf)
+    models = {"random bytes": os.urandom(2000), "empty": b"", "text": b"not a model\n",
+              "a pickle that runs code": pickle.dumps(_RunsCode("/tmp/hrcplan-fuzz-pickle-ran")),
+              "an unrelated torch file": buf.getvalue()}
+    for name, data in models.items():
+        cases.append(Case(f"predict --model {name}", ["predict", str(DISASSEMBLY), "--model", "{dir}/m"],
+                          binary={"m/model.pt": _b64(data)}, fragments=("{dir}/m",)))
+    cases.append(Case("predict --model a folder without one", ["predict", str(DISASSEMBLY), "--model", "{dir}"],
+                      fragments=("{dir}",)))
+    cases.append(Case("predict --model absent", ["predict", str(DISASSEMBLY), "--model", "{dir}/none"],
+                      fragments=("{dir}/none",)))
+    return cases
+
+
 def cli_values() -> list[Case]:
     """Command-line values: joint vectors, seeds, sample counts, times, rates, lengths, output paths."""
     cases = []
@@ -365,7 +424,8 @@ def output_paths() -> list[Case]:
 
 
 def all_cases() -> list[Case]:
-    return workspace_mutations() + yaml_structure() + robot_files() + motion_files() + cli_values()
+    return (workspace_mutations() + yaml_structure() + robot_files() + motion_files() + npy_and_model_files()
+            + cli_values())
 
 
 # --- running ------------------------------------------------------------------------------------------
@@ -376,6 +436,10 @@ def _materialise(case: Case, folder: Path) -> tuple[list[str], tuple[str, ...]]:
         p = folder / name
         p.parent.mkdir(parents=True, exist_ok=True)
         p.write_bytes(text.encode("utf-8", "surrogateescape") if "\xff" not in text else text.encode("latin-1"))
+    for name, data in case.binary.items():
+        p = folder / name
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_bytes(base64.b64decode(data))
     ro = folder / "ro"
     if ro.is_dir():  # read-only, and immutable where chattr works (root writes into a mode-555 folder)
         ro.chmod(0o555)
@@ -478,6 +542,7 @@ def test_generated_bad_input_is_one_line_exit_2_within_limits(tmp_path):
     failures = [f"{r['name']}: {r['problem']}" for r in results if r.get("problem")]
     assert not failures, f"{len(failures)} of {len(cases)} cases misbehaved:\n" + "\n".join(failures[:60])
     assert max(peaks) * 1024 < MEMORY_LIMIT_BYTES
+    assert not Path("/tmp/hrcplan-fuzz-pickle-ran").exists(), "a pickled payload ran"
 
 
 # The issue's heaviest reproducers, each in its own `hrcplan` process: a bounded read, bounded YAML, bounded work.

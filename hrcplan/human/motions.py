@@ -256,8 +256,10 @@ def _read_table(path: Path) -> np.ndarray:
             raise InputError(f"cannot read .npy motion file: {exc}", path) from None
         if table.ndim == 3 and table.shape[1:] == (3, 3):
             table = table.reshape(len(table), 9)
-        if table.ndim != 2 or not np.issubdtype(table.dtype, np.number):
-            raise InputError(f"expected a numeric T x 9 (or wider) array, got shape {table.shape}", path)
+        real = np.issubdtype(table.dtype, np.integer) or np.issubdtype(table.dtype, np.floating)
+        if table.ndim != 2 or not real:
+            raise InputError(f"expected a real-valued T x 9 (or wider) array, got {table.dtype} of shape "
+                             f"{table.shape}", path)
         return table.astype(float)
     return _read_text(path)
 
