@@ -211,6 +211,10 @@ def json_schema() -> dict:
     return schema
 
 
+class _OverBudget(yaml.composer.ComposerError):
+    """A well-formed YAML file beyond one of the loader's budgets."""
+
+
 class _BoundedLoader(yaml.SafeLoader):
     """PyYAML's safe loader within budgets: nesting depth, alias count, no alias to an anchor still
     open (a cycle), integers of at most MAX_INT_DIGITS digits, no duplicate keys."""
@@ -224,14 +228,14 @@ class _BoundedLoader(yaml.SafeLoader):
         if isinstance(event, yaml.AliasEvent):
             self._aliases += 1
             if self._aliases > MAX_ALIASES:
-                raise yaml.composer.ComposerError(None, None, f"more than {MAX_ALIASES} aliases", event.start_mark)
+                raise _OverBudget(None, None, f"more than {MAX_ALIASES} aliases", event.start_mark)
             if event.anchor in self._open:
-                raise yaml.composer.ComposerError(None, None, f"alias *{event.anchor} refers to the value that "
+                raise _OverBudget(None, None, f"alias *{event.anchor} refers to the value that "
                                                   "holds it (a cycle)", event.start_mark)
             return super().compose_node(parent, index)
         self._depth += 1
         if self._depth > MAX_DEPTH:
-            raise yaml.composer.ComposerError(None, None, f"nested deeper than {MAX_DEPTH} levels", event.start_mark)
+            raise _OverBudget(None, None, f"nested deeper than {MAX_DEPTH} levels", event.start_mark)
         anchor = getattr(event, "anchor", None)
         if anchor:
             self._open.add(anchor)
@@ -255,7 +259,7 @@ class _BoundedLoader(yaml.SafeLoader):
             if key.tag == "tag:yaml.org,2002:merge" or not isinstance(key, yaml.ScalarNode):
                 continue
             if key.value in seen:
-                raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key.value!r}", key.start_mark)
+                raise _OverBudget(None, None, f"duplicate key {key.value!r}", key.start_mark)
             seen.add(key.value)
         return super().construct_mapping(node, deep)
 
@@ -306,7 +310,8 @@ def _compose_bounded(text: str, path: Path) -> tuple[object, dict[tuple, int]]:
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise InputError(f"malformed YAML: {problem}", path, line=mark.line + 1 if mark else None) from None
+        problem = problem if isinstance(exc, _OverBudget) else f"malformed YAML: {problem}"
+        raise InputError(problem, path, line=mark.line + 1 if mark else None) from None
     except RecursionError:  # the budgets above should make this unreachable; keep the promise anyway
         raise InputError(f"nested deeper than {MAX_DEPTH} levels", path) from None
     return data, (_key_lines(node) if node is not None else {})
@@ -366,7 +371,7 @@ def parse(text: str, path: str | Path = "<workspace>") -> Workspace:
     except ValidationError as exc:
         err = exc.errors()[0]
         loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and "[" in p))  # drop union tags
-        msg = err["msg"]
+        msg = err["msg"].removeprefix("Value error, ")
         if err["type"] == "extra_forbidden":
             msg = "unknown key"
         elif err["type"] == "string_pattern_mismatch":

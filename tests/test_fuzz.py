@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import base64
 import copy
+import functools
 import io
 import pickle
 import json
@@ -423,9 +424,15 @@ def output_paths() -> list[Case]:
     return cases
 
 
+@functools.lru_cache(maxsize=1)
+def _all_cases() -> tuple[Case, ...]:
+    return tuple(workspace_mutations() + yaml_structure() + robot_files() + motion_files() + npy_and_model_files()
+                 + cli_values())
+
+
 def all_cases() -> list[Case]:
-    return (workspace_mutations() + yaml_structure() + robot_files() + motion_files() + npy_and_model_files()
-            + cli_values())
+    """Every generated case (built once per process)."""
+    return list(_all_cases())
 
 
 # --- running ------------------------------------------------------------------------------------------

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import json
 import math
 from pathlib import Path
 
@@ -164,3 +165,60 @@ def test_fuzzed_files_never_traceback(cli, tmp_path, doc):
         _assert_one_line_error(run, path)
     else:  # a mutation can stay legal (a cut at a line end, a value still in range)
         workspace.load(path)
+
+
+# --- the loader's budgets (issue 11) -------------------------------------------------------------
+
+HEAD = "task: {start: [0, 0, 0, 0, 0, 0], goal: [0, 0, 0, 0, 0, 0]}\n"
+LAUGHS = "".join(f"a{n}: &a{n} [{', '.join([f'*a{n - 1}'] * 9)}]\n" for n in range(1, 6))  # 45 aliases, 9^5 values
+BUDGETS = {
+    "self-referencing anchor": ("description: &r [*r]\n" + HEAD, ["line 1", "cycle"]),
+    "billion laughs": ("a0: &a0 [x, x, x, x, x, x, x, x, x]\n" + LAUGHS + HEAD, ["aliases are expanded"]),
+    "too many aliases": ("x: &x 1\ny: [" + ", ".join(["*x"] * 60) + "]\n" + HEAD, ["more than 50 aliases"]),
+    "5000 nested lists": ("description: " + "[" * 5000 + "]" * 5000 + "\n" + HEAD, ["nested deeper than 20"]),
+    "5000-digit integer": ("planning: {seed: " + "9" * 5000 + "}\n" + HEAD, ["planning.seed"]),
+    "duplicate key": (HEAD + "task: {start: [0], goal: [0]}\n", ["duplicate key 'task'", "line 2"]),
+    "boolean as a number": (HEAD + "planning: {time_limit_s: true}\n", ["planning.time_limit_s", "number"]),
+    "newline in a name": (HEAD + "obstacles: [{name: \"a\\nb\", type: sphere, size: [0.1]}]\n",
+                          ["obstacles[0].name", "letters, digits"]),
+    "too large": ("description: '" + "x" * 300_000 + "'\n" + HEAD, ["larger than 256000 bytes"]),
+    "resolution 100 rad": (HEAD + "planning: {resolution_rad: 100}\n", ["planning.resolution_rad", "0.1"]),
+    "resolution 1e-9 rad": (HEAD + "planning: {resolution_rad: 1.0e-9}\n", ["planning.resolution_rad", "0.001"]),
+    "forearm 1e300": (HEAD + "human: {shoulder: [1, 0, 0], forearm_length: 1.0e300, motion: {synthetic: A}}\n",
+                      ["human.forearm_length"]),
+    "shoulder 1e20": (HEAD + "human: {shoulder: [1.0e20, 0, 0], motion: {synthetic: A}}\n", ["human.shoulder[0]"]),
+    "joint limits 1e6": (HEAD + "robot: {joint_limits: {lower: [-1.0e6, 0, 0, 0, 0, 0], upper: [1, 1, 1, 1, 1, 1]}}\n",
+                         ["robot.joint_limits.lower[0]"]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BUDGETS))
+def test_the_loader_refuses_what_exceeds_its_budgets(cli, tmp_path, case):
+    text, fragments = BUDGETS[case]
+    path = _write(tmp_path, text)
+    _assert_one_line_error(cli("validate", path), path, *fragments)
+
+
+def test_joint_limit_overrides_stay_within_the_robot_models(cli, tmp_path):
+    doc = _mutated(lambda d: d["robot"].__setitem__("joint_limits", {"lower": [-7.0] + [-1.0] * 5,
+                                                                     "upper": [1.0] * 6}))
+    path = _write(tmp_path, doc)
+    _assert_one_line_error(cli("validate", path), path, "robot.joint_limits.lower[0]", "outside the model's limits")
+
+
+def test_a_workspace_on_standard_input(cli):
+    from typer.testing import CliRunner
+
+    from hrcplan.cli import app
+
+    run = CliRunner().invoke(app, ["validate", "-"], input=DISASSEMBLY.read_text())
+    assert run.exit_code == 0, run.stderr
+    assert json.loads(run.stdout)["name"] == "disassembly"
+
+
+def test_importing_the_loader_does_not_import_the_command_line():
+    import subprocess
+    import sys
+
+    code = "import sys, hrcplan.workspace; print('typer' in sys.modules or 'click' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == "False"
