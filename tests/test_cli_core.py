@@ -112,3 +112,54 @@ def test_a_path_asked_to_be_checked_at_100_rad_is_never_validated(cli, tmp_path)
     hit = CollisionChecker.interpolate(scene.start, scene.goal, 0.01)
     pairs = {p for q in hit for p in scene.checker.check(q).pairs}
     assert any(b.startswith("human/") for _, b in pairs)  # what validation caught is the person
+
+
+# --- exit codes: a bug is exit 3 with one line, --debug adds the traceback ------------------------
+
+def _buggy_app():
+    import typer
+
+    from hrcplan.cli import ErrorsAsOneLine
+
+    app = typer.Typer(cls=ErrorsAsOneLine, add_completion=False)
+
+    @app.command()
+    def boom(kind: str = "bug") -> None:
+        if kind == "input":
+            raise InputError("no good", "f.yaml", "a.b", 3)
+        raise ZeroDivisionError("division by zero")
+
+    @app.command()
+    def other() -> None:  # two commands, so that the app is a group like hrcplan's
+        pass
+
+    return app
+
+
+def test_a_bug_is_exit_3_with_one_line_and_debug_adds_the_traceback():
+    from typer.testing import CliRunner
+
+    app = _buggy_app()
+    run = CliRunner().invoke(app, ["boom"])
+    assert run.exit_code == 3
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("hrcplan: error: internal error") and "ZeroDivisionError" in lines[0]
+    debug = CliRunner().invoke(app, ["boom"], env={"HRCPLAN_DEBUG": "1"})
+    assert debug.exit_code == 3 and "Traceback" in debug.stderr
+    bad = CliRunner().invoke(app, ["boom", "--kind", "input"])
+    assert bad.exit_code == 2 and bad.stderr.strip() == "hrcplan: error: f.yaml: a.b (line 3): no good"
+
+
+def test_debug_is_an_option_of_hrcplan(cli):
+    assert cli("--debug", "schema").code == 0
+
+
+def test_a_usage_error_is_one_line_naming_the_option(cli):
+    run = cli("plan", DISASSEMBLY, "--samples", "0")
+    assert run.code == 2 and run.stderr.strip().splitlines() == [run.stderr.strip()]
+    assert run.stderr.startswith("hrcplan: error: --samples: ")
+
+
+def test_a_name_cannot_forge_a_second_error_line():
+    err = InputError("bad\nhrcplan: error: forged", "ws\n.yaml", "obstacles[0].name")
+    assert "\n" not in err.one_line() and "\\n" in err.one_line()

@@ -19,6 +19,7 @@ import json
 import math
 import os
 import resource
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -437,6 +438,17 @@ def all_cases() -> list[Case]:
 
 # --- running ------------------------------------------------------------------------------------------
 
+def _read_only(folder: Path) -> bool:
+    """Whether ``folder`` refuses a new file here (root writes into a mode-555 folder; chattr +i, where
+    the file system has it, stops root too)."""
+    try:
+        (folder / ".probe").touch()
+    except OSError:
+        return True
+    (folder / ".probe").unlink()
+    return False
+
+
 def _materialise(case: Case, folder: Path) -> tuple[list[str], tuple[str, ...]]:
     folder.mkdir(parents=True, exist_ok=True)
     for name, text in case.files.items():
@@ -450,14 +462,17 @@ def _materialise(case: Case, folder: Path) -> tuple[list[str], tuple[str, ...]]:
     ro = folder / "ro"
     if ro.is_dir():  # read-only, and immutable where chattr works (root writes into a mode-555 folder)
         ro.chmod(0o555)
-        subprocess.run(["chattr", "+i", str(ro)], capture_output=True)
+        if shutil.which("chattr"):
+            subprocess.run(["chattr", "+i", str(ro)], capture_output=True)
+        if not _read_only(ro):  # nothing here can make a folder read-only for this user: writing is right
+            case.expect = (0, 2)
     fill = lambda s: s.replace("{dir}", str(folder))  # noqa: E731
     return [fill(a) for a in case.args], tuple(fill(f) for f in case.fragments)
 
 
 def _release(folder: Path) -> None:
     """Undo the immutable flag so that the folder can be removed."""
-    if (folder / "ro").is_dir():
+    if (folder / "ro").is_dir() and shutil.which("chattr"):
         subprocess.run(["chattr", "-i", str(folder / "ro")], capture_output=True)
 
 
