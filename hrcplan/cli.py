@@ -5,7 +5,7 @@ theirs through the entry-point group ``hrcplan.commands`` (a ``register`` functi
 
 Exit codes: 0 done; 1 ran but found no solution; 2 bad input or usage (one line
 ``hrcplan: error: FILE: KEY: PROBLEM`` on stderr); 3 an internal error, a bug (one line; ``--debug``
-or ``HRCPLAN_DEBUG=1`` prints the traceback too); 130 interrupted.
+or ``HRCPLAN_DEBUG=1`` prints the traceback too); 130 interrupted; 141 stdout closed by its reader.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from hrcplan.commands import compare, core, planning, prediction, simulate
 from hrcplan.errors import InputError, printable
 
 COMMANDS_GROUP = "hrcplan.commands"
-EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 2, 3, 130
+EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_BROKEN_PIPE = 2, 3, 130, 141
 
 
 def _error(text: str) -> None:
@@ -71,8 +71,8 @@ class ErrorsAsOneLine(TyperGroup):
             _error("interrupted")
             code = EXIT_INTERRUPTED
         except BrokenPipeError:  # stdout closed by the reader (`| head`): nothing left to say
-            sys.stderr.close()
-            code = 1
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
+            code = EXIT_BROKEN_PIPE
         except MemoryError:
             _error("out of memory (the input asks for more work than this machine holds)")
             code = EXIT_INTERNAL

@@ -8,6 +8,7 @@ as :class:`~hrcplan.errors.InputError` naming the file, the dotted key, its line
 from __future__ import annotations
 
 import math
+import re
 import sys
 from pathlib import Path
 from typing import Annotated, Literal
@@ -265,6 +266,10 @@ class _BoundedLoader(yaml.SafeLoader):
 
 
 _BoundedLoader.add_constructor("tag:yaml.org,2002:int", _BoundedLoader.construct_yaml_int)
+# YAML 1.2 floats: 1e6 and 1.0e6 are numbers (YAML 1.1, PyYAML's default, reads them as text).
+_BoundedLoader.add_implicit_resolver("tag:yaml.org,2002:float",
+                                     re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]*)[eE][-+]?[0-9]+$"),
+                                     list("-+0123456789."))
 
 
 def _expanded_size(node: yaml.Node, memo: dict[int, int]) -> int:

@@ -222,3 +222,8 @@ def test_importing_the_loader_does_not_import_the_command_line():
 
     code = "import sys, hrcplan.workspace; print('typer' in sys.modules or 'click' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == "False"
+
+
+def test_exponent_floats_are_numbers_as_in_yaml_1_2(tmp_path):
+    path = _write(tmp_path, DISASSEMBLY.read_text().replace("time_limit_s: 5.0", "time_limit_s: 1e3"))
+    assert workspace.load(path).planning.time_limit_s == 1000.0
