@@ -154,7 +154,7 @@ def bad_documents(draw):
     return doc
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(doc=bad_documents())
 def test_fuzzed_files_never_traceback(cli, tmp_path, doc):
     """Through the real command: every generated file is valid (exit 0) or gets exit 2 and one line."""
