@@ -1,8 +1,8 @@
 """Output conventions shared by every command: JSON on stdout, humans on stderr, atomic files.
 
 Output paths are checked before a command starts its work (:func:`check_output_file`,
-:func:`check_output_folder`, or the typer callbacks :func:`output_file` / :func:`output_folder`) and
-again when written: a file is only ever written as a regular file beside its temporary copy, never
+:func:`check_output_folder`; the commands' options call them through
+:mod:`hrcplan.commands.options`) and again when written: a file is only ever written as a regular file beside its temporary copy, never
 through a device, FIFO or folder; a place that cannot be written is an InputError naming the option.
 """
 
@@ -75,21 +75,6 @@ def check_output_folder(path: str | Path, key: str | None = None) -> Path:
         raise InputError(f"{parent} is not a folder", key=key)
     _probe_writable(parent, "files", key)
     return path
-
-
-def _option_name(param) -> str | None:
-    opts = getattr(param, "opts", None)
-    return max(opts, key=len) if opts else getattr(param, "name", None)
-
-
-def output_file(ctx, param, value: Path | None) -> Path | None:
-    """typer callback for an output-file option: checked before the command runs."""
-    return None if value is None else check_output_file(value, _option_name(param))
-
-
-def output_folder(ctx, param, value: Path | None) -> Path | None:
-    """typer callback for an output-folder option: checked before the command runs."""
-    return None if value is None else check_output_folder(value, _option_name(param))
 
 
 def _prepare(path: Path) -> None:

@@ -7,9 +7,10 @@ one line naming the option before the command starts its work.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 from hrcplan.errors import InputError
-from hrcplan.io import output_file, output_folder  # noqa: F401  (re-exported: the output-path callbacks)
+from hrcplan.io import check_output_file, check_output_folder
 from hrcplan.workspace import MAX_ARM_LENGTH_M, MAX_SAMPLES, MAX_SEED, MAX_TIME_LIMIT_S, MIN_ARM_LENGTH_M
 
 SEED = {"min": 0, "max": MAX_SEED}  # typer.Option(..., **SEED)
@@ -19,6 +20,16 @@ SAMPLES = {"min": 1, "max": MAX_SAMPLES}
 def _name(param) -> str | None:
     opts = getattr(param, "opts", None)
     return max(opts, key=len) if opts else getattr(param, "name", None)
+
+
+def output_file(ctx, param, value: Path | None) -> Path | None:
+    """Callback of an output-file option: a regular file that can be written, checked before the work."""
+    return None if value is None else check_output_file(value, _name(param))
+
+
+def output_folder(ctx, param, value: Path | None) -> Path | None:
+    """Callback of an output-folder option: a folder that exists or can be made, and can be written."""
+    return None if value is None else check_output_folder(value, _name(param))
 
 
 def bounded(low: float, high: float, unit: str = "", low_open: bool = False):
