@@ -57,7 +57,7 @@ class InputError(Exception):
         """This error as found through ``file``'s ``key`` (e.g. a motion file a workspace names): the
         auxiliary file goes into the problem text, the referring file and key in front."""
         inner = f"{self.file}: " if self.file else ""
-        inner += f"{self.key}: " if self.key else ""
+        inner += f"{self.key}: " if self.key and self.key != key else ""
         if self.line and not self.key:
             inner += f"line {self.line}: "
         return InputError(inner + self.problem, file, key, line)

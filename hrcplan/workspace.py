@@ -50,6 +50,7 @@ Angle = Annotated[float, Field(strict=True, ge=-MAX_ANGLE_RAD, le=MAX_ANGLE_RAD,
 JointValue = Annotated[float, Field(strict=True, ge=-MAX_JOINT_LIMIT, le=MAX_JOINT_LIMIT, description="rad")]
 Seed = Annotated[int, Field(strict=True, ge=0, le=MAX_SEED)]
 Name = Annotated[str, Field(min_length=1, max_length=MAX_NAME_CHARS, pattern=NAME_PATTERN)]
+ModelName = Annotated[str, Field(min_length=1, max_length=2 * MAX_NAME_CHARS, pattern=r"^[^\x00-\x1f\x7f]*$")]  # URDF/SRDF
 Text = Annotated[str, Field(max_length=MAX_TEXT_CHARS, pattern=r"^[^\x00-\x1f\x7f]*$")]  # one line, printable
 FilePath = Annotated[Path, Field(description="a file; relative to the workspace file")]
 Vec3 = tuple[Position, Position, Position]
@@ -89,14 +90,24 @@ class JointLimits(_Strict):
 
 
 class RobotSpec(_Strict):
-    """The robot: an example-robot-data model by name, or a URDF file (with an optional SRDF)."""
+    """The robot: an example-robot-data model by name, or a URDF file (with an optional SRDF); and
+    its planning group: the joints planned for (the rest, e.g. a gripper's, are locked)."""
 
-    model: Literal["ur5"] | None = Field(None, description="example-robot-data model name")
+    model: Literal["ur5", "ur5_gripper", "ur5_limited", "ur10", "ur10_limited", "panda", "xarm7"] | None = Field(
+        None, description="example-robot-data model name (fixed-base arms with one value per joint)")
     urdf: FilePath | None = Field(None, description="URDF file; relative to the workspace file")
     srdf: FilePath | None = Field(None, description="SRDF whose disable_collisions prune self-collision pairs")
     package_dirs: list[FilePath] = Field(default_factory=list, max_length=16,
                                          description="folders that package:// URIs resolve in")
-    ee_frame: Name | None = Field(None, description="end-effector frame (default: tool0 for ur5, else the last frame)")
+    ee_frame: ModelName | None = Field(None, description="end-effector frame (default: the SRDF's end effector, "
+                                                         "else tool0, else the last frame)")
+    group: ModelName | None = Field(None, description="SRDF planning group (default: the SRDF end effector's "
+                                                      "group, else every joint)")
+    joints: list[ModelName] | None = Field(None, min_length=1, max_length=MAX_JOINTS,
+                                           description="the planned joints, instead of a group")
+    locked: dict[ModelName, JointValue] = Field(default_factory=dict, max_length=MAX_JOINTS * 4,
+                                                description="values (rad or m) of joints outside the group "
+                                                            "(default: the SRDF's reference configuration, else 0)")
     base: Pose = Pose()
     joint_limits: JointLimits | None = None
 
@@ -111,6 +122,8 @@ class RobotSpec(_Strict):
     def _one_source(self) -> "RobotSpec":
         if self.model is not None and self.urdf is not None:
             raise ValueError("give either model or urdf, not both")
+        if self.group is not None and self.joints is not None:
+            raise ValueError("give either group or joints, not both")
         return self
 
     @property

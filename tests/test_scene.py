@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 from conftest import DISASSEMBLY
 
 from hrcplan import workspace
@@ -26,8 +25,6 @@ def _bisect(clearance, q_hit: np.ndarray, q_free: np.ndarray, target: float) -> 
     return None
 
 
-@pytest.mark.xfail(strict=False, reason="the calibrated radius reaches the checker with the predictor branch "
-                                        "(ArmPrediction.arm); on this branch scene.predicted_arm passes raw samples")
 def test_a_configuration_inside_the_reported_uncertainty_radius_is_in_collision_for_the_planner(cli):
     """A configuration outside every capsule of the predicted mean arm (radius + margin) but closer to
     it than the radius `predict` reports is invalid for the planner; without the widening it is valid."""
