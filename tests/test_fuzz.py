@@ -216,7 +216,7 @@ def robot_files() -> list[Case]:
     one = {"robot": {"urdf": "arm.urdf"}, "task": {"start": [0], "goal": [0]}}
     variants = {
         "no joints": (one, URDF_JOINTLESS, None, "robot.urdf"),
-        "continuous joint": (two, _urdf_variant("continuous"), None, "robot.urdf"),
+        "continuous joint": (two, _urdf_variant("continuous"), None, "continuous"),
         "limits 1e6": (two, _urdf_variant(lower="-1e6", upper="1e6"), None, "robot.urdf"),
         "limits 1e308": (two, _urdf_variant(lower="-1e308", upper="1e308"), None, "robot.urdf"),
         "URDF not XML": (two, "this is <not xml", None, "robot.urdf"),
