@@ -8,6 +8,9 @@ contact proves the mesh is too; the checker confirms with the meshes only where 
 
 from __future__ import annotations
 
+import os
+import sys
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -17,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from hrcplan.errors import InputError
-from hrcplan.workspace import Pose, RobotSpec
+from hrcplan.workspace import MAX_JOINT_LIMIT, Pose, RobotSpec
 
 
 def se3(pose: Pose) -> pin.SE3:
@@ -92,15 +95,32 @@ def _example_robot(name: str) -> tuple[pin.Model, pin.GeometryModel, Path | None
     return model, geom, srdf if srdf is not None and srdf.is_file() else None
 
 
+@contextmanager
+def _quiet_stderr():
+    """Silence what C++ parsers (urdfdom, tinyxml) print on file descriptor 2: their problem is
+    reported as the one-line InputError instead."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with open(os.devnull, "wb") as null:
+        os.dup2(null.fileno(), 2)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
 def _from_urdf(urdf: Path, package_dirs: tuple[Path, ...]) -> tuple[pin.Model, pin.GeometryModel]:
     # package://NAME/... resolves in the given folders, then in the folder holding the URDF's package
     # (the usual NAME/urdf/robot.urdf layout)
     dirs = [str(d) for d in package_dirs] + [str(p) for p in urdf.resolve().parents[1:3]]
     try:
-        model = pin.buildModelFromUrdf(str(urdf))
-        geom = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION, package_dirs=dirs)
+        with _quiet_stderr():
+            model = pin.buildModelFromUrdf(str(urdf))
+            geom = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION, package_dirs=dirs)
     except (RuntimeError, ValueError) as exc:
-        raise InputError(f"cannot load URDF: {str(exc).splitlines()[0]}", urdf, "robot.urdf") from None
+        raise InputError(f"cannot load URDF: {str(exc).splitlines()[0] if str(exc) else exc}", urdf,
+                         "robot.urdf") from None
     return model, geom
 
 
@@ -245,16 +265,48 @@ def _default_ee(model: pin.Model, srdf: Path | None) -> str:
     return model.frames[len(model.frames) - 1].name
 
 
+def _check_model(model: pin.Model, geom: pin.GeometryModel, srdf: Path | None, spec: RobotSpec,
+                 workspace_file: Path | None) -> None:
+    """A robot the planners can move: at least one joint, each revolute or prismatic with finite limits
+    within +-MAX_JOINT_LIMIT, and an SRDF (if any) that Pinocchio can read."""
+    key = "robot.urdf" if spec.urdf is not None else "robot.model"
+    if model.nq == 0:
+        raise InputError("the robot has no movable joints", workspace_file, key)
+    if model.nq != model.nv:
+        raise InputError("only revolute and prismatic joints with limits are supported (a continuous or "
+                         "floating joint has none)", workspace_file, key)
+    lo, hi = model.lowerPositionLimit, model.upperPositionLimit
+    bad = ~(np.isfinite(lo) & np.isfinite(hi) & (np.abs(lo) <= MAX_JOINT_LIMIT) & (np.abs(hi) <= MAX_JOINT_LIMIT)
+            & (lo < hi))
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise InputError(f"joint {model.names[i + 1]!r} has limits [{lo[i]:g}, {hi[i]:g}]; they must be finite, "
+                         f"ordered and within +-{MAX_JOINT_LIMIT:g}", workspace_file, key)
+    if srdf is not None:
+        try:
+            with _quiet_stderr():
+                pin.removeCollisionPairs(model, geom.clone(), str(srdf))
+        except (RuntimeError, ValueError) as exc:
+            raise InputError(f"cannot read SRDF {srdf}: {str(exc).splitlines()[0] if str(exc) else exc}",
+                             workspace_file, "robot.srdf") from None
+
+
 def load_robot(spec: RobotSpec | None = None, workspace_file: Path | None = None) -> Robot:
     """Build the robot of a workspace's ``robot`` section (the UR5 by default): its planning group's
     joints move, the others are locked."""
     spec = spec or RobotSpec()
     name = spec.model or "ur5"
-    model, geom, meshes, srdf = _load_source(None if spec.urdf else name, spec.urdf, spec.srdf,
-                                             tuple(spec.package_dirs))
-    geoms = [geom.clone()] + ([meshes.clone()] if meshes is not None else [])
-    model, geoms = _reduce(model.copy(), geoms, srdf, spec, workspace_file)
+    try:
+        model, geom, meshes, srdf = _load_source(None if spec.urdf else name, spec.urdf, spec.srdf,
+                                                 tuple(spec.package_dirs))
+        geoms = [geom.clone()] + ([meshes.clone()] if meshes is not None else [])
+        model, geoms = _reduce(model.copy(), geoms, srdf, spec, workspace_file)
+    except InputError as exc:  # a problem in the URDF or SRDF: named through the workspace's key
+        if exc.file is None or workspace_file is None or exc.file == str(workspace_file):
+            raise
+        raise exc.within(workspace_file, exc.key or "robot.urdf") from None
     geom, meshes = geoms[0], (geoms[1] if len(geoms) > 1 else None)
+    _check_model(model, geom, srdf, spec, workspace_file)
     ee = spec.ee_frame or _default_ee(model, srdf)
     if not model.existFrame(ee):
         raise InputError(f"frame {ee!r} not in the robot model", workspace_file, "robot.ee_frame")
@@ -265,6 +317,12 @@ def load_robot(spec: RobotSpec | None = None, workspace_file: Path | None = None
         if len(lim.lower) != model.nq:
             raise InputError(f"expected {model.nq} joint limits, got {len(lim.lower)}", workspace_file,
                              "robot.joint_limits")
+        for key, values in (("lower", lim.lower), ("upper", lim.upper)):
+            for i, v in enumerate(values):
+                if not model.lowerPositionLimit[i] - 1e-9 <= v <= model.upperPositionLimit[i] + 1e-9:
+                    raise InputError(f"{v:g} is outside the model's limits [{model.lowerPositionLimit[i]:g}, "
+                                     f"{model.upperPositionLimit[i]:g}]", workspace_file,
+                                     f"robot.joint_limits.{key}[{i}]")
         model.lowerPositionLimit = np.asarray(lim.lower, dtype=float)
         model.upperPositionLimit = np.asarray(lim.upper, dtype=float)
     return Robot(name=name if spec.urdf is None else Path(spec.source).stem,

@@ -27,6 +27,16 @@ def parse_q(text: str, option: str = "--q") -> list[float]:
         raise InputError(f"expected comma-separated numbers, got {text!r}", key=option) from None
 
 
+def joint_vector(text: str, lower: np.ndarray, upper: np.ndarray, option: str = "--q") -> np.ndarray:
+    """A joint vector from the command line: one finite value (rad) per joint, inside [lower, upper]."""
+    config = np.asarray(parse_q(text, option), float)
+    if len(config) != len(lower):
+        raise InputError(f"expected {len(lower)} joint values, got {len(config)}", key=option)
+    if not np.all(np.isfinite(config)) or np.any(config < lower) or np.any(config > upper):
+        raise InputError("joint values must be finite and inside the joint limits", key=option)
+    return config
+
+
 def schema() -> None:
     """Print the JSON Schema of workspace files (its "schema" key names this document, as in every command)."""
     emit_json({"schema": "hrcplan.schema/1", **wsmod.json_schema()})
@@ -52,12 +62,8 @@ def check(path: Path = typer.Argument(..., help="workspace YAML file ('-': stand
     person, margin included) with its closest pair, and apart the robot's self-clearance."""
     ws = wsmod.load(path)
     scene = load_scene(ws, human="none" if no_human else "current", check_task=False)
-    config = np.asarray(parse_q(q) if q is not None else ws.task.start, float)
     lo, hi = scene.robot.lower, scene.robot.upper
-    if len(config) != scene.robot.dof:
-        raise InputError(f"expected {scene.robot.dof} joint values, got {len(config)}", key="--q")
-    if not np.all(np.isfinite(config)) or np.any(config < lo) or np.any(config > hi):
-        raise InputError("joint values must be finite and inside the joint limits", key="--q")
+    config = joint_vector(q, lo, hi) if q is not None else np.asarray(ws.task.start, float)
     report = scene.checker.check(config)
     room = scene.checker.clearances(config)
     emit_json({"schema": "hrcplan.check/1", "q": config, "in_collision": report.in_collision,

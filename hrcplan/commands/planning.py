@@ -10,6 +10,7 @@ import typer
 from hrcplan import planning, timing
 from hrcplan import workspace as wsmod
 from hrcplan.errors import InputError
+from hrcplan.commands import options
 from hrcplan.io import atomic_write_text, console, emit_json, to_json
 from hrcplan.queries import plan_document
 from hrcplan.scene import load_scene, predicted_arm
@@ -24,17 +25,21 @@ def plan(path: Optional[Path] = typer.Argument(None, help="workspace YAML file (
                                               "or give --queries)", show_default=False),
          planner: str = typer.Option(planning.DEFAULT_PLANNER, "--planner",
                                      help="planner name (see `hrcplan planners`)"),
-         time_limit: Optional[float] = typer.Option(None, "--time-limit",
+         time_limit: Optional[float] = typer.Option(None, "--time-limit", callback=options.time_limit,
                                                     help="s (default: the workspace's planning.time_limit_s)"),
-         seed: Optional[int] = typer.Option(None, "--seed",
+         seed: Optional[int] = typer.Option(None, "--seed", **options.SEED,
                                             help="random seed (default: the workspace's planning.seed)"),
-         cost_threshold: Optional[float] = typer.Option(None, "--cost-threshold", help="m of end-effector path; "
+         cost_threshold: Optional[float] = typer.Option(None, "--cost-threshold",
+                                                        callback=options.bounded(0.0, 1e3, " m", low_open=True),
+                                                        help="m of end-effector path; "
                                                         "RRT* and BFMT* stop once their path is within it"),
-         out: Optional[Path] = typer.Option(None, "--out", help="also write the JSON document here (atomically)"),
+         out: Optional[Path] = typer.Option(None, "--out", callback=options.output_file,
+                                            help="also write the JSON document here (atomically)"),
          no_human: bool = typer.Option(False, "--no-human", help="leave the person's arm out"),
          with_prediction: bool = typer.Option(False, "--with-prediction",
                                               help="avoid the arm now and where the shipped predictor says it goes"),
-         samples: int = typer.Option(5, "--samples", min=2, help="Monte Carlo samples K with --with-prediction"),
+         samples: int = typer.Option(5, "--samples", min=2, max=options.SAMPLES["max"],
+                                     help="Monte Carlo samples K with --with-prediction"),
          queries: Optional[Path] = typer.Option(None, "--queries", help="plan every query of this JSON Lines file "
                                                 "in one process; one JSON result per line"),
          planner_weights: Optional[Path] = typer.Option(None, "--planner-weights", help="trained weights for the "
@@ -62,10 +67,6 @@ def plan(path: Optional[Path] = typer.Argument(None, help="workspace YAML file (
         return plan_queries(path, queries)
     if path is None:
         raise InputError("give a workspace file or --queries FILE", key="WS.yaml")
-    if time_limit is not None and not time_limit > 0:
-        raise InputError(f"must be > 0 s, got {time_limit:g}", key="--time-limit")
-    if cost_threshold is not None and not cost_threshold > 0:
-        raise InputError(f"must be > 0 m, got {cost_threshold:g}", key="--cost-threshold")
     if no_human and with_prediction:
         raise InputError("give either --no-human or --with-prediction", key="--with-prediction")
     if not rate > 0:

@@ -8,6 +8,7 @@ from typing import Optional
 import typer
 
 from hrcplan import workspace as wsmod
+from hrcplan.commands import options
 from hrcplan.errors import InputError
 from hrcplan.io import command_line, console, emit_json
 
@@ -34,22 +35,22 @@ def _columns(text: Optional[str]) -> Optional[list[int]]:
     return cols
 
 
-def _human(workspace: Optional[Path]):
+def _human(workspace: Optional[Path] | wsmod.Workspace):
     from hrcplan.human.motions import DEFAULT_HUMAN
 
     if workspace is None:
         return DEFAULT_HUMAN
-    ws = wsmod.load(workspace)
+    ws = workspace if isinstance(workspace, wsmod.Workspace) else wsmod.load(workspace)
     if ws.human is None:
         raise wsmod.key_error(ws, (), "the workspace has no human")
     return ws.human
 
 
 def dataset_motions(
-    out: Path = typer.Option(..., "--out", help="the .npz file to write"),
-    per_kind: int = typer.Option(120, "--per-kind", min=0, help="trajectories of each named task (A, B)"),
-    varied: int = typer.Option(0, "--varied", min=0, help="trajectories of varied scenes (random benches, people, tasks)"),
-    seed: int = typer.Option(0, "--seed", help="seed of the trial generator"),
+    out: Path = typer.Option(..., "--out", callback=options.output_file, help="the .npz file to write"),
+    per_kind: int = typer.Option(120, "--per-kind", min=0, max=100_000, help="trajectories of each named task (A, B)"),
+    varied: int = typer.Option(0, "--varied", min=0, max=100_000, help="trajectories of varied scenes (random benches, people, tasks)"),
+    seed: int = typer.Option(0, "--seed", **options.SEED, help="seed of the trial generator"),
     workspace: Optional[Path] = typer.Option(None, "--workspace", help="take the arm (shoulder, lengths) from this file"),
 ) -> None:
     """Write synthetic motions (tasks A and B, varied scenes; 25 Hz, world-frame joints) to an .npz file."""
@@ -68,13 +69,13 @@ def dataset_motions(
 
 def train_predictor(
     data: list[Path] = typer.Option(..., "--data", help="motion datasets (.npz) and/or capture files; repeatable"),
-    out: Path = typer.Option(..., "--out", help="folder for model.pt and model_card.md"),
+    out: Path = typer.Option(..., "--out", callback=options.output_folder, help="folder for model.pt and model_card.md"),
     test: Optional[list[Path]] = typer.Option(None, "--test", help="capture files never trained on, scored for the "
                                               "model card (same --rate and --columns); repeatable"),
     epochs: int = typer.Option(60, "--epochs", min=1),
     minutes: Optional[float] = typer.Option(None, "--minutes", min=0.1, help="stop after the epoch that passes this"),
     patience: int = typer.Option(8, "--patience", min=1, help="epochs without a validation gain before stopping"),
-    seed: int = typer.Option(0, "--seed", help="seeds the split, initialisation, augmentation and batches"),
+    seed: int = typer.Option(0, "--seed", **options.SEED, help="seeds the split, initialisation, augmentation and batches"),
     init: Optional[str] = typer.Option(None, "--init", help="fine-tune from 'shipped' or a model folder"),
     hidden: int = typer.Option(48, "--hidden", min=4, help="LSTM hidden size (ignored with --init)"),
     windows: int = typer.Option(4000, "--windows-per-epoch", min=32, help="training windows drawn per epoch"),
@@ -128,15 +129,18 @@ def _observation_from_file(motion: Path, rate: Optional[float], columns: Optiona
 def predict(
     workspace: Optional[Path] = typer.Argument(None, help="workspace YAML whose human motion is observed"),
     motion: Optional[Path] = typer.Option(None, "--motion", help="a captured motion file ('-': text on standard input) instead of a workspace"),
-    rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of --motion, Hz (default 25)"),
+    rate: Optional[float] = typer.Option(None, "--rate", callback=options.bounded(wsmod.MIN_RATE_HZ, wsmod.MAX_RATE_HZ, " Hz"),
+                                         help="sampling rate of --motion, Hz (default 25)"),
     columns: Optional[str] = typer.Option(None, "--columns", help="9 column indices of --motion"),
-    at: Optional[float] = typer.Option(None, "--at", help="end of the observation, s (default: the file's end)"),
-    samples: int = typer.Option(5, "--samples", "-k", min=1, help="Monte Carlo samples K"),
-    seed: int = typer.Option(0, "--seed", help="seeds the dropout masks"),
+    at: Optional[float] = typer.Option(None, "--at", callback=options.bounded(0.0, wsmod.MAX_AT_S, " s"),
+                                       help="end of the observation, s (default: the file's end)"),
+    samples: int = typer.Option(5, "--samples", "-k", **options.SAMPLES, help="Monte Carlo samples K"),
+    seed: int = typer.Option(0, "--seed", **options.SEED, help="seeds the dropout masks"),
     model: Optional[str] = typer.Option(None, "--model", help="model folder (default: the shipped one)"),
-    upper_arm: Optional[float] = typer.Option(None, "--upper-arm", min=0.01, help="upper-arm length, m"),
-    forearm: Optional[float] = typer.Option(None, "--forearm", min=0.01, help="forearm length, m"),
-    plot: Optional[Path] = typer.Option(None, "--plot", help="PNG of observed, mean and uncertainty envelope"),
+    upper_arm: Optional[float] = typer.Option(None, "--upper-arm", callback=options.arm_length, help="upper-arm length, m"),
+    forearm: Optional[float] = typer.Option(None, "--forearm", callback=options.arm_length, help="forearm length, m"),
+    plot: Optional[Path] = typer.Option(None, "--plot", callback=options.output_file,
+                                        help="PNG of observed, mean and uncertainty envelope"),
     include_samples: bool = typer.Option(False, "--include-samples", help="add the (K, 50, 3, 3) joint samples"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
 ) -> None:
@@ -152,8 +156,13 @@ def predict(
     if workspace is not None:
         if rate is not None or columns is not None or at is not None:
             raise InputError("--rate, --columns and --at go with --motion; a workspace sets them in human.motion")
-        human = _human(workspace)
-        obs, lengths, at_s = observation(human), (human.upper_arm_length, human.forearm_length), human.motion.at_s
+        from hrcplan.scene import motion_errors
+
+        ws = wsmod.load(workspace)
+        human = _human(ws)
+        with motion_errors(ws):
+            obs = observation(human)
+        lengths, at_s = (human.upper_arm_length, human.forearm_length), human.motion.at_s
         source = {"workspace": str(workspace)}
     else:
         obs, lengths, at_s = _observation_from_file(motion, rate, _columns(columns), at, steps)
@@ -188,10 +197,11 @@ def eval_predictor(
     data: Optional[list[Path]] = typer.Option(None, "--data", help="capture files or motion datasets to score (default: "
                                               "the test split of the model's synthetic dataset, rebuilt); repeatable"),
     model: Optional[str] = typer.Option(None, "--model", help="model folder (default: the shipped one)"),
-    seed: int = typer.Option(0, "--seed", help="seeds the dropout masks and the 200-pose selection"),
+    seed: int = typer.Option(0, "--seed", **options.SEED, help="seeds the dropout masks and the 200-pose selection"),
     rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of capture files, Hz (default 25)"),
     columns: Optional[str] = typer.Option(None, "--columns", help="9 column indices of capture files"),
-    plot: Optional[Path] = typer.Option(None, "--plot", help="PNG of the error-vs-uncertainty study (Fig. 6)"),
+    plot: Optional[Path] = typer.Option(None, "--plot", callback=options.output_file,
+                                        help="PNG of the error-vs-uncertainty study (Fig. 6)"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
 ) -> None:
     """ADE/FDE vs zero and constant velocity, uncertainty-error correlation and interval coverage."""

@@ -12,6 +12,7 @@ from rich.table import Table
 
 from hrcplan import planning
 from hrcplan import workspace as wsmod
+from hrcplan.commands import options
 from hrcplan.errors import InputError
 from hrcplan.experiments import simulate as sim
 from hrcplan.experiments.trajectory import (DEFAULT_ACCELERATION_RAD_S2, DEFAULT_JERK_RAD_S3, DEFAULT_VELOCITY_RAD_S,
@@ -33,9 +34,12 @@ def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
     app.command("simulate")(simulate)
 
 
+MAX_TRIALS = 10_000
+
+
 def _positive(value: float, option: str, unit: str) -> float:
-    if not value > 0:
-        raise InputError(f"must be > 0 {unit}, got {value:g}", key=option)
+    if not 0 < value < float("inf"):
+        raise InputError(f"must be finite and > 0 {unit}, got {value:g}", key=option)
     return value
 
 
@@ -64,7 +68,7 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
              cases: str = typer.Option(",".join(sim.CASES), "--cases", help="comma-separated: " + ", ".join(sim.CASES)
                                  + f" (and {sim.ORACLE}: the true future arm, an ablation)"),
              trials: int = typer.Option(1, "--trials", help="trials (synthetic motions: one generator seed each)"),
-             seed: int = typer.Option(0, "--seed", help="random seed: trial motions, predictor samples, planners"),
+             seed: int = typer.Option(0, "--seed", **options.SEED, help="random seed: trial motions, predictor samples, planners"),
              planner: Optional[str] = typer.Option(None, "--planner",
                                                    help="planner name (default: graph)"),
              latency: float = typer.Option(0.2, "--planning-latency",
@@ -78,13 +82,14 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
              placement: float = typer.Option(0.05, "--placement", help="the person stands within +- this of the "
                                              "workspace's place in x and y, per trial, m"),
              heading: float = typer.Option(8.6, "--heading", help="and turned within +- this about the vertical, deg"),
-             horizon: float = typer.Option(14.0, "--horizon", help="simulated time after the robot starts, s"),
-             jsonl: Optional[Path] = typer.Option(None, "--jsonl", help="also write each trial's document here "
+             horizon: float = typer.Option(14.0, "--horizon", callback=options.bounded(0.0, 3_600.0, " s", low_open=True),
+                                           help="simulated time after the robot starts, s"),
+             jsonl: Optional[Path] = typer.Option(None, "--jsonl", callback=options.output_file, help="also write each trial's document here "
                                                   "(one JSON line) as it finishes"),
              planner_weights: Optional[Path] = typer.Option(None, "--planner-weights", help="trained weights for the "
                                                             "planner (a folder from `hrcplan train planner`)"),
-             plot: Optional[Path] = typer.Option(None, "--plot", help="write PNGs of trial 0 into this folder"),
-             animate: Optional[Path] = typer.Option(None, "--animate", help="write an animation of trial 0 (.gif or .html)")
+             plot: Optional[Path] = typer.Option(None, "--plot", callback=options.output_folder, help="write PNGs of trial 0 into this folder"),
+             animate: Optional[Path] = typer.Option(None, "--animate", callback=options.output_file, help="write an animation of trial 0 (.gif or .html)")
              ) -> None:
     """Replay the person's motion at 25 Hz while the robot carries its part from start to goal, re-planning
     when the path ahead collides with the arm (ignored / current pose / predicted samples); JSON on stdout."""
@@ -92,6 +97,8 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
     sim.check_motion(motion)
     if trials < 1:
         raise InputError(f"must be >= 1, got {trials}", key="--trials")
+    if trials > MAX_TRIALS:
+        raise InputError(f"must be <= {MAX_TRIALS}, got {trials}", key="--trials")
     for value, option, unit in ((latency, "--planning-latency", "s"), (max_velocity, "--max-velocity", "rad/s"),
                                 (max_acceleration, "--max-acceleration", "rad/s^2"), (max_jerk, "--max-jerk", "rad/s^3"),
                                 (horizon, "--horizon", "s")):
