@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hrcplan.collision import CollisionChecker, HumanArm
+from hrcplan.collision import HUMAN_PREFIX, CollisionChecker, HumanArm
 from hrcplan.errors import InputError
 from hrcplan.robot import Robot, load_robot
 from hrcplan.workspace import MAX_SAMPLES, Workspace, check_joint_vector, key_error
@@ -22,6 +22,7 @@ class Scene:
     checker: CollisionChecker
     start: np.ndarray
     goal: np.ndarray
+    prediction_cut: dict | None = None  # why the predicted arm's horizon was shortened (see load_scene)
 
 
 @contextmanager
@@ -94,10 +95,28 @@ def load_scene(ws: Workspace, human: str | HumanArm | None = "current", check_ta
     for key in ("start", "goal"):
         check_joint_vector(ws, ("task", key), getattr(ws.task, key), lo, hi)
     start, goal = np.asarray(ws.task.start, float), np.asarray(ws.task.goal, float)
+    cut = None
     if check_task:
         for key, q in (("start", start), ("goal", goal)):
-            report = checker.check(q)
-            if report.in_collision:
-                a, b = report.pairs[0]
-                raise key_error(ws, ("task", key), f"configuration in collision: {a} with {b}")
-    return Scene(ws, robot, checker, start, goal)
+            pairs = checker.check(q).pairs
+            now = [pair for pair in pairs if not predicted_step(pair[1])]
+            if now:
+                raise key_error(ws, ("task", key), f"configuration in collision: {now[0][0]} with {now[0][1]}")
+            ahead = min(pairs, key=lambda pair: predicted_step(pair[1]), default=None)
+            if ahead is not None and (cut is None or predicted_step(ahead[1]) < cut["step"]):
+                cut = {"key": f"task.{key}", "step": predicted_step(ahead[1]), "pair": list(ahead)}
+        if cut is not None:
+            kept = checker.human.at_steps(range(cut["step"]))
+            cut["at_s"] = float(checker.human.times_s[cut["step"]])
+            cut["reason"] = f"the predicted arm reaches {cut['key']} {cut['at_s']:.2f} s ahead"
+            checker = checker.with_human(kept)
+    return Scene(ws, robot, checker, start, goal, cut)
+
+
+def predicted_step(name: str) -> int:
+    """The predicted step of an arm capsule's geometry name (``human/k0/m14/forearm`` -> 14); 0 for the
+    arm now and for anything that is not the arm."""
+    parts = name.split("/")
+    if len(parts) == 4 and parts[0] == HUMAN_PREFIX and parts[2].startswith("m") and parts[2][1:].isdigit():
+        return int(parts[2][1:])
+    return 0

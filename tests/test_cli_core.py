@@ -108,18 +108,21 @@ def test_no_point_of_the_robot_moves_more_than_the_stated_sweep_between_checked_
 
 
 def test_a_path_asked_to_be_checked_at_100_rad_is_never_validated(cli, tmp_path):
-    """The straight start -> goal of the disassembly passes through the person's arm (issue 11, item 1)."""
+    """The straight start -> goal of the disassembly, with the person 0.16 m nearer the robot than the
+    shipped layout, passes through the person's arm (issue 11, item 1)."""
     from hrcplan import planning
     from hrcplan.scene import load_scene
 
-    text = DISASSEMBLY.read_text().replace("  seed: 0\n", "  seed: 0\n  resolution_rad: 100\n")
-    ws_file = tmp_path / "ws.yaml"
-    ws_file.write_text(text)
+    nearer = DISASSEMBLY.read_text().replace("shoulder: [1.11, 0.0, 0.45]", "shoulder: [0.95, 0.0, 0.45]")
+    assert nearer != DISASSEMBLY.read_text()
+    ws_file, near_file = tmp_path / "ws.yaml", tmp_path / "near.yaml"
+    ws_file.write_text(nearer.replace("  seed: 0\n", "  seed: 0\n  resolution_rad: 100\n"))
+    near_file.write_text(nearer)
     run = cli("plan", ws_file)
     assert run.code == 2 and "planning.resolution_rad" in run.stderr and str(ws_file) in run.stderr
     assert run.stdout == ""
 
-    scene = load_scene(workspace.load(DISASSEMBLY))
+    scene = load_scene(workspace.load(near_file))
     with pytest.raises(InputError, match="resolution"):
         planning.PlanningProblem(scene.checker, scene.start, scene.goal, resolution_rad=100.0)
     coarsest = planning.PlanningProblem(scene.checker, scene.start, scene.goal,

@@ -91,7 +91,10 @@ def plan(path: Optional[Path] = typer.Argument(None, help="workspace YAML file (
     doc["with_prediction"] = with_prediction
     if with_prediction:
         doc["prediction"] = {"samples_k": samples, "steps": scene.checker.human.steps - 1,
-                             "horizon_s": float(scene.checker.human.times_s[-1])}
+                             "horizon_s": float(scene.checker.human.times_s[-1]), "cut": scene.prediction_cut}
+        if scene.prediction_cut is not None:
+            console.print(f"[yellow]note[/yellow]: {scene.prediction_cut['reason']}: the path avoids the "
+                          f"arm over the {doc['prediction']['horizon_s']:.2f} s before that")
         if outcome.success:
             doc["min_clearance_to_predicted_samples_m"] = sample_clearance(scene.checker, problem, outcome.result.path)
     if trajectory is not None and outcome.success:
