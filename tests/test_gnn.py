@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from hrcplan_gnn.model import GNNConfig, GraphConv, GraphPlannerNet
+from hrcplan_gnn.model import GNNConfig, GraphConv, GraphPlannerNet, wta_loss
 
 
 def _reference(h: np.ndarray, a: np.ndarray, theta: np.ndarray) -> np.ndarray:
@@ -63,20 +63,42 @@ def test_network_pools_only_real_nodes():
     h2 = h.clone()
     h2[:, 15:] = 100.0
     out2 = net(h2, a, mask, q, q)
-    assert out1.shape == (1, 6)
+    assert out1[0].shape == (1, net.config.hypotheses, 6) and out1[1].shape == (1, net.config.hypotheses)
     torch.testing.assert_close(out1, out2)
+
+
+def test_the_network_is_not_wired_to_six_joints():
+    """Each joint's step is read from its own robot node: the same weights run a 3- and a 7-joint chain."""
+    torch.manual_seed(0)
+    net = GraphPlannerNet(GNNConfig(hidden=16))
+    for dof in (3, 7):
+        n = 2 * dof + 9
+        h, a, mask = torch.randn(2, n, 6), torch.zeros(2, n, n), torch.ones(2, n, dtype=torch.bool)
+        steps, logits = net(h, a, mask, torch.zeros(2, dof), torch.ones(2, dof))
+        assert steps.shape == (2, net.config.hypotheses, dof) and logits.shape == (2, net.config.hypotheses)
+
+
+def test_wta_loss_trains_the_best_hypothesis_and_scores_it():
+    q, target = torch.zeros(1, 2), torch.tensor([[0.3, 0.0]])
+    steps = torch.tensor([[[0.0, 0.3], [0.25, 0.0], [-0.3, 0.0]]], requires_grad=True)  # the 2nd is nearest
+    logits = torch.zeros(1, 3, requires_grad=True)
+    loss, best = wta_loss(steps, logits, q, target, relax=0.0)
+    torch.testing.assert_close(best, torch.tensor([0.05 ** 2]))
+    loss.backward()
+    assert steps.grad[0, 1].abs().sum() > 0 and not steps.grad[0, [0, 2]].any()  # only the winner moves
+    assert logits.grad[0, 1] < 0 < logits.grad[0, 0]  # its score goes up, the others' down
 
 
 def test_packed_sparse_batch_equals_dense_padded_batch():
     """Training packs graphs of different sizes with a sparse adjacency; it must equal the dense path."""
     torch.manual_seed(0)
     net = GraphPlannerNet(GNNConfig(hidden=16)).double()
-    torch.nn.init.normal_(net.head[-1].weight)  # make the learned part non-zero
+    torch.nn.init.normal_(net.step.weight)  # make the learned part large
     rng = np.random.default_rng(2)
-    sizes = [6, 9]
-    h = torch.zeros(2, 9, 6, dtype=torch.float64)
-    a = torch.zeros(2, 9, 9, dtype=torch.float64)
-    mask = torch.zeros(2, 9, dtype=torch.bool)
+    sizes = [13, 16]  # at least the 2 x 6 robot and goal nodes
+    h = torch.zeros(2, 16, 6, dtype=torch.float64)
+    a = torch.zeros(2, 16, 16, dtype=torch.float64)
+    mask = torch.zeros(2, 16, dtype=torch.bool)
     blocks = []
     for b, n in enumerate(sizes):
         adj = np.triu((rng.random((n, n)) < 0.4).astype(float), 1)
@@ -90,4 +112,5 @@ def test_packed_sparse_batch_equals_dense_padded_batch():
     packed_h = torch.cat([h[b, :n] for b, n in enumerate(sizes)])
     a_norm = torch.block_diag(*blocks).to_sparse()
     graph = torch.tensor([0] * sizes[0] + [1] * sizes[1])
-    torch.testing.assert_close(net.forward_packed(packed_h, a_norm, graph, q, goal), dense)
+    first = torch.tensor([0, sizes[0]])
+    torch.testing.assert_close(net.forward_packed(packed_h, a_norm, graph, first, q, goal), dense)

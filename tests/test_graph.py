@@ -90,3 +90,15 @@ def test_build_graph_cli(cli, tmp_path):
     assert len(doc["nodes"]) == doc["num_nodes"] and doc["edges"]
     with np.load(tmp_path / "g.npz") as z:
         assert z["H"].shape == (doc["num_nodes"], 6) and z["A"].shape == (doc["num_nodes"],) * 2
+
+
+def test_the_graph_is_the_same_whatever_the_arms_step_count(ws, scene):
+    """Training and `plan` predict at 25 Hz, `simulate` keeps every second step: one graph for both."""
+    arm = _predicted(current_arm(ws))
+    every_second = arm.at_steps([0] + list(range(2, arm.steps, 2)))  # 0.08, 0.16, ..., 2.0 s ahead
+    assert every_second.steps == 26 and arm.steps == 51
+    g_full = build_graph(scene.robot, scene.start, scene.goal, ws.obstacles, graph_arm(arm))
+    g_half = build_graph(scene.robot, scene.start, scene.goal, ws.obstacles, graph_arm(every_second))
+    assert g_full.num_nodes == g_half.num_nodes == 6 + 6 + 9 * len(ws.obstacles) + 3 + 5 * 5 * 3
+    np.testing.assert_array_equal(g_full.h, g_half.h)
+    np.testing.assert_array_equal(g_full.a, g_half.a)

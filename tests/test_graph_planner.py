@@ -59,7 +59,10 @@ def test_training_learns_more_than_the_straight_line(tiny_data):
     assert losses[-1] < 0.5 * losses[0]
     samples = training.build_samples(data, robot)
     learned = training.evaluate(result.net, samples)
-    assert learned < training.straight_line_loss(samples, 0.3)
+    straight = training.straight_line_loss(samples, 0.3)
+    print(learned, straight)
+    assert learned["top1"] < straight  # the hypothesis it ranks first beats the straight step
+    assert learned["best_of"] < 0.5 * straight  # and one of its hypotheses is near the expert's step
 
 
 def test_split_holds_out_whole_workspaces(tiny_data):
@@ -91,6 +94,46 @@ def test_planner_is_complete_through_repair(tiny_planner):
     assert stats["network_calls"] > 0
     assert stats["neural_only"] == (stats["neural_path"] and not stats["replanned_segments"]
                                     and not stats["fallback_segments"])
+
+
+def test_a_free_straight_line_is_trivial_and_asks_no_network(tiny_planner):
+    ws = wsmod.load(STATIC[0])
+    checker = CollisionChecker(load_robot(), ws.obstacles, threads=1)
+    rng = np.random.default_rng(3)
+    while True:
+        q0 = rng.uniform(-1, 1, 6)
+        q1 = q0 + rng.uniform(-0.2, 0.2, 6)
+        if checker.motion_valid(q0, q1, 0.01):
+            break
+    outcome = solve(tiny_planner, PlanningProblem(checker, q0, q1, 5.0, 0))
+    stats = outcome.result.stats
+    assert outcome.success and stats["trivial"] and stats["network_calls"] == 0 and not stats["neural_only"]
+
+
+def test_a_path_the_fallback_closed_is_not_neural_only(tiny_data, tmp_path):
+    """With no neural iterations allowed, only the fallback can make the path: stats must say so."""
+    data = load_expert_data(tiny_data[0])
+    result = training.train(data, load_robot(), training.TrainSettings(epochs=1, hidden=16), step_rad=0.3)
+    training.save(result.net, tmp_path, {"test": True})
+    planner = GraphPlanner(tmp_path, max_iters=0, replan_depth=0)
+    ws = wsmod.load(STATIC[0])
+    checker = CollisionChecker(load_robot(), ws.obstacles, threads=1)
+    start, goal = np.array(ws.task.start), np.array(ws.task.goal)
+    outcome = solve(planner, PlanningProblem(checker, start, goal, 10.0, 0))
+    stats = outcome.result.stats
+    assert outcome.success, outcome.validation.reason
+    assert not stats["trivial"] and not stats["neural_path"] and not stats["neural_only"]
+    assert stats["fallback_segments"] >= 1 and stats["fallback_time_s"] > 0
+
+
+def test_the_ablation_runs_the_same_planner_without_the_network(tiny_planner):
+    ws = wsmod.load(STATIC[0])
+    checker = CollisionChecker(load_robot(), ws.obstacles, threads=1)
+    start, goal = np.array(ws.task.start), np.array(ws.task.goal)
+    ablation = GraphPlanner(tiny_planner.weights, proposer="straight")
+    outcome = solve(ablation, PlanningProblem(checker, start, goal, 10.0, 0))
+    stats = outcome.result.stats
+    assert outcome.success and stats["network_calls"] == 0 and stats["candidates"] > 0
 
 
 def test_graph_is_registered_like_any_plugin():

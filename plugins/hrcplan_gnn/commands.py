@@ -34,8 +34,11 @@ def data_record(path: Path) -> dict:
 def train_planner(
         data: list[Path] = typer.Option(..., "--data", help="expert paths from `hrcplan dataset paths`; repeatable"),
         out: Path = typer.Option(..., "--out", help="folder for model.pt"),
-        epochs: int = typer.Option(60, "--epochs", min=1),
+        epochs: int = typer.Option(40, "--epochs", min=1),
         hidden: int = typer.Option(64, "--hidden", min=8),
+        hypotheses: int = typer.Option(6, "--hypotheses", min=1, help="steps the network proposes per state"),
+        time_budget: float = typer.Option(None, "--time-budget", min=1.0,
+                                          help="stop after the epoch that passes this many seconds"),
         init: str = typer.Option(None, "--init", help="'shipped' or a checkpoint folder to fine-tune"),
         seed: int = typer.Option(0, "--seed")) -> None:
     """Train the graph planner by imitation of expert paths (paper Eq. 7); validation on held-out workspaces."""
@@ -52,7 +55,8 @@ def train_planner(
     net = None
     if init is not None:
         net, _ = training.load(shipped_dir() if init == "shipped" else init)
-    settings = training.TrainSettings(epochs=epochs, seed=seed, hidden=hidden)
+    settings = training.TrainSettings(epochs=epochs, seed=seed, hidden=hidden, hypotheses=hypotheses,
+                                      time_budget_s=time_budget)
     result = training.train(expert, load_robot(), settings, step, init=net)
     meta = {"command": command_line(), "seed": seed,
             "data": [data_record(d) for d in data], "settings": settings.__dict__, "metrics": result.metrics}
@@ -88,23 +92,29 @@ def build_graph_cmd(
 def dataset_paths(
         workspaces: list[Path] = typer.Option(None, "--workspaces", help="workspace files (repeat the option)"),
         random: int = typer.Option(0, "--random", min=0, help="also this many random workspaces"),
+        disassembly: int = typer.Option(0, "--disassembly", min=0,
+                                        help="also this many variations of the disassembly layout, with a person"),
         per_workspace: int = typer.Option(20, "--per-workspace", min=1, help="start/goal pairs per workspace"),
         human_fraction: float = typer.Option(0.5, "--human-fraction", min=0.0, max=1.0,
                                              help="share of problems with a person (current or predicted)"),
         straight_fraction: float = typer.Option(0.2, "--straight-fraction", min=0.0, max=1.0,
                                                 help="share of pairs kept whose straight motion is free"),
+        oracle_runs: int = typer.Option(3, "--oracle-runs", min=1, help="oracle paths per query; the shortest is kept"),
         out: Path = typer.Option(..., "--out", help="output .npz; shards in OUT.parts/ make reruns resume"),
         workers: int = typer.Option(1, "--workers", min=1, help="processes"),
         seed: int = typer.Option(0, "--seed")) -> None:
-    """Plan expert paths (RRT-Connect + shortcutting) for the graph planner's training."""
-    from hrcplan_gnn.datasets import DatasetSettings, make_dataset, random_workspace
+    """Plan expert paths (the shortest of several shortcut RRT-Connect paths) for the graph planner's training."""
+    from hrcplan_gnn.datasets import DatasetSettings, disassembly_workspace, make_dataset, random_workspace
 
     wss = [wsmod.load(p) for p in workspaces or []]
-    rng = np.random.default_rng(seed)
-    wss += [random_workspace(rng, i) for i in range(random)]
+    rng_random, rng_disassembly = np.random.default_rng([seed, 0]), np.random.default_rng([seed, 1])
+    randoms = [random_workspace(rng_random, i) for i in range(random)]
+    layouts = [disassembly_workspace(rng_disassembly, i) for i in range(disassembly)]
+    # interleaved, so that a run stopped early has planned both families alike
+    wss += [ws for i in range(max(random, disassembly)) for ws in (randoms[i:i + 1] + layouts[i:i + 1])]
     if not wss:
         raise InputError("give --workspaces files or --random N", key="--workspaces")
     settings = DatasetSettings(per_workspace=per_workspace, seed=seed, human_fraction=human_fraction,
-                               straight_fraction=straight_fraction)
+                               straight_fraction=straight_fraction, oracle_runs=oracle_runs)
     command = command_line()
     emit_json(make_dataset(wss, out, settings, workers, meta={"workspaces": [w.name for w in wss], "command": command}))

@@ -1,14 +1,19 @@
 """Expert paths for the graph planner: random scenes, an OMPL oracle, shards that resume.
 
 A *scene* is a workspace's obstacles and, in some scenes, a person's arm: at its current pose, or
-now plus the shipped predictor's Monte Carlo samples. For each scene, random collision-free
-start/goal pairs are planned by the oracle (RRT-Connect through the planner registry, then
-random shortcutting and lazy contraction in the core's checker: near-optimal paths at a small
-fraction of RRT*'s time), validated by the core, and resampled to steps of at most
-``step_rad`` in any joint: the one-step targets of the imitation loss (paper Eq. 7).
+now plus the shipped predictor's Monte Carlo samples. Workspaces are random primitives around the
+UR5 (:func:`random_workspace`) or variations of the paper's disassembly layout with a person
+(:func:`disassembly_workspace`). For each scene, random collision-free start/goal pairs are
+planned by the oracle: RRT-Connect through the planner registry, then random shortcutting and
+lazy contraction, ``oracle_runs`` times with different seeds, and the shortest in joint space is
+kept, so the same query gets the same side of an obstacle rather than a random one (consistent
+labels). Paths are validated by the core and resampled to steps of at most ``step_rad`` in any
+joint: the one-step targets of the imitation loss (paper Eq. 7).
 
-Work is split into one shard per workspace (``OUT.parts/shard_NNNNN.npz``, written atomically);
-a rerun skips the shards already there, so an interrupted run resumes. The shards are merged
+Work is split into one shard per workspace (``OUT.parts/shard_NAME.npz``, written atomically, seeded
+by the workspace's name) and
+run with :func:`hrcplan.parallel.map_tasks`; a rerun skips the shards already there, so an
+interrupted run resumes. The shards are merged
 into one ``.npz``: ``scenes`` (JSON), ``path_scene`` (P,), ``path_offsets`` (P + 1,) and
 ``waypoints`` (sum L, dof) rad.
 """
@@ -16,7 +21,7 @@ into one ``.npz``: ``scenes`` (JSON), ``path_scene`` (P,), ``path_offsets`` (P +
 from __future__ import annotations
 
 import json
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,8 +30,9 @@ import numpy as np
 from hrcplan.collision import CollisionChecker, HumanArm
 from hrcplan.experiments.scenarios import random_pair
 from hrcplan.io import atomic_save, console
+from hrcplan.parallel import map_tasks
 from hrcplan.paths import resample, shortcut
-from hrcplan.planning import PlanningProblem, get_planner, solve
+from hrcplan.planning import PlanningProblem, get_planner, joint_path_length, solve
 from hrcplan.robot import load_robot
 from hrcplan.workspace import HumanSpec, MotionSource, Obstacle, Pose, Workspace
 
@@ -42,6 +48,7 @@ class DatasetSettings:
     human_fraction: float = 0.5  # share of problems with a person (current or predicted, half each)
     straight_fraction: float = 0.2  # share of pairs kept whose straight motion is already free
     oracle_time_s: float = 2.0
+    oracle_runs: int = 3  # the shortest of this many shortcut oracle paths is the label
     shortcut_attempts: int = 60
     step_rad: float = STEP_RAD
     resolution_rad: float = 0.02
@@ -63,6 +70,35 @@ def random_workspace(rng: np.random.Generator, index: int) -> Workspace:
                                   pose=Pose(xyz=xyz, rpy=rpy)))
     zero = [0.0] * 6
     return Workspace(name=f"random_{index:05d}", obstacles=obstacles, task={"start": zero, "goal": zero})
+
+
+# The paper's disassembly layout (workspaces/disassembly.yaml) in the robot's base frame: the file puts
+# the base 0.2 m toward the person, here the scene moves 0.2 m instead (a graph is in the world frame).
+_DISASSEMBLY_PARTS = {  # name: (size m, centre m)
+    "table_a": ((0.30, 0.25, 0.06), (0.48, -0.05, 0.03)),
+    "toolbox_b": ((0.25, 0.18, 0.14), (0.55, 0.35, 0.07)),
+    "desktop_c": ((0.30, 0.20, 0.30), (0.42, -0.40, 0.15)),
+}
+
+
+def disassembly_workspace(rng: np.random.Generator, index: int) -> Workspace:
+    """A variation of the paper's disassembly scene: the table, tool box and desktop moved by up to
+    8 cm, resized by up to 25 % and turned by up to 0.3 rad, and a person across the workstation
+    doing motion A or B (m, rad)."""
+    obstacles = [Obstacle(name="workstation", type="box", size=[1.8, 1.6, 0.04], pose=Pose(xyz=(0.35, 0.0, -0.02)))]
+    for name, (size, centre) in _DISASSEMBLY_PARTS.items():
+        s = np.asarray(size) * rng.uniform(0.75, 1.25, 3)
+        xy = np.asarray(centre[:2]) + rng.uniform(-0.08, 0.08, 2)
+        obstacles.append(Obstacle(name=name, type="box", size=[float(v) for v in s],
+                                  pose=Pose(xyz=(float(xy[0]), float(xy[1]), float(s[2] / 2)),
+                                            rpy=(0.0, 0.0, float(rng.uniform(-0.3, 0.3))))))
+    person = HumanSpec(shoulder=(float(rng.uniform(0.7, 0.8)), float(rng.uniform(-0.1, 0.1)),
+                                 float(rng.uniform(0.4, 0.5))),
+                       motion=MotionSource(synthetic=str(rng.choice(["A", "B"])), seed=int(rng.integers(1 << 30)),
+                                           at_s=float(rng.uniform(2.0, 7.0))))
+    zero = [0.0] * 6
+    return Workspace(name=f"disassembly_{index:05d}", obstacles=obstacles, human=person,
+                     task={"start": zero, "goal": zero})
 
 
 def random_person(rng: np.random.Generator) -> HumanSpec:
@@ -97,7 +133,7 @@ def scene_from_record(doc: dict) -> tuple[list[Obstacle], HumanArm | None]:
     return obstacles, arm
 
 
-def expert_paths(ws: Workspace, settings: DatasetSettings, seed: int) -> tuple[list[dict], list[int], list[np.ndarray]]:
+def expert_paths(ws: Workspace, settings: DatasetSettings, seed: int | list[int]) -> tuple[list[dict], list[int], list[np.ndarray]]:
     """Plan ``settings.per_workspace`` expert paths in scenes of ``ws``: (scenes, scene of each path, paths)."""
     rng = np.random.default_rng(seed)
     robot = load_robot(ws.robot, ws.path)
@@ -123,15 +159,30 @@ def expert_paths(ws: Workspace, settings: DatasetSettings, seed: int) -> tuple[l
             continue
         if checker.motion_valid(*pair, settings.resolution_rad) and rng.random() >= settings.straight_fraction:
             continue  # mostly keep problems that need a detour: those teach the planner
+        path = best_expert_path(oracle, checker, pair, settings, rng)
+        if path is None:
+            continue
+        path_scene.append(scene_index)
+        paths.append(resample(path, settings.step_rad))
+    return scenes, path_scene, paths
+
+
+def best_expert_path(oracle, checker: CollisionChecker, pair: tuple[np.ndarray, np.ndarray],
+                     settings: DatasetSettings, rng: np.random.Generator) -> np.ndarray | None:
+    """The shortest (joint space, rad) of ``settings.oracle_runs`` validated, shortcut oracle paths
+    for ``pair``, (L, dof) rad; None if the oracle found none."""
+    best, best_len = None, np.inf
+    for _ in range(settings.oracle_runs):
         problem = PlanningProblem(checker, pair[0], pair[1], settings.oracle_time_s,
                                   int(rng.integers(1 << 30)), resolution_rad=settings.resolution_rad)
         outcome = solve(oracle, problem)
         if not outcome.success:
             continue
         path = shortcut(outcome.result.path, checker, settings.resolution_rad, rng, settings.shortcut_attempts)
-        path_scene.append(scene_index)
-        paths.append(resample(path, settings.step_rad))
-    return scenes, path_scene, paths
+        length = joint_path_length(path)
+        if length < best_len:
+            best, best_len = path, length
+    return best
 
 
 def _pack(scenes: list[dict], path_scene: list[int], paths: list[np.ndarray], meta: dict) -> dict:
@@ -148,7 +199,7 @@ def _shard_job(args) -> tuple[int, int]:
     torch.set_num_threads(1)  # the predictor is tiny: threads only contend with the other workers
     index, ws_json, settings, shard = args
     ws = Workspace.model_validate_json(ws_json)
-    scenes, path_scene, paths = expert_paths(ws, settings, settings.seed * 100003 + index)
+    scenes, path_scene, paths = expert_paths(ws, settings, [settings.seed, zlib.crc32(ws.name.encode())])
     data = _pack(scenes, path_scene, paths, {"workspace": ws.name})
     atomic_save(shard, lambda tmp: np.savez_compressed(tmp, **data))
     return index, len(paths)
@@ -198,7 +249,12 @@ def make_dataset(workspaces: list[Workspace], out: Path, settings: DatasetSettin
 
     parts = out.with_name(out.name + ".parts")
     parts.mkdir(parents=True, exist_ok=True)
-    shards = [parts / f"shard_{i:05d}.npz" for i in range(len(workspaces))]
+    names = [ws.name for ws in workspaces]
+    if len(set(names)) != len(names):
+        from hrcplan.errors import InputError
+
+        raise InputError("workspace names must be unique (they name the shards)", key="--workspaces")
+    shards = [parts / f"shard_{name}.npz" for name in names]
     jobs = [(i, ws.model_dump_json(), settings, shards[i]) for i, ws in enumerate(workspaces) if not shards[i].exists()]
     done_before = len(workspaces) - len(jobs)
     columns = [TextColumn("expert paths"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[paths]} paths"),
@@ -206,15 +262,9 @@ def make_dataset(workspaces: list[Workspace], out: Path, settings: DatasetSettin
     with Progress(*columns, console=console) as progress:
         task = progress.add_task("", total=len(workspaces), completed=done_before, paths=0)
         total = 0
-        if workers > 1 and len(jobs) > 1:
-            with ProcessPoolExecutor(workers) as pool:
-                for fut in as_completed([pool.submit(_shard_job, j) for j in jobs]):
-                    total += fut.result()[1]
-                    progress.update(task, advance=1, paths=total)
-        else:
-            for j in jobs:
-                total += _shard_job(j)[1]
-                progress.update(task, advance=1, paths=total)
+        for _, (_, count) in map_tasks(_shard_job, jobs, workers):
+            total += count
+            progress.update(task, advance=1, paths=total)
     merged = load_expert_files(shards)
     scenes, paths = merged.scenes, merged.paths
     data = _pack(scenes, merged.path_scene, paths, {**(meta or {}), "settings": settings.__dict__})

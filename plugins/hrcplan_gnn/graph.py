@@ -38,7 +38,8 @@ from hrcplan.robot import Robot, se3
 from hrcplan.workspace import Obstacle
 
 NUM_FEATURES = 6
-PREDICTED_STRIDE = 10  # a graph carries every 10th predicted step: 0.4, 0.8, ..., 2.0 s ahead
+GRAPH_TIMES_S = (0.4, 0.8, 1.2, 1.6, 2.0)  # the predicted poses a graph carries, seconds ahead
+TIME_TOLERANCE_S = 0.02  # a step counts as one of those times if this close to it
 KIND_CODE = {"robot": 1.0, "goal": -1.0, "obstacle": 0.0, "arm": 2.0, "predicted": 2.0}
 _CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
 _BOX_EDGES = [(i, j) for i in range(8) for j in range(i + 1, 8) if np.sum(_CORNERS[i] != _CORNERS[j]) == 1]
@@ -182,12 +183,20 @@ def build_graph(robot: Robot, q: np.ndarray, goal: np.ndarray, obstacles: list[O
     return scene_graph(robot.dof, obstacles, arm).with_state(robot, q, goal)
 
 
-def graph_arm(arm: HumanArm | None, stride: int = PREDICTED_STRIDE) -> HumanArm | None:
-    """The arm poses a graph carries: the current ones and every ``stride``-th predicted step."""
+def graph_arm(arm: HumanArm | None) -> HumanArm | None:
+    """The arm poses a graph carries: the current ones and, of the predicted steps, the one nearest
+    each of :data:`GRAPH_TIMES_S` (if within :data:`TIME_TOLERANCE_S`). Chosen by time, not by index,
+    so the same motion predicted at 25 Hz (training, ``plan``) or subsampled (``simulate``) gives
+    the same graph."""
     if arm is None:
         return None
+    keep = list(np.flatnonzero(arm.times_s == 0))
     ahead = np.flatnonzero(arm.times_s > 0)
-    keep = np.concatenate([np.flatnonzero(arm.times_s == 0), ahead[stride - 1::stride]])
+    if len(ahead):
+        for t in GRAPH_TIMES_S:
+            m = ahead[np.argmin(np.abs(arm.times_s[ahead] - t))]
+            if abs(arm.times_s[m] - t) <= TIME_TOLERANCE_S and m not in keep:
+                keep.append(int(m))
     return arm.at_steps(keep)
 
 

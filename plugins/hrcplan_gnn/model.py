@@ -1,11 +1,18 @@
-"""The graph convolutional planner network (paper Eq. 6, Sec. V "Networks").
+"""The graph convolutional planner network (paper Eq. 6, Sec. V "Networks"), with a head that
+chooses a side.
 
-Five graph convolutions H' = ReLU(D^-1/2 (A + I) D^-1/2 H Theta) over the workspace graph, a
-global sum pooling over the real (masked) nodes and a dense output: the step from the current
-configuration to the next one. Beyond the paper: the output head (two dense layers) also sees the
-current configuration and the difference to the goal (``state_skip``), since the sum pooling
-blurs which angle belongs to which joint; and it predicts a correction to the straight step toward
-the goal (zero at initialisation), so the network learns the detours, not the straight line.
+Five graph convolutions H' = ReLU(D^-1/2 (A + I) D^-1/2 H Theta) over the workspace graph and a
+global sum pooling over the real (masked) nodes, as in the paper. Beyond the paper, the output:
+
+* it is read per joint: joint i's step comes from its robot node's and goal node's embeddings,
+  the pooled graph, and the joint's angle, its difference to the goal and its straight step, so
+  the network is not wired to six joints (the same weights run any chain);
+* it proposes ``hypotheses`` steps, each a correction of the straight step toward the goal
+  (winner-takes-all training, :func:`wta_loss`): one hypothesis can pass an obstacle on the left
+  while another passes it on the right, instead of one averaged step that goes neither way;
+* a score per hypothesis (logits) says which one the expert would take: the planner tries the
+  hypotheses in that order. The score head reads the features without moving them (detached), so
+  learning to rank does not disturb learning the steps.
 """
 
 from __future__ import annotations
@@ -48,26 +55,30 @@ class GraphConv(nn.Module):
 
 @dataclass(frozen=True)
 class GNNConfig:
-    dof: int = 6
     hidden: int = 64
     layers: int = 5
-    state_skip: bool = True
+    hypotheses: int = 6
     max_step_rad: float = 0.3
 
 
 class GraphPlannerNet(nn.Module):
-    """Workspace graph -> step to the next configuration (rad): the straight step plus a learned
-    correction. Shapes: (B, N, 6), (B, N, N), (B, N), current ``q`` (B, dof), ``goal`` (B, dof) -> (B, dof)."""
+    """Workspace graph -> ``hypotheses`` steps to the next configuration (rad) and their scores.
+
+    The robot's joint nodes are the graph's first ``dof`` nodes and its goal nodes the next ``dof``
+    (:func:`hrcplan_gnn.graph.scene_graph`); ``dof`` is read from ``q``.
+    """
 
     def __init__(self, config: GNNConfig):
         super().__init__()
         self.config = config
-        sizes = [NUM_FEATURES] + [config.hidden] * config.layers
+        c = config.hidden
+        sizes = [NUM_FEATURES] + [c] * config.layers
         self.convs = nn.ModuleList(GraphConv(i, o) for i, o in zip(sizes, sizes[1:]))
-        head_in = config.hidden + (2 * config.dof if config.state_skip else 0)
-        self.head = nn.Sequential(nn.Linear(head_in, config.hidden), nn.ReLU(), nn.Linear(config.hidden, config.dof))
-        nn.init.zeros_(self.head[-1].weight)  # start from the straight step, learn the detour
-        nn.init.zeros_(self.head[-1].bias)
+        self.joint = nn.Sequential(nn.Linear(3 * c + 3, c), nn.ReLU(), nn.Linear(c, c), nn.ReLU())
+        self.step = nn.Linear(c, config.hypotheses)
+        self.score = nn.Sequential(nn.Linear(2 * c, c), nn.ReLU(), nn.Linear(c, config.hypotheses))
+        nn.init.normal_(self.step.weight, std=1e-2)  # near the straight step, but the hypotheses differ
+        nn.init.zeros_(self.step.bias)
 
     def straight_step(self, q: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
         """The step toward the goal, at most ``max_step_rad`` in any joint, (B, dof)."""
@@ -75,33 +86,57 @@ class GraphPlannerNet(nn.Module):
         scale = (self.config.max_step_rad / d.abs().amax(-1, keepdim=True).clamp_min(1e-9)).clamp(max=1.0)
         return d * scale
 
-    def _head(self, pooled: torch.Tensor, q: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
-        if self.config.state_skip:
-            pooled = torch.cat([pooled, q, goal - q], dim=-1)
-        return self.straight_step(q, goal) + self.head(pooled)
+    def _head(self, robot: torch.Tensor, goal_nodes: torch.Tensor, pooled: torch.Tensor, q: torch.Tensor,
+              goal: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Per-joint readout: node embeddings ``robot``, ``goal_nodes`` (B, dof, C), ``pooled`` (B, C)
+        -> steps (B, H, dof) and logits (B, H)."""
+        straight = self.straight_step(q, goal)
+        dof = q.shape[1]
+        x = torch.cat([robot, goal_nodes, pooled[:, None].expand(-1, dof, -1),
+                       torch.stack([q, goal - q, straight], dim=-1)], dim=-1)
+        z = self.joint(x)  # (B, dof, C)
+        steps = straight[:, None, :] + self.step(z).transpose(1, 2)  # (B, H, dof)
+        logits = self.score(torch.cat([pooled, z.mean(1)], dim=-1).detach())  # ranking must not bend the steps
+        return steps, logits
 
     def forward(self, h: torch.Tensor, a: torch.Tensor, mask: torch.Tensor, q: torch.Tensor,
-                goal: torch.Tensor) -> torch.Tensor:
-        """Dense, padded batch: ``h`` (B, N, 6), ``a`` (B, N, N), ``mask`` (B, N) -> (B, dof)."""
+                goal: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Dense, padded batch: ``h`` (B, N, 6), ``a`` (B, N, N), ``mask`` (B, N), ``q``, ``goal``
+        (B, dof) -> steps (B, H, dof) rad and logits (B, H)."""
         return self.forward_normalised(h, GraphConv.normalised_adjacency(a, mask), mask, q, goal)
 
     def forward_normalised(self, h: torch.Tensor, a_norm: torch.Tensor, mask: torch.Tensor, q: torch.Tensor,
-                           goal: torch.Tensor) -> torch.Tensor:
+                           goal: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """As :meth:`forward` with the normalised adjacency given (B, N, N): a planner reuses it every step."""
         for conv in self.convs:
             h = conv(h, a_norm)
         pooled = (h * mask[..., None].to(h.dtype)).sum(1)
-        return self._head(pooled, q, goal)
+        dof = q.shape[1]
+        return self._head(h[:, :dof], h[:, dof:2 * dof], pooled, q, goal)
 
-    def forward_packed(self, h: torch.Tensor, a_norm: torch.Tensor, graph: torch.Tensor, q: torch.Tensor,
-                       goal: torch.Tensor) -> torch.Tensor:
+    def forward_packed(self, h: torch.Tensor, a_norm: torch.Tensor, graph: torch.Tensor, first: torch.Tensor,
+                       q: torch.Tensor, goal: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Packed batch (no padding, sparse adjacency; what training uses): ``h`` (T, 6) stacked nodes,
         ``a_norm`` sparse (T, T) block-diagonal normalised adjacency, ``graph`` (T,) the batch index of
-        each node -> (B, dof)."""
+        each node, ``first`` (B,) the index of each graph's first node -> steps (B, H, dof), logits (B, H)."""
         for conv in self.convs:
             h = conv(h, a_norm)
         pooled = torch.zeros(len(q), h.shape[1], dtype=h.dtype).index_add_(0, graph, h)
-        return self._head(pooled, q, goal)
+        dof = q.shape[1]
+        idx = first[:, None] + torch.arange(dof)
+        return self._head(h[idx], h[idx + dof], pooled, q, goal)
 
     def config_dict(self) -> dict:
         return asdict(self.config)
+
+
+def wta_loss(steps: torch.Tensor, logits: torch.Tensor, q: torch.Tensor, target: torch.Tensor,
+             relax: float = 0.05, score_weight: float = 0.1) -> tuple[torch.Tensor, torch.Tensor]:
+    """Winner-takes-all imitation loss: the squared error (rad^2) of the best hypothesis, plus
+    ``relax`` times the mean over all (so none is left untrained), plus ``score_weight`` times the
+    cross-entropy of the scores against the winner. ``steps`` (B, H, dof), ``logits`` (B, H),
+    ``q``, ``target`` (B, dof). Returns (loss, per-sample error of the best hypothesis (B,))."""
+    err = ((q[:, None] + steps - target[:, None]) ** 2).sum(-1)  # (B, H)
+    best, winner = err.min(1)
+    loss = (1 - relax) * best.mean() + relax * err.mean() + score_weight * nn.functional.cross_entropy(logits, winner)
+    return loss, best

@@ -1,19 +1,27 @@
 """The ``graph`` planner: bidirectional neural planning on the workspace graph (paper Sec. IV-D), made
 complete by repair.
 
-1. Neural bidirectional planning: two branches grow from the start and the goal; each iteration the
-   GCN proposes the next configuration of one branch toward the other branch's tip (a step of at
-   most ``max_step_rad``), and a straight connection between the two tips is tried with
-   collision-checked interpolation; when it is free the branches are stitched. When the budget
-   runs out first, both branches are kept and the gap between their tips goes to repair.
-2. Lazy state contraction: waypoints whose neighbours connect directly are dropped (and, at
-   the end, a few seeded random shortcuts).
+1. Neural bidirectional planning: two branches grow from the start and the goal. Each iteration
+   one network call (both branches in one batch) proposes, for each branch tip heading to the
+   other branch's tip, ``hypotheses`` steps ranked by the network's scores; ``perturbations``
+   random steps around the first are added (their spread grows while a branch is stuck). All
+   candidates of both branches are checked in one batched call, then each branch takes its
+   best-ranked candidate whose motion is valid. When the tips connect in a straight valid motion
+   the branches are stitched. When the budget runs out first, both branches are kept and the gap
+   between their tips goes to repair.
+2. Lazy state contraction and seeded random shortcuts.
 3. Neural re-planning: every infeasible segment (such a gap) is re-planned, again
    bidirectionally, between its ends (invalid waypoints are dropped first).
 4. Classical fallback: what is still infeasible is planned by an OMPL plugin found through the
    registry (RRT-Connect), so the planner is complete as far as its fallback is.
 
-``stats`` say how much of the path was neural and how much repair.
+``stats`` say honestly who made the path: ``trivial`` (the straight line was free: no network
+call), ``neural_only`` (the network's branches connected and nothing needed repair), the counts of
+network calls, candidates and rejections, and the segments and time the fallback took.
+
+``proposer="straight"`` is the ablation: the same planner with the network replaced by the
+straight step toward the other tip (plus as many random candidates as the network has
+hypotheses beyond the first, so both check the same number of candidates).
 """
 
 from __future__ import annotations
@@ -30,6 +38,7 @@ from hrcplan.planning import PlanningProblem, PlanResult, Validity, get_planner,
 from hrcplan_gnn.model import GraphConv, GraphPlannerNet
 
 FALLBACK = "rrtconnect"
+PROPOSERS = ("network", "straight")
 
 
 def shipped_dir() -> Path:
@@ -39,67 +48,114 @@ def shipped_dir() -> Path:
     return Path(str(files("hrcplan_gnn") / "weights"))
 
 
-class _Policy:
-    """The GCN on one scene: next configuration for a branch tip heading to a target."""
+def limit_step(d: np.ndarray, max_step: float) -> np.ndarray:
+    """Steps ``d`` (..., dof) rad scaled down so that no joint moves more than ``max_step``."""
+    return d * np.minimum(1.0, max_step / np.maximum(np.abs(d).max(-1, keepdims=True), 1e-12))
 
-    def __init__(self, net: GraphPlannerNet, scene: SceneGraph, robot):
-        self.net, self.robot = net, robot
-        self.mask = torch.ones(1, len(scene.a), dtype=torch.bool)
-        self.a_norm = GraphConv.normalised_adjacency(torch.as_tensor(scene.a)[None], self.mask)
-        self.h_scene = torch.as_tensor(scene.h_scene)
+
+class _Proposals:
+    """Ranked candidate steps for branch tips on one scene: the network's hypotheses in the order of
+    its scores, or (ablation) the straight step; then random steps around the first."""
+
+    def __init__(self, net: GraphPlannerNet, scene: SceneGraph, robot, proposer: str, perturbations: int,
+                 rng: np.random.Generator):
+        self.net, self.robot, self.proposer, self.rng = net, robot, proposer, rng
         self.max_step = net.config.max_step_rad
+        self.hypotheses = net.config.hypotheses
+        self.perturbations = perturbations
+        n = len(scene.a)
+        self.mask = torch.ones(2, n, dtype=torch.bool)
+        self.a_norm = GraphConv.normalised_adjacency(torch.as_tensor(scene.a)[None], self.mask[:1]).expand(2, n, n)
+        self.h_scene = torch.as_tensor(scene.h_scene)
         self.calls = 0
+        self.candidates = 0
 
     @torch.no_grad()
-    def step(self, q: np.ndarray, target: np.ndarray) -> np.ndarray:
-        """The next configuration from ``q`` toward ``target`` (rad), at most ``max_step`` away."""
-        if np.abs(target - q).max() <= self.max_step:  # within one step: land on the target
-            return target.copy()
+    def _network(self, q: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """Hypotheses (B, H, dof) rad, best-scored first, for tips ``q`` (B, dof) heading to ``target``."""
         self.calls += 1
-        h = torch.cat([torch.as_tensor(state_features(self.robot, q, target)), self.h_scene])[None]
-        t = lambda x: torch.as_tensor(x, dtype=torch.float32)[None]  # noqa: E731
-        d = self.net.forward_normalised(h, self.a_norm, self.mask, t(q), t(target))[0].numpy().astype(float)
-        return q + d * min(1.0, self.max_step / max(np.abs(d).max(), 1e-12))
+        b = len(q)
+        h = torch.stack([torch.cat([torch.as_tensor(state_features(self.robot, qi, ti)), self.h_scene])
+                         for qi, ti in zip(q, target)])
+        t = lambda x: torch.as_tensor(np.ascontiguousarray(x), dtype=torch.float32)  # noqa: E731
+        steps, logits = self.net.forward_normalised(h, self.a_norm[:b], self.mask[:b], t(q), t(target))
+        order = logits.argsort(dim=1, descending=True)
+        return np.take_along_axis(steps.numpy().astype(float), order.numpy()[..., None], axis=1)
+
+    def __call__(self, q: np.ndarray, target: np.ndarray, spread: np.ndarray) -> np.ndarray:
+        """Candidate next configurations (B, C, dof), ranked, for tips ``q`` (B, dof) heading to
+        ``target`` (B, dof); ``spread`` (B,) scales the random candidates (1 = a step's size)."""
+        if self.proposer == "network":
+            first = self._network(q, target)
+            extra = self.perturbations
+        else:
+            first = limit_step(target - q, self.max_step)[:, None]
+            extra = self.perturbations + self.hypotheses - 1
+        noise = self.rng.normal(0.0, 0.5 * self.max_step, (len(q), extra, q.shape[1])) * spread[:, None, None]
+        steps = np.concatenate([first, first[:, :1] + noise], axis=1)
+        cands = q[:, None] + limit_step(steps, self.max_step)
+        # the proposals keep their rank; the random ones are ranked by how close they get to the target
+        k = first.shape[1]
+        dist = np.abs(cands[:, k:] - target[:, None]).max(-1)
+        cands[:, k:] = np.take_along_axis(cands[:, k:], dist.argsort(1)[..., None], axis=1)
+        self.candidates += cands.shape[0] * cands.shape[1]
+        return cands
 
 
-def neural_bidirectional(policy: _Policy, checker: Validity, start: np.ndarray, goal: np.ndarray,
-                         resolution: float, max_iters: int, deadline: float) -> tuple[np.ndarray, bool]:
-    """Grow branches from both ends with the policy until their tips connect.
+def neural_bidirectional(proposals: _Proposals, checker: Validity, start: np.ndarray, goal: np.ndarray,
+                         resolution: float, max_iters: int, deadline: float, stats: dict
+                         ) -> tuple[np.ndarray, bool]:
+    """Grow branches from both ends with the proposals until their tips connect.
 
     Returns the stitched path (L, dof) and whether it is connected; if not, the path is both
-    branches with one infeasible gap between their tips, for repair to close. Steps into invalid
-    configurations are not taken (that branch waits a turn). The budget is ``max_iters`` or, if
-    fewer, four times the steps a straight line would take plus 8, so a policy that cannot find
-    the way hands over to repair early."""
+    branches with one infeasible gap between their tips, for repair to close. A branch whose
+    candidates are all rejected waits a turn, and its random candidates spread wider. The budget
+    is ``max_iters`` or, if fewer, three times the steps a straight line would take plus 10."""
     branches = [[start], [goal]]  # from the start, from the goal
-    straight_steps = int(np.ceil(np.abs(goal - start).max() / policy.max_step))
-    connected = False
-    for it in range(min(max_iters, 4 * straight_steps + 8)):
+    stuck = np.zeros(2)
+    straight_steps = int(np.ceil(np.abs(goal - start).max() / proposals.max_step))
+    for _ in range(min(max_iters, 3 * straight_steps + 10)):
+        if checker.motion_valid(branches[0][-1], branches[1][-1], resolution):
+            return np.array(branches[0] + branches[1][::-1]), True
         if time.perf_counter() > deadline:
             break
-        if checker.motion_valid(branches[0][-1], branches[1][-1], resolution):
-            connected = True
-            break
-        grow, other = branches[it % 2], branches[1 - it % 2]
-        q_new = policy.step(grow[-1], other[-1])
-        if checker.is_valid(q_new) and checker.motion_valid(grow[-1], q_new, resolution):
-            grow.append(q_new)
-    return np.array(branches[0] + branches[1][::-1]), connected
+        tips = np.array([branches[0][-1], branches[1][-1]])
+        cands = proposals(tips, tips[::-1], 1.0 + stuck)  # (2, C, dof)
+        ok = checker.valid_batch(cands.reshape(-1, cands.shape[-1])).reshape(cands.shape[:2])
+        for b in range(2):
+            grown = False
+            for c in np.flatnonzero(ok[b]):
+                if checker.motion_valid(tips[b], cands[b, c], resolution):
+                    branches[b].append(cands[b, c])
+                    grown = True
+                    break
+                stats["rejected_motions"] += 1
+            stats["rejected_states"] += int((~ok[b]).sum())
+            stuck[b] = 0 if grown else stuck[b] + 1
+    return np.array(branches[0] + branches[1][::-1]), False
 
 
 class GraphPlanner:
     """Bidirectional GCN planning on the workspace graph with contraction, neural re-planning and
-    an OMPL fallback (paper Sec. IV, extended to completeness)."""
+    an OMPL fallback (paper Sec. IV, extended to completeness).
+
+    ``proposer``: "network" (the GCN) or "straight" (the ablation, see the module docstring);
+    ``perturbations``: random candidates per branch and step beside the proposals.
+    """
 
     name = "graph"
     description = "GCN on the workspace graph, bidirectional, with lazy contraction, neural re-planning and an OMPL fallback"
 
     def __init__(self, weights: str | Path | None = None, max_iters: int = 60, replan_depth: int = 1,
-                 shortcut_attempts: int = 30):
+                 shortcut_attempts: int = 40, perturbations: int = 4, proposer: str = "network"):
+        if proposer not in PROPOSERS:
+            raise ValueError(f"proposer must be one of {PROPOSERS}, got {proposer!r}")
         self.weights = weights
         self.max_iters = max_iters
         self.replan_depth = replan_depth
         self.shortcut_attempts = shortcut_attempts
+        self.perturbations = perturbations
+        self.proposer = proposer
         self._net = None
 
     @property
@@ -114,28 +170,35 @@ class GraphPlanner:
     def plan(self, problem: PlanningProblem) -> PlanResult:
         t0 = time.perf_counter()
         deadline = t0 + problem.time_limit_s
-        torch.set_num_threads(1)
         checker, res = problem.validity, problem.resolution_rad
+        stats = {"trivial": False, "neural_path": False, "neural_only": False, "neural_waypoints": 0,
+                 "network_calls": 0, "candidates": 0, "rejected_states": 0, "rejected_motions": 0,
+                 "replanned_segments": 0, "fallback_segments": 0, "fallback_time_s": 0.0, "proposer": self.proposer}
+        fine = validation_resolution(problem)  # the core will check there
+        if checker.motion_valid(problem.start, problem.goal, fine):
+            stats["trivial"] = True
+            return PlanResult(np.array([problem.start, problem.goal]), True, time.perf_counter() - t0, stats)
+        torch.set_num_threads(1)
         scene = scene_graph(problem.robot.dof, list(problem.scene.obstacles), graph_arm(problem.scene.arm))
-        policy = _Policy(self.net, scene, problem.robot)
-        stats = {"neural_path": False, "neural_waypoints": 0, "replanned_segments": 0, "fallback_segments": 0,
-                 "network_calls": 0}
-        path, connected = neural_bidirectional(policy, checker, problem.start, problem.goal, res, self.max_iters,
-                                               deadline)
+        rng = np.random.default_rng(problem.seed)
+        proposals = _Proposals(self.net, scene, problem.robot, self.proposer, self.perturbations, rng)
+        path, connected = neural_bidirectional(proposals, checker, problem.start, problem.goal, res,
+                                               self.max_iters, deadline, stats)
         stats["neural_path"] = connected
         stats["neural_waypoints"] = len(path) - 2
-        path = self._repair(path, policy, checker, res, deadline, stats, problem)
+        path = self._repair(path, proposals, checker, res, deadline, stats, problem)
         if path is not None:
-            path = shortcut(path, checker, res, np.random.default_rng(problem.seed), self.shortcut_attempts)
-            fine = validation_resolution(problem)  # the core will check there: close what only it would see
-            if checker.first_invalid(path, fine) is not None:
-                path = self._repair(path, policy, checker, fine, deadline, stats, problem)
+            path = shortcut(path, checker, res, rng, self.shortcut_attempts)
+            if checker.first_invalid(path, fine) is not None:  # close what only the core's check would see
+                path = self._repair(path, proposals, checker, fine, deadline, stats, problem)
         ok = path is not None
-        stats["network_calls"] = policy.calls
-        stats["neural_only"] = stats["neural_path"] and not stats["replanned_segments"] and not stats["fallback_segments"]
+        stats["network_calls"] = proposals.calls
+        stats["candidates"] = proposals.candidates
+        stats["neural_only"] = bool(connected and ok and not stats["replanned_segments"]
+                                    and not stats["fallback_segments"])
         return PlanResult(path if ok else np.zeros((0, problem.robot.dof)), ok, time.perf_counter() - t0, stats)
 
-    def _repair(self, path, policy, checker, res, deadline, stats, problem):
+    def _repair(self, path, proposals, checker, res, deadline, stats, problem):
         """Contract, then re-plan infeasible segments: neurally first, then with the fallback."""
         valid = checker.valid_batch(path)
         valid[[0, -1]] = True
@@ -150,12 +213,14 @@ class GraphPlanner:
             for i in bad:
                 pieces.append(path[last:i + 1])
                 if depth < self.replan_depth:
-                    seg, _ = neural_bidirectional(policy, checker, path[i], path[i + 1], res, self.max_iters,
-                                                  deadline)
+                    seg, _ = neural_bidirectional(proposals, checker, path[i], path[i + 1], res, self.max_iters,
+                                                  deadline, stats)
                     stats["replanned_segments"] += 1
                 else:
+                    t = time.perf_counter()
                     seg = self._fallback(problem, path[i], path[i + 1], deadline, res)
                     stats["fallback_segments"] += 1
+                    stats["fallback_time_s"] += time.perf_counter() - t
                 pieces.append((seg if seg is not None else path[i:i + 2])[1:-1])  # may keep a gap to close
                 last = i + 1
             pieces.append(path[last:])

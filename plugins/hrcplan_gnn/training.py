@@ -1,10 +1,13 @@
-"""Imitation training of the graph planner (paper Eq. 7) on expert paths.
+"""Imitation training of the graph planner (paper Eq. 7) on expert paths, winner-takes-all.
 
 Every waypoint c_i of an expert path, and of the same path reversed (the planner grows branches
-from both ends), is a sample: the graph with the robot at c_i and the goal at the path's end, and
-the target c_{i+1}. The loss is the squared error of the predicted next configuration, averaged
-over samples. Validation holds out whole workspaces (by name), so it measures how the planner
-does on workspaces it never saw.
+from both ends), gives samples: the graph with the robot at c_i, the target c_{i+1}, and as the
+goal the path's end and also ``later_goals`` random later waypoints c_j (j > i + 1). At run time a
+branch heads for the other branch's tip, which is rarely the path's end; a later point of an
+(optimised) expert path is such a moving target, and the path from c_i to it is still the expert's.
+The loss is :func:`hrcplan_gnn.model.wta_loss`. Validation holds out whole workspaces (by name),
+so it measures how the planner does on workspaces it never saw; its metric is the error of the
+hypothesis the network ranks first (what the planner tries first), beside the straight step's.
 """
 
 from __future__ import annotations
@@ -18,26 +21,29 @@ import numpy as np
 import torch
 
 from hrcplan_gnn.datasets import ExpertData, scene_from_record
-from hrcplan_gnn.graph import NUM_FEATURES, SceneGraph, graph_arm, scene_graph, state_features
+from hrcplan_gnn.graph import graph_arm, scene_graph, state_features
 from hrcplan.io import atomic_save, atomic_write_text, console
 from hrcplan.robot import Robot
-from hrcplan_gnn.model import GNNConfig, GraphPlannerNet
+from hrcplan_gnn.model import GNNConfig, GraphPlannerNet, wta_loss
 
 CHECKPOINT = "model.pt"
-CHECKPOINT_SCHEMA = "hrcplan.gnn/1"
+CHECKPOINT_SCHEMA = "hrcplan.gnn/2"
 
 
 @dataclass(frozen=True)
 class TrainSettings:
-    epochs: int = 60
+    epochs: int = 40
     batch_size: int = 128
     lr: float = 1e-3
     weight_decay: float = 1e-5
-    patience: int = 10
-    val_fraction: float = 0.15
+    patience: int = 8
+    val_fraction: float = 0.1
     seed: int = 0
     hidden: int = 64
+    hypotheses: int = 6
+    later_goals: int = 1  # random later waypoints per waypoint used as goals, beside the path's end
     samples_per_epoch: int = 20000  # a fresh random subset each epoch (all samples if fewer)
+    time_budget_s: float | None = None  # stop after the epoch that passes this
 
 
 def normalised_coo(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -50,100 +56,118 @@ def normalised_coo(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass
 class Samples:
-    """Training samples over ``scenes``: scene index (S,), current q, goal, next q (S, dof), and the
-    robot/goal node features (S, 2 dof, 6)."""
+    """Training samples over scenes: each scene's node features ``h_scene`` (S_k, 6) and normalised
+    adjacency as COO (of the whole graph, robot and goal nodes first); per sample its scene index
+    (S,), current q, goal and next q (S, dof) rad."""
 
-    scenes: list[SceneGraph]
+    robot: Robot
+    h_scene: list[np.ndarray]
+    coo: list[tuple[np.ndarray, np.ndarray]]
     scene: np.ndarray
     q: np.ndarray
     goal: np.ndarray
     target: np.ndarray
-    state_h: np.ndarray
-
-    def __post_init__(self) -> None:
-        self._coo = [normalised_coo(sg.a) for sg in self.scenes]
 
     def __len__(self) -> int:
         return len(self.scene)
 
     def batch(self, idx: np.ndarray) -> tuple[torch.Tensor, ...]:
         """A packed batch: stacked node features H (T, 6), the sparse block-diagonal normalised
-        adjacency (T, T), each node's sample (T,), and q, goal, target (B, dof)."""
-        hs, rows, cols, vals, graph = [], [], [], [], []
+        adjacency (T, T), each node's sample (T,), each sample's first node (B,), and q, goal,
+        target (B, dof)."""
+        hs, rows, cols, vals, graph, first = [], [], [], [], [], []
         offset = 0
         for b, i in enumerate(idx):
             s = self.scene[i]
-            hs += [self.state_h[i], self.scenes[s].h_scene]
-            (r, c), v = self._coo[s]
+            hs += [state_features(self.robot, self.q[i], self.goal[i]), self.h_scene[s]]
+            (r, c), v = self.coo[s]
             rows.append(r + offset)
             cols.append(c + offset)
             vals.append(v)
-            n = len(self.scenes[s].a)
+            n = 2 * self.robot.dof + len(self.h_scene[s])
             graph.append(np.full(n, b))
+            first.append(offset)
             offset += n
         a_norm = torch.sparse_coo_tensor(np.stack([np.concatenate(rows), np.concatenate(cols)]),
                                          np.concatenate(vals), (offset, offset),
                                          check_invariants=False).coalesce()
-        t = lambda x: torch.as_tensor(x, dtype=torch.float32)  # noqa: E731
-        return (t(np.vstack(hs)), a_norm, torch.as_tensor(np.concatenate(graph)), t(self.q[idx]),
-                t(self.goal[idx]), t(self.target[idx]))
+        t = lambda x: torch.as_tensor(np.asarray(x), dtype=torch.float32)  # noqa: E731
+        return (t(np.vstack(hs)), a_norm, torch.as_tensor(np.concatenate(graph)), torch.as_tensor(first),
+                t(self.q[idx]), t(self.goal[idx]), t(self.target[idx]))
 
 
-def build_samples(data: ExpertData, robot: Robot, scene_ids: np.ndarray | None = None) -> Samples:
-    """One sample per waypoint step of every path (both directions) in the chosen scenes."""
-    graphs = []
-    for doc in data.scenes:
-        obstacles, arm = scene_from_record(doc)
-        graphs.append(scene_graph(robot.dof, obstacles, graph_arm(arm)))
+def build_samples(data: ExpertData, robot: Robot, scene_ids: np.ndarray | None = None, later_goals: int = 1,
+                  seed: int = 0) -> Samples:
+    """Samples from every waypoint step of every path (both directions) in the chosen scenes: one
+    aimed at the path's end and ``later_goals`` at random later waypoints."""
+    rng = np.random.default_rng(seed)
     wanted = set(range(len(data.scenes))) if scene_ids is None else set(int(s) for s in scene_ids)
-    rows = {"scene": [], "q": [], "goal": [], "target": []}
+    h_scene, coo = [], []
+    for k, doc in enumerate(data.scenes):
+        if k not in wanted:
+            h_scene.append(np.zeros((0, 6), np.float32))
+            coo.append((np.zeros((2, 0), int), np.zeros(0, np.float32)))
+            continue
+        obstacles, arm = scene_from_record(doc)
+        sg = scene_graph(robot.dof, obstacles, graph_arm(arm))
+        h_scene.append(sg.h_scene)
+        coo.append(normalised_coo(sg.a))
+    scene, q, goal, target = [], [], [], []
     for s, path in zip(data.path_scene, data.paths):
         if int(s) not in wanted or len(path) < 2:
             continue
         for p in (path, path[::-1]):
-            for i in range(len(p) - 1):
-                rows["scene"].append(int(s))
-                rows["q"].append(p[i])
-                rows["goal"].append(p[-1])
-                rows["target"].append(p[i + 1])
-    arr = {k: np.asarray(v) for k, v in rows.items()}
-    state_h = np.stack([state_features(robot, q, g) for q, g in zip(arr["q"], arr["goal"])]) \
-        if len(arr["q"]) else np.zeros((0, 2 * robot.dof, NUM_FEATURES), np.float32)
-    return Samples(graphs, arr["scene"].astype(int), arr["q"], arr["goal"], arr["target"], state_h)
+            n = len(p)
+            for i in range(n - 1):
+                goals = [n - 1] + ([int(j) for j in rng.integers(i + 2, n - 1, later_goals)] if i + 2 < n - 1 else [])
+                for j in goals:
+                    scene.append(int(s))
+                    q.append(p[i])
+                    goal.append(p[j])
+                    target.append(p[i + 1])
+    dof = robot.dof
+    arr = lambda x: np.asarray(x, dtype=float).reshape(-1, dof)  # noqa: E731
+    return Samples(robot, h_scene, coo, np.asarray(scene, dtype=int), arr(q), arr(goal), arr(target))
 
 
 def split_by_workspace(data: ExpertData, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """Scene indices (train, validation), whole workspaces held out for validation."""
     names = sorted({s["workspace"] for s in data.scenes})
     rng = np.random.default_rng(seed)
-    n_val = max(1, int(round(fraction * len(names)))) if len(names) > 1 else 0
+    n_val = max(1, int(round(fraction * len(names)))) if len(names) > 1 and fraction > 0 else 0
     held = set(rng.permutation(names)[:n_val].tolist())
     ids = np.arange(len(data.scenes))
     is_val = np.array([s["workspace"] in held for s in data.scenes], bool)
     return ids[~is_val], ids[is_val]
 
 
-def _loss(net: GraphPlannerNet, samples: Samples, idx: np.ndarray) -> torch.Tensor:
-    h, a_norm, graph, q, goal, target = samples.batch(idx)
-    step = net.forward_packed(h, a_norm, graph, q, goal)
-    return ((q + step - target) ** 2).sum(-1).mean()
+def _forward(net: GraphPlannerNet, samples: Samples, idx: np.ndarray):
+    h, a_norm, graph, first, q, goal, target = samples.batch(idx)
+    steps, logits = net.forward_packed(h, a_norm, graph, first, q, goal)
+    return steps, logits, q, target
 
 
 @torch.no_grad()
-def evaluate(net: GraphPlannerNet, samples: Samples, batch_size: int = 512) -> float:
-    """Mean one-step loss (rad^2) over ``samples``."""
+def evaluate(net: GraphPlannerNet, samples: Samples, batch_size: int = 512) -> dict:
+    """One-step errors (rad^2) over ``samples``: of the hypothesis ranked first (``top1``), of the best
+    hypothesis (``best_of``), and the training loss (``loss``)."""
     if len(samples) == 0:
-        return float("nan")
+        return {"top1": float("nan"), "best_of": float("nan"), "loss": float("nan")}
     net.eval()
-    total = 0.0
+    top1 = best_of = loss = 0.0
     for start in range(0, len(samples), batch_size):
         idx = np.arange(start, min(start + batch_size, len(samples)))
-        total += float(_loss(net, samples, idx)) * len(idx)
-    return total / len(samples)
+        steps, logits, q, target = _forward(net, samples, idx)
+        l, best = wta_loss(steps, logits, q, target)
+        first = steps[torch.arange(len(idx)), logits.argmax(1)]
+        top1 += float(((q + first - target) ** 2).sum(-1).sum())
+        best_of += float(best.sum())
+        loss += float(l) * len(idx)
+    return {"top1": top1 / len(samples), "best_of": best_of / len(samples), "loss": loss / len(samples)}
 
 
 def straight_line_loss(samples: Samples, max_step: float) -> float:
-    """The loss of the baseline that steps straight at the goal by at most ``max_step`` rad."""
+    """The error (rad^2) of the baseline that steps straight at the goal by at most ``max_step`` rad."""
     d = samples.goal - samples.q
     scale = np.minimum(1.0, max_step / np.maximum(np.abs(d).max(1, keepdims=True), 1e-12))
     return float((((samples.q + d * scale) - samples.target) ** 2).sum(-1).mean()) if len(samples) else float("nan")
@@ -158,16 +182,18 @@ class TrainResult:
 
 def train(data: ExpertData, robot: Robot, settings: TrainSettings, step_rad: float,
           init: GraphPlannerNet | None = None) -> TrainResult:
-    """Train (or fine-tune ``init``) with Adam and early stopping on the held-out workspaces."""
+    """Train (or fine-tune ``init``) with Adam, early stopping on the held-out workspaces' loss."""
     torch.manual_seed(settings.seed)
     rng = np.random.default_rng(settings.seed)
     train_ids, val_ids = split_by_workspace(data, settings.val_fraction, settings.seed)
-    tr, va = build_samples(data, robot, train_ids), build_samples(data, robot, val_ids)
+    tr = build_samples(data, robot, train_ids, settings.later_goals, settings.seed)
+    va = build_samples(data, robot, val_ids, settings.later_goals, settings.seed + 1)
     if len(tr) == 0:
         from hrcplan.errors import InputError
 
         raise InputError("the expert-path file holds no training samples")
-    net = init or GraphPlannerNet(GNNConfig(dof=robot.dof, hidden=settings.hidden, max_step_rad=step_rad))
+    net = init or GraphPlannerNet(GNNConfig(hidden=settings.hidden, hypotheses=settings.hypotheses,
+                                            max_step_rad=step_rad))
     opt = torch.optim.Adam(net.parameters(), lr=settings.lr, weight_decay=settings.weight_decay)
     best, best_state, bad, history = float("inf"), None, 0, []
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -183,25 +209,31 @@ def train(data: ExpertData, robot: Robot, settings: TrainSettings, step_rad: flo
             total = 0.0
             for b in range(0, len(order), settings.batch_size):
                 idx = order[b: b + settings.batch_size]
-                loss = _loss(net, tr, idx)
+                steps, logits, q, target = _forward(net, tr, idx)
+                loss, _ = wta_loss(steps, logits, q, target)
                 opt.zero_grad()
                 loss.backward()
                 torch.nn.utils.clip_grad_norm_(net.parameters(), 5.0)
                 opt.step()
                 total += float(loss.detach()) * len(idx)
-            val = evaluate(net, va) if len(va) else evaluate(net, tr)
-            history.append({"epoch": epoch + 1, "train_loss": total / len(order), "val_loss": val})
-            progress.update(task, advance=1, val=val)
-            if val < best - 1e-6:
-                best, bad = val, 0
+            val = evaluate(net, va if len(va) else tr)
+            history.append({"epoch": epoch + 1, "train_loss": total / len(order), "val_loss": val["loss"],
+                            "val_top1": val["top1"], "val_best_of": val["best_of"]})
+            progress.update(task, advance=1, val=val["loss"])
+            if val["loss"] < best - 1e-6:
+                best, bad = val["loss"], 0
                 best_state = {k: v.detach().clone() for k, v in net.state_dict().items()}
             else:
                 bad += 1
                 if bad >= settings.patience:
                     break
+            if settings.time_budget_s is not None and time.perf_counter() - start > settings.time_budget_s:
+                break
     net.load_state_dict(best_state)
+    final = evaluate(net, va if len(va) else tr)
     metrics = {"train_samples": len(tr), "val_samples": len(va), "train_scenes": len(train_ids),
                "val_scenes": len(val_ids), "epochs_run": len(history), "best_val_loss": best,
+               "val_top1_error": final["top1"], "val_best_of_error": final["best_of"],
                "val_straight_line_loss": straight_line_loss(va if len(va) else tr, step_rad),
                "train_time_s": time.perf_counter() - start}
     return TrainResult(net.eval(), history, metrics)
@@ -226,8 +258,9 @@ def model_card(net: GraphPlannerNet, meta: dict) -> str:
                      + (f"; made by `{d['command']}`" if d.get("command") else "") for d in meta["data"])
     return f"""# hrcplan graph planner
 
-A five-layer GCN on the workspace graph (paper Eq. 6) with masked sum pooling and a dense head
-that corrects the straight step to the goal; used by the `graph` planner plugin.
+A five-layer GCN on the workspace graph (paper Eq. 6) with masked sum pooling and a per-joint
+head that proposes several corrections of the straight step to the goal (winner-takes-all) and
+ranks them; used by the `graph` planner plugin.
 
 ## Made by
 
@@ -246,11 +279,12 @@ that corrects the straight step to the goal; used by the `graph` planner plugin.
 Validation holds out whole workspaces: {m['train_scenes']} training scenes ({m['train_samples']} samples),
 {m['val_scenes']} validation scenes ({m['val_samples']} samples).
 
-## Metrics (one-step imitation loss, rad^2, on the held-out workspaces)
+## Metrics (one-step error, rad^2, on the held-out workspaces)
 
-| model | validation loss |
+| model | validation error |
 |---|---|
-| this network | {m['best_val_loss']:.4f} |
+| this network, the hypothesis it ranks first | {m['val_top1_error']:.4f} |
+| this network, the best of its {net.config.hypotheses} hypotheses | {m['val_best_of_error']:.4f} |
 | straight step toward the goal (baseline) | {m['val_straight_line_loss']:.4f} |
 """
 
