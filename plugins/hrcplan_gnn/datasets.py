@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from hrcplan.collision import CollisionChecker, HumanArm
-from hrcplan.experiments.scenarios import random_pair
+from hrcplan.scenarios import random_pair
 from hrcplan.io import atomic_save, console
 from hrcplan.parallel import map_tasks
 from hrcplan.paths import resample, shortcut
