@@ -1,86 +1,155 @@
-"""The graph planner beside RRT, RRT-Connect, BFMT* and RRT* on static workspaces held out from its
-training, measured side by side in one run.
+"""The graph planner beside its ablation, RRT, RRT-Connect, BFMT* and RRT* on workspaces held out
+from its training, measured side by side in one run.
 
-    python benchmarks/graph_planner.py [--scenarios 10] [--time-limit 5] [--seed 0]
+    python benchmarks/graph_planner.py [--scenarios 20] [--time-limit 5] [--seed 0] [--person]
+                                       [--weights FOLDER]
 
-For each seeded random start/goal pair whose straight line is blocked (the easy ones say
-nothing): ``graph`` (shipped weights) first; then BFMT* stopped at
-+10 % of graph's EE path length (the paper's rule), RRT and RRT-Connect at their first solution,
-and RRT* given ten times graph's planning time. Prints success (graph: neural-only and with
-repair), median planning time and median EE path length per planner, and the ratios the issue
-asks about. Every path is validated by the core (planning.solve).
+Built on the experiment harness (:mod:`hrcplan.experiments.harness`). For each seeded start/goal
+pair whose straight line is blocked (:func:`hrcplan.scenarios.scenarios` with ``detour``; the easy
+ones say nothing) in each held-out workspace:
+
+- ``graph``: the graph planner (shipped weights, or --weights) first: it is the reference;
+- ``graph_straight``: the ablation, the same planner with the network replaced by the straight
+  step (same number of candidates, same random sampling, same repair);
+- BFMT* stopped at +10 % of graph's EE path length (the paper's rule, ``harness.ThresholdRule``),
+  RRT and RRT-Connect at their first solution, RRT* given ten times graph's planning time;
+- ``rrtconnect_shortcut``: RRT-Connect's path given the graph planner's shortcutting (the same
+  random shortcut attempts and contraction), its time RRT-Connect's plus the shortcutting's.
+
+With --person every held-out workspace gets a person across the workstation (seeded, motion A or
+B) and the checker the arm now and the shipped predictor's 5 Monte Carlo samples 2 s ahead.
+Prints success (graph and ablation: neural-only and with repair), median planning time and
+median EE path length per planner, and the ratios the issue asks about (stderr); the JSON document
+(schema hrcplan.bench.graph_planner/1) goes to stdout. Every path is validated by the core.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-from pathlib import Path
+import time
 
 import numpy as np
+from rich.table import Table
 
-from hrcplan import workspace
-from hrcplan.collision import CollisionChecker
+from hrcplan import planning, workspace
+from hrcplan.experiments import harness
+from hrcplan.io import console, emit_json
+from hrcplan.paths import shortcut
 from hrcplan.scenarios import scenarios
-from hrcplan.planning import PlanningProblem, get_planner, solve
-from hrcplan.robot import load_robot
+from hrcplan.scene import load_scene
+from hrcplan_gnn.planner import GraphPlanner
 
-ROOT = Path(__file__).resolve().parents[1]
-HELD_OUT = ["03_boxes", "07_pipes", "11_corner"]  # not in the shipped model's training data
+HELD_OUT = ("03_boxes", "07_pipes", "11_corner")  # never in the shipped model's training data
+PLANNERS = ("graph", "graph_straight", "bfmt", "rrt", "rrtconnect")
+
+
+def median(values) -> float:
+    values = [v for v in values if v == v]
+    return float(np.median(values)) if values else float("nan")
+
+
+def person_arm(ws, seed: int):
+    """A seeded person across the workstation and their arm now and predicted (K = 5)."""
+    from hrcplan_gnn.datasets import person_arm as arm_of, random_person
+
+    rng = np.random.default_rng(seed)
+    return arm_of(random_person(rng), predicted=True, seed=int(rng.integers(1 << 30)))
+
+
+def shortcut_rrtconnect(run: harness.Run, checker, seed: int, graph: GraphPlanner, resolution: float) -> dict:
+    """RRT-Connect's path shortcut as the graph planner shortcuts its own, re-validated."""
+    out = run.outcome
+    if not out.success:
+        return {"success": False, "planning_time_s": out.result.planning_time_s, "ee_path_length_m": float("nan")}
+    t = time.perf_counter()
+    path = shortcut(out.result.path, planning.Validity(checker), resolution, np.random.default_rng(seed),
+                    graph.shortcut_attempts)
+    elapsed = out.result.planning_time_s + time.perf_counter() - t
+    problem = planning.PlanningProblem(checker, path[0], path[-1], 1.0, seed, None, resolution)
+    ok = planning.validate_result(problem, planning.PlanResult(path, True, elapsed)).valid
+    length = planning.ee_path_length(checker.robot, path, planning.validation_resolution(problem)) if ok else float("nan")
+    return {"success": ok, "planning_time_s": elapsed, "ee_path_length_m": length}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenarios", type=int, default=10, help="per workspace")
-    ap.add_argument("--time-limit", type=float, default=5.0)
+    ap.add_argument("--scenarios", type=int, default=20, help="per workspace")
+    ap.add_argument("--time-limit", type=float, default=5.0, help="s per query")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--workspaces", nargs="*", default=[str(ROOT / "workspaces" / "static" / f"{n}.yaml")
-                                                          for n in HELD_OUT])
+    ap.add_argument("--person", action="store_true", help="a person's arm now and predicted in every scene")
+    ap.add_argument("--weights", default=None, help="graph-planner checkpoint folder (default: shipped)")
     args = ap.parse_args()
-    planners = {n: get_planner(n) for n in ("graph", "rrt", "rrtconnect", "bfmt", "rrtstar")}
-    rows = {n: [] for n in planners}
-    neural_only = []
-    for w, path in enumerate(args.workspaces):
-        ws = workspace.load(path)
-        robot = load_robot(ws.robot, ws.path)
-        checker = CollisionChecker(robot, ws.obstacles, threads=1)
-        for s, (start, goal) in enumerate(scenarios(checker, args.scenarios, args.seed * 1000 + w, detour=True)):
-            def run(name, limit=args.time_limit, threshold=None):
-                o = solve(planners[name], PlanningProblem(checker, start, goal, limit, args.seed + s,
-                                                          threshold))
-                rows[name].append((o.success, o.result.planning_time_s, o.ee_path_length_m))
-                return o
+    graph = GraphPlanner(args.weights)
+    planners = {"graph": graph, "graph_straight": GraphPlanner(args.weights, proposer="straight"),
+                **{n: planning.get_planner(n) for n in ("bfmt", "rrt", "rrtconnect", "rrtstar")}}
+    rule = harness.ThresholdRule("graph", 1.1, ("bfmt",))
+    rows = []
+    paths = [p for p in harness.shipped_workspaces("static") if p.stem in HELD_OUT]
+    for ws_path in paths:
+        ws = workspace.load(ws_path)
+        arm = person_arm(ws, harness.scenario_seed(args.seed, ws.name)) if args.person else None
+        scene = load_scene(ws, human=arm, check_task=False, threads=1)
+        checker, res = scene.checker, ws.planning.resolution_rad
+        pairs = scenarios(checker, args.scenarios, harness.scenario_seed(args.seed, ws.name), detour=True,
+                          resolution_rad=res)
+        for k, (start, goal) in enumerate(pairs):
+            seed = harness.scenario_seed(args.seed, ws.name, k)
+            runs = {r.planner: r for r in harness.run_scenario(PLANNERS, planners.__getitem__, checker, start, goal,
+                                                                args.time_limit, seed, res, rule)}
+            g = runs["graph"].outcome
+            (star,) = harness.run_scenario(["rrtstar"], planners.__getitem__, checker, start, goal,
+                                           max(0.05, 10 * g.result.planning_time_s), seed, res, rule)
+            runs["rrtstar"] = star
+            base = {"workspace": ws.name, "scenario": k}
+            for name, run in runs.items():
+                rows.append({**base, "planner": name, **run.fields()})
+            rows.append({**base, "planner": "rrtconnect_shortcut",
+                         **shortcut_rrtconnect(runs["rrtconnect"], checker, seed, graph, res)})
+            console.print(f"{ws.name} #{k}: " + " ".join(
+                f"{n} {'ok' if r.outcome.success else 'FAIL'}{'*' if r.outcome.result.stats.get('neural_only') else ''}"
+                f" {r.outcome.result.planning_time_s:.3f}s" for n, r in runs.items()), highlight=False)
 
-            g = run("graph")
-            neural_only.append(bool(g.success and g.result.stats.get("neural_only")))
-            threshold = 1.1 * g.ee_path_length_m if g.success else None
-            run("bfmt", threshold=threshold)
-            run("rrt")
-            run("rrtconnect")
-            run("rrtstar", limit=max(0.1, 10 * g.result.planning_time_s))
+    names = list(PLANNERS) + ["rrtstar", "rrtconnect_shortcut"]
     summary = {}
-    for name, r in rows.items():
-        ok = np.array([x[0] for x in r])
-        t = np.array([x[1] for x in r])
-        length = np.array([x[2] for x in r])
-        summary[name] = {"runs": len(r), "success_rate": float(ok.mean()),
-                         "median_time_s": float(np.median(t[ok])) if ok.any() else None,
-                         "median_ee_length_m": float(np.median(length[ok])) if ok.any() else None}
-    summary["graph"]["neural_only_success_rate"] = float(np.mean(neural_only))
-    print(f"{'planner':>11} {'runs':>5} {'success':>8} {'median time s':>14} {'median EE m':>12}")
-    for name, s in summary.items():
-        fmt = lambda v, f: f"{v:{f}}" if v is not None else "-"  # noqa: E731
-        print(f"{name:>11} {s['runs']:>5} {s['success_rate']:>8.1%} {fmt(s['median_time_s'], '14.3f')} "
-              f"{fmt(s['median_ee_length_m'], '12.3f')}")
-    print(f"graph neural-only success {summary['graph']['neural_only_success_rate']:.1%}")
-    g, b, r, rs = (summary[n] for n in ("graph", "bfmt", "rrt", "rrtstar"))
-    if g["median_time_s"] and b["median_time_s"]:
-        print(f"graph time / BFMT* time: {g['median_time_s'] / b['median_time_s']:.2f}x; "
-              f"graph time / RRT time: {g['median_time_s'] / r['median_time_s']:.2f}x")
-    if g["median_ee_length_m"] and rs["median_ee_length_m"]:
-        print(f"graph EE length / RRT* (10x graph's time) EE length: "
-              f"{g['median_ee_length_m'] / rs['median_ee_length_m']:.3f}")
-    print(json.dumps(summary))
+    table = Table("planner", "runs", "success", "neural-only", "median time (s)", "median EE length (m)",
+                  title=f"held-out {', '.join(HELD_OUT)}" + (" with the person's arm (now + 5 predicted)" if args.person
+                                                              else ""))
+    for name in names:
+        r = [x for x in rows if x["planner"] == name]
+        ok = [x for x in r if x["success"]]
+        s = {"runs": len(r), "success_rate": len(ok) / max(1, len(r)),
+             "median_planning_time_s": median([x["planning_time_s"] for x in ok]),
+             "median_ee_path_length_m": median([x["ee_path_length_m"] for x in ok])}
+        if name.startswith("graph"):
+            s["neural_only_rate"] = sum(bool(x["success"] and x["stats"].get("neural_only")) for x in r) / max(1, len(r))
+            s["median_fallback_time_s"] = median([x["stats"].get("fallback_time_s", 0.0) for x in r])
+            s["mean_candidates"] = float(np.mean([x["stats"].get("candidates", 0) for x in r])) if r else 0.0
+            s["mean_network_calls"] = float(np.mean([x["stats"].get("network_calls", 0) for x in r])) if r else 0.0
+        summary[name] = s
+        table.add_row(name, str(s["runs"]), f"{s['success_rate']:.1%}",
+                      f"{s['neural_only_rate']:.1%}" if "neural_only_rate" in s else "",
+                      f"{s['median_planning_time_s']:.3f}", f"{s['median_ee_path_length_m']:.3f}")
+    console.print(table)
+    g = summary["graph"]
+    ratios = {
+        "neural_only_minus_ablation_points": 100 * (g["neural_only_rate"] - summary["graph_straight"]["neural_only_rate"]),
+        "time_vs_rrt": g["median_planning_time_s"] / summary["rrt"]["median_planning_time_s"],
+        "time_vs_bfmt": g["median_planning_time_s"] / summary["bfmt"]["median_planning_time_s"],
+        "ee_vs_rrtstar_10x_time": g["median_ee_path_length_m"] / summary["rrtstar"]["median_ee_path_length_m"],
+        "ee_vs_rrtconnect_shortcut": g["median_ee_path_length_m"] / summary["rrtconnect_shortcut"]["median_ee_path_length_m"],
+    }
+    # paired: the same scenarios solved by both
+    by = {(x["workspace"], x["scenario"], x["planner"]): x for x in rows}
+    pairs = [(by[(w, k, "graph")], by[(w, k, o)]) for (w, k, p) in by if p == "graph"
+             for o in ("rrtstar", "rrtconnect_shortcut")]
+    for other in ("rrtstar", "rrtconnect_shortcut"):
+        both = [(a["ee_path_length_m"], b["ee_path_length_m"]) for a, b in pairs
+                if b["planner"] == other and a["success"] and b["success"]]
+        ratios[f"paired_median_ee_ratio_vs_{other}"] = median([a / b for a, b in both])
+    for key, value in ratios.items():
+        console.print(f"{key}: {value:.3f}", highlight=False)
+    emit_json({"schema": "hrcplan.bench.graph_planner/1", "person": args.person, "seed": args.seed,
+               "held_out": list(HELD_OUT), "summary": summary, "ratios": ratios, "runs": rows})
 
 
 if __name__ == "__main__":
