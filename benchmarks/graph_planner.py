@@ -11,6 +11,8 @@ ones say nothing) in each held-out workspace:
 - ``graph``: the graph planner (shipped weights, or --weights) first: it is the reference;
 - ``graph_straight``: the ablation, the same planner with the network replaced by the straight
   step (same number of candidates, same random sampling, same repair);
+- ``graph_straight_noise``: the same, but only the straight step and the same random candidates
+  around it (the network's other hypotheses not replaced by more random ones);
 - BFMT* stopped at +10 % of graph's EE path length (the paper's rule, ``harness.ThresholdRule``),
   RRT and RRT-Connect at their first solution, RRT* given ten times graph's planning time;
 - ``rrtconnect_shortcut``: RRT-Connect's path given the graph planner's shortcutting (the same
@@ -40,7 +42,7 @@ from hrcplan.scene import load_scene
 from hrcplan_gnn.planner import GraphPlanner
 
 HELD_OUT = ("03_boxes", "07_pipes", "11_corner")  # never in the shipped model's training data
-PLANNERS = ("graph", "graph_straight", "bfmt", "rrt", "rrtconnect")
+PLANNERS = ("graph", "graph_straight", "graph_straight_noise", "bfmt", "rrt", "rrtconnect")
 
 
 def median(values) -> float:
@@ -71,6 +73,42 @@ def shortcut_rrtconnect(run: harness.Run, checker, seed: int, graph: GraphPlanne
     return {"success": ok, "planning_time_s": elapsed, "ee_path_length_m": length}
 
 
+LABELS = {"graph": "graph (with repair)", "graph_straight": "ablation: straight step, same candidates and sampling",
+          "graph_straight_noise": "ablation: straight step and the same random candidates only",
+          "bfmt": "BFMT* (stopped at +10 % of graph's EE length)", "rrt": "RRT", "rrtconnect": "RRT-Connect",
+          "rrtstar": "RRT* (10x graph's time)", "rrtconnect_shortcut": "RRT-Connect + graph's shortcutting"}
+
+
+def write_card_section(args, summary: dict, ratios: dict) -> None:
+    """Put this run's table into the model card, replacing the section of an earlier run of the
+    same kind (static or with the person)."""
+    from pathlib import Path
+
+    from hrcplan.io import atomic_write_text
+
+    title = "## Planning benchmark" + (", with the person's arm (now + 5 predicted samples)" if args.person else
+                                       ", static")
+    lines = [title, "", f"`python benchmarks/graph_planner.py --scenarios {args.scenarios} --time-limit "
+             f"{args.time_limit:g} --seed {args.seed}{' --person' if args.person else ''}`: held-out workspaces "
+             f"{', '.join(HELD_OUT)} (never in the training data), start/goal pairs whose straight line is "
+             "blocked, one run, planners side by side.", "",
+             "| planner | runs | success | neural-only | median time (s) | median EE length (m) |", "|---|---|---|---|---|---|"]
+    for name, s in summary.items():
+        no = f"{s['neural_only_rate']:.1%}" if "neural_only_rate" in s else ""
+        lines.append(f"| {LABELS[name]} | {s['runs']} | {s['success_rate']:.1%} | {no} | "
+                     f"{s['median_planning_time_s']:.3f} | {s['median_ee_path_length_m']:.3f} |")
+    lines += ["", "Ratios: " + "; ".join(f"{k} {v:.3f}" for k, v in ratios.items()), ""]
+    card = Path(args.card)
+    text = card.read_text()
+    if title in text:
+        head, rest = text.split(title, 1)
+        tail = rest[rest.find("\n## "):] if "\n## " in rest else ""
+        text = head.rstrip("\n") + "\n\n" + "\n".join(lines) + tail
+    else:
+        text = text.rstrip("\n") + "\n\n" + "\n".join(lines)
+    atomic_write_text(card, text)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenarios", type=int, default=20, help="per workspace")
@@ -78,9 +116,11 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--person", action="store_true", help="a person's arm now and predicted in every scene")
     ap.add_argument("--weights", default=None, help="graph-planner checkpoint folder (default: shipped)")
+    ap.add_argument("--card", default=None, help="model card (Markdown) to write this run's table into")
     args = ap.parse_args()
     graph = GraphPlanner(args.weights)
     planners = {"graph": graph, "graph_straight": GraphPlanner(args.weights, proposer="straight"),
+                "graph_straight_noise": GraphPlanner(args.weights, proposer="straight", match_candidates=False),
                 **{n: planning.get_planner(n) for n in ("bfmt", "rrt", "rrtconnect", "rrtstar")}}
     rule = harness.ThresholdRule("graph", 1.1, ("bfmt",))
     rows = []
@@ -133,6 +173,8 @@ def main() -> None:
     g = summary["graph"]
     ratios = {
         "neural_only_minus_ablation_points": 100 * (g["neural_only_rate"] - summary["graph_straight"]["neural_only_rate"]),
+        "neural_only_minus_noise_ablation_points":
+            100 * (g["neural_only_rate"] - summary["graph_straight_noise"]["neural_only_rate"]),
         "time_vs_rrt": g["median_planning_time_s"] / summary["rrt"]["median_planning_time_s"],
         "time_vs_bfmt": g["median_planning_time_s"] / summary["bfmt"]["median_planning_time_s"],
         "ee_vs_rrtstar_10x_time": g["median_ee_path_length_m"] / summary["rrtstar"]["median_ee_path_length_m"],
@@ -148,6 +190,8 @@ def main() -> None:
         ratios[f"paired_median_ee_ratio_vs_{other}"] = median([a / b for a, b in both])
     for key, value in ratios.items():
         console.print(f"{key}: {value:.3f}", highlight=False)
+    if args.card:
+        write_card_section(args, summary, ratios)
     emit_json({"schema": "hrcplan.bench.graph_planner/1", "person": args.person, "seed": args.seed,
                "held_out": list(HELD_OUT), "summary": summary, "ratios": ratios, "runs": rows})
 

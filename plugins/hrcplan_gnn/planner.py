@@ -20,8 +20,9 @@ call), ``neural_only`` (the network's branches connected and nothing needed repa
 network calls, candidates and rejections, and the segments and time the fallback took.
 
 ``proposer="straight"`` is the ablation: the same planner with the network replaced by the
-straight step toward the other tip (plus as many random candidates as the network has
-hypotheses beyond the first, so both check the same number of candidates).
+straight step toward the other tip, with the same random candidates around it, plus (with
+``match_candidates``, the default) as many more random candidates as the network has hypotheses
+beyond the first, so both check the same number of candidates.
 """
 
 from __future__ import annotations
@@ -58,11 +59,12 @@ class _Proposals:
     its scores, or (ablation) the straight step; then random steps around the first."""
 
     def __init__(self, net: GraphPlannerNet, scene: SceneGraph, robot, proposer: str, perturbations: int,
-                 rng: np.random.Generator):
+                 rng: np.random.Generator, match_candidates: bool = True):
         self.net, self.robot, self.proposer, self.rng = net, robot, proposer, rng
         self.max_step = net.config.max_step_rad
         self.hypotheses = net.config.hypotheses
         self.perturbations = perturbations
+        self.match_candidates = match_candidates
         n = len(scene.a)
         self.mask = torch.ones(2, n, dtype=torch.bool)
         self.a_norm = GraphConv.normalised_adjacency(torch.as_tensor(scene.a)[None], self.mask[:1]).expand(2, n, n)
@@ -90,7 +92,7 @@ class _Proposals:
             extra = self.perturbations
         else:
             first = limit_step(target - q, self.max_step)[:, None]
-            extra = self.perturbations + self.hypotheses - 1
+            extra = self.perturbations + (self.hypotheses - 1 if self.match_candidates else 0)
         noise = self.rng.normal(0.0, 0.5 * self.max_step, (len(q), extra, q.shape[1])) * spread[:, None, None]
         steps = np.concatenate([first, first[:, :1] + noise], axis=1)
         cands = q[:, None] + limit_step(steps, self.max_step)
@@ -102,21 +104,39 @@ class _Proposals:
         return cands
 
 
+def _connect(checker: Validity, branches: list[list[np.ndarray]], resolution: float) -> np.ndarray | None:
+    """The stitched path (L, dof) if the tips connect in a straight valid motion, or a branch's tip
+    connects to the other branch's node nearest to it; else None."""
+    if checker.motion_valid(branches[0][-1], branches[1][-1], resolution):
+        return np.array(branches[0] + branches[1][::-1])
+    for b in range(2):
+        other = np.asarray(branches[1 - b][:-1])
+        if not len(other):
+            continue
+        j = int(np.abs(other - branches[b][-1]).max(1).argmin())
+        if checker.motion_valid(branches[b][-1], other[j], resolution):
+            joined = [branches[b], branches[1 - b][:j + 1]]
+            first, second = joined if b == 0 else joined[::-1]
+            return np.array(first + second[::-1])
+    return None
+
+
 def neural_bidirectional(proposals: _Proposals, checker: Validity, start: np.ndarray, goal: np.ndarray,
-                         resolution: float, max_iters: int, deadline: float, stats: dict
+                         resolution: float, max_iters: int, deadline: float, stats: dict, budget: float = 3.0
                          ) -> tuple[np.ndarray, bool]:
-    """Grow branches from both ends with the proposals until their tips connect.
+    """Grow branches from both ends with the proposals until they connect (:func:`_connect`).
 
     Returns the stitched path (L, dof) and whether it is connected; if not, the path is both
     branches with one infeasible gap between their tips, for repair to close. A branch whose
     candidates are all rejected waits a turn, and its random candidates spread wider. The budget
-    is ``max_iters`` or, if fewer, three times the steps a straight line would take plus 10."""
+    is ``max_iters`` or, if fewer, ``budget`` times the steps a straight line would take plus 10."""
     branches = [[start], [goal]]  # from the start, from the goal
     stuck = np.zeros(2)
     straight_steps = int(np.ceil(np.abs(goal - start).max() / proposals.max_step))
-    for _ in range(min(max_iters, 3 * straight_steps + 10)):
-        if checker.motion_valid(branches[0][-1], branches[1][-1], resolution):
-            return np.array(branches[0] + branches[1][::-1]), True
+    for _ in range(min(max_iters, int(budget * straight_steps) + 10)):
+        path = _connect(checker, branches, resolution)
+        if path is not None:
+            return path, True
         if time.perf_counter() > deadline:
             break
         tips = np.array([branches[0][-1], branches[1][-1]])
@@ -140,14 +160,17 @@ class GraphPlanner:
     an OMPL fallback (paper Sec. IV, extended to completeness).
 
     ``proposer``: "network" (the GCN) or "straight" (the ablation, see the module docstring);
-    ``perturbations``: random candidates per branch and step beside the proposals.
+    ``perturbations``: random candidates per branch and step beside the proposals;
+    ``match_candidates``: the ablation checks as many candidates as the network (see the module);
+    ``budget``: neural iterations per straight-line step (see :func:`neural_bidirectional`).
     """
 
     name = "graph"
     description = "GCN on the workspace graph, bidirectional, with lazy contraction, neural re-planning and an OMPL fallback"
 
     def __init__(self, weights: str | Path | None = None, max_iters: int = 60, replan_depth: int = 1,
-                 shortcut_attempts: int = 40, perturbations: int = 4, proposer: str = "network"):
+                 shortcut_attempts: int = 40, perturbations: int = 4, proposer: str = "network",
+                 match_candidates: bool = True, budget: float = 3.0):
         if proposer not in PROPOSERS:
             raise ValueError(f"proposer must be one of {PROPOSERS}, got {proposer!r}")
         self.weights = weights
@@ -156,6 +179,8 @@ class GraphPlanner:
         self.shortcut_attempts = shortcut_attempts
         self.perturbations = perturbations
         self.proposer = proposer
+        self.match_candidates = match_candidates
+        self.budget = budget
         self._net = None
 
     @property
@@ -181,9 +206,10 @@ class GraphPlanner:
         torch.set_num_threads(1)
         scene = scene_graph(problem.robot.dof, list(problem.scene.obstacles), graph_arm(problem.scene.arm))
         rng = np.random.default_rng(problem.seed)
-        proposals = _Proposals(self.net, scene, problem.robot, self.proposer, self.perturbations, rng)
+        proposals = _Proposals(self.net, scene, problem.robot, self.proposer, self.perturbations, rng,
+                               self.match_candidates)
         path, connected = neural_bidirectional(proposals, checker, problem.start, problem.goal, res,
-                                               self.max_iters, deadline, stats)
+                                               self.max_iters, deadline, stats, self.budget)
         stats["neural_path"] = connected
         stats["neural_waypoints"] = len(path) - 2
         path = self._repair(path, proposals, checker, res, deadline, stats, problem)
@@ -214,7 +240,7 @@ class GraphPlanner:
                 pieces.append(path[last:i + 1])
                 if depth < self.replan_depth:
                     seg, _ = neural_bidirectional(proposals, checker, path[i], path[i + 1], res, self.max_iters,
-                                                  deadline, stats)
+                                                  deadline, stats, self.budget)
                     stats["replanned_segments"] += 1
                 else:
                     t = time.perf_counter()
