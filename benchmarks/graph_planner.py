@@ -117,14 +117,27 @@ def main() -> None:
     ap.add_argument("--person", action="store_true", help="a person's arm now and predicted in every scene")
     ap.add_argument("--weights", default=None, help="graph-planner checkpoint folder (default: shipped)")
     ap.add_argument("--card", default=None, help="model card (Markdown) to write this run's table into")
+    ap.add_argument("--only", nargs="*", default=list(HELD_OUT), help="run these held-out workspaces only")
+    ap.add_argument("--merge", nargs="*", default=None,
+                    help="summarise the runs of these earlier outputs (e.g. one per workspace) instead of running")
     args = ap.parse_args()
+    if args.merge:
+        import json
+
+        rows = [r for f in args.merge for r in json.loads(open(f).read())["runs"]]
+        return report(args, rows)
+    report(args, run_all(args))
+
+
+def run_all(args) -> list[dict]:
+    """Every planner on every scenario of the chosen held-out workspaces: one row per run."""
     graph = GraphPlanner(args.weights)
     planners = {"graph": graph, "graph_straight": GraphPlanner(args.weights, proposer="straight"),
                 "graph_straight_noise": GraphPlanner(args.weights, proposer="straight", match_candidates=False),
                 **{n: planning.get_planner(n) for n in ("bfmt", "rrt", "rrtconnect", "rrtstar")}}
     rule = harness.ThresholdRule("graph", 1.1, ("bfmt",))
     rows = []
-    paths = [p for p in harness.shipped_workspaces("static") if p.stem in HELD_OUT]
+    paths = [p for p in harness.shipped_workspaces("static") if p.stem in HELD_OUT and p.stem in args.only]
     for ws_path in paths:
         ws = workspace.load(ws_path)
         arm = person_arm(ws, harness.scenario_seed(args.seed, ws.name)) if args.person else None
@@ -148,7 +161,11 @@ def main() -> None:
             console.print(f"{ws.name} #{k}: " + " ".join(
                 f"{n} {'ok' if r.outcome.success else 'FAIL'}{'*' if r.outcome.result.stats.get('neural_only') else ''}"
                 f" {r.outcome.result.planning_time_s:.3f}s" for n, r in runs.items()), highlight=False)
+    return rows
 
+
+def report(args, rows: list[dict]) -> None:
+    """The table and ratios (stderr), the card section (with --card) and the JSON document (stdout)."""
     names = list(PLANNERS) + ["rrtstar", "rrtconnect_shortcut"]
     summary = {}
     table = Table("planner", "runs", "success", "neural-only", "median time (s)", "median EE length (m)",
