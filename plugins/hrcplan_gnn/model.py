@@ -55,6 +55,7 @@ class GraphConv(nn.Module):
 
 @dataclass(frozen=True)
 class GNNConfig:
+    dof: int = 6  # the robot's joints the weights were trained on (the layers themselves fit any chain)
     hidden: int = 64
     layers: int = 5
     hypotheses: int = 6

@@ -34,6 +34,7 @@ import numpy as np
 import torch
 
 from hrcplan_gnn.graph import SceneGraph, graph_arm, scene_graph, state_features
+from hrcplan.errors import InputError
 from hrcplan.paths import contract, shortcut
 from hrcplan.planning import PlanningProblem, PlanResult, Validity, get_planner, validation_resolution
 from hrcplan_gnn.model import GraphConv, GraphPlannerNet
@@ -195,6 +196,12 @@ class GraphPlanner:
     def plan(self, problem: PlanningProblem) -> PlanResult:
         t0 = time.perf_counter()
         deadline = t0 + problem.time_limit_s
+        if self.net.config.dof != problem.robot.dof:
+            raise InputError(f"the graph planner's weights are for {self.net.config.dof}-joint robots, not "
+                             f"{problem.robot.name} ({problem.robot.dof} joints): train weights for it with "
+                             "`hrcplan dataset paths --workspaces WS.yaml --out paths.npz` and "
+                             "`hrcplan train planner --data paths.npz --out DIR`, or plan with --planner rrtconnect",
+                             key="--planner")
         checker, res = problem.validity, problem.resolution_rad
         stats = {"trivial": False, "neural_path": False, "neural_only": False, "neural_waypoints": 0,
                  "network_calls": 0, "candidates": 0, "rejected_states": 0, "rejected_motions": 0,

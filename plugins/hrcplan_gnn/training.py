@@ -192,7 +192,7 @@ def train(data: ExpertData, robot: Robot, settings: TrainSettings, step_rad: flo
         from hrcplan.errors import InputError
 
         raise InputError("the expert-path file holds no training samples")
-    net = init or GraphPlannerNet(GNNConfig(hidden=settings.hidden, hypotheses=settings.hypotheses,
+    net = init or GraphPlannerNet(GNNConfig(dof=robot.dof, hidden=settings.hidden, hypotheses=settings.hypotheses,
                                             max_step_rad=step_rad))
     opt = torch.optim.Adam(net.parameters(), lr=settings.lr, weight_decay=settings.weight_decay)
     best, best_state, bad, history = float("inf"), None, 0, []
