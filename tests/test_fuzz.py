@@ -159,7 +159,7 @@ def yaml_structure() -> list[Case]:
         "time limit 1e9": _ws_text(**{"time_limit_s: 5.0": "time_limit_s: 1.0e9"}),
         "seed 2**64": _ws_text(**{"  seed: 0\n": "  seed: 18446744073709551616\n"}),
         "forearm 1e300": _ws_text(**{"forearm_length: 0.27": "forearm_length: 1.0e300"}),
-        "shoulder 1e20": _ws_text(**{"shoulder: [0.95, 0.0, 0.45]": "shoulder: [1.0e20, 0, 0.45]"}),
+        "shoulder 1e20": _ws_text(**{"shoulder: [1.11, 0.0, 0.45]": "shoulder: [1.0e20, 0, 0.45]"}),
         "at_s 1e6": _ws_text(**{"at_s: 3.0": "at_s: 1.0e6"}),
         "at_s past the end": _ws_text(**{"at_s: 3.0": "at_s: 900.0"}),
         "limits 1e6": _ws_text(**{"  base:": "  joint_limits: {lower: [-1.0e6, -1.0e6, -1.0e6, -1.0e6, -1.0e6, -1.0e6], "

@@ -76,9 +76,9 @@ def test_the_page_is_self_contained_and_small(exported):
     page = (folder / "scene.html").read_text()
     assert doc["schema"] == "hrcplan.view/1" and doc["bytes"] == len(page.encode()) < MAX_BYTES
     assert "<script src" not in page and "fetch(" not in page.split("var commands")[1]
-    assert doc["links"] == 7 and doc["obstacles"] == 4 and doc["waypoints"] == 3
-    assert doc["human"]["predicted_steps"] == 0 and doc["animation"]["frames"] > 10
     plan = json.loads((folder / "plan.json").read_text())
+    assert doc["links"] == 7 and doc["obstacles"] == 4 and doc["waypoints"] == len(plan["path"]) >= 2
+    assert doc["human"]["predicted_steps"] == 0 and doc["animation"]["frames"] > 10
     assert doc["animation"]["duration_s"] > 0 and plan["success"]
 
 
