@@ -61,6 +61,7 @@ def predicted_arm(ws: Workspace, samples: int = 5, seed: int = 0, predictor=None
     ``extra_radius`` (1 + M, 2) widens each step's capsules so that the checker's per-step envelope
     about the mean pose is exactly the prediction's ``capsule_radius_m``: the calibrated interval
     radius that ``hrcplan predict`` reports (see :meth:`hrcplan.human.predictor.ArmPrediction.arm`)."""
+    from hrcplan.human.filtering import clean_observation
     from hrcplan.human.motions import observation
     from hrcplan.human.predictor import load_shipped
 
@@ -73,7 +74,7 @@ def predicted_arm(ws: Workspace, samples: int = 5, seed: int = 0, predictor=None
     with motion_errors(ws):
         observed = observation(h)  # ends with the current pose
     pred = predictor.predict(observed, samples, seed, lengths=(h.upper_arm_length, h.forearm_length))
-    return pred.arm(h, observed[-1])
+    return pred.arm(h, clean_observation(observed)[-1])  # now: the cleaned current pose, as current_arm
 
 
 def load_scene(ws: Workspace, human: str | HumanArm | None = "current", check_task: bool = True,

@@ -104,7 +104,8 @@ def test_bad_capture_files(tmp_path, content, message):
 def test_current_pose_and_observation():
     human = _human(synthetic="B", seed=3, at_s=4.0)
     full = motions.motion_from_spec(human)
-    np.testing.assert_array_equal(motions.current_pose(human), full[100])
+    # the current pose is the cleaned observation's last frame: the true pose to within millimetres
+    np.testing.assert_allclose(motions.current_pose(human), full[100], atol=5e-3)
     obs = motions.observation(human)
     assert obs.shape == (50, 3, 3)
     np.testing.assert_array_equal(obs[-1], full[100])

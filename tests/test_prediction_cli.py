@@ -149,3 +149,17 @@ def test_bad_checkpoint_exits_2_with_one_line(tmp_path, capture):
     bad.write_bytes(b"garbage")
     res = _run("predict", "--motion", capture, "--rate", 100, "--columns", "1,2,3,4,5,6,7,8,9", "--model", bad)
     assert res.exit_code == 2 and len(res.stderr.strip().splitlines()) == 1 and str(bad) in res.stderr
+
+
+def test_a_spike_in_the_last_frame_does_not_move_the_current_pose(tmp_path):
+    """A 10 m capture spike in the last observed frame (issue 11): the current pose the robot avoids
+    stays within a few centimetres of where the arm really is."""
+    x = motions.synthetic_motion("A", seed=3)[:75]
+    spiked = x.copy()
+    spiked[-1, 2] += 10.0  # the wrist, 10 m off in every axis
+    path = tmp_path / "spike.csv"
+    np.savetxt(path, spiked.reshape(len(x), 9), delimiter=",")
+    res = _run("predict", "--motion", path, "--rate", motions.RATE_HZ, "--samples", 2)
+    assert res.exit_code == 0, res.stderr
+    pose = np.array(json.loads(res.stdout)["current_pose"])
+    assert np.linalg.norm(pose - x[-1], axis=-1).max() < 0.03

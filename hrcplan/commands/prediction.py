@@ -147,6 +147,7 @@ def predict(
     """Predict the person's arm over the next 2 s with uncertainty (LSTM + Monte Carlo dropout)."""
     import torch
 
+    from hrcplan.human.filtering import clean_observation
     from hrcplan.human.motions import OBSERVED_STEPS, observation
     from hrcplan.human.predictor import load_model
 
@@ -174,7 +175,7 @@ def predict(
     doc = {"schema": "hrcplan.predict/1", **source, "seed": seed, "samples_k": samples,
            "steps": result.joints.shape[1], "dt_s": result.dt_s, "at_s": at_s, "joints": JOINT_NAMES,
            "lengths_m": {"upper_arm": lengths[0], "forearm": lengths[1]},
-           "current_pose": obs[-1], "mean": result.mean_joints, "std_m": result.std_m,
+           "current_pose": clean_observation(obs)[-1], "mean": result.mean_joints, "std_m": result.std_m,
            "capsules": ["upper_arm", "forearm"],
            "inference_time_s": result.inference_time_s}
     doc["sigma_m"] = result.sigma_m.mean(axis=0)

@@ -40,9 +40,13 @@ def smoothing_matrix(n: int, half: int = SMOOTH_HALF, degree: int = SMOOTH_DEGRE
 
 
 def hampel(x: np.ndarray, half: int = HAMPEL_HALF) -> np.ndarray:
-    """Replace outliers along axis -2 of ``x`` (..., T, C) by their window median."""
+    """Replace outliers along axis -2 of ``x`` (..., T, C) by their window median.
+
+    The ends are padded by reflection (not by repeating the end sample), so a spike in the last frame
+    — the current pose — is judged against the frames before it, not against copies of itself."""
     pad = [(0, 0)] * (x.ndim - 2) + [(half, half), (0, 0)]
-    windows = np.lib.stride_tricks.sliding_window_view(np.pad(x, pad, mode="edge"), 2 * half + 1, axis=-2)
+    mode = "reflect" if x.shape[-2] > half else "edge"
+    windows = np.lib.stride_tricks.sliding_window_view(np.pad(x, pad, mode=mode), 2 * half + 1, axis=-2)
     med = np.median(windows, axis=-1)
     mad = np.median(np.abs(windows - med[..., None]), axis=-1)
     threshold = np.maximum(HAMPEL_SIGMAS * 1.4826 * mad, HAMPEL_FLOOR_M)

@@ -337,9 +337,12 @@ def _frame_at(human: HumanSpec, motion: np.ndarray) -> int:
 
 
 def current_pose(human: HumanSpec) -> np.ndarray:
-    """The person's arm at ``human.motion.at_s`` -> joints (3, 3), m, world frame."""
-    motion = motion_from_spec(human)
-    return motion[_frame_at(human, motion)]
+    """The person's arm at ``human.motion.at_s`` -> joints (3, 3), m, world frame: the last frame of the
+    cleaned observation (:func:`hrcplan.human.filtering.clean_observation`), so a capture spike in
+    that frame does not put the arm the robot avoids where no arm is."""
+    from hrcplan.human.filtering import clean_observation
+
+    return clean_observation(observation(human))[-1]
 
 
 def observation(human: HumanSpec) -> np.ndarray:
