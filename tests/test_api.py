@@ -26,7 +26,9 @@ def test_the_readme_example_runs_as_written(monkeypatch, capsys):
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].startswith("(") and lines[0].endswith(" m")
     assert lines[2] == "(5, 50, 3, 3)"
-    assert lines[4] == "True 2", "the straight line is free without the person"
+    assert lines[3].startswith("True "), "a plan with the prediction"
+    assert "task.goal" in lines[4], "the predicted arm reaches the shipped goal: the horizon is cut there"
+    assert lines[5] == "True 2", "the straight line is free without the person"
 
 
 def test_import_loads_no_torch_typer_or_matplotlib():
