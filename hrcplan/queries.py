@@ -25,8 +25,11 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from hrcplan import planning
 from hrcplan.errors import InputError
+from hrcplan.workspace import MAX_JOINTS, MAX_SEED, MAX_TIME_LIMIT_S
 
 PLAN_SCHEMA = "hrcplan.plan/1"
+MAX_QUERY_FILE_BYTES = 16_000_000
+MAX_QUERIES = 100_000
 
 
 def plan_document(name: str, seed: int, outcome: planning.Outcome) -> dict:
@@ -41,11 +44,11 @@ class Query(BaseModel):
 
     workspace: Path
     planner: str | None = None
-    seed: int | None = Field(None, ge=0)
-    time_limit_s: float | None = Field(None, gt=0)
-    cost_threshold_m: float | None = Field(None, gt=0)
-    start: list[float] | None = None
-    goal: list[float] | None = None
+    seed: int | None = Field(None, ge=0, le=MAX_SEED, strict=True)
+    time_limit_s: float | None = Field(None, gt=0, le=MAX_TIME_LIMIT_S)
+    cost_threshold_m: float | None = Field(None, gt=0, le=1e3)
+    start: list[float] | None = Field(None, max_length=MAX_JOINTS)
+    goal: list[float] | None = Field(None, max_length=MAX_JOINTS)
     human: Literal["current", "none"] = "current"
 
 
@@ -62,9 +65,16 @@ def read_queries(path: Path) -> list[tuple[int, Query]]:
     """(line number, query) of every query of a JSON Lines file (blank lines skipped; workspace paths
     resolved against the file's folder); an InputError names the line and key."""
     try:
-        text = Path(path).read_text()
+        with open(path, "rb") as f:
+            data = f.read(MAX_QUERY_FILE_BYTES + 1)
     except OSError as exc:
         raise InputError(f"cannot read the query file: {exc.strerror}", path) from None
+    if len(data) > MAX_QUERY_FILE_BYTES:
+        raise InputError(f"larger than {MAX_QUERY_FILE_BYTES} bytes", path)
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise InputError("not UTF-8 text", path) from None
     queries = []
     for n, line in enumerate(text.splitlines(), start=1):
         if not line.strip():
@@ -82,6 +92,8 @@ def read_queries(path: Path) -> list[tuple[int, Query]]:
         queries.append((n, query.model_copy(update={"workspace": workspace})))
     if not queries:
         raise InputError("no queries in the file", path)
+    if len(queries) > MAX_QUERIES:
+        raise InputError(f"at most {MAX_QUERIES} queries in one file, got {len(queries)}", path)
     return queries
 
 

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from conftest import DISASSEMBLY
 from hrcplan.cli import app
 from hrcplan.human import motions
 from hrcplan.workspace import HumanSpec, MotionSource
@@ -163,3 +164,29 @@ def test_a_spike_in_the_last_frame_does_not_move_the_current_pose(tmp_path):
     assert res.exit_code == 0, res.stderr
     pose = np.array(json.loads(res.stdout)["current_pose"])
     assert np.linalg.norm(pose - x[-1], axis=-1).max() < 0.03
+
+
+def _edited_shipped_model(tmp_path, edit) -> "Path":
+    """A copy of the shipped checkpoint with ``edit(blob)`` applied."""
+    import torch
+
+    from hrcplan.human.predictor import CHECKPOINT, SHIPPED_DIR
+
+    blob = torch.load(SHIPPED_DIR / CHECKPOINT, map_location="cpu", weights_only=True)
+    edit(blob)
+    path = tmp_path / "model.pt"
+    torch.save(blob, path)
+    return path
+
+
+@pytest.mark.parametrize("what, edit", [
+    ("dropout", lambda b: b["config"].update(dropout=2)),
+    ("calibration", lambda b: b["meta"]["calibration"].update(quantile="wide")),
+    ("not finite", lambda b: b["state_dict"]["in_std"].zero_()),
+])
+def test_bad_model_files_exit_2_with_one_line(tmp_path, what, edit):
+    """Model files that load but cannot predict (issue 11, item 7): one line, exit 2, never nulls."""
+    model = _edited_shipped_model(tmp_path, edit)
+    res = _run("predict", DISASSEMBLY, "--model", model, "--samples", 2)
+    assert res.exit_code == 2, (what, res.exit_code, res.stdout[:200], res.stderr)
+    assert len(res.stderr.strip().splitlines()) == 1 and res.stdout == ""

@@ -69,7 +69,19 @@ class PredictorConfig:
         unknown = set(d) - set(cls.__dataclass_fields__)
         if unknown:
             raise KeyError(f"unknown config keys {sorted(unknown)}")
-        return cls(**d)
+        config = cls(**d)
+        sizes = {"hidden": config.hidden, "layers": config.layers, "observed": config.observed,
+                 "predicted": config.predicted}
+        for name, value in sizes.items():
+            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 4096:
+                raise ValueError(f"{name} must be an integer in [1, 4096], got {value!r}")
+        if isinstance(config.dropout, bool) or not isinstance(config.dropout, (int, float)) \
+                or not 0.0 <= config.dropout < 1.0:
+            raise ValueError(f"dropout must be a probability in [0, 1), got {config.dropout!r}")
+        if isinstance(config.still_speed_m_s, bool) or not isinstance(config.still_speed_m_s, (int, float)) \
+                or not 0.0 < config.still_speed_m_s < 10.0:
+            raise ValueError(f"still_speed_m_s must be in (0, 10) m/s, got {config.still_speed_m_s!r}")
+        return config
 
 
 class ArmLSTM(nn.Module):
@@ -308,6 +320,10 @@ class Predictor:
         joints, sigma = self.sample(obs[None], samples, seed, np.asarray(lengths, dtype=float), clean)
         elapsed = time.perf_counter() - start
         joints, sigma = joints[0], sigma[0]
+        if not (np.isfinite(joints).all() and np.isfinite(sigma).all()):
+            where = self.meta.get("path", "the model") if isinstance(self.meta, dict) else "the model"
+            raise InputError(f"the predictor's output is not finite (NaN or infinite weights or normalisation in "
+                             f"{where})", key="model")
         bones = bone_vectors(joints)
         mean, variance = mc_statistics(bones)
         radius, level = None, None
@@ -330,8 +346,14 @@ class Predictor:
         model, _, meta = load_checkpoint(path, CHECKPOINT_SCHEMA, lambda c: ArmLSTM(PredictorConfig.from_dict(c)))
         calibration = meta.get("calibration")
         if calibration is not None:
-            q = np.asarray(calibration.get("quantile"), dtype=float)
-            if q.shape != (model.config.predicted, JOINTS) or not (q > 0).all():
+            try:
+                q = np.asarray(calibration.get("quantile"), dtype=float)
+                level = float(calibration.get("level"))
+            except (TypeError, ValueError, AttributeError):
+                raise InputError("calibration quantile and level must be numbers", path, "meta.calibration") from None
+            if not 0.0 < level < 1.0:
+                raise InputError(f"calibration level must be in (0, 1), got {level:g}", path, "meta.calibration.level")
+            if q.shape != (model.config.predicted, JOINTS) or not np.isfinite(q).all() or not (q > 0).all():
                 raise InputError(f"calibration quantile must be positive ({model.config.predicted}, {JOINTS}), "
                                  f"got shape {q.shape}", path, "meta.calibration")
         return cls(model, meta.get("record", {}), calibration)
