@@ -137,9 +137,8 @@ def plan(ws: "Workspace | str | Path", planner: "str | Planner | None" = None, s
     metrics = {"planning_time_s": outcome.result.planning_time_s, "ee_path_length_m": outcome.ee_path_length_m,
                "joint_path_length_rad": outcome.joint_path_length_rad, "waypoints": outcome.waypoints}
     if with_prediction and outcome.success:
-        exact = scene.checker.with_human(scene.checker.human, merge_samples=False)
-        dense = exact.densify(outcome.result.path, planning.validation_resolution(problem))
-        metrics["min_clearance_to_predicted_samples_m"] = min(exact.clearance(q, among="human")[0] for q in dense)
+        metrics["min_clearance_to_predicted_samples_m"] = planning.sample_clearance(scene.checker, problem,
+                                                                                    outcome.result.path)
     return Plan(getattr(chosen, "name", str(planner)), np.asarray(outcome.result.path, float), outcome.success,
                 outcome.validation.valid, outcome.validation.reason, metrics, dict(outcome.result.stats), seed, scene)
 

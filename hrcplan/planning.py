@@ -333,6 +333,15 @@ def validate_result(problem: PlanningProblem, result: PlanResult) -> Validation:
     return Validation(True)
 
 
+
+def sample_clearance(checker: CollisionChecker, problem: PlanningProblem, path: np.ndarray) -> float:
+    """Smallest distance (m, margin included) from ``path`` (L, dof), interpolated at the core's
+    validation step, to any single predicted sample's arm capsules, not their merged envelope
+    (>= 0: the safety margin is kept to every sample)."""
+    exact = checker.with_human(checker.human, merge_samples=False)
+    dense = exact.densify(path, validation_resolution(problem))
+    return min(exact.clearance(q, among="human")[0] for q in dense)
+
 @dataclass
 class Outcome:
     """A planner's result after the core's validation: ``success`` only if the planner succeeded and

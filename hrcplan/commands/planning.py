@@ -96,7 +96,8 @@ def plan(path: Optional[Path] = typer.Argument(None, help="workspace YAML file (
             console.print(f"[yellow]note[/yellow]: {scene.prediction_cut['reason']}: the path avoids the "
                           f"arm over the {doc['prediction']['horizon_s']:.2f} s before that")
         if outcome.success:
-            doc["min_clearance_to_predicted_samples_m"] = sample_clearance(scene.checker, problem, outcome.result.path)
+            doc["min_clearance_to_predicted_samples_m"] = planning.sample_clearance(scene.checker, problem,
+                                                                                    outcome.result.path)
     if trajectory is not None and outcome.success:
         timed = timing.sample(scene.robot, outcome.result.path, limits, rate)
         atomic_write_text(trajectory, timing.render(timed, trajectory))
@@ -125,14 +126,6 @@ def plan_queries(path: Optional[Path], queries: Path) -> None:
     console.print(f"{failed} of the queries found no valid path" if failed else "every query planned")
     if failed:
         raise typer.Exit(1)
-
-
-def sample_clearance(checker, problem: planning.PlanningProblem, path) -> float:
-    """Smallest distance (m, margin included) from the densely interpolated path to any single
-    predicted sample's arm capsules, not their merged envelope."""
-    exact = checker.with_human(checker.human, merge_samples=False)
-    dense = exact.densify(path, planning.validation_resolution(problem))
-    return min(exact.clearance(q, among="human")[0] for q in dense)
 
 
 def planners() -> None:
