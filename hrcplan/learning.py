@@ -37,6 +37,7 @@ class FitSettings:
 
     epochs: int = 60
     lr: float = 2e-3
+    weight_decay: float = 0.0  # Adam's L2 penalty
     patience: int = 8
     lr_patience: int = 3  # epochs without a gain before the learning rate halves
     clip_norm: float = 1.0
@@ -75,7 +76,7 @@ def fit(model, loss_fn: Callable[[Any, Any, bool], Any], train_batches: Callable
 
     torch.set_num_threads(settings.threads)
     torch.manual_seed(settings.seed)
-    optimiser = torch.optim.Adam(model.parameters(), lr=settings.lr)
+    optimiser = torch.optim.Adam(model.parameters(), lr=settings.lr, weight_decay=settings.weight_decay)
     scheduler = torch.optim.lr_scheduler.ReduceLROnPlateau(optimiser, factor=0.5, patience=settings.lr_patience)
     result, best_state, stale = FitResult(), copy.deepcopy(model.state_dict()), 0
     start = time.perf_counter()

@@ -157,3 +157,5 @@ def test_train_planner_cli(tiny_data, cli, tmp_path):
     assert run.json()["schema"] == "hrcplan.train.planner/1" and (tmp_path / "m" / "model.pt").exists()
     net, meta = training.load(tmp_path / "m")
     assert meta["seed"] == 0 and "metrics" in meta
+    card = (tmp_path / "m" / "model_card.md").read_text()  # hrcplan.learning's writer, the predictor's too
+    assert "## Made by" in card and "expert paths 9" in card and "straight step toward the goal (baseline)" in card

@@ -22,14 +22,12 @@ def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
 
 
 def data_record(path: Path) -> dict:
-    """What a model card says of one expert-path file: name, size, hash and the command that made it."""
-    import hashlib
-
+    """What a model card says of one expert-path file: name, hash, counts and the command that made it."""
+    from hrcplan.learning import file_record
     from hrcplan_gnn.datasets import load_expert_data
 
     d = load_expert_data(path)
-    return {"file": path.name, "paths": len(d.paths), "scenes": len(d.scenes),
-            "sha256": hashlib.sha256(path.read_bytes()).hexdigest(), "command": d.meta.get("command")}
+    return file_record(path, paths=len(d.paths), scenes=len(d.scenes), command=d.meta.get("command"))
 
 
 def train_planner(
@@ -43,14 +41,11 @@ def train_planner(
         init: str = typer.Option(None, "--init", help="'shipped' or a checkpoint folder to fine-tune"),
         seed: int = typer.Option(0, "--seed", **options.SEED)) -> None:
     """Train the graph planner by imitation of expert paths (paper Eq. 7); validation on held-out workspaces."""
-    import torch
-
     from hrcplan_gnn.datasets import STEP_RAD, load_expert_files
     from hrcplan.robot import load_robot
     from hrcplan_gnn import training
     from hrcplan_gnn.planner import shipped_dir
 
-    torch.set_num_threads(2)
     expert = load_expert_files(data)
     step = float(expert.meta.get("settings", {}).get("step_rad", STEP_RAD))
     net = None

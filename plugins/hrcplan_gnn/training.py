@@ -13,7 +13,7 @@ hypothesis the network ranks first (what the planner tries first), beside the st
 from __future__ import annotations
 
 import json
-import time
+import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -22,12 +22,15 @@ import torch
 
 from hrcplan_gnn.datasets import ExpertData, scene_from_record
 from hrcplan_gnn.graph import graph_arm, scene_graph, state_features
-from hrcplan.io import atomic_save, atomic_write_text, console
+from hrcplan.errors import InputError
+from hrcplan.io import console
+from hrcplan.learning import FitSettings, fit, load_checkpoint, save_checkpoint, write_model_card
 from hrcplan.robot import Robot
 from hrcplan_gnn.model import GNNConfig, GraphPlannerNet, wta_loss
 
 CHECKPOINT = "model.pt"
 CHECKPOINT_SCHEMA = "hrcplan.gnn/2"
+VAL_BATCH = 512
 
 
 @dataclass(frozen=True)
@@ -37,6 +40,7 @@ class TrainSettings:
     lr: float = 1e-3
     weight_decay: float = 1e-5
     patience: int = 8
+    lr_patience: int = 8  # epochs without a gain before the learning rate halves (8: not before the stop)
     val_fraction: float = 0.1
     seed: int = 0
     hidden: int = 64
@@ -44,6 +48,7 @@ class TrainSettings:
     later_goals: int = 1  # random later waypoints per waypoint used as goals, beside the path's end
     samples_per_epoch: int = 20000  # a fresh random subset each epoch (all samples if fewer)
     time_budget_s: float | None = None  # stop after the epoch that passes this
+    threads: int = 2  # torch CPU threads
 
 
 def normalised_coo(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -142,9 +147,19 @@ def split_by_workspace(data: ExpertData, fraction: float, seed: int) -> tuple[np
 
 
 def _forward(net: GraphPlannerNet, samples: Samples, idx: np.ndarray):
-    h, a_norm, graph, first, q, goal, target = samples.batch(idx)
+    return _forward_batch(net, samples.batch(idx))
+
+
+def _forward_batch(net: GraphPlannerNet, batch: tuple):
+    h, a_norm, graph, first, q, goal, target = batch
     steps, logits = net.forward_packed(h, a_norm, graph, first, q, goal)
     return steps, logits, q, target
+
+
+def _loss(net: GraphPlannerNet, batch: tuple, training: bool) -> torch.Tensor:
+    """The :func:`wta_loss` of a packed batch (the fit loop's ``loss_fn``)."""
+    steps, logits, q, target = _forward_batch(net, batch)
+    return wta_loss(steps, logits, q, target)[0]
 
 
 @torch.no_grad()
@@ -182,124 +197,92 @@ class TrainResult:
 
 def train(data: ExpertData, robot: Robot, settings: TrainSettings, step_rad: float,
           init: GraphPlannerNet | None = None) -> TrainResult:
-    """Train (or fine-tune ``init``) with Adam, early stopping on the held-out workspaces' loss."""
+    """Train (or fine-tune ``init``) with :func:`hrcplan.learning.fit`: Adam, early stopping on the
+    held-out workspaces' loss, the best validation epoch's weights kept."""
     torch.manual_seed(settings.seed)
     rng = np.random.default_rng(settings.seed)
     train_ids, val_ids = split_by_workspace(data, settings.val_fraction, settings.seed)
     tr = build_samples(data, robot, train_ids, settings.later_goals, settings.seed)
     va = build_samples(data, robot, val_ids, settings.later_goals, settings.seed + 1)
     if len(tr) == 0:
-        from hrcplan.errors import InputError
-
         raise InputError("the expert-path file holds no training samples")
     net = init or GraphPlannerNet(GNNConfig(dof=robot.dof, hidden=settings.hidden, hypotheses=settings.hypotheses,
                                             max_step_rad=step_rad))
-    opt = torch.optim.Adam(net.parameters(), lr=settings.lr, weight_decay=settings.weight_decay)
-    best, best_state, bad, history = float("inf"), None, 0, []
+    held = va if len(va) else tr
+
+    def train_batches(epoch: int):
+        order = rng.permutation(len(tr))[: settings.samples_per_epoch]
+        return (tr.batch(order[b: b + settings.batch_size]) for b in range(0, len(order), settings.batch_size))
+
+    val_batches = [held.batch(np.arange(b, min(b + VAL_BATCH, len(held)))) for b in range(0, len(held), VAL_BATCH)]
+    fit_settings = FitSettings(epochs=settings.epochs, lr=settings.lr, weight_decay=settings.weight_decay,
+                               patience=settings.patience, lr_patience=settings.lr_patience, clip_norm=5.0,
+                               seed=settings.seed, threads=settings.threads,
+                               max_seconds=settings.time_budget_s if settings.time_budget_s is not None else math.inf)
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     columns = [TextColumn("train planner"), BarColumn(), MofNCompleteColumn(),
                TextColumn("val {task.fields[val]:.4f}"), TimeElapsedColumn()]
-    start = time.perf_counter()
     with Progress(*columns, console=console) as progress:
         task = progress.add_task("", total=settings.epochs, val=float("nan"))
-        for epoch in range(settings.epochs):
-            net.train()
-            order = rng.permutation(len(tr))[: settings.samples_per_epoch]
-            total = 0.0
-            for b in range(0, len(order), settings.batch_size):
-                idx = order[b: b + settings.batch_size]
-                steps, logits, q, target = _forward(net, tr, idx)
-                loss, _ = wta_loss(steps, logits, q, target)
-                opt.zero_grad()
-                loss.backward()
-                torch.nn.utils.clip_grad_norm_(net.parameters(), 5.0)
-                opt.step()
-                total += float(loss.detach()) * len(idx)
-            val = evaluate(net, va if len(va) else tr)
-            history.append({"epoch": epoch + 1, "train_loss": total / len(order), "val_loss": val["loss"],
-                            "val_top1": val["top1"], "val_best_of": val["best_of"]})
-            progress.update(task, advance=1, val=val["loss"])
-            if val["loss"] < best - 1e-6:
-                best, bad = val["loss"], 0
-                best_state = {k: v.detach().clone() for k, v in net.state_dict().items()}
-            else:
-                bad += 1
-                if bad >= settings.patience:
-                    break
-            if settings.time_budget_s is not None and time.perf_counter() - start > settings.time_budget_s:
-                break
-    net.load_state_dict(best_state)
-    final = evaluate(net, va if len(va) else tr)
+
+        def on_step(epoch: int, row: dict | None) -> None:
+            if row is not None:
+                progress.update(task, advance=1, val=row["val_loss"])
+
+        fitted = fit(net, _loss, train_batches, val_batches, fit_settings, on_step)
+    final = evaluate(net, held)
     metrics = {"train_samples": len(tr), "val_samples": len(va), "train_scenes": len(train_ids),
-               "val_scenes": len(val_ids), "epochs_run": len(history), "best_val_loss": best,
-               "val_top1_error": final["top1"], "val_best_of_error": final["best_of"],
-               "val_straight_line_loss": straight_line_loss(va if len(va) else tr, step_rad),
-               "train_time_s": time.perf_counter() - start}
-    return TrainResult(net.eval(), history, metrics)
+               "val_scenes": len(val_ids), "epochs_run": len(fitted.history), "best_epoch": fitted.best_epoch,
+               "best_val_loss": fitted.best_val, "val_top1_error": final["top1"],
+               "val_best_of_error": final["best_of"], "val_straight_line_loss": straight_line_loss(held, step_rad),
+               "train_time_s": fitted.seconds}
+    return TrainResult(net.eval(), fitted.history, metrics)
 
 
 def save(net: GraphPlannerNet, folder: str | Path, meta: dict) -> Path:
-    """Write ``folder``/model.pt (weights, config, meta) and, when ``meta`` has the training record,
-    ``folder``/model_card.md; atomically."""
-    path = Path(folder) / CHECKPOINT
-    blob = {"schema": CHECKPOINT_SCHEMA, "config": asdict(net.config), "state_dict": net.state_dict(), "meta": meta}
-    atomic_save(path, lambda tmp: torch.save(blob, tmp))
+    """Write ``folder``/model.pt (:func:`hrcplan.learning.save_checkpoint`: weights, config, meta) and,
+    when ``meta`` has the training record, ``folder``/model_card.md; atomically."""
+    path = save_checkpoint(Path(folder) / CHECKPOINT, CHECKPOINT_SCHEMA, net, asdict(net.config), meta)
     if "metrics" in meta and "command" in meta:
-        atomic_write_text(Path(folder) / "model_card.md", model_card(net, meta))
+        write_model_card(Path(folder) / "model_card.md", card(net, meta))
     return path
 
 
-def model_card(net: GraphPlannerNet, meta: dict) -> str:
-    """The model card (Markdown) of a trained planner: how it was made and what it measured."""
+SUMMARY = ("A five-layer GCN on the workspace graph (paper Eq. 6) with masked sum pooling and a per-joint "
+           "head that proposes several corrections of the straight step to the goal (winner-takes-all) and "
+           "ranks them; used by the `graph` planner plugin.")
+
+
+def card(net: GraphPlannerNet, meta: dict) -> dict:
+    """The :func:`hrcplan.learning.model_card` dict of a trained planner: how it was made and what it measured."""
     m = meta["metrics"]
     params = sum(p.numel() for p in net.parameters())
-    data = "\n".join(f"- `{d['file']}`: {d['paths']} expert paths in {d['scenes']} scenes, sha256 {d['sha256'][:12]}"
-                     + (f"; made by `{d['command']}`" if d.get("command") else "") for d in meta["data"])
-    return f"""# hrcplan graph planner
-
-A five-layer GCN on the workspace graph (paper Eq. 6) with masked sum pooling and a per-joint
-head that proposes several corrections of the straight step to the goal (winner-takes-all) and
-ranks them; used by the `graph` planner plugin.
-
-## Made by
-
-```
-{meta['command']}
-```
-
-- seed: {meta['seed']}; torch {torch.__version__}; {m['train_time_s']:.0f} s
-- network: {json.dumps(asdict(net.config))}, {params} parameters
-- training: {json.dumps(meta['settings'])}; {m['epochs_run']} epochs run
-
-## Data
-
-{data}
-
-Validation holds out whole workspaces: {m['train_scenes']} training scenes ({m['train_samples']} samples),
-{m['val_scenes']} validation scenes ({m['val_samples']} samples).
-
-## Metrics (one-step error, rad^2, on the held-out workspaces)
-
-| model | validation error |
-|---|---|
-| this network, the hypothesis it ranks first | {m['val_top1_error']:.4f} |
-| this network, the best of its {net.config.hypotheses} hypotheses | {m['val_best_of_error']:.4f} |
-| straight step toward the goal (baseline) | {m['val_straight_line_loss']:.4f} |
-"""
+    data = [{"file": d["file"], "sha256": d["sha256"], "expert paths": d["paths"], "scenes": d["scenes"],
+             **({"made by": f"`{d['command']}`"} if d.get("command") else {})} for d in meta["data"]]
+    facts = [f"torch {torch.__version__}; {m['train_time_s']:.0f} s of training",
+             f"network: {json.dumps(asdict(net.config))}, {params} parameters",
+             f"training: {json.dumps(meta['settings'])}; {m['epochs_run']} epochs run, best epoch "
+             f"{m.get('best_epoch', 'n/a')}",
+             f"validation holds out whole workspaces: {m['train_scenes']} training scenes ({m['train_samples']} "
+             f"samples), {m['val_scenes']} validation scenes ({m['val_samples']} samples)"]
+    table = {"title": "Metrics (one-step error, rad^2, on the held-out workspaces)",
+             "columns": ["model", "validation error"],
+             "rows": [["this network, the hypothesis it ranks first", m["val_top1_error"]],
+                      [f"this network, the best of its {net.config.hypotheses} hypotheses", m["val_best_of_error"]],
+                      ["straight step toward the goal (baseline)", m["val_straight_line_loss"]]]}
+    return {"title": "hrcplan graph planner", "summary": SUMMARY, "command": meta["command"], "seed": meta["seed"],
+            "data": data, "facts": facts, "tables": [table]}
 
 
 def load(folder: str | Path) -> tuple[GraphPlannerNet, dict]:
-    from hrcplan.errors import InputError
-
+    """The network of a checkpoint folder (or its model.pt) and its meta; a bad file is an InputError."""
     path = Path(folder)
     path = path / CHECKPOINT if path.is_dir() else path
+    if not path.is_file():
+        raise InputError("graph-planner checkpoint not found", path)
     try:
-        blob = torch.load(path, map_location="cpu", weights_only=True)
-        net = GraphPlannerNet(GNNConfig(**blob["config"]))
-        net.load_state_dict(blob["state_dict"])
-    except FileNotFoundError:
-        raise InputError("graph-planner checkpoint not found", path) from None
-    except Exception as exc:  # torch raises many types for a bad file
-        raise InputError(f"not a graph-planner checkpoint: {exc}".splitlines()[0], path) from None
-    return net.eval(), blob.get("meta", {})
+        net, _, meta = load_checkpoint(path, CHECKPOINT_SCHEMA, lambda c: GraphPlannerNet(GNNConfig(**c)))
+    except InputError as exc:
+        raise InputError(f"not a graph-planner checkpoint: {exc.problem}", exc.file, exc.key) from None
+    return net, meta
