@@ -28,7 +28,8 @@ from hrcplan.robot import Robot, se3
 from hrcplan.workspace import HumanSpec, Obstacle
 
 HUMAN_PREFIX = "human"
-COARSE_STRIDE = 8  # motion checks test every 8th sample first: most colliding motions fail there, cheaply
+FIRST_BATCH = 4  # motion checks test this many spread samples first: most colliding motions fail there, cheaply
+BATCH_GROWTH = 4  # each further batch of a motion check is this many times larger
 PARALLEL_MIN_BATCH = 256  # smaller batches run on one thread: waking the others costs more than it saves
 
 
@@ -152,6 +153,21 @@ class CollisionReport:
 
     in_collision: bool
     pairs: list[tuple[str, str]] = field(default_factory=list)
+
+
+def spread_order(n: int) -> np.ndarray:
+    """Indices 0..n-1 of a motion's samples in bisection order: the end, the midpoint, the quarter
+    points, the eighths, ..., so that every prefix is spread along the motion; the start (usually a
+    known valid state) last. (n,)."""
+    order, seen, parts = [n - 1] if n > 1 else [], np.zeros(n, dtype=bool), 1
+    seen[order] = True
+    while len(order) < n - 1:
+        parts *= 2
+        grid = np.unique(np.round(np.linspace(0, n - 1, parts + 1)).astype(int))
+        new = grid[~seen[grid] & (grid > 0)]
+        seen[new] = True
+        order += new.tolist()
+    return np.array(order + [0], dtype=int)
 
 
 class CollisionChecker:
@@ -338,15 +354,17 @@ class CollisionChecker:
     def motion_valid(self, q0: np.ndarray, q1: np.ndarray, resolution_rad: float) -> bool:
         """Whether the straight motion q0 -> q1 is inside the limits and collision-free at ``resolution_rad``.
 
-        Coarse to fine: every ``COARSE_STRIDE``-th sample and the end first, then the rest, so a
-        motion costs at most two batched calls and a colliding one usually a fraction of one."""
+        Spread first: the samples are checked in batches of growing size (:data:`FIRST_BATCH`, then
+        ``BATCH_GROWTH`` times more each), in :func:`spread_order`, and the check stops at the first
+        batch with an invalid sample. A colliding motion usually fails in the first few samples
+        checked; a free one costs a few batched calls. The answer is the same as checking all."""
         qs = self.interpolate(q0, q1, resolution_rad)
-        coarse = np.zeros(len(qs), dtype=bool)
-        coarse[::COARSE_STRIDE] = True
-        coarse[-1] = True
-        if not self.valid_batch(qs[coarse]).all():
-            return False
-        return bool(coarse.all() or self.valid_batch(qs[~coarse]).all())
+        order, start, size = spread_order(len(qs)), 0, FIRST_BATCH
+        while start < len(order):
+            if not self.valid_batch(qs[order[start:start + size]]).all():
+                return False
+            start, size = start + size, size * BATCH_GROWTH
+        return True
 
     def path_valid(self, path: np.ndarray, resolution_rad: float) -> bool:
         """Whether every segment of ``path`` (L, dof) is valid at ``resolution_rad``."""

@@ -70,7 +70,7 @@ class Validity:
         return self._checker.valid_batch(qs)
 
     def motion_valid(self, q0: np.ndarray, q1: np.ndarray, resolution_rad: float) -> bool:
-        """The straight joint-space motion q0 -> q1, checked coarse to fine."""
+        """The straight joint-space motion q0 -> q1, checked spread first (bisection order), in batches."""
         return self._checker.motion_valid(q0, q1, resolution_rad)
 
     def first_invalid(self, path: np.ndarray, resolution_rad: float) -> int | None:

@@ -217,3 +217,18 @@ def test_clearance_by_branch_and_bound_is_the_smallest_mesh_distance(scene):
         assert room.self_m == pytest.approx(d[~c.world_pairs].min(), abs=1e-12)
         human = [i for i, (_, b) in enumerate(c.pair_names) if b.startswith("human")]
         assert c.clearance(q, among="human")[0] == pytest.approx(d[human].min(), abs=1e-12)
+
+
+def test_motion_checks_every_sample_in_bisection_order(two_link):
+    """The spread-first motion check answers as checking every interpolated sample does."""
+    from hrcplan.collision import spread_order
+
+    for n in (1, 2, 3, 7, 64, 101):
+        order = spread_order(n)
+        assert sorted(order.tolist()) == list(range(n)) and order[0] == n - 1 and (n == 1 or order[-1] == 0)
+    assert spread_order(101)[:4].tolist() == [100, 50, 25, 75]
+    c = CollisionChecker(two_link, [_sphere(0.65, 0.65, 0.5, 0.05)])
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        q0, q1 = rng.uniform(-np.pi, np.pi, (2, 2))
+        assert c.motion_valid(q0, q1, 0.01) == bool(c.valid_batch(c.interpolate(q0, q1, 0.01)).all())

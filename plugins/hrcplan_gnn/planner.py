@@ -41,6 +41,7 @@ from hrcplan_gnn.model import GraphConv, GraphPlannerNet
 
 FALLBACK = "rrtconnect"
 PROPOSERS = ("network", "straight")
+CHECK_CHUNK = 3  # candidate states checked per branch and batched call, in rank order
 
 
 def shipped_dir() -> Path:
@@ -122,6 +123,35 @@ def _connect(checker: Validity, branches: list[list[np.ndarray]], resolution: fl
     return None
 
 
+def first_valid(checker: Validity, tips: np.ndarray, cands: np.ndarray, resolution: float, stats: dict,
+                chunk: int = CHECK_CHUNK) -> list[int | None]:
+    """For each branch, the index of its best-ranked candidate whose state and motion from the tip
+    are valid, or None. ``tips`` (2, dof), ``cands`` (2, C, dof) ranked.
+
+    States are checked in rank order, ``chunk`` per branch at a time (both branches in one batched
+    call), and motions only from valid states, so the candidates ranked below the chosen one are
+    mostly never checked. Counts rejected states and motions in ``stats``."""
+    chosen: list[int | None] = [None] * len(tips)
+    nxt = [0] * len(tips)
+    while True:
+        todo = [(b, c) for b in range(len(tips)) if chosen[b] is None
+                for c in range(nxt[b], min(nxt[b] + chunk, cands.shape[1]))]
+        if not todo:
+            return chosen
+        ok = checker.valid_batch(np.array([cands[b, c] for b, c in todo]))
+        for b in range(len(tips)):
+            nxt[b] += chunk
+        for (b, c), valid in zip(todo, ok):
+            if chosen[b] is not None:
+                continue
+            if not valid:
+                stats["rejected_states"] += 1
+            elif checker.motion_valid(tips[b], cands[b, c], resolution):
+                chosen[b] = c
+            else:
+                stats["rejected_motions"] += 1
+
+
 def neural_bidirectional(proposals: _Proposals, checker: Validity, start: np.ndarray, goal: np.ndarray,
                          resolution: float, max_iters: int, deadline: float, stats: dict, budget: float = 3.0
                          ) -> tuple[np.ndarray, bool]:
@@ -142,17 +172,10 @@ def neural_bidirectional(proposals: _Proposals, checker: Validity, start: np.nda
             break
         tips = np.array([branches[0][-1], branches[1][-1]])
         cands = proposals(tips, tips[::-1], 1.0 + stuck)  # (2, C, dof)
-        ok = checker.valid_batch(cands.reshape(-1, cands.shape[-1])).reshape(cands.shape[:2])
-        for b in range(2):
-            grown = False
-            for c in np.flatnonzero(ok[b]):
-                if checker.motion_valid(tips[b], cands[b, c], resolution):
-                    branches[b].append(cands[b, c])
-                    grown = True
-                    break
-                stats["rejected_motions"] += 1
-            stats["rejected_states"] += int((~ok[b]).sum())
-            stuck[b] = 0 if grown else stuck[b] + 1
+        for b, c in enumerate(first_valid(checker, tips, cands, resolution, stats)):
+            if c is not None:
+                branches[b].append(cands[b, c])
+            stuck[b] = 0 if c is not None else stuck[b] + 1
     return np.array(branches[0] + branches[1][::-1]), False
 
 

@@ -2,7 +2,7 @@
 
 The state space is a RealVectorStateSpace bounded by the robot's joint limits (rad). States are
 checked with the problem's :class:`~hrcplan.planning.Validity`; motions are interpolated at the
-problem's resolution and checked coarse to fine in batches by ``Validity.motion_valid``.
+problem's resolution and checked spread first in batches by ``Validity.motion_valid``.
 """
 
 from __future__ import annotations
