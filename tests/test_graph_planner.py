@@ -159,3 +159,26 @@ def test_train_planner_cli(tiny_data, cli, tmp_path):
     assert meta["seed"] == 0 and "metrics" in meta
     card = (tmp_path / "m" / "model_card.md").read_text()  # hrcplan.learning's writer, the predictor's too
     assert "## Made by" in card and "expert paths 9" in card and "straight step toward the goal (baseline)" in card
+
+
+def test_candidates_checked_lazily_choose_what_checking_all_would():
+    """first_valid checks states a few at a time in rank order; its choice is the first candidate
+    whose state and motion are valid, as checking every candidate gives, and it checks fewer."""
+    from hrcplan_gnn.planner import first_valid
+
+    ws = wsmod.load(STATIC[0])
+    validity = planning.Validity(CollisionChecker(load_robot(), ws.obstacles, threads=1))
+    rng = np.random.default_rng(1)
+    tips = np.array([ws.task.start, ws.task.goal], float)
+    rejected = invalid = 0
+    for _ in range(10):
+        cands = tips[:, None] + rng.normal(0, 0.4, (2, 10, 6))
+        stats = {"rejected_states": 0, "rejected_motions": 0}
+        chosen = first_valid(validity, tips, cands, 0.02, stats)
+        for b in range(2):
+            ok = [i for i in range(10) if validity.valid_batch(cands[b, i:i + 1])[0]
+                  and validity.motion_valid(tips[b], cands[b, i], 0.02)]
+            assert chosen[b] == (ok[0] if ok else None)
+        rejected += stats["rejected_states"]
+        invalid += int((~validity.valid_batch(cands.reshape(-1, 6))).sum())
+    assert rejected < invalid  # the states ranked below a chosen candidate were not checked
