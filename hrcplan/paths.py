@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from typing import Protocol
@@ -15,13 +17,17 @@ class MotionCheck(Protocol):
     def motion_valid(self, q0: np.ndarray, q1: np.ndarray, resolution_rad: float) -> bool: ...
 
 
-def contract(path: np.ndarray, checker: MotionCheck, resolution_rad: float) -> np.ndarray:
+def contract(path: np.ndarray, checker: MotionCheck, resolution_rad: float,
+             deadline: float | None = None) -> np.ndarray:
     """Lazy state contraction: from each kept waypoint, jump to the farthest later waypoint that it
-    connects to in a straight, valid motion; the waypoints skipped are dropped. (L', dof), L' <= L."""
+    connects to in a straight, valid motion; the waypoints skipped are dropped. (L', dof), L' <= L.
+    Past ``deadline`` (a ``time.perf_counter()`` value) the remaining waypoints are kept as they are."""
     path = np.atleast_2d(np.asarray(path, float))
     kept = [0]
     while kept[-1] < len(path) - 1:
         i = kept[-1]
+        if deadline is not None and time.perf_counter() > deadline:
+            return path[kept + list(range(i + 1, len(path)))]
         nxt = i + 1
         for j in range(len(path) - 1, i + 1, -1):
             if checker.motion_valid(path[i], path[j], resolution_rad):
@@ -32,12 +38,13 @@ def contract(path: np.ndarray, checker: MotionCheck, resolution_rad: float) -> n
 
 
 def shortcut(path: np.ndarray, checker: MotionCheck, resolution_rad: float, rng: np.random.Generator,
-             attempts: int = 100) -> np.ndarray:
+             attempts: int = 100, deadline: float | None = None) -> np.ndarray:
     """Random shortcutting: join two random points on the path (anywhere along its segments) by a
-    straight motion where that motion is valid, ``attempts`` times, then contract."""
+    straight motion where that motion is valid, ``attempts`` times (fewer if ``deadline``, a
+    ``time.perf_counter()`` value, passes first), then contract."""
     path = np.atleast_2d(np.asarray(path, float))
     for _ in range(attempts):
-        if len(path) < 3:
+        if len(path) < 3 or (deadline is not None and time.perf_counter() > deadline):
             break
         seg_len = np.linalg.norm(np.diff(path, axis=0), axis=1)
         cum = np.concatenate([[0.0], np.cumsum(seg_len)])
@@ -51,7 +58,7 @@ def shortcut(path: np.ndarray, checker: MotionCheck, resolution_rad: float, rng:
         p1 = path[i1] + (path[i1 + 1] - path[i1]) * (s1 - cum[i1]) / max(seg_len[i1], 1e-12)
         if checker.motion_valid(p0, p1, resolution_rad):
             path = np.vstack([path[: i0 + 1], p0, p1, path[i1 + 1:]])
-    return contract(path, checker, resolution_rad)
+    return contract(path, checker, resolution_rad, deadline)
 
 
 def resample(path: np.ndarray, step: float) -> np.ndarray:

@@ -182,3 +182,26 @@ def test_candidates_checked_lazily_choose_what_checking_all_would():
         rejected += stats["rejected_states"]
         invalid += int((~validity.valid_batch(cands.reshape(-1, 6))).sum())
     assert rejected < invalid  # the states ranked below a chosen candidate were not checked
+
+
+def test_contraction_and_shortcuts_stop_at_the_deadline():
+    """Past its deadline, contraction keeps the waypoints and shortcutting tries nothing; before it
+    both shorten a detour whose corner is not needed."""
+    import time
+
+    from hrcplan.paths import contract, shortcut
+
+    ws = wsmod.load(STATIC[0])
+    validity = planning.Validity(CollisionChecker(load_robot(), ws.obstacles, threads=1))
+    rng = np.random.default_rng(0)
+    while True:
+        q0 = rng.uniform(-1, 1, 6)
+        q1 = q0 + rng.uniform(-0.3, 0.3, 6)
+        if validity.motion_valid(q0, q1, 0.02) and validity.motion_valid(q0, (q0 + q1) / 2 + 0.05, 0.02) \
+                and validity.motion_valid((q0 + q1) / 2 + 0.05, q1, 0.02):
+            break
+    path = np.array([q0, (q0 + q1) / 2 + 0.05, q1])
+    past = time.perf_counter() - 1.0
+    np.testing.assert_array_equal(contract(path, validity, 0.02, deadline=past), path)
+    np.testing.assert_array_equal(shortcut(path, validity, 0.02, np.random.default_rng(0), 20, deadline=past), path)
+    assert len(contract(path, validity, 0.02)) == 2

@@ -244,7 +244,7 @@ class GraphPlanner:
         stats["neural_waypoints"] = len(path) - 2
         path = self._repair(path, proposals, checker, res, deadline, stats, problem)
         if path is not None:
-            path = shortcut(path, checker, res, rng, self.shortcut_attempts)
+            path = shortcut(path, checker, res, rng, self.shortcut_attempts, deadline)
             if checker.first_invalid(path, fine) is not None:  # close what only the core's check would see
                 path = self._repair(path, proposals, checker, fine, deadline, stats, problem)
         ok = path is not None
@@ -258,7 +258,7 @@ class GraphPlanner:
         """Contract, then re-plan infeasible segments: neurally first, then with the fallback."""
         valid = checker.valid_batch(path)
         valid[[0, -1]] = True
-        path = contract(path[valid], checker, res)
+        path = contract(path[valid], checker, res, deadline)
         for depth in range(self.replan_depth + 1):
             bad = [i for i in range(len(path) - 1) if not checker.motion_valid(path[i], path[i + 1], res)]
             if not bad:
@@ -280,7 +280,7 @@ class GraphPlanner:
                 pieces.append((seg if seg is not None else path[i:i + 2])[1:-1])  # may keep a gap to close
                 last = i + 1
             pieces.append(path[last:])
-            path = contract(np.vstack([p for p in pieces if len(p)]), checker, res)
+            path = contract(np.vstack([p for p in pieces if len(p)]), checker, res, deadline)
         bad = any(not checker.motion_valid(path[i], path[i + 1], res) for i in range(len(path) - 1))
         return None if bad else path
 
