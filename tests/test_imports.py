@@ -6,6 +6,7 @@ import re
 import subprocess
 import sys
 
+import pytest
 from conftest import ROOT, STATIC
 
 HEAVY = ("torch", "matplotlib")
@@ -28,10 +29,16 @@ def test_the_library_layer_imports_no_heavy_module():
     assert not names & set(HEAVY), names & set(HEAVY)
 
 
-def test_a_classical_plan_imports_no_torch():
-    code = (f"import sys; sys.argv = ['hrcplan', 'plan', {str(STATIC[0])!r}, '--planner', 'rrtconnect']; "
+@pytest.mark.parametrize("planner", ["rrtconnect", "graph"])
+def test_a_plan_imports_no_torch(planner):
+    """Classical planners need no torch, and the graph planner plans with its NumPy forward pass."""
+    code = (f"import sys; sys.argv = ['hrcplan', 'plan', {str(STATIC[0])!r}, '--planner', {planner!r}]; "
             "from hrcplan.cli import main; main()")
     run, names = imported(code)
     assert run.returncode == 0, run.stderr[-2000:]
-    assert '"success": true' in run.stdout and "ompl" in names
+    assert '"success": true' in run.stdout
+    if planner == "graph":
+        assert '"network_calls": 0' not in run.stdout  # the network did plan
+    else:
+        assert "ompl" in names
     assert not names & set(HEAVY), names & set(HEAVY)

@@ -17,12 +17,13 @@ global sum pooling over the real (masked) nodes, as in the paper. Beyond the pap
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 
 import torch
 from torch import nn
 
 from hrcplan_gnn.graph import NUM_FEATURES
+from hrcplan_gnn.numpy_net import GNNConfig  # torch-free, so that planning needs no torch
 
 
 class GraphConv(nn.Module):
@@ -51,15 +52,6 @@ class GraphConv(nn.Module):
     def forward(self, h: torch.Tensor, a_norm: torch.Tensor) -> torch.Tensor:
         out = a_norm @ self.theta(h)
         return torch.relu(out) if self.activation else out
-
-
-@dataclass(frozen=True)
-class GNNConfig:
-    dof: int = 6  # the robot's joints the weights were trained on (the layers themselves fit any chain)
-    hidden: int = 64
-    layers: int = 5
-    hypotheses: int = 6
-    max_step_rad: float = 0.3
 
 
 class GraphPlannerNet(nn.Module):

@@ -31,13 +31,12 @@ import time
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from hrcplan_gnn.graph import SceneGraph, graph_arm, scene_graph, state_features
 from hrcplan.errors import InputError
 from hrcplan.paths import contract, shortcut
 from hrcplan.planning import PlanningProblem, PlanResult, Validity, get_planner, validation_resolution
-from hrcplan_gnn.model import GraphConv, GraphPlannerNet
+from hrcplan_gnn.numpy_net import NumpyPlannerNet, load as load_net
 
 FALLBACK = "rrtconnect"
 PROPOSERS = ("network", "straight")
@@ -59,7 +58,7 @@ class _Proposals:
     """Ranked candidate steps for branch tips on one scene: the network's hypotheses in the order of
     its scores, or (ablation) the straight step; then random steps around the first."""
 
-    def __init__(self, net: GraphPlannerNet, scene: SceneGraph, robot, proposer: str, perturbations: int,
+    def __init__(self, net: NumpyPlannerNet, scene: SceneGraph, robot, proposer: str, perturbations: int,
                  rng: np.random.Generator, match_candidates: bool = True):
         self.net, self.robot, self.proposer, self.rng = net, robot, proposer, rng
         self.max_step = net.config.max_step_rad
@@ -67,23 +66,20 @@ class _Proposals:
         self.perturbations = perturbations
         self.match_candidates = match_candidates
         n = len(scene.a)
-        self.mask = torch.ones(2, n, dtype=torch.bool)
-        self.a_norm = GraphConv.normalised_adjacency(torch.as_tensor(scene.a)[None], self.mask[:1]).expand(2, n, n)
-        self.h_scene = torch.as_tensor(scene.h_scene)
+        self.mask = np.ones((2, n), dtype=bool)
+        self.a_norm = np.broadcast_to(net.normalised_adjacency(scene.a[None], self.mask[:1]), (2, n, n))
+        self.h_scene = np.asarray(scene.h_scene, dtype=np.float32)
         self.calls = 0
         self.candidates = 0
 
-    @torch.no_grad()
     def _network(self, q: np.ndarray, target: np.ndarray) -> np.ndarray:
         """Hypotheses (B, H, dof) rad, best-scored first, for tips ``q`` (B, dof) heading to ``target``."""
         self.calls += 1
         b = len(q)
-        h = torch.stack([torch.cat([torch.as_tensor(state_features(self.robot, qi, ti)), self.h_scene])
-                         for qi, ti in zip(q, target)])
-        t = lambda x: torch.as_tensor(np.ascontiguousarray(x), dtype=torch.float32)  # noqa: E731
-        steps, logits = self.net.forward_normalised(h, self.a_norm[:b], self.mask[:b], t(q), t(target))
-        order = logits.argsort(dim=1, descending=True)
-        return np.take_along_axis(steps.numpy().astype(float), order.numpy()[..., None], axis=1)
+        h = np.stack([np.concatenate([state_features(self.robot, qi, ti), self.h_scene]) for qi, ti in zip(q, target)])
+        steps, logits = self.net.forward_normalised(h, self.a_norm[:b], self.mask[:b], q, target)
+        order = np.argsort(-logits, axis=1, kind="stable")
+        return np.take_along_axis(steps.astype(float), order[..., None], axis=1)
 
     def __call__(self, q: np.ndarray, target: np.ndarray, spread: np.ndarray) -> np.ndarray:
         """Candidate next configurations (B, C, dof), ranked, for tips ``q`` (B, dof) heading to
@@ -185,12 +181,11 @@ class GraphPlanner:
         self._net = None
 
     @property
-    def net(self) -> GraphPlannerNet:
-        """The network, loaded on first use (listing the planner needs no weights)."""
+    def net(self) -> NumpyPlannerNet:
+        """The network (NumPy inference: planning imports no torch), loaded on first use (listing the
+        planner needs no weights)."""
         if self._net is None:
-            from hrcplan_gnn.training import load
-
-            self._net, self.meta = load(self.weights or shipped_dir())
+            self._net, self.meta = load_net(self.weights or shipped_dir())
         return self._net
 
     def plan(self, problem: PlanningProblem) -> PlanResult:
@@ -210,7 +205,6 @@ class GraphPlanner:
         if checker.motion_valid(problem.start, problem.goal, fine):
             stats["trivial"] = True
             return PlanResult(np.array([problem.start, problem.goal]), True, time.perf_counter() - t0, stats)
-        torch.set_num_threads(1)
         scene = scene_graph(problem.robot.dof, list(problem.scene.obstacles), graph_arm(problem.scene.arm))
         rng = np.random.default_rng(problem.seed)
         proposals = _Proposals(self.net, scene, problem.robot, self.proposer, self.perturbations, rng,
