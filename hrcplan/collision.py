@@ -2,9 +2,20 @@
 
 It checks the robot against the static obstacles, against itself (pairs the SRDF does not
 disable) and against the person's arm: two capsules per arm pose (upper arm, forearm) whose radii
-carry the safety margin. Exact at hull speed: the convex hulls of the links are the fast test, and
-only where a hull pair collides are the real meshes (Coal BVHs) asked, so a configuration is in
-collision exactly when its meshes are (a hull contains its mesh: a free hull proves a free mesh). The arm can be one pose or a set of
+carry the safety margin. A configuration is in collision exactly when its real meshes (Coal BVHs)
+are, answered by three geometries of each link, cheapest first:
+
+* the convex hull (contains the mesh): a free hull proves a free mesh;
+* the witness, the ``WITNESS_TRIANGLES`` largest triangles of the mesh (a subset of its surface):
+  a colliding witness proves a colliding mesh, and on a colliding configuration it costs a fraction
+  of the mesh (most configurations whose hulls collide are settled here);
+* the mesh itself, only for configurations whose hulls collide and whose witnesses do not.
+
+Batches ask the witnesses first, and then the hulls of the rest, while most configurations
+collide (uniform sampling), and skip them while most are free (a planner's motions: the few hull
+contacts there are near contacts that witnesses miss), by the hull-collision rate of the checker's
+recent batches (about the last 250 configurations): the order changes the cost, never the
+answer. The arm can be one pose or a set of
 poses (K samples x M predicted steps); :meth:`CollisionChecker.at_steps` restricts a checker to
 some time steps. Geometry fixed to the world (the robot's base link) is never paired with the
 world's obstacles or the arm: nothing the robot does can change such a contact.
@@ -30,6 +41,9 @@ from hrcplan.workspace import HumanSpec, Obstacle
 HUMAN_PREFIX = "human"
 COARSE_STRIDE = 8  # motion checks test every 8th sample first: most colliding motions fail there, cheaply
 PARALLEL_MIN_BATCH = 256  # smaller batches run on one thread: waking the others costs more than it saves
+WITNESS_TRIANGLES = 48  # per link mesh: finds ~98 % of the colliding configurations at ~1.3x a hull pass
+WITNESS_FIRST_ABOVE = 0.6  # recent hull-collision rate above which batches test witnesses first
+RATE_MEMORY = 0.996  # that rate forgets a configuration's weight by this factor per later one (~250 remembered)
 
 
 def _threads() -> int:
@@ -46,6 +60,42 @@ def obstacle_geometry(ob: Obstacle) -> coal.CollisionGeometry:
     if ob.type == "capsule":
         return coal.Capsule(s[0], s[1])
     return coal.Cylinder(s[0], s[1])
+
+
+def witness_mesh(mesh: coal.BVHModelBase, triangles: int = WITNESS_TRIANGLES) -> coal.BVHModelBase:
+    """A BVH of the ``triangles`` largest triangles of ``mesh`` (all of them if it has no more): a
+    subset of the mesh's surface, so whatever collides with it collides with the mesh."""
+    if mesh.num_tris <= triangles:
+        return mesh.clone()
+    v = np.asarray(mesh.vertices())
+    tri = np.array([[t[0], t[1], t[2]] for t in (mesh.tri_indices(i) for i in range(mesh.num_tris))])
+    area = np.linalg.norm(np.cross(v[tri[:, 1]] - v[tri[:, 0]], v[tri[:, 2]] - v[tri[:, 0]]), axis=1)
+    keep = tri[np.argsort(-area, kind="stable")[:triangles]]
+    used, local = np.unique(keep, return_inverse=True)
+    witness = type(mesh)()
+    witness.beginModel(len(keep), len(used))
+    witness.addVertices(v[used])
+    witness.addTriangles(local.reshape(-1, 3).astype(np.int64))
+    witness.endModel()
+    return witness
+
+
+_WITNESS_MODELS: dict[int, tuple[pin.GeometryModel, pin.GeometryModel]] = {}
+
+
+def witness_model(mesh_model: pin.GeometryModel) -> pin.GeometryModel:
+    """``mesh_model`` with every mesh replaced by its :func:`witness_mesh` (primitives kept: they are
+    exact), built once per mesh model."""
+    cached = _WITNESS_MODELS.get(id(mesh_model))
+    if cached is None or cached[0] is not mesh_model:
+        witness = mesh_model.clone()
+        for go in witness.geometryObjects:
+            if isinstance(go.geometry, coal.BVHModelBase):
+                go.geometry = witness_mesh(go.geometry)
+        if len(_WITNESS_MODELS) >= 8:
+            _WITNESS_MODELS.pop(next(iter(_WITNESS_MODELS)))
+        cached = _WITNESS_MODELS[id(mesh_model)] = (mesh_model, witness)  # holding the model keeps its id
+    return cached[1]
 
 
 def segment_placement(p0: np.ndarray, p1: np.ndarray) -> pin.SE3:
@@ -166,7 +216,7 @@ class CollisionChecker:
     merge_samples : check K > 1 arm samples as their per-step :meth:`HumanArm.envelope`, which
         contains every sample's capsules: conservative, with K times fewer pairs
     threads : threads for batched checks, fixed at construction (default: the CPUs this process may use)
-    exact : confirm hull collisions with the links' real meshes (False: the hulls' conservative answer)
+    exact : answer as the links' real meshes do (False: the hulls' conservative answer)
     """
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle] = (), human: HumanArm | None = None,
@@ -180,16 +230,19 @@ class CollisionChecker:
         self._threads = threads or _threads()
         self.geom = self._build_geometry(robot.collision_model)
         self.gdata = self.geom.createData()
-        # the same objects and pairs with the real meshes, asked only where hulls collide
+        # the same objects and pairs with the witnesses and the real meshes, asked where hulls collide
         self.exact = bool(exact and robot.mesh_model is not None)
         self.mesh_geom = self._build_geometry(robot.mesh_model) if self.exact else None
         self.mesh_gdata = self.mesh_geom.createData() if self.exact else None
+        self.witness_geom = self._build_geometry(witness_model(robot.mesh_model)) if self.exact else None
+        self.witness_gdata = self.witness_geom.createData() if self.exact else None
         self.data = robot.model.createData()
         self.pair_names = [(self.geom.geometryObjects[p.first].name, self.geom.geometryObjects[p.second].name)
                            for p in self.geom.collisionPairs]
         n_robot = robot.collision_model.ngeoms
         self.world_pairs = np.array([p.second >= n_robot for p in self.geom.collisionPairs], dtype=bool)
-        self._pool = self._mesh_pool = None
+        self._pool = self._mesh_pool = self._witness_pool = None
+        self._seen = self._hull_hits = 0.0  # recent configurations and hull collisions, fading (the test order)
 
     # --- construction -------------------------------------------------------------------------
     def _build_geometry(self, robot_geom: pin.GeometryModel) -> pin.GeometryModel:
@@ -263,6 +316,14 @@ class CollisionChecker:
         return self._mesh_pool
 
     @property
+    def witness_pool(self):
+        """The broad-phase pool of the witnesses (built on first use; exact checkers only)."""
+        if self._witness_pool is None:
+            self._witness_pool = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(
+                self.robot.model, self.witness_geom, self.threads)
+        return self._witness_pool
+
+    @property
     def num_pairs(self) -> int:
         return len(self.geom.collisionPairs)
 
@@ -284,21 +345,40 @@ class CollisionChecker:
         q = np.asarray(q, dtype=float)
         hit = pin.computeCollisions(self.robot.model, self.data, self.geom, self.gdata, q, True)
         if hit and self.exact:
-            hit = pin.computeCollisions(self.robot.model, self.data, self.mesh_geom, self.mesh_gdata, q, True)
+            pin.updateGeometryPlacements(self.robot.model, self.data, self.witness_geom, self.witness_gdata)
+            hit = pin.computeCollisions(self.witness_geom, self.witness_gdata, True)
+            if not hit:
+                pin.updateGeometryPlacements(self.robot.model, self.data, self.mesh_geom, self.mesh_gdata)
+                hit = pin.computeCollisions(self.mesh_geom, self.mesh_gdata, True)
         return bool(hit)
 
     def collides_batch(self, qs: np.ndarray) -> np.ndarray:
         """Collision flags (N,), True where a configuration of ``qs`` (N, dof) collides, in parallel over
-        the broad-phase pool: hulls first, then the meshes of the configurations whose hulls collide."""
+        the broad-phase pools: while most recent configurations collided, witnesses, then the hulls
+        of the others; else hulls alone; then the meshes of the configurations whose hulls collide
+        and whose witnesses did not."""
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
-        if len(qs) == 0:
-            return np.zeros(0, dtype=bool)
-        hit = self._collides(self.pool, qs)
-        if self.exact and hit.any():
-            hit[hit] = self._collides(self.mesh_pool, qs[hit])
+        if not self.exact:
+            return self._collides(self.pool, qs)
+        if self._hull_hits > WITNESS_FIRST_ABOVE * self._seen:
+            hit = self._collides(self.witness_pool, qs)  # proven collisions
+            rest = np.flatnonzero(~hit)
+            unsure = rest[self._collides(self.pool, qs[rest])]  # hulls collide, no witness triangle does
+            hull_hits = np.count_nonzero(hit) + len(unsure)  # a colliding witness has a colliding hull
+            hit[unsure] = self._collides(self.mesh_pool, qs[unsure])
+        else:  # most are free: the witnesses would mostly miss the near contacts that remain
+            hit = self._collides(self.pool, qs)
+            hull_hits = np.count_nonzero(hit)
+            if hull_hits:
+                hit[hit] = self._collides(self.mesh_pool, qs[hit])
+        keep = RATE_MEMORY ** len(qs)
+        self._seen = keep * self._seen + len(qs)
+        self._hull_hits = keep * self._hull_hits + hull_hits
         return hit
 
     def _collides(self, pool, qs: np.ndarray) -> np.ndarray:
+        if not len(qs):
+            return np.zeros(0, dtype=bool)
         threads = self.threads if len(qs) >= PARALLEL_MIN_BATCH else 1
         return np.asarray(pin.computeCollisionsInParallel(threads, pool, np.asfortranarray(qs.T), True), dtype=bool)
 

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 
+import coal
 import numpy as np
+import pinocchio as pin
 import pytest
 
-from conftest import DISASSEMBLY, FIXTURES
+from conftest import DISASSEMBLY, FIXTURES, STATIC
 from hrcplan import workspace
-from hrcplan.collision import CollisionChecker, HumanArm
+from hrcplan.collision import WITNESS_TRIANGLES, CollisionChecker, HumanArm, witness_model
 from hrcplan.robot import load_robot
 from hrcplan.scene import load_scene
 from hrcplan.workspace import Obstacle, Pose, RobotSpec
@@ -217,3 +219,35 @@ def test_clearance_by_branch_and_bound_is_the_smallest_mesh_distance(scene):
         assert room.self_m == pytest.approx(d[~c.world_pairs].min(), abs=1e-12)
         human = [i for i, (_, b) in enumerate(c.pair_names) if b.startswith("human")]
         assert c.clearance(q, among="human")[0] == pytest.approx(d[human].min(), abs=1e-12)
+
+
+def _meshes_collide(checker: CollisionChecker, q: np.ndarray) -> bool:
+    """The reference: every pair's real meshes, one configuration at a time, no hull or witness."""
+    return bool(pin.computeCollisions(checker.robot.model, checker.robot.model.createData(), checker.mesh_geom,
+                                      checker.mesh_geom.createData(), q, False))
+
+
+def test_witnesses_are_parts_of_the_meshes(ur5):
+    for mesh, witness in zip(ur5.mesh_model.geometryObjects, witness_model(ur5.mesh_model).geometryObjects):
+        if isinstance(mesh.geometry, coal.BVHModelBase):
+            v = np.asarray(mesh.geometry.vertices())
+            w = np.asarray(witness.geometry.vertices())
+            assert witness.geometry.num_tris == min(WITNESS_TRIANGLES, mesh.geometry.num_tris)
+            assert np.min(np.abs(w[:, None] - v[None]).max(-1), axis=1).max() == 0  # its vertices are the mesh's
+
+
+@pytest.mark.parametrize("order", ["hulls first", "witnesses first"])
+def test_exact_checker_answers_as_the_meshes_on_random_configurations(order):
+    """Whichever test runs first, a configuration collides exactly when its real meshes do; random
+    configurations over the whole joint range (most collide, some only by their hulls)."""
+    scene = load_scene(workspace.load(STATIC[0]), check_task=False, threads=1)
+    checker = scene.checker
+    hulls = CollisionChecker(scene.robot, scene.workspace.obstacles, threads=1, exact=False)
+    if order == "witnesses first":
+        checker._seen, checker._hull_hits = 1.0, 1.0  # as after batches that all collided
+    qs = np.random.default_rng(4).uniform(scene.robot.lower, scene.robot.upper, (600, 6))
+    reference = np.array([_meshes_collide(checker, q) for q in qs])
+    hull_hit = hulls.collides_batch(qs)
+    assert (hull_hit & ~reference).sum() >= 3 and 0.3 < reference.mean() < 0.95  # both kinds of case occur
+    np.testing.assert_array_equal(checker.collides_batch(qs), reference)
+    np.testing.assert_array_equal([checker.in_collision(q) for q in qs], reference)
