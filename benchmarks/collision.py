@@ -10,7 +10,11 @@ then the ratios. Then, on every shipped static workspace (1 thread): the exact c
 then the meshes of configurations whose hulls collide) against hulls alone, on random
 configurations (``valid_batch``) and on a planner's work, straight motions of at most 0.3 rad per
 joint from valid configurations (``motion_valid`` at 0.02 rad); the best of three alternating
-rounds; and how many configurations the two disagree on (hull-colliding, mesh-free).
+rounds; and how many configurations the two disagree on (hull-colliding, mesh-free). Then where
+the exact checker's time goes on the random configurations: the share whose hulls collide, whose
+witnesses (each mesh's largest triangles) settle them, that need the meshes, and the cost of a
+pass of each geometry over them (us per configuration) beside the plain order hulls -> meshes.
+The goal (issue 15) is an exact / hull ratio >= 0.8 on the static workspaces.
 """
 
 from __future__ import annotations
@@ -82,7 +86,7 @@ def exact_cost(n: int, motions: int) -> None:
     print(f"\nexact vs hulls alone, 1 thread: {n} random configurations and {motions} motions per workspace")
     print(f"{'workspace':>22} {'hull cfg/s':>11} {'exact cfg/s':>12} {'ratio':>6} {'hull mot/s':>11} "
           f"{'exact mot/s':>12} {'ratio':>6} {'hull-only hits':>15}")
-    totals = np.zeros(4)
+    totals, profiles = np.zeros(4), []
     for path in shipped_workspaces("static"):
         ws = workspace.load(path)
         scene = load_scene(ws, check_task=False, threads=1)
@@ -106,8 +110,32 @@ def exact_cost(n: int, motions: int) -> None:
         totals += [len(qs) / cfg[0], len(qs) / cfg[1], len(pairs) / mot[0], len(pairs) / mot[1]]
         print(f"{ws.name:>22} {cfg[0]:>11.0f} {cfg[1]:>12.0f} {cfg[1] / cfg[0]:>6.2f} {mot[0]:>11.0f} "
               f"{mot[1]:>12.0f} {mot[1] / mot[0]:>6.2f} {only_hull:>15}")
+        profiles.append(profile(exact, qs))
     print(f"all static workspaces: exact throughput / hull throughput = {totals[0] / totals[1]:.2f} "
           f"(configurations), {totals[2] / totals[3]:.2f} (motions)")
+    p = np.mean(profiles, axis=0)
+    print(f"\nwhere the time goes on random configurations (mean over the workspaces, 1 thread): hulls collide "
+          f"{p[0]:.0%}, witnesses settle {p[1]:.0%}, meshes needed {p[2]:.1%} (of which {p[3]:.0%} collide)\n"
+          f"pass over all, us/configuration: hulls {p[4]:.2f}, witnesses {p[5]:.2f}, meshes {p[6]:.2f}; a mesh "
+          f"confirmation costs {p[7]:.1f} us per configuration whose hulls collide ({p[8]:.1f} us where witnesses "
+          f"miss)\nplain order hulls -> meshes: ratio {p[4] / (p[4] + p[0] * p[7]):.2f}; witnesses first, hulls "
+          f"of the rest, meshes where both are unsure: ratio {p[4] / (p[5] + (1 - p[1]) * p[4] + p[2] * p[8]):.2f}")
+
+
+def profile(checker: CollisionChecker, qs: np.ndarray) -> list[float]:
+    """Shares of ``qs`` whose hulls collide, that witnesses settle, that need meshes (and of those the
+    colliding share); us per configuration of one pass of hulls, witnesses, meshes over all of
+    ``qs``, of meshes over the hull-colliding ones and over the unsettled ones."""
+    def pass_us(pool, q):
+        return 1e6 / max(rate(lambda x: checker._collides(pool, x), q) for _ in range(3)) if len(q) else 0.0
+
+    hull = checker._collides(checker.pool, qs)
+    witness = checker._collides(checker.witness_pool, qs)
+    unsure = hull & ~witness
+    mesh_unsure = checker._collides(checker.mesh_pool, qs[unsure])
+    return [hull.mean(), witness.mean(), unsure.mean(), mesh_unsure.mean() if len(mesh_unsure) else 0.0,
+            pass_us(checker.pool, qs), pass_us(checker.witness_pool, qs), pass_us(checker.mesh_pool, qs),
+            pass_us(checker.mesh_pool, qs[hull]), pass_us(checker.mesh_pool, qs[unsure])]
 
 
 if __name__ == "__main__":

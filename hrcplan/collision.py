@@ -42,7 +42,7 @@ HUMAN_PREFIX = "human"
 COARSE_STRIDE = 8  # motion checks test every 8th sample first: most colliding motions fail there, cheaply
 PARALLEL_MIN_BATCH = 256  # smaller batches run on one thread: waking the others costs more than it saves
 WITNESS_TRIANGLES = 48  # per link mesh: finds ~98 % of the colliding configurations at ~1.3x a hull pass
-WITNESS_FIRST_ABOVE = 0.6  # recent hull-collision rate above which batches test witnesses first
+WITNESS_FIRST_ABOVE = 0.4  # hull-collision rate above which witnesses go first (both orders cost the same near 0.35)
 RATE_MEMORY = 0.996  # that rate forgets a configuration's weight by this factor per later one (~250 remembered)
 
 
