@@ -237,6 +237,7 @@ class CollisionChecker:
         self.witness_geom = self._build_geometry(witness_model(robot.mesh_model)) if self.exact else None
         self.witness_gdata = self.witness_geom.createData() if self.exact else None
         self.data = robot.model.createData()
+        self._lower, self._upper = robot.lower - 1e-9, robot.upper + 1e-9  # rad, with a rounding tolerance
         self.pair_names = [(self.geom.geometryObjects[p.first].name, self.geom.geometryObjects[p.second].name)
                            for p in self.geom.collisionPairs]
         n_robot = robot.collision_model.ngeoms
@@ -379,23 +380,26 @@ class CollisionChecker:
     def _collides(self, pool, qs: np.ndarray) -> np.ndarray:
         if not len(qs):
             return np.zeros(0, dtype=bool)
-        threads = self.threads if len(qs) >= PARALLEL_MIN_BATCH else 1
-        return np.asarray(pin.computeCollisionsInParallel(threads, pool, np.asfortranarray(qs.T), True), dtype=bool)
+        threads = self._threads if len(qs) >= PARALLEL_MIN_BATCH else 1
+        return pin.computeCollisionsInParallel(threads, pool, np.asfortranarray(qs.T), True)  # bool (N,)
 
     def within_limits(self, qs: np.ndarray) -> np.ndarray:
         qs = np.atleast_2d(qs)
-        return np.all((qs >= self.robot.lower - 1e-9) & (qs <= self.robot.upper + 1e-9), axis=1)
+        return ((qs >= self._lower) & (qs <= self._upper)).all(axis=1)
 
     def valid_batch(self, qs: np.ndarray) -> np.ndarray:
         """Flags (N,): inside the joint limits and free of collision."""
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
         ok = self.within_limits(qs)
+        if ok.all():  # the usual case, without copies
+            return ~self.collides_batch(qs)
         if ok.any():
             ok[ok] = ~self.collides_batch(qs[ok])
         return ok
 
     def is_valid(self, q: np.ndarray) -> bool:
-        return bool(self.within_limits(q)[0]) and not self.in_collision(q)
+        q = np.asarray(q, dtype=float)
+        return bool(((q >= self._lower) & (q <= self._upper)).all()) and not self.in_collision(q)
 
     # --- motions and paths ----------------------------------------------------------------------
     @staticmethod
