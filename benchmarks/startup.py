@@ -7,14 +7,22 @@ the machine hits every command alike), and prints the median and the best wall t
 ``python -c pass`` (the interpreter alone), ``hrcplan --version`` (the CLI's imports),
 ``hrcplan plan WS --planner rrtconnect`` (a classical plan: no torch) and ``--planner graph``
 (torch and the network), and the batch form: N queries of one JSON Lines file in one process
-(``plan --queries``), per query. The goals (issue 15) are <= 0.6 s for the classical plan and <= 1.5 s
-for the graph plan on this machine.
+(``plan --queries``), per query; then the ratios to the classical plan and the load average
+before and after (the machine is shared: absolute times follow its load, ratios less so). The
+goals (issue 15) are <= 0.6 s for the classical plan and <= 1.5 s for the graph plan on this machine.
+
+The graph planner runs its network in NumPy (``hrcplan_gnn.numpy_net``), so no call here imports
+torch. The package's bytecode is compiled first, as ``pip install`` does for a wheel
+(``--no-compile`` skips it: where PYTHONDONTWRITEBYTECODE is set and nothing is compiled, every
+call compiles about 35 modules from source, ~0.1 s).
 """
 
 from __future__ import annotations
 
 import argparse
+import compileall
 import json
+import os
 import shutil
 import statistics
 import subprocess
@@ -37,7 +45,12 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--queries", type=int, default=20, help="queries in the batch file")
     ap.add_argument("--workspace", default=str(ROOT / "workspaces" / "static" / "01_shelf.yaml"))
+    ap.add_argument("--no-compile", action="store_true", help="leave the package's bytecode as it is")
     args = ap.parse_args()
+    if not args.no_compile:
+        for folder in ("hrcplan", "plugins"):
+            compileall.compile_dir(ROOT / folder, quiet=1)
+    load_before = os.getloadavg()
     hrcplan = shutil.which("hrcplan") or str(Path(sys.executable).parent / "hrcplan")
     with tempfile.TemporaryDirectory() as tmp:
         batch = Path(tmp) / "queries.jsonl"
@@ -63,6 +76,11 @@ def main() -> None:
     print(f"batch: {per_query:.3f} s per query against {doc['commands']['plan --planner rrtconnect']['median_s']:.3f} s "
           "for one process per query", file=sys.stderr)
     doc["batch_per_query_s"] = per_query
+    classical = doc["commands"]["plan --planner rrtconnect"]["median_s"]
+    doc["graph_over_rrtconnect"] = doc["commands"]["plan --planner graph"]["median_s"] / classical
+    doc["load_average_1min"] = {"before": load_before[0], "after": os.getloadavg()[0]}
+    print(f"graph / rrtconnect: {doc['graph_over_rrtconnect']:.2f}; load average (1 min) {load_before[0]:.2f} "
+          f"before, {doc['load_average_1min']['after']:.2f} after, on {os.cpu_count()} CPUs", file=sys.stderr)
     print(json.dumps(doc))
 
 

@@ -10,7 +10,7 @@ import pytest
 
 from conftest import DISASSEMBLY, FIXTURES, STATIC
 from hrcplan import workspace
-from hrcplan.collision import WITNESS_TRIANGLES, CollisionChecker, HumanArm, witness_model
+from hrcplan.collision import WITNESS_FIRST_ABOVE, WITNESS_TRIANGLES, CollisionChecker, HumanArm, witness_model
 from hrcplan.robot import load_robot
 from hrcplan.scene import load_scene
 from hrcplan.workspace import Obstacle, Pose, RobotSpec
@@ -236,18 +236,19 @@ def test_witnesses_are_parts_of_the_meshes(ur5):
             assert np.min(np.abs(w[:, None] - v[None]).max(-1), axis=1).max() == 0  # its vertices are the mesh's
 
 
-@pytest.mark.parametrize("order", ["hulls first", "witnesses first"])
-def test_exact_checker_answers_as_the_meshes_on_random_configurations(order):
+def test_exact_checker_answers_as_the_meshes_on_random_configurations():
     """Whichever test runs first, a configuration collides exactly when its real meshes do; random
     configurations over the whole joint range (most collide, some only by their hulls)."""
     scene = load_scene(workspace.load(STATIC[0]), check_task=False, threads=1)
     checker = scene.checker
     hulls = CollisionChecker(scene.robot, scene.workspace.obstacles, threads=1, exact=False)
-    if order == "witnesses first":
-        checker._seen, checker._hull_hits = 1.0, 1.0  # as after batches that all collided
     qs = np.random.default_rng(4).uniform(scene.robot.lower, scene.robot.upper, (600, 6))
     reference = np.array([_meshes_collide(checker, q) for q in qs])
     hull_hit = hulls.collides_batch(qs)
     assert (hull_hit & ~reference).sum() >= 3 and 0.3 < reference.mean() < 0.95  # both kinds of case occur
+    assert checker.witnesses_settle() == 0.0  # a new checker starts with the hulls
     np.testing.assert_array_equal(checker.collides_batch(qs), reference)
+    assert checker.witnesses_settle() > WITNESS_FIRST_ABOVE  # after a batch that mostly collided: witnesses
+    np.testing.assert_array_equal(checker.collides_batch(qs), reference)
+    assert checker.witnesses_settle() > WITNESS_FIRST_ABOVE  # and they did settle most
     np.testing.assert_array_equal([checker.in_collision(q) for q in qs], reference)
