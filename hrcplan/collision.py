@@ -14,8 +14,7 @@ are, answered by three geometries of each link, cheapest first:
 Batches ask the witnesses first, and then the hulls of the rest, while witnesses settle many
 configurations (uniform sampling: most collide deeply), and skip them otherwise (a planner's
 motions are mostly free, and its hull contacts mostly near contacts that witnesses miss), as the
-checker's recent batches (about the last 250 configurations) show: the order changes the cost,
-never the answer. The arm can be one pose or a set of
+checker's last few batches show: the order changes the cost, never the answer. The arm can be one pose or a set of
 poses (K samples x M predicted steps); :meth:`CollisionChecker.at_steps` restricts a checker to
 some time steps. Geometry fixed to the world (the robot's base link) is never paired with the
 world's obstacles or the arm: nothing the robot does can change such a contact.
@@ -41,9 +40,10 @@ from hrcplan.workspace import HumanSpec, Obstacle
 HUMAN_PREFIX = "human"
 COARSE_STRIDE = 8  # motion checks test every 8th sample first: most colliding motions fail there, cheaply
 PARALLEL_MIN_BATCH = 256  # smaller batches run on one thread: waking the others costs more than it saves
-WITNESS_TRIANGLES = 48  # per link mesh: finds ~98 % of the colliding configurations at ~1.3x a hull pass
+WITNESS_TRIANGLES = 48  # per link mesh: settle ~97 % of the colliding configurations in ~1.4x a hull pass
 WITNESS_FIRST_ABOVE = 0.35  # share witnesses settle above which they go first (both orders cost the same there)
-RATE_MEMORY = 0.996  # that rate forgets a configuration's weight by this factor per later one (~250 remembered)
+RECENT = 0.2  # weight of the latest batch in the shares of recent batches (about the last five count)
+CHUNK = 512  # a larger batch is checked in chunks, each ordered by the ones before it
 
 
 def _threads() -> int:
@@ -243,9 +243,9 @@ class CollisionChecker:
         n_robot = robot.collision_model.ngeoms
         self.world_pairs = np.array([p.second >= n_robot for p in self.geom.collisionPairs], dtype=bool)
         self._pool = self._mesh_pool = self._witness_pool = None
-        # fading counts of recent configurations, their hull collisions, and in batches that asked
-        # witnesses first, the hull collisions there and those the witnesses proved (the test order)
-        self._seen = self._hull_hits = self._tried = self._proven = 0.0
+        # over recent batches (for the test order): the share of configurations whose hulls collide,
+        # and of those, the share whose witnesses do (1 until witnesses are asked)
+        self._hull_share, self._proof_share, self._batches = 0.0, 1.0, 0
 
     # --- construction -------------------------------------------------------------------------
     def _build_geometry(self, robot_geom: pin.GeometryModel) -> pin.GeometryModel:
@@ -357,39 +357,44 @@ class CollisionChecker:
 
     def collides_batch(self, qs: np.ndarray) -> np.ndarray:
         """Collision flags (N,), True where a configuration of ``qs`` (N, dof) collides, in parallel over
-        the broad-phase pools: while witnesses settle many of the recent configurations
-        (:meth:`witnesses_settle`), witnesses, then the hulls of the others; else hulls alone; then
-        the meshes of the configurations whose hulls collide and whose witnesses did not."""
+        the broad-phase pools, in chunks of ``CHUNK`` (each ordered by the ones before it): while
+        witnesses settle many of the recent configurations (:meth:`witnesses_settle`), witnesses,
+        then the hulls of the others; else hulls alone; then the meshes of the configurations whose
+        hulls collide and whose witnesses did not."""
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
         if not self.exact:
             return self._collides(self.pool, qs)
-        keep = RATE_MEMORY ** len(qs)
+        if len(qs) <= CHUNK:
+            return self._collides_exact(qs)
+        return np.concatenate([self._collides_exact(qs[i:i + CHUNK]) for i in range(0, len(qs), CHUNK)])
+
+    def _collides_exact(self, qs: np.ndarray) -> np.ndarray:
+        if not len(qs):
+            return np.zeros(0, dtype=bool)
         if self.witnesses_settle() > WITNESS_FIRST_ABOVE:
             hit = self._collides(self.witness_pool, qs)  # proven collisions
             rest = np.flatnonzero(~hit)
             unsure = rest[self._collides(self.pool, qs[rest])]  # hulls collide, no witness triangle does
             proven = np.count_nonzero(hit)
             hull_hits = proven + len(unsure)  # a colliding witness has a colliding hull
-            self._tried = keep * self._tried + hull_hits
-            self._proven = keep * self._proven + proven
+            if hull_hits:
+                self._proof_share += RECENT * (proven / hull_hits - self._proof_share)
             hit[unsure] = self._collides(self.mesh_pool, qs[unsure])
         else:
             hit = self._collides(self.pool, qs)
             hull_hits = np.count_nonzero(hit)
             if hull_hits:
                 hit[hit] = self._collides(self.mesh_pool, qs[hit])
-            self._tried, self._proven = keep * self._tried, keep * self._proven
-        self._seen = keep * self._seen + len(qs)
-        self._hull_hits = keep * self._hull_hits + hull_hits
+            self._proof_share += RECENT * RECENT * (1.0 - self._proof_share)  # unasked: back toward trying
+        self._batches += 1  # the first batches are averaged, then the latest weighs RECENT
+        self._hull_share += max(RECENT, 1.0 / self._batches) * (hull_hits / len(qs) - self._hull_share)
         return hit
 
     def witnesses_settle(self) -> float:
-        """The estimated share of configurations that witnesses would settle, from the recent ones:
-        the share whose hulls collided times the share of those whose witnesses did (taken as 1 when
-        no witness has been asked lately, so that a run of colliding configurations tries them)."""
-        if not self._seen:
-            return 0.0
-        return self._hull_hits / self._seen * (self._proven + 1.0) / (self._tried + 1.0)
+        """The estimated share of configurations that witnesses would settle, from the recent
+        batches: the share whose hulls collided times the share of those whose witnesses did (which
+        drifts back to 1 while witnesses are not asked, so that a run of colliding batches tries them)."""
+        return self._hull_share * self._proof_share
 
     def _collides(self, pool, qs: np.ndarray) -> np.ndarray:
         if not len(qs):
