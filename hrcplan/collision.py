@@ -14,9 +14,10 @@ are, answered by three geometries of each link, cheapest first:
 Batches ask the witnesses first, and then the hulls of the rest, while witnesses settle many
 configurations (uniform sampling: most collide deeply), and skip them otherwise (a planner's
 motions are mostly free, and its hull contacts mostly near contacts that witnesses miss), as the
-checker's last few batches show: the order changes the cost, never the answer. The arm can be one pose or a set of
-poses (K samples x M predicted steps); :meth:`CollisionChecker.at_steps` restricts a checker to
-some time steps. Geometry fixed to the world (the robot's base link) is never paired with the
+checker's last few batches show: the order changes the cost, never the answer.
+
+The arm can be one pose or a set of poses (K samples x M predicted steps);
+:meth:`CollisionChecker.at_steps` restricts a checker to some time steps. Geometry fixed to the world (the robot's base link) is never paired with the
 world's obstacles or the arm: nothing the robot does can change such a contact.
 
 Batched checks go through Pinocchio's parallel tree broad phase (one dynamic AABB tree per joint
