@@ -15,7 +15,7 @@ import numpy as np
 
 if TYPE_CHECKING:
     from hrcplan.human.predictor import ArmPrediction
-    from hrcplan.planning import Planner
+    from hrcplan.planning import Outcome, Planner
     from hrcplan.scene import Scene
     from hrcplan.timing import TimedPath
     from hrcplan.workspace import Workspace
@@ -38,7 +38,7 @@ class Plan:
     Attributes
     ----------
     planner : str
-        The planner's name.
+        The planner's name (the registered name it was asked for by).
     path : numpy.ndarray
         Waypoints (L, dof), rad, from start to goal; (0, dof) if the planner found none.
     success : bool
@@ -56,6 +56,17 @@ class Plan:
         The seed the planner ran with.
     scene : hrcplan.scene.Scene
         Robot, checker, start and goal the plan was made in (for :meth:`trajectory`).
+    outcome : hrcplan.planning.Outcome
+        The planner's result with the core's validation and measures.
+    with_prediction : bool
+        Whether the predicted arm was avoided too.
+    prediction : dict or None
+        With prediction: ``samples_k``, ``steps`` (predicted steps kept), ``horizon_s`` and ``cut``
+        (the scene's :attr:`~hrcplan.scene.Scene.prediction_cut`: why the horizon was shortened, or None).
+    planner_weights : str or path or None
+        The trained weights the planner was made with, if any.
+    trajectory_file : dict or None
+        With ``trajectory=`` and a validated path: the ``file`` written, its ``duration_s`` and ``points``.
     """
 
     planner: str
@@ -67,6 +78,11 @@ class Plan:
     stats: dict[str, Any]
     seed: int
     scene: "Scene" = field(repr=False)
+    outcome: "Outcome" = field(repr=False)
+    with_prediction: bool = False
+    prediction: dict[str, Any] | None = None
+    planner_weights: str | Path | None = None
+    trajectory_file: dict[str, Any] | None = None
 
     def trajectory(self, rate_hz: float | None = None, acceleration_rad_s2: float | None = None,
                    velocity_scale: float = 1.0) -> "TimedPath":
@@ -82,17 +98,35 @@ class Plan:
                                      velocity_scale)
         return timing.sample(self.scene.robot, self.path, limits, rate_hz or timing.DEFAULT_RATE_HZ)
 
+    def document(self) -> dict[str, Any]:
+        """The ``hrcplan.plan/1`` JSON document ``hrcplan plan`` prints."""
+        from hrcplan.queries import plan_document
+
+        doc = plan_document(self.planner, self.seed, self.outcome)
+        if self.planner_weights is not None:
+            doc["planner_weights"] = self.planner_weights
+        doc["with_prediction"] = self.with_prediction
+        if self.prediction is not None:
+            doc["prediction"] = self.prediction
+        if "min_clearance_to_predicted_samples_m" in self.metrics:
+            doc["min_clearance_to_predicted_samples_m"] = self.metrics["min_clearance_to_predicted_samples_m"]
+        if self.trajectory_file is not None:
+            doc["trajectory"] = self.trajectory_file
+        return doc
+
 
 def plan(ws: "Workspace | str | Path", planner: "str | Planner | None" = None, seed: int | None = None,
          with_prediction: bool = False, time_limit_s: float | None = None, samples: int = 5,
          human: bool = True, cost_threshold_m: float | None = None,
-         planner_weights: str | Path | None = None) -> Plan:
-    """Plan from the workspace's start to its goal, as ``hrcplan plan`` does.
+         planner_weights: str | Path | None = None, trajectory: str | Path | None = None,
+         rate_hz: float | None = None, acceleration_rad_s2: float | None = None,
+         velocity_scale: float = 1.0) -> Plan:
+    """Plan from the workspace's start to its goal: what ``hrcplan plan`` runs.
 
     Parameters
     ----------
     ws : Workspace or path
-        A workspace from :func:`load_workspace`, or its file.
+        A workspace from :func:`load_workspace`, or its file (``"-"``: standard input).
     planner : str or Planner, optional
         A registered planner's name (see :func:`planners`; default ``hrcplan.settings.DEFAULT_PLANNER``,
         the graph planner unless ``HRCPLAN_PLANNER`` names another) or any object following the
@@ -104,6 +138,8 @@ def plan(ws: "Workspace | str | Path", planner: "str | Planner | None" = None, s
         the next 2 s (loads torch); else the arm at its current pose only.
     time_limit_s : float, optional
         Planning time limit, s; default the workspace's ``planning.time_limit_s``.
+    samples : int
+        Monte Carlo samples K with ``with_prediction``.
     human : bool
         False leaves the person out (cannot be combined with ``with_prediction``).
     cost_threshold_m : float, optional
@@ -111,14 +147,28 @@ def plan(ws: "Workspace | str | Path", planner: "str | Planner | None" = None, s
     planner_weights : str or path, optional
         Trained weights for a registered planner that takes them (the graph planner: a folder from
         ``hrcplan train planner``).
+    trajectory : str or path, optional
+        Also write the validated path's timed joint trajectory here (atomically): the
+        ``hrcplan.trajectory/1`` JSON document, or CSV for a ``.csv`` name (see :mod:`hrcplan.timing`).
+    rate_hz : float, optional
+        The trajectory's sampling rate, Hz (default :data:`hrcplan.timing.DEFAULT_RATE_HZ`).
+    acceleration_rad_s2 : float, optional
+        The trajectory's joint acceleration limit, rad/s^2 (default
+        :data:`hrcplan.timing.DEFAULT_ACCELERATION_RAD_S2`).
+    velocity_scale : float
+        Fraction (0, 1] of the URDF's joint velocity limits the trajectory keeps to.
+
+    Bad input (workspace, planner, weights, limits) raises :class:`hrcplan.errors.InputError` before
+    any planning.
     """
-    from hrcplan import planning
+    from hrcplan import planning, timing
     from hrcplan.errors import InputError
+    from hrcplan.io import atomic_write_text
     from hrcplan.scene import load_scene, predicted_arm
 
     if with_prediction and not human:
         raise InputError("give either human=False or with_prediction=True", key="with_prediction")
-    ws = ws if not isinstance(ws, (str, Path)) else load_workspace(ws)
+    rate_hz = timing.check_rate(timing.DEFAULT_RATE_HZ if rate_hz is None else rate_hz)
     planner = planning.DEFAULT_PLANNER if planner is None else planner
     if isinstance(planner, str):
         planning.check_weights(planner_weights, [planner])
@@ -127,20 +177,35 @@ def plan(ws: "Workspace | str | Path", planner: "str | Planner | None" = None, s
         chosen = planner
     if not isinstance(chosen, planning.Planner):
         raise InputError("not a planner: it needs name, description and plan(problem)", key="planner")
+    ws = ws if not isinstance(ws, (str, Path)) else load_workspace(ws)
     seed = ws.planning.seed if seed is None else int(seed)
     arm = predicted_arm(ws, samples, seed) if with_prediction else ("current" if human else "none")
     scene = load_scene(ws, human=arm)
+    limits = None if trajectory is None else timing.robot_limits(
+        scene.robot, timing.DEFAULT_ACCELERATION_RAD_S2 if acceleration_rad_s2 is None else acceleration_rad_s2,
+        velocity_scale)
     problem = planning.PlanningProblem(scene.checker, scene.start, scene.goal,
                                        ws.planning.time_limit_s if time_limit_s is None else time_limit_s,
                                        seed, cost_threshold_m, ws.planning.resolution_rad)
     outcome = planning.solve(chosen, problem)
     metrics = {"planning_time_s": outcome.result.planning_time_s, "ee_path_length_m": outcome.ee_path_length_m,
                "joint_path_length_rad": outcome.joint_path_length_rad, "waypoints": outcome.waypoints}
-    if with_prediction and outcome.success:
-        metrics["min_clearance_to_predicted_samples_m"] = planning.sample_clearance(scene.checker, problem,
-                                                                                    outcome.result.path)
-    return Plan(getattr(chosen, "name", str(planner)), np.asarray(outcome.result.path, float), outcome.success,
-                outcome.validation.valid, outcome.validation.reason, metrics, dict(outcome.result.stats), seed, scene)
+    prediction = None
+    if with_prediction:
+        prediction = {"samples_k": samples, "steps": scene.checker.human.steps - 1,
+                      "horizon_s": float(scene.checker.human.times_s[-1]), "cut": scene.prediction_cut}
+        if outcome.success:
+            metrics["min_clearance_to_predicted_samples_m"] = planning.sample_clearance(scene.checker, problem,
+                                                                                        outcome.result.path)
+    written = None
+    if trajectory is not None and outcome.success:
+        timed = timing.sample(scene.robot, outcome.result.path, limits, rate_hz)
+        atomic_write_text(trajectory, timing.render(timed, Path(trajectory)))
+        written = {"file": trajectory, "duration_s": timed.duration_s, "points": len(timed.times_s)}
+    name = planner if isinstance(planner, str) else getattr(chosen, "name", str(planner))
+    return Plan(name, np.asarray(outcome.result.path, float), outcome.success, outcome.validation.valid,
+                outcome.validation.reason, metrics, dict(outcome.result.stats), seed, scene, outcome,
+                with_prediction, prediction, planner_weights, written)
 
 
 def predict(ws: "Workspace | str | Path | np.ndarray", samples: int = 5, seed: int = 0,

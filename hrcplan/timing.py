@@ -73,11 +73,17 @@ def waypoint_times(trajectory: Trajectory) -> np.ndarray:
     return np.array([seg.t1 for seg in trajectory.segments])
 
 
+def check_rate(rate_hz: float) -> float:
+    """``rate_hz`` if it is a sampling rate (> 0 Hz), else an InputError naming ``--rate``."""
+    if not rate_hz > 0:
+        raise InputError(f"must be > 0 Hz, got {rate_hz:g}", key="--rate")
+    return rate_hz
+
+
 def sample(robot: Robot, path: np.ndarray, limits: Limits, rate_hz: float = DEFAULT_RATE_HZ) -> TimedPath:
     """Time-parameterise ``path`` (L, dof) rad and sample it every 1 / ``rate_hz`` s, adding the instant
     each waypoint is reached (where the robot rests) so that every waypoint is a point."""
-    if not rate_hz > 0:
-        raise InputError(f"must be > 0 Hz, got {rate_hz:g}", key="--rate")
+    check_rate(rate_hz)
     path = np.atleast_2d(np.asarray(path, float))
     trajectory = Trajectory.from_path(path, limits, blend=False)  # on the validated segments
     end = trajectory.t_end

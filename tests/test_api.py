@@ -60,3 +60,24 @@ def test_predict_is_deterministic_for_a_seed_and_takes_an_observation():
     np.testing.assert_array_equal(a.joints, b.joints)
     c = hrcplan.predict(observation(ws.human), samples=4, seed=7)
     assert c.joints.shape == a.joints.shape
+
+
+def test_plan_document_is_the_cli_document_and_writes_the_trajectory(cli, tmp_path):
+    """`hrcplan plan` prints what hrcplan.plan(...).document() gives (timings aside), trajectory included."""
+    import json
+
+    from hrcplan.io import to_json
+
+    args = ("--planner", "rrtconnect", "--seed", "2", "--no-human")
+    run = cli("plan", DISASSEMBLY, *args, "--trajectory", tmp_path / "cli.json", "--rate", "50")
+    result = hrcplan.plan(str(DISASSEMBLY), planner="rrtconnect", seed=2, human=False,
+                          trajectory=tmp_path / "api.json", rate_hz=50)
+    doc = json.loads(to_json(result.document()))
+    want = run.json()
+    for d in (doc, want):
+        d.pop("planning_time_s")
+        d["trajectory"].pop("file")
+    assert doc == want and doc["trajectory"]["points"] > 2
+    written = json.loads((tmp_path / "api.json").read_text())
+    assert written["schema"] == "hrcplan.trajectory/1" and written["rate_hz"] == 50
+    assert written == json.loads((tmp_path / "cli.json").read_text())

@@ -7,13 +7,10 @@ from typing import Optional
 
 import typer
 
-from hrcplan import planning, timing
-from hrcplan import workspace as wsmod
-from hrcplan.errors import InputError
+from hrcplan import api, planning, timing
 from hrcplan.commands import options
+from hrcplan.errors import InputError
 from hrcplan.io import atomic_write_text, console, emit_json, to_json
-from hrcplan.queries import plan_document
-from hrcplan.scene import load_scene, predicted_arm
 
 
 def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
@@ -69,47 +66,21 @@ def plan(path: Optional[Path] = typer.Argument(None, help="workspace YAML file (
         raise InputError("give a workspace file or --queries FILE", key="WS.yaml")
     if no_human and with_prediction:
         raise InputError("give either --no-human or --with-prediction", key="--with-prediction")
-    if not rate > 0:
-        raise InputError(f"must be > 0 Hz, got {rate:g}", key="--rate")
-    planning.check_weights(planner_weights, [planner])
-    chosen = planning.get_planner(planner, planner_weights)
-    ws = wsmod.load(path)
-    settings = ws.planning
-    seed = settings.seed if seed is None else seed
-    human = "none" if no_human else "current"
-    if with_prediction:
-        human = predicted_arm(ws, samples, seed)
-    scene = load_scene(ws, human=human)
-    limits = timing.robot_limits(scene.robot, max_acceleration, velocity_scale) if trajectory is not None else None
-    time_limit = settings.time_limit_s if time_limit is None else time_limit
-    problem = planning.PlanningProblem(scene.checker, scene.start, scene.goal, time_limit, seed,
-                                       cost_threshold, settings.resolution_rad)
-    outcome = planning.solve(chosen, problem)
-    doc = plan_document(planner, seed, outcome)
-    if planner_weights is not None:
-        doc["planner_weights"] = planner_weights
-    doc["with_prediction"] = with_prediction
-    if with_prediction:
-        doc["prediction"] = {"samples_k": samples, "steps": scene.checker.human.steps - 1,
-                             "horizon_s": float(scene.checker.human.times_s[-1]), "cut": scene.prediction_cut}
-        if scene.prediction_cut is not None:
-            console.print(f"[yellow]note[/yellow]: {scene.prediction_cut['reason']}: the path avoids the "
-                          f"arm over the {doc['prediction']['horizon_s']:.2f} s before that")
-        if outcome.success:
-            doc["min_clearance_to_predicted_samples_m"] = planning.sample_clearance(scene.checker, problem,
-                                                                                    outcome.result.path)
-    if trajectory is not None and outcome.success:
-        timed = timing.sample(scene.robot, outcome.result.path, limits, rate)
-        atomic_write_text(trajectory, timing.render(timed, trajectory))
-        doc["trajectory"] = {"file": trajectory, "duration_s": timed.duration_s, "points": len(timed.times_s)}
+    result = api.plan(path, planner, seed, with_prediction, time_limit, samples, not no_human, cost_threshold,
+                      planner_weights, trajectory, rate, max_acceleration, velocity_scale)
+    doc = result.document()
+    cut = result.prediction and result.prediction["cut"]
+    if cut:
+        console.print(f"[yellow]note[/yellow]: {cut['reason']}: the path avoids the "
+                      f"arm over the {result.prediction['horizon_s']:.2f} s before that")
     if out is not None:
         atomic_write_text(out, to_json(doc, indent=2) + "\n")
     emit_json(doc)
-    if outcome.success:
-        console.print(f"[green]{planner}[/green]: {outcome.waypoints} waypoints, "
-                      f"{outcome.ee_path_length_m:.3f} m, {outcome.result.planning_time_s:.3f} s")
+    if result.success:
+        console.print(f"[green]{planner}[/green]: {result.metrics['waypoints']} waypoints, "
+                      f"{result.metrics['ee_path_length_m']:.3f} m, {result.metrics['planning_time_s']:.3f} s")
     else:
-        console.print(f"[red]{planner}[/red]: no valid path ({outcome.validation.reason})")
+        console.print(f"[red]{planner}[/red]: no valid path ({result.validation_error})")
         raise typer.Exit(1)
 
 
