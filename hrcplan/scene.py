@@ -10,7 +10,7 @@ import numpy as np
 from hrcplan.collision import HUMAN_PREFIX, CollisionChecker, HumanArm
 from hrcplan.errors import InputError
 from hrcplan.robot import Robot, load_robot
-from hrcplan.workspace import MAX_SAMPLES, Workspace, check_joint_vector, key_error
+from hrcplan.workspace import MAX_SAMPLES, Workspace, check_joint_vector, key_error, load
 
 
 @dataclass
@@ -23,6 +23,19 @@ class Scene:
     start: np.ndarray
     goal: np.ndarray
     prediction_cut: dict | None = None  # why the predicted arm's horizon was shortened (see load_scene)
+
+    def configuration(self, values=None, key: str = "--q") -> np.ndarray:
+        """``values`` (rad) as a configuration of the robot, or the task's start if None: one finite
+        value per joint, inside the joint limits; else an InputError naming ``key``."""
+        if values is None:
+            return self.start
+        config = np.asarray(values, float)
+        lower, upper = self.robot.lower, self.robot.upper
+        if len(config) != len(lower):
+            raise InputError(f"expected {len(lower)} joint values, got {len(config)}", key=key)
+        if not np.all(np.isfinite(config)) or np.any(config < lower) or np.any(config > upper):
+            raise InputError("joint values must be finite and inside the joint limits", key=key)
+        return config
 
 
 @contextmanager
@@ -121,3 +134,31 @@ def predicted_step(name: str) -> int:
     if len(parts) == 4 and parts[0] == HUMAN_PREFIX and parts[2].startswith("m") and parts[2][1:].isdigit():
         return int(parts[2][1:])
     return 0
+
+
+def validation_report(path) -> dict:
+    """The ``hrcplan.validate/1`` document of the workspace file at ``path`` ("-": standard input),
+    after checking its keys, values, robot, joint vectors and that its start and goal are free
+    (an InputError names the file, key and problem otherwise)."""
+    ws = load(path)
+    scene = load_scene(ws)
+    return {"schema": "hrcplan.validate/1", "file": str(path), "valid": True, "name": ws.name,
+            "robot": scene.robot.name, "dof": scene.robot.dof, "joints": list(scene.robot.model.names[1:]),
+            "obstacles": len(ws.obstacles), "human": ws.human is not None}
+
+
+def check_report(path, config=None, human: bool = True) -> dict:
+    """The ``hrcplan.check/1`` document of one configuration (rad; default the task's start) in the
+    workspace at ``path``, the person's arm at its current pose unless ``human`` is False: the
+    colliding pairs (real meshes), the clearance to the world (obstacles and the person, margin
+    included, m) with its closest pair, and apart the robot's self-clearance (m)."""
+    ws = load(path)
+    scene = load_scene(ws, human="current" if human else "none", check_task=False)
+    config = scene.configuration(config)
+    report = scene.checker.check(config)
+    room = scene.checker.clearances(config)
+    return {"schema": "hrcplan.check/1", "q": config, "in_collision": report.in_collision,
+            "pairs": [list(p) for p in report.pairs],
+            "clearance_m": room.world_m, "closest_pair": list(room.world_pair) if room.world_pair else None,
+            "self_clearance_m": room.self_m,
+            "closest_self_pair": list(room.self_pair) if room.self_pair else None}

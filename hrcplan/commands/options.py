@@ -1,4 +1,5 @@
-"""Checks shared by the commands' options: bounded numbers, seeds, sample counts, output paths.
+"""Checks shared by the commands' options: bounded numbers, seeds, sample counts, output paths, joint vectors,
+capture-file columns.
 
 Each is a typer ``callback`` (or the ``min``/``max`` of an int option), so a bad value is refused as
 one line naming the option before the command starts its work.
@@ -46,6 +47,32 @@ def bounded(low: float, high: float, unit: str = "", low_open: bool = False):
         return value
 
     return check
+
+
+def joint_values(ctx, param, value: str | None) -> list[float] | None:
+    """Callback of a joint-vector option (``--q``): comma-separated numbers (rad); the library checks
+    them against the robot's joints and limits."""
+    if value is None:
+        return None
+    try:
+        return [float(v) for v in value.replace(" ", "").split(",") if v != ""]
+    except ValueError:
+        raise InputError(f"expected comma-separated numbers, got {value!r}", key=_name(param)) from None
+
+
+def columns(ctx, param, value: str | None) -> list[int] | None:
+    """Callback of a ``--columns`` option: the 9 column indices (shoulder, elbow, wrist xyz) of a
+    capture file, comma- or space-separated."""
+    if value is None:
+        return None
+    try:
+        cols = [int(c) for c in value.replace(",", " ").split()]
+    except ValueError:
+        raise InputError(f"--columns must be 9 integers, got {value!r}", key="--columns") from None
+    if len(cols) != 9:
+        raise InputError(f"--columns must list 9 indices (shoulder, elbow, wrist xyz), got {len(cols)}",
+                         key="--columns")
+    return cols
 
 
 time_limit = bounded(0.0, MAX_TIME_LIMIT_S, " s", low_open=True)

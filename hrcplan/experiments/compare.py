@@ -278,6 +278,23 @@ def compare(workspaces: list[tuple[Path, str, wsmod.Workspace]], settings: Compa
                          time.perf_counter() - t0, limits)
 
 
+def run_comparison(files: list[Path] | None, settings: CompareSettings, workers: int = 1,
+                   executor: str = "processes", ray_address: str | None = None, jsonl: Path | None = None,
+                   resume: bool = False, db: Path | None = None, plot_file: Path | None = None,
+                   paper: bool = False) -> tuple[CompareResult, dict]:
+    """``hrcplan compare``: load the workspace files (default: the shipped static ones), run
+    :func:`compare`, and return its result with its ``hrcplan.compare/1`` summary (``paper``: the
+    paper's Table I figures beside); also write the OMPL benchmark database ``db`` and the box plots
+    ``plot_file`` if given."""
+    result = compare(load_workspaces(files), settings, workers, executor, ray_address, jsonl, resume)
+    summary = summarize(result, paper)
+    if db is not None:
+        write_db(db, result)
+    if plot_file is not None:
+        plot(plot_file, result)
+    return result, summary
+
+
 # --- summary and table ------------------------------------------------------------------------------
 def _stats(values: list[float]) -> dict:
     a = np.asarray(values, dtype=float)

@@ -132,7 +132,7 @@ def evaluate_windows(predictor: Predictor, windows: np.ndarray, samples: int = S
     pick = study.pop("pose_indices")
     return {"accuracy": _accuracy(mean, obs, truth, samples), "uncertainty": study,
             "level": LEVEL if quantiles is not None else None,
-            "fig4": {"error_m": {j: error[pick].mean(1)[:, i] for j, i in JOINTS.items() if j != "shoulder"},
+            "fig6": {"error_m": {j: error[pick].mean(1)[:, i] for j, i in JOINTS.items() if j != "shoulder"},
                      "std_m": {j: uncertainties(joints[pick], sigma[pick])["combined"].mean(1)[..., i]
                                for j, i in JOINTS.items() if j != "shoulder"}}}
 

@@ -1,12 +1,15 @@
-"""The predictor's two workflows, each one library call for its command.
+"""The predictor's workflows, each one library call for its command.
 
+* :func:`motion_dataset_file` — write a synthetic motion dataset (``dataset motions``).
 * :func:`train_predictor` — load the data, train (:mod:`hrcplan.human.training`), calibrate on the
   calibration split, score the test split of every motion dataset, any extra test files (e.g. CMU
   subjects never trained on) and the still-arm check; save the weights and the model card.
+* :func:`predict_document` — predict the arm after an observation from a workspace or a captured
+  motion file (``predict``).
 * :func:`evaluate_files` — score a model on any files: a motion dataset it was trained on by its
-  test split only, a capture file it was never trained on by all its windows.
+  test split only, a capture file it was never trained on by all its windows (``eval predictor``).
 
-Both show a progress bar on stderr (rich) and return a JSON-able document.
+Training and evaluation show a progress bar on stderr (rich); each returns a JSON-able document.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from __future__ import annotations
 import time
 from dataclasses import asdict
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,16 +26,19 @@ from hrcplan.human import evaluation, model_card, training
 from hrcplan.human.predictor import Predictor
 from hrcplan.learning import file_record
 
+if TYPE_CHECKING:
+    from hrcplan.workspace import HumanSpec, Workspace
+
 EVAL_STRIDE = 10  # frames between evaluated windows (0.4 s)
 
 
-def _progress(enabled: bool):
+def _progress(enabled: bool, unit: str = "windows"):
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, \
         TimeRemainingColumn
 
     from hrcplan.io import console
 
-    return Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("windows"),
+    return Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn(unit),
                     TimeElapsedColumn(), TimeRemainingColumn(), console=console, disable=not enabled)
 
 
@@ -134,12 +141,14 @@ def _synthetic_record(path: Path) -> dict | None:
 
 
 def evaluate_files(predictor: Predictor, paths: list[Path] | None, rate_hz: float | None = None,
-                   columns: list[int] | None = None, seed: int = 0, progress: bool = True) -> dict:
+                   columns: list[int] | None = None, seed: int = 0, progress: bool = True,
+                   plot: Path | None = None) -> dict:
     """Score ``predictor`` on files (see :func:`hrcplan.human.evaluation.held_out_windows`), or with no
     files on the test split of its synthetic training dataset, rebuilt from the model's record.
 
     Returns ``data`` (per file: name, sha256, what was scored, windows), the scores of all windows
-    together, the still-arm check and the calibration the model carries.
+    together, the still-arm check and the calibration the model carries. ``plot``: also write the
+    paper's Fig. 6 (error against quantified uncertainty over the selected poses) as a PNG.
     """
     from hrcplan.human.motions import motion_dataset
     from hrcplan.human.training import cut_windows, load_file, split
@@ -170,10 +179,129 @@ def evaluate_files(predictor: Predictor, paths: list[Path] | None, rate_hz: floa
     if not len(windows):
         raise InputError("no windows of 4 s to score in the given files", key="--data")
     scores = _score(predictor, {"data": windows}, seed, progress)["data"]
-    fig4 = scores.pop("fig4")
+    fig6 = scores.pop("fig6")
     cal = predictor.calibration
-    return {"schema": "hrcplan.eval.predictor/1", "data": sources, "seed": seed, "windows": len(windows),
-            **_plain(scores), "still_arm": evaluation.still_arm(predictor, seed=seed),
-            "table_ii": evaluation.sampling_table(predictor, windows[:200], seed=seed),
-            "calibration": None if cal is None else {k: cal[k] for k in ("level", "samples_k", "n", "variant")},
-            "fig4": fig4}
+    doc = {"schema": "hrcplan.eval.predictor/1", "data": sources, "seed": seed, "windows": len(windows),
+           **_plain(scores), "still_arm": evaluation.still_arm(predictor, seed=seed),
+           "table_ii": evaluation.sampling_table(predictor, windows[:200], seed=seed),
+           "calibration": None if cal is None else {k: cal[k] for k in ("level", "samples_k", "n", "variant")}}
+    if plot is not None:
+        from hrcplan.human.plotting import plot_study
+
+        plot_study({**fig6, "poses": doc["uncertainty"]["poses"], "samples_k": doc["accuracy"]["samples_k"],
+                    "pearson_r": doc["uncertainty"]["variants"]["combined"]["pearson_r"]}, plot)
+    return doc
+
+
+JOINT_NAMES = ["shoulder", "elbow", "wrist"]
+
+
+def workspace_human(workspace: "Path | Workspace") -> "HumanSpec":
+    """The person of a workspace (or its file); an InputError if it has none."""
+    from hrcplan import workspace as wsmod
+
+    ws = workspace if isinstance(workspace, wsmod.Workspace) else wsmod.load(workspace)
+    if ws.human is None:
+        raise wsmod.key_error(ws, (), "the workspace has no human")
+    return ws.human
+
+
+def motion_dataset_file(out: Path, per_kind: int, varied: int = 0, seed: int = 0,
+                        workspace: Path | None = None, progress: bool = True) -> dict:
+    """Write ``per_kind`` synthetic trajectories of each named task (A, B) and ``varied`` of random
+    scenes (25 Hz, world-frame joints, m) to the .npz file ``out``, with the arm (shoulder, lengths)
+    of ``workspace``'s person (default :data:`hrcplan.human.motions.DEFAULT_HUMAN`); return the
+    ``hrcplan.dataset.motions/1`` document. A progress bar on stderr unless ``progress`` is False."""
+    from hrcplan.human.motions import DEFAULT_HUMAN, KINDS, RATE_HZ, motion_dataset, save_dataset
+
+    if per_kind + varied < 1:
+        raise InputError("nothing to write: give --per-kind and/or --varied >= 1", key="--per-kind")
+    human = DEFAULT_HUMAN if workspace is None else workspace_human(workspace)
+    with _progress(progress, "trajectories") as bar:
+        task = bar.add_task("motions", total=per_kind * len(KINDS) + varied)
+        data = motion_dataset(per_kind, human, seed, varied, advance=lambda: bar.advance(task))
+    save_dataset(out, data)
+    return {"schema": "hrcplan.dataset.motions/1", "file": str(out), "trajectories": len(data["kinds"]),
+            "per_kind": per_kind, "varied": varied, "seed": seed, "frames": data["trajectories"].shape[1],
+            "rate_hz": RATE_HZ, "upper_arm_length_m": human.upper_arm_length, "forearm_length_m": human.forearm_length}
+
+
+def observation_from_file(motion: Path, rate_hz: float | None, columns: list[int] | None,
+                          at_s: float | None) -> tuple[np.ndarray, tuple[float, float], float]:
+    """The observed window of a captured motion file ending at ``at_s`` (default: the file's end):
+    joints (OBSERVED_STEPS, 3, 3) m at 25 Hz, the arm lengths measured over the whole file (m) and
+    the end of the window (s)."""
+    from hrcplan.human.arm import measure_lengths
+    from hrcplan.human.motions import OBSERVED_STEPS, RATE_HZ, load_motion
+
+    steps = OBSERVED_STEPS  # Predictor.predict checks that the model takes as many
+    joints = load_motion(motion, rate_hz, columns, min_frames=steps)
+    end = len(joints) - 1 if at_s is None else int(round(at_s * RATE_HZ))
+    if not steps - 1 <= end < len(joints):
+        raise InputError(f"--at {at_s:g} s must lie in [{(steps - 1) / RATE_HZ:.2f}, "
+                         f"{(len(joints) - 1) / RATE_HZ:.2f}] s of the motion", motion, "--at")
+    return joints[end - steps + 1:end + 1], measure_lengths(joints), end / RATE_HZ
+
+
+def predict_document(workspace: Path | None = None, motion: Path | None = None, rate_hz: float | None = None,
+                     columns: list[int] | None = None, at_s: float | None = None, samples: int = 5, seed: int = 0,
+                     model: str | None = None, upper_arm_m: float | None = None, forearm_m: float | None = None,
+                     include_samples: bool = False, plot: Path | None = None, threads: int = 1) -> dict:
+    """Predict the person's arm over the next 2 s after an observation (``hrcplan predict``).
+
+    The observation is a workspace's (its ``human.motion``, ending at ``at_s``, reconstructed with
+    its arm lengths) or, with ``motion``, a captured file's (``rate_hz``, ``columns``, ``at_s``; arm
+    lengths measured from it). ``upper_arm_m`` / ``forearm_m`` override the lengths. ``model``: a
+    predictor folder (default: the shipped one), run on ``threads`` torch CPU threads.
+
+    Returns the ``hrcplan.predict/1`` document: the cleaned current pose, the mean (M, 3, 3) m and
+    per-step spread of the K samples, their calibrated interval radius and the capsule radius the
+    planner uses; with ``include_samples`` the samples (K, M, 3, 3) m. ``plot``: also a PNG of the
+    observed motion, the mean and the envelope.
+    """
+    import torch
+
+    from hrcplan import workspace as wsmod
+    from hrcplan.human.filtering import clean_observation
+    from hrcplan.human.motions import observation
+    from hrcplan.human.predictor import load_model
+
+    if (workspace is None) == (motion is None):
+        raise InputError("give a workspace file or --motion FILE (one of them)")
+    if workspace is not None:
+        if rate_hz is not None or columns is not None or at_s is not None:
+            raise InputError("--rate, --columns and --at go with --motion; a workspace sets them in human.motion")
+        from hrcplan.scene import motion_errors
+
+        ws = wsmod.load(workspace)
+        human = workspace_human(ws)
+        with motion_errors(ws):
+            obs = observation(human)
+        lengths, at_s = (human.upper_arm_length, human.forearm_length), human.motion.at_s
+        source = {"workspace": str(workspace)}
+    else:
+        obs, lengths, at_s = observation_from_file(motion, rate_hz, columns, at_s)
+        source = {"motion": str(motion)}
+    lengths = (upper_arm_m or lengths[0], forearm_m or lengths[1])
+    torch.set_num_threads(threads)
+    predictor = load_model(model)
+    result = predictor.predict(obs, samples, seed, lengths)
+    doc = {"schema": "hrcplan.predict/1", **source, "seed": seed, "samples_k": samples,
+           "steps": result.joints.shape[1], "dt_s": result.dt_s, "at_s": at_s, "joints": JOINT_NAMES,
+           "lengths_m": {"upper_arm": lengths[0], "forearm": lengths[1]},
+           "current_pose": clean_observation(obs)[-1], "mean": result.mean_joints, "std_m": result.std_m,
+           "capsules": ["upper_arm", "forearm"],
+           "inference_time_s": result.inference_time_s}
+    doc["sigma_m"] = result.sigma_m.mean(axis=0)
+    doc["uncertainty_m"] = result.uncertainty_m
+    if result.radius_m is not None:
+        doc["interval_level"] = result.level
+        doc["interval_radius_m"] = result.radius_m
+    doc["capsule_radius_m"] = result.capsule_radius_m
+    if include_samples:
+        doc["samples"] = result.joints
+    if plot is not None:
+        from hrcplan.human.plotting import plot_prediction
+
+        plot_prediction(obs, result, plot)
+    return doc

@@ -5,31 +5,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import typer
 
-from hrcplan import workspace as wsmod
 from hrcplan.commands import options
-from hrcplan.commands.core import joint_vector
-from hrcplan.errors import InputError
-from hrcplan.io import atomic_save, command_line, console, emit_json
+from hrcplan.io import command_line, console, emit_json
 
 
 def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
     app.command("build-graph")(build_graph_cmd)
     groups["dataset"].command("paths")(dataset_paths)
     groups["train"].command("planner")(train_planner)
-
-
-def data_record(path: Path) -> dict:
-    """What a model card says of one expert-path file: name, size, hash and the command that made it."""
-    import hashlib
-
-    from hrcplan_gnn.datasets import load_expert_data
-
-    d = load_expert_data(path)
-    return {"file": path.name, "paths": len(d.paths), "scenes": len(d.scenes),
-            "sha256": hashlib.sha256(path.read_bytes()).hexdigest(), "command": d.meta.get("command")}
 
 
 def train_planner(
@@ -43,51 +28,30 @@ def train_planner(
         init: str = typer.Option(None, "--init", help="'shipped' or a checkpoint folder to fine-tune"),
         seed: int = typer.Option(0, "--seed", **options.SEED)) -> None:
     """Train the graph planner by imitation of expert paths (paper Eq. 7); validation on held-out workspaces."""
-    import torch
+    from hrcplan_gnn import pipeline, training
 
-    from hrcplan_gnn.datasets import STEP_RAD, load_expert_files
-    from hrcplan.robot import load_robot
-    from hrcplan_gnn import training
-    from hrcplan_gnn.planner import shipped_dir
-
-    torch.set_num_threads(2)
-    expert = load_expert_files(data)
-    step = float(expert.meta.get("settings", {}).get("step_rad", STEP_RAD))
-    net = None
-    if init is not None:
-        net, _ = training.load(shipped_dir() if init == "shipped" else init)
     settings = training.TrainSettings(epochs=epochs, seed=seed, hidden=hidden, hypotheses=hypotheses,
                                       time_budget_s=time_budget)
-    result = training.train(expert, load_robot(), settings, step, init=net)
-    meta = {"command": command_line(), "seed": seed,
-            "data": [data_record(d) for d in data], "settings": settings.__dict__, "metrics": result.metrics}
-    path = training.save(result.net, out, meta)
-    console.print(f"saved {path}")
-    emit_json({"schema": "hrcplan.train.planner/1", "out": str(path), **result.metrics, "history": result.history})
+    doc = pipeline.train_planner(data, out, settings, command_line(), init)
+    console.print(f"saved {doc['out']}")
+    emit_json(doc)
 
 
 def build_graph_cmd(
         path: Path = typer.Argument(..., help="workspace YAML file ('-': standard input)"),
         with_prediction: bool = typer.Option(False, "--with-prediction",
                                              help="add the predicted arm samples (shipped predictor)"),
-        q: str = typer.Option(None, "--q", help="current configuration 'q1,...,q6' rad (default: the task's start)"),
+        q: str = typer.Option(None, "--q", callback=options.joint_values,
+                              help="current configuration 'q1,...,q6' rad (default: the task's start)"),
         samples: int = typer.Option(5, "--samples", min=2, max=options.SAMPLES["max"],
                                     help="Monte Carlo samples K with --with-prediction"),
         seed: int = typer.Option(0, "--seed", **options.SEED, help="seed of the Monte Carlo dropout masks"),
         npz: Path = typer.Option(None, "--npz", callback=options.output_file,
                                  help="also write H (N, 6) and A (N, N) to this .npz")) -> None:
     """Print the workspace graph (nodes with their six features, edges) as JSON."""
-    from hrcplan_gnn.graph import build_graph, graph_arm
-    from hrcplan.scene import current_arm, load_scene, predicted_arm
+    from hrcplan_gnn.pipeline import workspace_graph
 
-    ws = wsmod.load(path)
-    arm = predicted_arm(ws, samples, seed) if with_prediction else current_arm(ws)
-    scene = load_scene(ws, human=arm, check_task=False)
-    config = joint_vector(q, scene.robot.lower, scene.robot.upper) if q is not None else np.asarray(ws.task.start)
-    g = build_graph(scene.robot, config, scene.goal, ws.obstacles, graph_arm(arm))
-    if npz is not None:
-        atomic_save(npz, lambda tmp: np.savez(tmp, H=g.h, A=g.a, kinds=np.array(g.kinds)))
-    emit_json(g.to_json())
+    emit_json(workspace_graph(path, q, with_prediction, samples, seed, npz))
 
 
 def dataset_paths(
@@ -105,17 +69,10 @@ def dataset_paths(
         workers: int = typer.Option(1, "--workers", min=1, help="processes"),
         seed: int = typer.Option(0, "--seed", **options.SEED)) -> None:
     """Plan expert paths (the shortest of several shortcut RRT-Connect paths) for the graph planner's training."""
-    from hrcplan_gnn.datasets import DatasetSettings, disassembly_workspace, make_dataset, random_workspace
+    from hrcplan_gnn.datasets import DatasetSettings
+    from hrcplan_gnn.pipeline import expert_dataset, expert_workspaces
 
-    wss = [wsmod.load(p) for p in workspaces or []]
-    rng_random, rng_disassembly = np.random.default_rng([seed, 0]), np.random.default_rng([seed, 1])
-    randoms = [random_workspace(rng_random, i) for i in range(random)]
-    layouts = [disassembly_workspace(rng_disassembly, i) for i in range(disassembly)]
-    # interleaved, so that a run stopped early has planned both families alike
-    wss += [ws for i in range(max(random, disassembly)) for ws in (randoms[i:i + 1] + layouts[i:i + 1])]
-    if not wss:
-        raise InputError("give --workspaces files or --random N", key="--workspaces")
+    wss = expert_workspaces(workspaces, random, disassembly, seed)
     settings = DatasetSettings(per_workspace=per_workspace, seed=seed, human_fraction=human_fraction,
                                straight_fraction=straight_fraction, oracle_runs=oracle_runs)
-    command = command_line()
-    emit_json(make_dataset(wss, out, settings, workers, meta={"workspaces": [w.name for w in wss], "command": command}))
+    emit_json(expert_dataset(wss, out, settings, workers, command_line()))

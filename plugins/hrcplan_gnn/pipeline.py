@@ -1,0 +1,104 @@
+"""The graph planner's workflows, each one library call for its command.
+
+* :func:`workspace_graph` — the workspace graph of a workspace file (``build-graph``).
+* :func:`expert_workspaces` / :func:`expert_dataset` — the workspaces to plan expert paths in, and
+  the expert-path dataset planned in them (``dataset paths``).
+* :func:`train_planner` — train the GCN by imitation of expert paths and save it with its training
+  record: command, seed, data files with their hashes, settings, metrics (``train planner``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from hrcplan.errors import InputError
+from hrcplan.io import atomic_save
+from hrcplan.workspace import Workspace
+
+
+def workspace_graph(path: Path, config: np.ndarray | None = None, with_prediction: bool = False, samples: int = 5,
+                    seed: int = 0, npz: Path | None = None) -> dict:
+    """The ``hrcplan.graph/1`` document of the workspace graph at ``path``: the robot at ``config``
+    (dof,) rad (default: the task's start, inside the joint limits) heading for the task's goal,
+    among the obstacles, with the person's arm now (and, ``with_prediction``, the shipped predictor's
+    ``samples`` Monte Carlo samples, dropout seed ``seed``). ``npz``: also write H (N, 6) and A (N, N)."""
+    from hrcplan import workspace as wsmod
+    from hrcplan.scene import current_arm, load_scene, predicted_arm
+    from hrcplan_gnn.graph import build_graph, graph_arm
+
+    ws = wsmod.load(path)
+    arm = predicted_arm(ws, samples, seed) if with_prediction else current_arm(ws)
+    scene = load_scene(ws, human=arm, check_task=False)
+    g = build_graph(scene.robot, scene.configuration(config), scene.goal, ws.obstacles, graph_arm(arm))
+    if npz is not None:
+        atomic_save(npz, lambda tmp: np.savez(tmp, H=g.h, A=g.a, kinds=np.array(g.kinds)))
+    return g.to_json()
+
+
+def expert_workspaces(files: list[Path] | None = None, random: int = 0, disassembly: int = 0,
+                      seed: int = 0) -> list[Workspace]:
+    """The workspace files, then ``random`` random workspaces and ``disassembly`` variations of the
+    disassembly layout (with a person), the two families interleaved so that a run stopped early
+    has planned both alike. Each family draws from its own generator seeded by ``seed``."""
+    from hrcplan import workspace as wsmod
+    from hrcplan_gnn.datasets import disassembly_workspace, random_workspace
+
+    wss = [wsmod.load(p) for p in files or []]
+    rng_random, rng_disassembly = np.random.default_rng([seed, 0]), np.random.default_rng([seed, 1])
+    randoms = [random_workspace(rng_random, i) for i in range(random)]
+    layouts = [disassembly_workspace(rng_disassembly, i) for i in range(disassembly)]
+    wss += [ws for i in range(max(random, disassembly)) for ws in (randoms[i:i + 1] + layouts[i:i + 1])]
+    if not wss:
+        raise InputError("give --workspaces files or --random N", key="--workspaces")
+    return wss
+
+
+def expert_dataset(workspaces: list[Workspace], out: Path, settings, workers: int = 1,
+                   command: str | None = None) -> dict:
+    """Plan the expert paths of ``workspaces`` into ``out`` (see
+    :func:`hrcplan_gnn.datasets.make_dataset`; ``settings`` a ``DatasetSettings``), recording the
+    workspaces' names and the ``command`` that made the file; return the ``hrcplan.dataset.paths/1``
+    summary."""
+    from hrcplan_gnn.datasets import make_dataset
+
+    return make_dataset(workspaces, out, settings, workers,
+                        meta={"workspaces": [w.name for w in workspaces], "command": command})
+
+
+def data_record(path: Path) -> dict:
+    """What a model card says of one expert-path file: name, size, hash and the command that made it."""
+    from hrcplan.learning import file_record
+    from hrcplan_gnn.datasets import load_expert_data
+
+    d = load_expert_data(path)
+    record = file_record(path)
+    return {"file": record["file"], "paths": len(d.paths), "scenes": len(d.scenes), "sha256": record["sha256"],
+            "command": d.meta.get("command")}
+
+
+def train_planner(data: list[Path], out: Path, settings, command: str, init: str | None = None,
+                  threads: int = 2) -> dict:
+    """Train the graph planner on the expert-path files ``data`` (or fine-tune ``init``: ``"shipped"``
+    or a checkpoint folder) with ``settings`` (a ``TrainSettings``) on ``threads`` torch CPU threads;
+    save it to ``out`` with its training record (``command``, seed, data files and hashes, settings,
+    metrics) and model card; return the ``hrcplan.train.planner/1`` document."""
+    import torch
+
+    from hrcplan.robot import load_robot
+    from hrcplan_gnn import training
+    from hrcplan_gnn.datasets import STEP_RAD, load_expert_files
+    from hrcplan_gnn.planner import shipped_dir
+
+    torch.set_num_threads(threads)
+    expert = load_expert_files(data)
+    step = float(expert.meta.get("settings", {}).get("step_rad", STEP_RAD))
+    net = None
+    if init is not None:
+        net, _ = training.load(shipped_dir() if init == "shipped" else init)
+    result = training.train(expert, load_robot(), settings, step, init=net)
+    meta = {"command": command, "seed": settings.seed,
+            "data": [data_record(d) for d in data], "settings": settings.__dict__, "metrics": result.metrics}
+    path = training.save(result.net, out, meta)
+    return {"schema": "hrcplan.train.planner/1", "out": str(path), **result.metrics, "history": result.history}
