@@ -120,11 +120,24 @@ def _prepare(path: Path, numbered: list[tuple[int, Query]]) -> list[_Prepared]:
     return prepared
 
 
-def run_queries(path: Path) -> Iterator[dict]:
+def run_queries(path: Path, progress: bool = True) -> Iterator[dict]:
     """Plan every query of the file at ``path`` in this process; yield one ``hrcplan.plan/1``
     document per query (with its ``line``), in file order. Workspaces, robots and planners load
-    once."""
+    once. A progress bar on stderr unless ``progress`` is False."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from hrcplan.io import console
+
     prepared = _prepare(Path(path), read_queries(Path(path)))
+    columns = [TextColumn("plan"), BarColumn(), MofNCompleteColumn(), TextColumn("queries"), TimeRemainingColumn()]
+    with Progress(*columns, console=console, disable=not progress) as bar:
+        task = bar.add_task("", total=len(prepared))
+        for doc in _plan_each(prepared):
+            yield doc
+            bar.advance(task)
+
+
+def _plan_each(prepared: list[_Prepared]) -> Iterator[dict]:
     planners: dict[str, planning.Planner] = {}
     for p in prepared:
         q, settings = p.query, p.scene.workspace.planning

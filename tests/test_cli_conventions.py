@@ -70,3 +70,43 @@ def test_predict_reads_a_motion_from_stdin(cli, tmp_path):
 def test_dash_h_is_help(cli, args):
     short, long = cli(*args, "-h"), cli(*args, "--help")
     assert short.code == long.code == 0 and short.stdout == long.stdout and "Usage: hrcplan" in short.stdout
+
+
+# Every command that prints JSON, run small here, or where a test of its own checks its schema.
+QUICK = {
+    "schema": ["schema"],
+    "validate": ["validate", DISASSEMBLY],
+    "check": ["check", DISASSEMBLY],
+    "plan": ["plan", DISASSEMBLY, "--planner", "rrtconnect", "--no-human"],
+    "planners": ["planners"],
+    "predict": ["predict", DISASSEMBLY, "--samples", "2"],
+    "build-graph": ["build-graph", DISASSEMBLY],
+    "dataset motions": ["dataset", "motions", "--per-kind", "1", "--out", "{tmp}/m.npz"],
+    "dataset paths": ["dataset", "paths", "--workspaces", DISASSEMBLY, "--per-workspace", "1", "--oracle-runs", "1",
+                      "--human-fraction", "0", "--out", "{tmp}/p.npz"],
+}
+ELSEWHERE = {"compare": "test_compare.py", "simulate": "test_simulate.py", "view": "test_view.py",
+             "train predictor": "test_prediction_cli.py", "eval predictor": "test_prediction_cli.py",
+             "train planner": "test_graph_planner.py"}
+
+
+def registered_commands() -> set[str]:
+    import typer.main
+
+    from hrcplan.cli import app
+
+    root = typer.main.get_command(app)
+    return {f"{name} {sub}" if hasattr(cmd, "commands") else name
+            for name, cmd in root.commands.items() for sub in (getattr(cmd, "commands", None) or [None])}
+
+
+def test_every_command_is_checked_for_its_schema():
+    assert registered_commands() == set(QUICK) | set(ELSEWHERE)
+
+
+@pytest.mark.parametrize("name", sorted(QUICK))
+def test_every_command_prints_one_json_document_naming_its_schema(cli, tmp_path, name):
+    run = cli(*(str(a).format(tmp=tmp_path) for a in QUICK[name]))
+    assert run.code == 0, run.stderr
+    schema = run.json()["schema"]
+    assert schema.startswith("hrcplan.") and schema.endswith("/1"), schema

@@ -17,6 +17,7 @@ from __future__ import annotations
 import sys
 
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -170,9 +171,11 @@ def synthetic_motion(kind: str, human: HumanSpec = DEFAULT_HUMAN, seed: int = 0,
     return arm_ik(shoulder, wrist, human.upper_arm_length, human.forearm_length, swivel)
 
 
-def motion_dataset(n_per_kind: int = 120, human: HumanSpec = DEFAULT_HUMAN, seed: int = 0, varied: int = 0) -> dict:
+def motion_dataset(n_per_kind: int = 120, human: HumanSpec = DEFAULT_HUMAN, seed: int = 0, varied: int = 0,
+                   advance: Callable[[], None] | None = None) -> dict:
     """``n_per_kind`` trials of each motion kind and ``varied`` trials of
-    :func:`hrcplan.human.generator.varied_motion`, as the arrays of a motion dataset file.
+    :func:`hrcplan.human.generator.varied_motion`, as the arrays of a motion dataset file
+    (``advance()`` is called after each trial, e.g. for a progress bar).
 
     Keys: ``trajectories`` (N, T, 3, 3) m, ``kinds`` (N,) "A"/"B"/"varied", ``trial_seeds`` (N,), ``seed``,
     ``per_kind``, ``varied``, ``rate_hz``, ``upper_arm_length``, ``forearm_length`` (m, of A and B),
@@ -183,8 +186,12 @@ def motion_dataset(n_per_kind: int = 120, human: HumanSpec = DEFAULT_HUMAN, seed
     total = n_per_kind * len(KINDS) + varied
     trial_seeds = np.random.SeedSequence(seed).generate_state(total).astype(np.int64)
     kinds = np.array([*np.repeat(np.array(KINDS), n_per_kind), *([VARIED] * varied)])
-    trajectories = np.stack([varied_motion(int(s)) if k == VARIED else synthetic_motion(k, human, int(s))
-                             for k, s in zip(kinds, trial_seeds)])
+    trajectories = []
+    for k, s in zip(kinds, trial_seeds):
+        trajectories.append(varied_motion(int(s)) if k == VARIED else synthetic_motion(k, human, int(s)))
+        if advance is not None:
+            advance()
+    trajectories = np.stack(trajectories)
     return {"schema": np.array(DATASET_SCHEMA), "trajectories": trajectories, "kinds": kinds,
             "trial_seeds": trial_seeds, "seed": np.array(seed), "per_kind": np.array(n_per_kind),
             "varied": np.array(varied), "rate_hz": np.array(RATE_HZ),
