@@ -25,7 +25,7 @@ def test_the_library_layer_imports_no_heavy_module():
                           "hrcplan.scene, hrcplan.human.arm, hrcplan.human.motions")
     assert run.returncode == 0, run.stderr[-2000:]
     assert "numpy" in names  # the parse of -X importtime works
-    assert not names & set(HEAVY), names & set(HEAVY)
+    assert not names & {*HEAVY, "typer", "click"}, names & {*HEAVY, "typer", "click"}
 
 
 def test_a_classical_plan_imports_no_torch():
