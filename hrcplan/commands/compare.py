@@ -47,8 +47,8 @@ def compare_cmd(
     settings = cmp.CompareSettings(tuple(p.strip() for p in planners.split(",") if p.strip()), scenarios, seed,
                                    time_limit, reference,
                                    planner_weights=None if planner_weights is None else str(planner_weights))
-    result, summary = cmp.run_comparison(files, settings, workers, executor, ray_address, jsonl, resume, db, plot,
-                                         paper)
+    result, summary = cmp.run_comparison(files, settings, workers, executor, ray_address, jsonl, resume, db=db,
+                                         plot_file=plot, paper=paper)
     console.print(cmp.table(summary, settings, paper))
     console.print(f"{len(result.rows)} runs ({result.resumed} resumed) in {result.wall_time_s:.1f} s", highlight=False)
     emit_json(summary)

@@ -66,8 +66,10 @@ def plan(path: Optional[Path] = typer.Argument(None, help="workspace YAML file (
         raise InputError("give a workspace file or --queries FILE", key="WS.yaml")
     if no_human and with_prediction:
         raise InputError("give either --no-human or --with-prediction", key="--with-prediction")
-    result = api.plan(path, planner, seed, with_prediction, time_limit, samples, not no_human, cost_threshold,
-                      planner_weights, trajectory, rate, max_acceleration, velocity_scale)
+    result = api.plan(path, planner, seed=seed, with_prediction=with_prediction, time_limit_s=time_limit,
+                      samples=samples, human=not no_human, cost_threshold_m=cost_threshold,
+                      planner_weights=planner_weights, trajectory=trajectory, rate_hz=rate,
+                      acceleration_rad_s2=max_acceleration, velocity_scale=velocity_scale)
     doc = result.document()
     cut = result.prediction and result.prediction["cut"]
     if cut:

@@ -102,8 +102,9 @@ def predict(
     """Predict the person's arm over the next 2 s with uncertainty (LSTM + Monte Carlo dropout)."""
     from hrcplan.human.pipeline import predict_document
 
-    doc = predict_document(workspace, motion, rate, columns, at, samples, seed, model, upper_arm, forearm,
-                           include_samples, plot, threads)
+    doc = predict_document(workspace, motion, rate_hz=rate, columns=columns, at_s=at, samples=samples, seed=seed,
+                           model=model, upper_arm_m=upper_arm, forearm_m=forearm, include_samples=include_samples,
+                           plot=plot, threads=threads)
     if plot is not None:
         console.print(f"[green]wrote[/green] {plot}")
     emit_json(doc)

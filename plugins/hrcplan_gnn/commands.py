@@ -51,7 +51,7 @@ def build_graph_cmd(
     """Print the workspace graph (nodes with their six features, edges) as JSON."""
     from hrcplan_gnn.pipeline import workspace_graph
 
-    emit_json(workspace_graph(path, q, with_prediction, samples, seed, npz))
+    emit_json(workspace_graph(path, q, with_prediction=with_prediction, samples=samples, seed=seed, npz=npz))
 
 
 def dataset_paths(
