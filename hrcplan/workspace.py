@@ -429,16 +429,21 @@ def read_bounded(path: str | Path, limit: int = MAX_FILE_BYTES) -> bytes:
 
 
 
-def load(path: str | Path) -> Workspace:
-    """Read and validate a workspace file (``-``: YAML on standard input, relative paths against the
-    current folder); at most MAX_FILE_BYTES are read."""
+def read_text(path: str | Path) -> tuple[str, str | Path]:
+    """The text of a workspace file (``-``: standard input, at most MAX_FILE_BYTES) and the name its
+    errors give it (``<stdin>`` for standard input)."""
     data = read_bounded(path)
     name = STDIN_NAME if str(path) == STDIN else path
     try:
-        text = data.decode("utf-8")
+        return data.decode("utf-8"), name
     except UnicodeDecodeError as exc:
         raise InputError(f"not UTF-8 text (byte {exc.start})", name) from None
-    return parse(text, name)
+
+
+def load(path: str | Path) -> Workspace:
+    """Read and validate a workspace file (``-``: YAML on standard input, relative paths against the
+    current folder); at most MAX_FILE_BYTES are read."""
+    return parse(*read_text(path))
 
 
 def key_error(ws: Workspace, loc: tuple, problem: str) -> InputError:

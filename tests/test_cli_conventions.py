@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import DISASSEMBLY
+from conftest import DISASSEMBLY, STATIC
 
 from hrcplan.human.motions import synthetic_motion
 from hrcplan.workspace import load
@@ -34,6 +34,19 @@ def test_plan_from_stdin_plans_as_from_the_file(cli):
     piped = CliRunner().invoke(app, ["plan", "-", *args], input=DISASSEMBLY.read_text())
     assert piped.exit_code == 0, piped.stderr
     np.testing.assert_allclose(json.loads(piped.stdout)["path"], cli("plan", DISASSEMBLY, *args).json()["path"])
+
+
+def test_compare_reads_a_workspace_from_stdin_as_from_the_file(cli):
+    from typer.testing import CliRunner
+
+    from hrcplan.cli import app
+
+    args = ["--planners", "rrtconnect", "--scenarios", "1", "--seed", "2"]
+    piped = CliRunner().invoke(app, ["compare", "-", *args], input=STATIC[0].read_text())
+    assert piped.exit_code == 0, piped.stderr
+    doc, direct = json.loads(piped.stdout), cli("compare", STATIC[0], *args).json()
+    assert doc["workspaces"] == direct["workspaces"] and doc["runs"] == 1
+    assert doc["planners"]["rrtconnect"]["path_length_m"] == direct["planners"]["rrtconnect"]["path_length_m"]
 
 
 def test_a_bad_workspace_on_stdin_names_stdin_in_one_line():

@@ -125,18 +125,20 @@ def run_key(workspace: str, seed: int, scenario: int, planner: str) -> str:
 
 # --- workspaces and tasks -----------------------------------------------------------------------------
 def load_workspaces(files: list[Path] | None) -> list[tuple[Path, str, wsmod.Workspace]]:
-    """(file, YAML text, workspace) of each file, by default the shipped static workspaces; names must differ."""
+    """(file, YAML text, workspace) of each file (``-``: standard input), by default the shipped static
+    workspaces; names must differ."""
     if not files:
         files = harness.shipped_workspaces("static")
         if not files:
             raise InputError("no workspace files given and none shipped with hrcplan", key="WS.yaml")
     loaded, names = [], set()
     for path in files:
-        ws = wsmod.load(path)
+        text, name = wsmod.read_text(path)  # read once: "-" is standard input
+        ws = wsmod.parse(text, name)
         if ws.name in names:
-            raise InputError(f"workspace name {ws.name!r} given twice", path, "name")
+            raise InputError(f"workspace name {ws.name!r} given twice", name, "name")
         names.add(ws.name)
-        loaded.append((Path(path), Path(path).read_text(), ws))
+        loaded.append((Path(name), text, ws))
     return loaded
 
 
