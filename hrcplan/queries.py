@@ -130,7 +130,8 @@ def run_queries(path: Path, progress: bool = True) -> Iterator[dict]:
 
     prepared = _prepare(Path(path), read_queries(Path(path)))
     columns = [TextColumn("plan"), BarColumn(), MofNCompleteColumn(), TextColumn("queries"), TimeRemainingColumn()]
-    with Progress(*columns, console=console, disable=not progress) as bar:
+    # stdout stays the JSON stream: rich would otherwise send it through the (stderr) console on a terminal
+    with Progress(*columns, console=console, disable=not progress, redirect_stdout=False) as bar:
         task = bar.add_task("", total=len(prepared))
         for doc in _plan_each(prepared):
             yield doc

@@ -107,3 +107,45 @@ def test_a_bad_query_line_is_one_error_and_nothing_is_planned(cli, tmp_path):
     run = cli("plan", "--queries", file)
     assert run.code == 2 and run.stdout == ""
     assert "q.jsonl: seed (line 2)" in run.stderr and len(run.stderr.strip().splitlines()) == 1
+
+
+def test_plan_queries_on_a_terminal_keeps_stdout_json_and_shows_progress(tmp_path):
+    """With stderr a terminal the progress bar draws there; the JSON lines still go to stdout."""
+    import json as _json
+    import os
+    import pty
+    import subprocess
+    import sys
+    import threading
+    from pathlib import Path
+
+    from conftest import STATIC
+
+    file = tmp_path / "q.jsonl"
+    file.write_text("".join(_json.dumps({"workspace": str(STATIC[0]), "planner": "rrtconnect", "seed": s}) + "\n"
+                            for s in (1, 2)))
+    leader, follower = pty.openpty()
+    shown = bytearray()
+
+    def read_terminal():
+        while True:
+            try:
+                chunk = os.read(leader, 65536)
+            except OSError:  # the terminal closed
+                return
+            if not chunk:
+                return
+            shown.extend(chunk)
+
+    reader = threading.Thread(target=read_terminal, daemon=True)
+    reader.start()
+    hrcplan = Path(sys.executable).parent / "hrcplan"
+    run = subprocess.run([str(hrcplan), "plan", "--queries", str(file)], stdout=subprocess.PIPE, stderr=follower,
+                         text=True, timeout=300, env={**os.environ, "COLUMNS": "100"})
+    os.close(follower)
+    reader.join(10)
+    os.close(leader)
+    assert run.returncode == 0
+    docs = [_json.loads(line) for line in run.stdout.splitlines()]
+    assert [d["line"] for d in docs] == [1, 2] and all(d["schema"] == "hrcplan.plan/1" for d in docs)
+    assert b"2/2" in shown and b"queries" in shown and b'"schema"' not in shown
