@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from pinocchio.visualize.meshcat_visualizer import createCapsule
 
 from hrcplan.collision import HumanArm, obstacle_geometry, segment_placement
 from hrcplan.robot import Robot, se3
@@ -127,8 +128,6 @@ def add_obstacles(vis, obstacles: list[Obstacle]) -> None:
 
 
 def _capsule(node, p0: np.ndarray, p1: np.ndarray, radius: float, colour: int, opacity: float = 1.0) -> None:
-    from pinocchio.visualize.meshcat_visualizer import createCapsule
-
     length = float(np.linalg.norm(np.asarray(p1) - np.asarray(p0)))
     node.set_object(createCapsule(length, radius, radial_resolution=16, cap_resolution=6), _phong(colour, opacity))
     node.set_transform(segment_placement(p0, p1).homogeneous)
@@ -188,6 +187,99 @@ def animate_robot(vis, robot: Robot, visual: pin.GeometryModel, path: np.ndarray
     return {"duration_s": timed.duration_s, "frames": int(len(frames))}
 
 
+REPLAY_STRIDE = 2  # a simulation replays every 2nd 25 Hz cycle: 12.5 frames per second, real time
+
+
+def envelope_parts(joints: np.ndarray, r0: float, r1: float) -> dict[str, tuple[np.ndarray, list[float]]]:
+    """The two capsules (radii ``r0``, ``r1``, m) of an arm pose ``joints`` (3, 3) m as unit shapes, each
+    a rigid pose (4, 4) and an xyz scale: a cylinder per bone (three.js cylinders run along y) and a
+    sphere at each joint, the elbow's the larger of its bones' radii — the capsules exactly."""
+    p0, parts = np.asarray(joints, float), {}
+    turn = pin.SE3(pin.utils.rotate("x", np.pi / 2), np.zeros(3))  # y onto the segment's z
+    for k, (a, b) in enumerate(((0, 1), (1, 2))):
+        length = float(np.linalg.norm(p0[b] - p0[a]))
+        radius = (r0, r1)[k]
+        parts[f"bone{k}"] = ((segment_placement(p0[a], p0[b]) * turn).homogeneous, [radius, max(length, 1e-6), radius])
+    for j, radius in enumerate((r0, max(r0, r1), r1)):
+        parts[f"joint{j}"] = (pin.SE3(np.eye(3), np.asarray(p0[j], float)).homogeneous, [radius] * 3)
+    return parts
+
+
+def _scaled(pose: np.ndarray, scale: list[float]) -> np.ndarray:
+    return pose @ np.diag([*scale, 1.0])
+
+
+def animate_simulation(vis, robot: Robot, visual: pin.GeometryModel, replay: dict, case: str,
+                       radii: tuple[float, float]) -> dict:
+    """Keyframe one case of a simulation's ``replay`` (``hrcplan.simulate/2``): the robot's links at
+    its joints per cycle, the true arm (solid capsules of ``radii`` (upper arm, forearm) m under
+    ``human/now``) and the arm the case checked against at each kept step ahead (translucent, under
+    ``human/predicted``), every :data:`REPLAY_STRIDE` th cycle in real time; the end effector's
+    trace. Returns what is shown (case, frames, duration, steps ahead)."""
+    import meshcat.geometry as mg
+    from meshcat.animation import Animation
+
+    entry, arm = replay["cases"][case], np.asarray(replay["arm_m"], float)
+    q = np.asarray(entry["q_rad"], float)
+    frames = np.arange(0, len(q), REPLAY_STRIDE)
+    fc = entry["forecast"]
+    joints = np.asarray(fc["joints_m"], float) if fc else np.zeros((len(q), 0, 3, 3))
+    widened = np.asarray(fc["radius_m"], float) if fc else np.zeros((len(q), 0, 2))
+    ahead = fc["ahead_s"] if fc else []
+    shown = [i for i, a in enumerate(ahead) if a > 0] or list(range(len(ahead)))  # the arm now is drawn solid
+    lengths = [float(np.linalg.norm(arm[0, b] - arm[0, a])) for a, b in ((0, 1), (1, 2))]
+    for k, name in enumerate(("upper_arm", "forearm")):
+        vis["human"]["now"][name].set_object(createCapsule(lengths[k], radii[k], radial_resolution=16, cap_resolution=6),
+                                             _phong(COLOURS["arm"]))
+    material = _phong(COLOURS["envelope"], ENVELOPE_OPACITY)
+    for i in shown:
+        for part in ("bone0", "bone1", "joint0", "joint1", "joint2"):
+            shape = mg.Cylinder(1.0, 1.0) if part.startswith("bone") else mg.Sphere(1.0)
+            vis["human"]["predicted"][f"ahead{i}"][part].set_object(shape, material)
+    add_trace(vis, robot.ee_positions(q))
+    anim = Animation(default_framerate=1.0 / (replay["dt_s"] * REPLAY_STRIDE))
+
+    def place(node, n: int) -> None:
+        j = min(n, len(arm) - 1)
+        for k, (a, b) in enumerate(((0, 1), (1, 2))):
+            node["human"]["now"][("upper_arm", "forearm")[k]].set_transform(segment_placement(arm[j, a], arm[j, b]).homogeneous)
+        for i in shown:
+            for part, (pose, scale) in envelope_parts(joints[n, i], *widened[n, i]).items():
+                target = node["human"]["predicted"][f"ahead{i}"][part]
+                if isinstance(node, AnimationTarget):
+                    target.set_transform(pose)
+                    target.set_property("scale", "vector3", scale)
+                else:
+                    target.set_transform(_scaled(pose, scale))
+        for go, pose in zip(visual.geometryObjects, link_poses(robot, visual, q[n])):
+            node["robot"][go.name].set_transform(pose)
+
+    place(vis, 0)
+    for f, n in enumerate(frames):
+        with anim.at_frame(vis, f) as frame:
+            place(AnimationTarget(frame), int(n))
+    vis.set_animation(anim, play=True, repetitions=1000)
+    return {"case": case, "frames": int(len(frames)), "duration_s": float(frames[-1] * replay["dt_s"]),
+            "completion_s": entry["completion_s"], "ahead_s": [ahead[i] for i in shown]}
+
+
+class AnimationTarget:
+    """An animation frame's node, told apart from a scene node (a frame's transforms carry no scale:
+    scale is a property track of its own)."""
+
+    def __init__(self, frame):
+        self.frame = frame
+
+    def __getitem__(self, name):
+        return AnimationTarget(self.frame[name])
+
+    def set_transform(self, pose: np.ndarray) -> None:
+        self.frame.set_transform(pose)
+
+    def set_property(self, name: str, kind: str, value) -> None:
+        self.frame.set_property(name, kind, value)
+
+
 def set_stage(vis, target: np.ndarray, offset: np.ndarray) -> None:
     """A light background without meshcat's grid and axes; the camera orbits around ``target`` (m,
     world) from ``offset`` (m, world, z up) away."""
@@ -201,10 +293,13 @@ def set_stage(vis, target: np.ndarray, offset: np.ndarray) -> None:
 
 
 def build(scene: Scene, path: np.ndarray | None = None, arm: HumanArm | None = None,
-          acceleration_rad_s2: float = DEFAULT_ACCELERATION_RAD_S2, title: str | None = None) -> SceneView:
+          acceleration_rad_s2: float = DEFAULT_ACCELERATION_RAD_S2, title: str | None = None,
+          simulation: tuple[dict, str] | None = None) -> SceneView:
     """The scene of ``scene``'s workspace: robot at the start (moving along ``path`` (L, dof) rad if
     given), obstacles, ``arm`` (the arm in ``scene.checker`` if None), start and goal markers. The
-    robot is drawn with its URDF's visual meshes, or its collision geometry if the URDF has none."""
+    robot is drawn with its URDF's visual meshes, or its collision geometry if the URDF has none.
+    ``simulation`` = (a ``hrcplan.simulate/2`` replay, case): the robot, the true arm and the arm the
+    case checked against, moving as simulated (instead of ``path`` and ``arm``)."""
     import meshcat
 
     log = CommandLog()
@@ -218,7 +313,7 @@ def build(scene: Scene, path: np.ndarray | None = None, arm: HumanArm | None = N
     summary: dict = {"robot": robot.name, "robot_geometry": drawn, "links": len(visual.geometryObjects),
                      "obstacles": len(ws.obstacles)}
     arm = scene.checker.human if arm is None else arm
-    summary["human"] = add_arm(vis, arm) if arm is not None else None
+    summary["human"] = add_arm(vis, arm) if arm is not None and simulation is None else None
     add_marker(vis, "start", robot.ee_position(scene.start), COLOURS["start"])
     add_marker(vis, "goal", robot.ee_position(scene.goal), COLOURS["goal"])
     summary["animation"] = None
@@ -229,6 +324,10 @@ def build(scene: Scene, path: np.ndarray | None = None, arm: HumanArm | None = N
         add_trace(vis, robot.ee_positions(CollisionChecker.densify(path, ws.planning.resolution_rad)))
         summary["animation"] = animate_robot(vis, robot, visual, path, acceleration_rad_s2)
         summary["waypoints"] = len(path)
+    if simulation is not None:
+        human = ws.human
+        summary["simulation"] = animate_simulation(vis, robot, visual, *simulation,
+                                                   (human.upper_arm_radius, human.forearm_radius))
     set_stage(vis, robot.base.translation + np.array([0.35, 0.0, 0.2]), np.array([0.3, -1.5, 1.1]))
     return SceneView(log, title or f"hrcplan: {ws.name}", summary)
 
@@ -328,3 +427,38 @@ def read_path(file: Path) -> np.ndarray:
     if arr.ndim != 2 or len(arr) == 0 or not np.all(np.isfinite(arr)):
         raise InputError("must be a non-empty list of finite joint vectors (plan failed?)", file, key)
     return arr
+
+
+def read_simulation(file: Path, case: str | None, dof: int) -> tuple[dict, str]:
+    """The replay of a ``hrcplan.simulate/2`` document (``hrcplan simulate``'s stdout) and the case to
+    show: ``case``, or by default "predicted" if it was simulated, else the last case."""
+    from hrcplan.errors import InputError
+
+    try:
+        doc = json.loads(Path(file).read_text())
+    except FileNotFoundError:
+        raise InputError("file not found", file) from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"not a JSON document: {exc}", file) from None
+    schema = doc.get("schema") if isinstance(doc, dict) else None
+    if schema != "hrcplan.simulate/2":
+        raise InputError(f"expected a hrcplan.simulate/2 document, got schema {schema!r}", file, "schema")
+    replay = doc.get("replay")
+    if not isinstance(replay, dict) or not isinstance(replay.get("cases"), dict) or not replay["cases"]:
+        raise InputError("no replay in the document (made by an older hrcplan?)", file, "replay")
+    cases = list(replay["cases"])
+    case = case or ("predicted" if "predicted" in cases else cases[-1])
+    if case not in cases:
+        raise InputError(f"case {case!r} was not simulated; the document has {', '.join(cases)}", file, "--case")
+    try:
+        q = np.asarray(replay["cases"][case]["q_rad"], float)
+        arm = np.asarray(replay["arm_m"], float)
+        float(replay["dt_s"])
+    except (KeyError, TypeError, ValueError):
+        raise InputError("the replay must hold dt_s, arm_m and each case's q_rad as numbers", file, "replay") from None
+    if q.ndim != 2 or q.shape[1] != dof or not len(q) or not np.all(np.isfinite(q)):
+        raise InputError(f"expected a non-empty list of {dof} finite joint values per cycle", file,
+                         f"replay.cases.{case}.q_rad")
+    if arm.ndim != 3 or arm.shape[1:] != (3, 3) or not len(arm) or not np.all(np.isfinite(arm)):
+        raise InputError("expected (shoulder, elbow, wrist) xyz per cycle", file, "replay.arm_m")
+    return replay, case

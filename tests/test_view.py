@@ -35,10 +35,11 @@ def chromium():
     return CHROMIUM
 
 
-def screenshot(browser: str, page: Path, out: Path, profile: Path, size=(800, 600)) -> np.ndarray:
-    """Render ``page`` in headless Chromium (software WebGL) and return the screenshot, RGB (H, W, 3) in [0, 1]."""
+def screenshot(browser: str, page: Path, out: Path, profile: Path, size=(800, 600), budget_ms: int = 1500) -> np.ndarray:
+    """Render ``page`` in headless Chromium (software WebGL) for ``budget_ms`` of virtual time and return
+    the screenshot, RGB (H, W, 3) in [0, 1]."""
     subprocess.run([browser, *FLAGS, f"--user-data-dir={profile}", f"--window-size={size[0]},{size[1]}",
-                    "--virtual-time-budget=1500", f"--screenshot={out}", page.resolve().as_uri()],
+                    f"--virtual-time-budget={budget_ms}", f"--screenshot={out}", page.resolve().as_uri()],
                    check=True, capture_output=True, timeout=120)
     return imread(out)[..., :3]
 
@@ -139,3 +140,59 @@ def test_a_urdf_without_visual_meshes_is_drawn_with_its_collision_geometry(cli, 
     doc = run.json()
     assert doc["robot_geometry"] == "collision" and doc["links"] == 2 and doc["obstacles"] == 2
     assert cli("view", DISASSEMBLY, "--no-human", "--out", tmp_path / "ur5.html").json()["robot_geometry"] == "visual"
+
+
+@pytest.fixture(scope="module")
+def replayed(tmp_path_factory):
+    """A short simulation (3 s, the current pose and the prediction) and its replay page."""
+    from typer.testing import CliRunner
+
+    from hrcplan.cli import app
+
+    folder = tmp_path_factory.mktemp("replay")
+    runner = CliRunner()
+    sim = runner.invoke(app, ["simulate", str(DISASSEMBLY), "--motion", "A", "--horizon", "3", "--cases",
+                              "current,predicted", "--planner", "rrtconnect"])
+    assert sim.exit_code == 0, sim.stderr
+    (folder / "sim.json").write_text(sim.stdout)
+    run = runner.invoke(app, ["view", str(DISASSEMBLY), "--simulation", str(folder / "sim.json"),
+                              "--out", str(folder / "scene.html")])
+    assert run.exit_code == 0, run.stderr
+    return folder, json.loads(sim.stdout), json.loads(run.stdout)
+
+
+def test_a_simulation_records_its_replay_compactly(replayed):
+    folder, sim, doc = replayed
+    replay = sim["replay"]
+    cycles = replay["cycles"]
+    assert len(replay["arm_m"]) == cycles == len(replay["cases"]["predicted"]["q_rad"]) > 50
+    fc = replay["cases"]["predicted"]["forecast"]
+    assert fc["ahead_s"][0] == 0.0 and fc["ahead_s"][-1] == pytest.approx(2.0)
+    radius = np.array(fc["radius_m"])  # (cycles, steps, 2): the calibrated widening grows with the step
+    assert radius.shape == (cycles, len(fc["ahead_s"]), 2) and np.all(radius[:, -1] > radius[:, 0])
+    assert replay["cases"]["current"]["forecast"]["ahead_s"] == [0.0]  # the current pose, held
+    assert (folder / "sim.json").stat().st_size < 1_000_000
+    assert doc["simulation"]["case"] == "predicted" and doc["simulation"]["frames"] == (cycles + 1) // 2
+    assert doc["human"] is None and doc["bytes"] < MAX_BYTES
+
+
+def test_chromium_replays_the_simulation(replayed, chromium, tmp_path):
+    folder, _, _ = replayed
+    early = screenshot(chromium, folder / "scene.html", tmp_path / "early.png", tmp_path / "p1", budget_ms=500)
+    late = screenshot(chromium, folder / "scene.html", tmp_path / "late.png", tmp_path / "p2", budget_ms=2500)
+    for image in (early, late):
+        assert share_of(image, COLOURS["robot"]) > 0.003 and share_of(image, COLOURS["obstacle"]) > 0.05
+        assert share_of(image, COLOURS["envelope"]) > 0.01  # the predicted arm, translucent over the bench
+    moved = np.abs(late - early).max(axis=-1) > 0.1
+    assert moved.mean() > 0.01, "the replay does not move"
+
+
+def test_a_bad_simulation_file_is_one_line(cli, tmp_path, replayed):
+    folder, sim, _ = replayed
+    out = tmp_path / "scene.html"
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps({k: v for k, v in sim.items() if k != "replay"}))
+    for args, problem in (((folder / "sim.json", "--case", "oracle"), "was not simulated"), ((old,), "no replay"),
+                          ((folder / "scene.html",), "not a JSON document")):
+        run = cli("view", DISASSEMBLY, "--simulation", *args, "--out", out)
+        assert run.code == 2 and problem in run.stderr and "Traceback" not in run.stderr and not out.exists()

@@ -22,6 +22,10 @@ def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
 def view(path: Path = typer.Argument(..., help="workspace YAML file ('-': standard input)"),
          plan: Optional[Path] = typer.Option(None, "--path", help="a plan (hrcplan.plan/1, from `plan --out`) or a "
                                              "trajectory (hrcplan.trajectory/1) to animate"),
+         simulation: Optional[Path] = typer.Option(None, "--simulation", help="a simulation (hrcplan.simulate/2, "
+                                                   "`simulate`'s stdout) to replay: its trial 0"),
+         case: Optional[str] = typer.Option(None, "--case", help="the case of --simulation to replay (default: "
+                                            "predicted if simulated, else the last)"),
          out: Optional[Path] = typer.Option(None, "--out", help="write the scene as one self-contained HTML file"),
          serve: bool = typer.Option(False, "--serve", help="serve the scene on http://127.0.0.1:PORT/ until Ctrl-C"),
          port: int = typer.Option(7000, "--port", min=0, max=65535, help="port for --serve (0: any free port)"),
@@ -43,8 +47,14 @@ def view(path: Path = typer.Argument(..., help="workspace YAML file ('-': standa
         raise InputError("give --out FILE.html, --serve or both", key="--out")
     ws = wsmod.load(path)
     seed = ws.planning.seed if seed is None else seed
+    if plan is not None and simulation is not None:
+        raise InputError("give --path or --simulation, not both", key="--simulation")
+    if case is not None and simulation is None:
+        raise InputError("--case needs --simulation", key="--case")
     waypoints = viewmod.read_path(plan) if plan is not None else None
-    if no_human or ws.human is None:
+    if simulation is not None and ws.human is None:
+        raise InputError("a simulation needs the workspace's person", path, "human")
+    if no_human or ws.human is None or simulation is not None:
         human = "none"
     elif no_prediction:
         human = "current"
@@ -53,12 +63,13 @@ def view(path: Path = typer.Argument(..., help="workspace YAML file ('-': standa
     scene = load_scene(ws, human=human, check_task=False)
     if waypoints is not None and waypoints.shape[1] != scene.robot.dof:
         raise InputError(f"expected {scene.robot.dof} joint values per waypoint, got {waypoints.shape[1]}", plan)
-    built = viewmod.build(scene, waypoints, acceleration_rad_s2=max_acceleration)
+    replay = viewmod.read_simulation(simulation, case, scene.robot.dof) if simulation is not None else None
+    built = viewmod.build(scene, waypoints, acceleration_rad_s2=max_acceleration, simulation=replay)
     page = viewmod.to_html(built)
     if out is not None:
         atomic_write_text(out, page)
         console.print(f"wrote {out} ({len(page.encode()) / 1e6:.1f} MB)")
-    doc = {"schema": SCHEMA, "workspace": str(path), "path_file": plan, "out": out, "bytes": len(page.encode()),
+    doc = {"schema": SCHEMA, "workspace": str(path), "path_file": plan, "simulation_file": simulation, "out": out, "bytes": len(page.encode()),
            "seed": seed, **built.summary}
     if not serve:
         emit_json(doc)

@@ -55,7 +55,9 @@ REACH_THRESHOLD_M = 0.05  # the reach starts when the wrist leaves its working s
 START_FRAME = OBSERVED_STEPS  # the robot starts at 2 s, when a full observation exists
 GOAL_TOL_RAD = 1e-6
 RESUME_EVERY = 5  # a slowed robot tries to resume full speed every 5 cycles (0.2 s)
-OUTCOMES = ("plan", "wait", "retreat", "stuck")
+LOOK_AGAIN_EVERY = 10  # a conflict beyond the hard part is looked at again after 10 cycles (0.4 s)
+OUTCOMES = ("plan", "keep", "wait", "retreat", "stuck")
+REPLAY_AHEAD_S = (0.0, 0.4, 1.0, 2.0)  # the forecast steps a replay keeps (s ahead; the last one the forecast has)
 METRICS = ("contact_cycles", "contact_time_s", "min_clearance_m", "reaction_lead_s", "first_replan_after_reach_s",
            "replans", "retreats", "completion_time_s", "ee_path_length_m", "mean_abs_acceleration_rad_s2",
            "mean_abs_jerk_rad_s3")
@@ -84,6 +86,7 @@ class Settings:
     planner_weights: str | None = None  # trained weights for the planner (a folder from `train planner`)
     planning_padding_m: float = 0.02
     near_s: float = 0.6
+    commit_s: float = 0.5
     slow_speeds: tuple[float, ...] = (0.6,)
     retreat_steps_rad: tuple[float, ...] = (0.1, 0.25, 0.45)
     retreat_directions: int = 8
@@ -286,20 +289,24 @@ class _Replanner:
             return False
         return t_to is not None or not st.rest_collides(traj.final, max(traj.t_end, t_from))
 
-    def planning_views(self, fc: ArmForecast | None, t_s: float, q_s: np.ndarray) -> list[CollisionChecker]:
-        """The checkers to plan in, in order: the arm at every step from ``t_s`` on, then (if the start or
-        the goal is inside that) at the steps of the next ``near_s`` only."""
+    def planning_views(self, fc: ArmForecast | None, t_s: float, q_s: np.ndarray, union_only: bool = False
+                       ) -> list[CollisionChecker]:
+        """The checkers to plan in, in order, each only if the robot and the goal are outside it: the
+        arm at every step from ``t_s`` on, then (unless ``union_only``) at the steps of the next
+        ``near_s``, the mean arm (no widening) at every step, and the obstacles alone (the timed
+        result is checked in space-time)."""
         if fc is None:
             return [self.scene.checker]
         pad, window = self.settings.planning_padding_m, DT_S
+        ends = np.array([q_s, self.scene.goal])
         views = []
-        for t_to in (np.inf, t_s + self.settings.near_s):
-            steps = fc.steps_between(t_s - window, t_to)
-            checker = self.scene.checker.with_human(fc.arm(steps, pad))
-            views.append(checker)
-            if checker.valid_batch(np.array([q_s, self.scene.goal])).all() or len(fc.times_s) == 1:
-                break
-        return views
+        arms = ((fc, np.inf),) if union_only else ((fc, np.inf), (fc, t_s + self.settings.near_s),
+                                                  (fc.unwidened(), np.inf))
+        for arm, t_to in arms:
+            checker = self.scene.checker.with_human(arm.arm(arm.steps_between(t_s - window, t_to), pad))
+            if checker.valid_batch(ends).all():
+                views.append(checker)
+        return views if union_only else views + [self.scene.checker]
 
     def timed(self, path: np.ndarray, cont: Trajectory, t_s: float, st: SpaceTimeChecker | None,
               blends: tuple[bool, ...] = (True, False), speed: float = 1.0) -> Trajectory | None:
@@ -315,42 +322,56 @@ class _Replanner:
                 return traj
         return None
 
-    def plan(self, fc: ArmForecast | None, cont: Trajectory, t_s: float, seed: int, ahead: np.ndarray
-             ) -> tuple[Trajectory | None, np.ndarray | None, float]:
-        """A verified trajectory from ``cont``'s state at ``t_s`` to the goal, its path and speed (1: the
-        limits) — (None, None, 0) if none. First the path ``ahead`` (L, dof) slowed down (a moving arm may
-        be predicted to have passed by the time the robot gets there), then the planner's paths, then
-        ``ahead`` slower still."""
+    def candidates(self, fc: ArmForecast | None, t_s: float, q_s: np.ndarray, seed: int, ahead: np.ndarray,
+                   thorough: bool = True):
+        """Paths (L, dof) rad to the goal and their speeds, lazily, in order: the path ``ahead`` slowed
+        down (only when the forecast moves: an arm predicted to pass lets a slower robot through), the
+        planner's path (shortcut) in each of :meth:`planning_views`, ``ahead`` slower still; not
+        ``thorough`` (a conflict beyond the hard part: a way round it or none), the planner's path in
+        the union view only."""
         s = self.settings
-        q_s = cont.position(t_s)
-        st = self.spacetime(fc, s.planning_padding_m / 2)
-        slowing = fc is not None and len(fc.times_s) > 1 and len(ahead) and np.allclose(ahead[-1], self.scene.goal)
-        ahead = np.vstack([q_s, ahead]) if len(ahead) else ahead  # timed() replaces the first waypoint
-        if slowing and (traj := self.timed(ahead, cont, t_s, st, speed=s.slow_speeds[0])) is not None:
-            return traj, ahead, s.slow_speeds[0]
-        for i, checker in enumerate(self.planning_views(fc, t_s, q_s)):
-            if not checker.valid_batch(np.array([q_s, self.scene.goal])).all():
-                continue  # no planner can succeed
+        slowing = thorough and fc is not None and len(fc.times_s) > 1 and len(ahead) and np.allclose(ahead[-1], self.scene.goal)
+        ahead = np.vstack([q_s, ahead]) if len(ahead) else ahead
+        if slowing:
+            yield ahead, s.slow_speeds[0]
+        for i, checker in enumerate(self.planning_views(fc, t_s, q_s, union_only=not thorough)):
             problem = planning.PlanningProblem(checker, q_s, self.scene.goal, s.time_limit_s, _seed(seed, i),
                                                resolution_rad=s.resolution_rad)
             outcome = planning.solve(self.planner, problem)
-            if not outcome.success:
-                continue
-            path = shortcut(outcome.result.path, checker, s.resolution_rad, np.random.default_rng(problem.seed),
-                            s.shortcut_attempts)
-            traj = self.timed(path, cont, t_s, st)
-            if traj is not None:
-                return traj, path, 1.0
+            if outcome.success:
+                yield shortcut(outcome.result.path, checker, s.resolution_rad, np.random.default_rng(problem.seed),
+                               s.shortcut_attempts), 1.0
         for speed in s.slow_speeds[1:] if slowing else ():
-            if (traj := self.timed(ahead, cont, t_s, st, speed=speed)) is not None:
-                return traj, ahead, speed
-        return None, None, 0.0
+            yield ahead, speed
 
-    def continuation(self, traj: Trajectory, t: float, st: SpaceTimeChecker | None, latency: float) -> Trajectory:
-        """What the robot does while a plan is computed from ``t`` for ``latency`` s: keep ``traj`` if it
-        is free for the latency and a second more, else stop at once if that is free, else whichever
-        of the two meets the forecast arm later (an arm coming at a stopped robot still meets it)."""
-        if st is None or self.free(traj, t, st, t + latency + 1.0, static=False):
+    def plan(self, fc: ArmForecast | None, cont: Trajectory, t_s: float, seed: int, ahead: np.ndarray,
+             thorough: bool = True) -> tuple[Trajectory | None, np.ndarray | None, float, float]:
+        """A verified trajectory from ``cont``'s state at ``t_s`` to the goal, its path, speed (1: the
+        limits) and when it first meets the whole forecast (inf: never) — (None, None, 0, -inf) if none.
+        Each candidate (:meth:`candidates`) is accepted if free of the obstacles and of the forecast's
+        first ``commit_s`` (the hard part); the first also free of the whole forecast is taken at
+        once, else the one that meets it latest."""
+        s = self.settings
+        q_s = cont.position(t_s)
+        st = self.spacetime(fc, s.planning_padding_m / 2)
+        hard = self.spacetime(fc.until(s.commit_s), s.planning_padding_m / 2) if fc is not None else None
+        best = (None, None, 0.0, -np.inf)
+        for path, speed in self.candidates(fc, t_s, q_s, seed, ahead, thorough):
+            traj = self.timed(path, cont, t_s, hard, speed=speed)
+            if traj is None:
+                continue
+            meets = np.inf if st is None else self.first_conflict_s(traj, t_s, st)
+            if meets > best[3]:
+                best = (traj, path, speed, meets)
+            if meets == np.inf:
+                break
+        return best
+
+    def continuation(self, traj: Trajectory, t: float, st: SpaceTimeChecker | None) -> Trajectory:
+        """What the robot does while a plan is computed from ``t``: keep ``traj`` if it is free of ``st``
+        (the forecast's hard part), else stop at once if that is free, else whichever of the two meets
+        the forecast arm later (an arm coming at a stopped robot still meets it)."""
+        if st is None or self.free(traj, t, st, static=False):
             return traj
         stop = traj.brake(t)
         if self.free(stop, t, st, static=False):
@@ -365,15 +386,16 @@ class _Replanner:
 
     def way_out(self, fc: ArmForecast, cont: Trajectory, t_s: float, seed: int, going: Trajectory
                 ) -> tuple[Trajectory, str]:
-        """No path: stop where the robot will be if that is free in space-time ("wait"); else retreat
-        ("retreat"): of the configurations nearby (along the direction that increases the clearance to
-        the arm of the next ``near_s`` fastest, and random ones), the first free in space-time in order
-        of that clearance; else (the last resort, "stuck") whichever of going on, stopping and those
-        retreats meets the forecast arm latest, ``going`` (the trajectory before the re-plan) among them."""
+        """No path: stop where the robot will be if that is free of the forecast's hard part ("wait");
+        else retreat ("retreat"): of the configurations nearby (along the direction that increases the
+        clearance to the arm of the next ``near_s`` fastest, and random ones), the first free of it in
+        order of that clearance; else (the last resort, "stuck") whichever of going on, stopping and
+        those retreats meets the whole forecast latest, ``going`` (the trajectory before the re-plan)
+        among them."""
         s = self.settings
         stop = cont.brake(t_s)
-        st = self.spacetime(fc)
-        if self.free(stop, t_s, st, static=False):
+        st, hard = self.spacetime(fc), self.spacetime(fc.until(s.commit_s))
+        if self.free(stop, t_s, hard, static=False):
             return stop, "wait"
         q, v, a = cont.state(t_s)
         ends, radii = fc.capsules(fc.steps_between(t_s - DT_S, t_s + s.near_s))
@@ -392,7 +414,7 @@ class _Replanner:
         for k in np.argsort(-clear)[:6]:
             traj = cont.then(Trajectory.from_path(np.array([q, targets[k]]), s.limits, t_s, (q, v, a), blend=False))
             if self.free(traj, t_s, None):
-                if self.free(traj, t_s, st, static=False):
+                if self.free(traj, t_s, hard, static=False):
                     return traj, "retreat"
                 options.append(traj)
         options = [o for o in options if o is stop or self.free(o, t_s, None)]
@@ -407,11 +429,12 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
     """Simulate one case on one trial's motion (see the module docstring for the policy)."""
     dt, n = DT_S, min(settings.cycles, len(arms.motion) - START_FRAME)
     replanner = _Replanner(scene, settings, planner)
-    goal, period = scene.goal, replanner.period
+    goal = scene.goal
     traj = Trajectory.hold(scene.start, settings.limits, 0.0)
-    need_plan, busy_until, slowed = True, -np.inf, False
+    need_plan, busy_until, slowed, next_try = True, -np.inf, False, 0
     times, qs, clear, contact, forecasts = [], [], [], [], []
     run = CaseRun(case, np.zeros(0), np.zeros((0, scene.robot.dof)), np.zeros(0), np.zeros(0, bool))
+    index = (CASES + (ORACLE,)).index(case)
     for k in range(n):
         t, frame = k * dt, START_FRAME + k
         q = traj.position(t)
@@ -429,10 +452,14 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         fc = arms.forecast(case, frame)
         forecasts[-1] = fc
         st = replanner.spacetime(fc)
+        hard = replanner.spacetime(fc.until(settings.commit_s)) if fc is not None else None
+        soft = False
         if need_plan:
             reason = "initial" if not run.events else "retry"
-        elif st is not None and not replanner.free(traj, t, st, static=False):
+        elif hard is not None and not replanner.free(traj, t, hard, static=False):
             reason = "arm"
+        elif st is not None and k >= next_try and not replanner.free(traj, t, st, static=False):
+            reason, soft = "arm", True  # met beyond the hard part: look for a way round, keep going if none
         else:
             if slowed and k % RESUME_EVERY == 0:  # back to full speed once that is free again
                 ahead = traj.waypoints_after(t)
@@ -443,28 +470,32 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
                     run.events.append(Event(t, "resume", "plan", 0.0, 0.0))
             continue
         nominal = 0.0 if not run.events else settings.planning_latency_s
-        cont = replanner.continuation(traj, t, st, nominal)
+        cont = replanner.continuation(traj, t, hard)
         wall0 = time.perf_counter()
-        new, path, speed = replanner.plan(fc, cont, t + nominal, _seed(seed, (CASES + (ORACLE,)).index(case), len(run.events)),
-                                          traj.waypoints_after(t + nominal))
+        new, path, speed, meets = replanner.plan(fc, cont, t + nominal, _seed(seed, index, len(run.events)),
+                                                 traj.waypoints_after(t + nominal), thorough=not soft)
         wall = time.perf_counter() - wall0
         latency = max(nominal, wall) if settings.latency == "measured" and run.events else nominal
         if new is not None and latency > nominal:  # the plan is late: follow it from where the robot is then
-            new = replanner.timed(path, cont, t + latency, replanner.spacetime(fc, settings.planning_padding_m / 2),
+            new = replanner.timed(path, cont, t + latency,
+                                  replanner.spacetime(fc.until(settings.commit_s), settings.planning_padding_m / 2),
                                   speed=speed)
-        slowed = new is not None and speed < 1.0
-        if new is not None:
+        if soft and (new is None or meets < np.inf):
+            traj, outcome = cont, "keep"  # nothing meets the forecast later than going on
+        elif new is not None:
             traj, outcome = new, "plan"
+            slowed = speed < 1.0
         elif fc is None:
             traj, outcome = cont.brake(t + latency), "stuck"
         else:
-            traj, outcome = replanner.way_out(fc, cont, t + latency, _seed(seed, (CASES + (ORACLE,)).index(case), len(run.events), 1),
-                                              traj)
+            traj, outcome = replanner.way_out(fc, cont, t + latency, _seed(seed, index, len(run.events), 1), traj)
+        if soft:
+            next_try = k + LOOK_AGAIN_EVERY
         if not run.events:
             run.initial = traj
         run.events.append(Event(t, reason, outcome, time.perf_counter() - wall0, latency))
         busy_until = t + latency
-        need_plan = outcome != "plan"
+        need_plan = outcome not in ("plan", "keep")
     run.times_s, run.q = np.array(times), np.array(qs)
     run.clearance_m, run.contact = np.array(clear), np.array(contact, bool)
     if case != "no-human":
@@ -475,7 +506,6 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
             if f is not None:
                 run.forecast[i, :len(f.times_s)], run.widen[i, :len(f.times_s)] = f.joints, f.widen
     return run
-
 
 # --- metrics ------------------------------------------------------------------------------------------
 def smoothness(q: np.ndarray, dt: float) -> tuple[float, float]:
@@ -502,14 +532,14 @@ def arrival_s(traj: Trajectory, links: LinkCapsuleCheck, motion: np.ndarray, hum
 def reaction_lead_s(run: CaseRun, arrival: float | None) -> float | None:
     """``arrival`` (s, see :func:`arrival_s` of the run's initial trajectory) minus the time of the first
     re-plan the arm caused; positive: the robot reacted before the arm arrived. None if either is missing."""
-    first = next((e.t_s for e in run.events if e.reason == "arm"), None)
+    first = next((e.t_s for e in run.events if e.reason == "arm" and e.outcome != "keep"), None)
     return None if first is None or arrival is None else arrival - first
 
 
 def case_metrics(run: CaseRun, scene: Scene, reach_s: float | None, arrival: float | None,
                  resolution_rad: float) -> dict:
     """The metrics of one case run (keys :data:`METRICS`, plus ``completed``, ``arrival_s`` and ``events``)."""
-    first = next((e.t_s for e in run.events if e.reason == "arm"), None)
+    first = next((e.t_s for e in run.events if e.reason == "arm" and e.outcome != "keep"), None)
     acc, jerk = smoothness(run.q, DT_S)
     return {"contact_cycles": int(run.contact.sum()), "contact_time_s": float(run.contact.sum() * DT_S),
             "min_clearance_m": float(run.clearance_m.min()),
@@ -531,6 +561,30 @@ def summarise(values: list) -> dict:
         return {"mean": None, "std": None, "min": None, "median": None, "max": None, "n": 0}
     return {"mean": float(v.mean()), "std": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
             "min": float(v.min()), "median": float(np.median(v)), "max": float(v.max()), "n": int(len(v))}
+
+
+# --- what a viewer replays -----------------------------------------------------------------------------
+def replay(runs: dict[str, CaseRun], motion: np.ndarray, human: HumanSpec) -> dict:
+    """One trial, compactly, for ``hrcplan view --simulation``: at every cycle (``dt_s``), the true arm
+    (shoulder, elbow, wrist; m, 3 decimals) and per case the robot's joints (rad, 4 decimals) and the
+    arm the case checked against (held from its last check), at :data:`REPLAY_AHEAD_S` ahead where its
+    forecast reaches: the pose and each bone's capsule radius (real radius + margin + widening, m)."""
+    n = max(len(r.times_s) for r in runs.values())
+    doc = {"dt_s": DT_S, "cycles": n, "arm_m": np.round(motion[START_FRAME:START_FRAME + n], 3).tolist(),
+           "cases": {}}
+    for case, r in runs.items():
+        entry = {"q_rad": np.round(r.q, 4).tolist(), "completion_s": r.completion_s, "forecast": None}
+        if r.forecast is not None:
+            checked = np.isfinite(r.forecast[:, 0, 0, 0])
+            last = np.maximum.accumulate(np.where(checked, np.arange(len(checked)), 0))  # held from the last check
+            size = int(np.isfinite(r.forecast[:, :, 0, 0]).sum(axis=1).max())
+            steps = sorted({min(int(round(a / DT_S)), size - 1) for a in REPLAY_AHEAD_S})
+            radii = np.array([human.upper_arm_radius, human.forearm_radius]) + human.safety_margin
+            entry["forecast"] = {"ahead_s": [k * DT_S for k in steps],
+                                 "joints_m": np.round(r.forecast[last][:, steps], 3).tolist(),
+                                 "radius_m": np.round(radii + r.widen[last][:, steps], 3).tolist()}
+        doc["cases"][case] = entry
+    return doc
 
 
 # --- the experiment -----------------------------------------------------------------------------------
@@ -575,6 +629,8 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
             if progress is not None:
                 progress(i, c)
         runs.append(by_case)
+        if i == 0:
+            record = replay(by_case, m, human)
         docs.append({"trial": i, **made[i], "reach_start_s": reach, "cases": metrics})
         if sink is not None:
             sink.write(to_json(docs[-1]) + "\n")
@@ -591,5 +647,6 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
            "time_limit_s": settings.time_limit_s, "samples": settings.samples,
            "placement_m": settings.placement_m, "heading_rad": settings.heading_rad,
            "velocity_limit_rad_s": settings.limits.velocity, "acceleration_limit_rad_s2": settings.limits.acceleration,
-           "jerk_limit_rad_s3": settings.limits.jerk, "summary": summary, "per_trial": docs}
+           "jerk_limit_rad_s3": settings.limits.jerk, "commit_s": settings.commit_s, "summary": summary,
+           "per_trial": docs, "replay": {"trial": 0, **record}}
     return doc, runs, motions

@@ -18,7 +18,7 @@ check them with the scene's checker.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import coal
 import numpy as np
@@ -149,6 +149,18 @@ class ArmForecast:
         j = self.joints[steps]
         radii = np.array(self.radii) + self.margin + padding + self.widen[steps]  # (S', 2)
         return np.concatenate([j[:, 0:2], j[:, 1:3]]), np.concatenate([radii[:, 0], radii[:, 1]])
+
+    def until(self, ahead_s: float) -> "ArmForecast":
+        """The forecast cut to its steps at most ``ahead_s`` (s) after its origin (step 0 always kept);
+        a held pose keeps holding, a prediction's horizon ends there."""
+        keep = max(1, int(np.searchsorted(self.times_s, ahead_s + 1e-9, side="right")))
+        if keep == len(self.times_s):
+            return self
+        return replace(self, times_s=self.times_s[:keep], joints=self.joints[:keep], widen=self.widen[:keep])
+
+    def unwidened(self) -> "ArmForecast":
+        """The same poses with no widening: the mean arm with its real radii and the margin."""
+        return replace(self, widen=np.zeros_like(self.widen))
 
     def steps_between(self, t_from: float, t_to: float) -> np.ndarray:
         """Indices of the steps whose time is in [t_from, t_to] (s), and the last step if t_to is past it."""
