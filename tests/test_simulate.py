@@ -165,6 +165,50 @@ def test_space_time_checks_meet_the_arm_only_when_it_is_there(scene, links):
     assert SpaceTimeChecker(links, wide, DT_S).collides(np.array([1.4]), q[None])[0]  # the calibrated widening counts
 
 
+def test_a_forecast_cut_to_its_hard_part(scene):
+    q = scene.start
+    joints = np.stack([_arm_on_tool(scene, q) + [0.0, 0.01 * i, 0.0] for i in range(51)])
+    fc = ArmForecast(1.0, np.arange(51) * DT_S, joints, (0.05, 0.04), 0.05, np.linspace(0, 0.4, 51)[:, None] * [1, 1],
+                     holds=False)
+    hard = fc.until(0.5)
+    assert len(hard.times_s) == 13 and hard.t_last == pytest.approx(1.48) and not hard.holds
+    assert np.allclose(hard.joints, joints[:13]) and np.allclose(hard.widen, fc.widen[:13])
+    assert fc.until(5.0) is fc and len(fc.until(0.0).times_s) == 1
+    assert np.all(fc.unwidened().widen == 0) and np.allclose(fc.unwidened().joints, joints)
+
+
+class _ForecastOnTheGoal:
+    """An arm that is never near the robot, forecast each cycle to stand on the goal from 0.6 s ahead on."""
+
+    def __init__(self, scene, frames: int):
+        self.far = _arm_on_tool(scene, scene.start) + [0.0, 2.0, 0.0]
+        self.goal = _arm_on_tool(scene, scene.goal)
+        self.motion = np.stack([self.far] * frames)
+
+    def truth(self, links, q, frame):
+        return 1.0, False
+
+    def forecast(self, case, frame):
+        times = np.arange(51) * DT_S
+        joints = np.stack([self.far if t < 0.6 else self.goal for t in times])
+        return ArmForecast((frame - sim.START_FRAME) * DT_S, times, joints, (0.05, 0.04), 0.05, np.zeros((51, 2)),
+                           holds=False)
+
+
+@pytest.mark.parametrize("commit_s, completes", [(0.5, True), (2.0, False)])
+def test_only_the_hard_part_of_the_forecast_stops_the_robot(scene, commit_s, completes):
+    from hrcplan import planning
+
+    settings = sim.Settings(LIMITS, "rrtconnect", horizon_s=8.0, commit_s=commit_s, time_limit_s=1.0)
+    arms = _ForecastOnTheGoal(scene, sim.START_FRAME + settings.cycles)
+    run = sim.run_case("predicted", scene, arms, settings, planning.get_planner("rrtconnect"), 0)
+    assert (run.completion_s is not None) == completes
+    if completes:  # the arm forecast on the goal beyond the hard part: looked at, gone on ("keep")
+        assert any(e.outcome == "keep" for e in run.events)
+    else:  # the robot may not reach a goal the arm is forecast on: it stops short of it
+        assert np.abs(run.q[-1] - scene.goal).max() > 0.05
+
+
 def test_reaction_lead_on_a_scripted_arm(scene, links):
     human = scene.workspace.human
     traj = Trajectory.hold(scene.start, LIMITS, 0.0)

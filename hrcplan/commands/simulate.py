@@ -82,6 +82,9 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
              placement: float = typer.Option(0.05, "--placement", help="the person stands within +- this of the "
                                              "workspace's place in x and y, per trial, m"),
              heading: float = typer.Option(8.6, "--heading", help="and turned within +- this about the vertical, deg"),
+             commit: float = typer.Option(sim.Settings.commit_s, "--commit", help="the forecast's hard part: the "
+                                          "robot's trajectory must be free of the arm forecast this far ahead; "
+                                          "beyond, the forecast steers re-plans but does not stop the robot, s"),
              horizon: float = typer.Option(14.0, "--horizon", callback=options.bounded(0.0, 3_600.0, " s", low_open=True),
                                            help="simulated time after the robot starts, s"),
              jsonl: Optional[Path] = typer.Option(None, "--jsonl", callback=options.output_file, help="also write each trial's document here "
@@ -101,7 +104,7 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
         raise InputError(f"must be <= {MAX_TRIALS}, got {trials}", key="--trials")
     for value, option, unit in ((latency, "--planning-latency", "s"), (max_velocity, "--max-velocity", "rad/s"),
                                 (max_acceleration, "--max-acceleration", "rad/s^2"), (max_jerk, "--max-jerk", "rad/s^3"),
-                                (horizon, "--horizon", "s")):
+                                (horizon, "--horizon", "s"), (commit, "--commit", "s")):
         _positive(value, option, unit)
     for value, option, unit in ((placement, "--placement", "m"), (heading, "--heading", "deg")):
         if not value >= 0:
@@ -116,7 +119,7 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
     settings = sim.Settings(Limits.uniform(scene.robot.dof, max_velocity, max_acceleration, max_jerk),
                             planner or planning.DEFAULT_PLANNER, latency, latency_mode, ws.planning.time_limit_s,
                             horizon, resolution_rad=ws.planning.resolution_rad, placement_m=placement,
-                            heading_rad=float(np.radians(heading)),
+                            heading_rad=float(np.radians(heading)), commit_s=commit,
                             planner_weights=None if planner_weights is None else str(planner_weights))
     columns = (TextColumn("[bold]simulate"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
                TimeElapsedColumn(), TimeRemainingColumn())

@@ -8,25 +8,31 @@ The loop runs at the 25 Hz observation rate. Each cycle the robot's position on 
 measured against the TRUE arm (real radii, no margin) and, unless a plan is being computed, the
 trajectory still ahead is checked in space and time against the case's :class:`ArmForecast`
 (:mod:`hrcplan.experiments.spacetime`): each timed sample against the arm where the forecast puts it
-then. A conflict triggers a re-plan from the robot's moving state.
+then. The forecast has a hard part, its first ``commit_s`` (0.5 s; the planning latency and most
+of a stop): the trajectory must be free of it, and a conflict there triggers a re-plan at once. The
+rest of the horizon steers: a conflict there is looked at (every 0.4 s at most) for a plan free of
+the whole forecast, and the robot keeps going if there is none ("keep") — the calibrated envelope
+of a 2 s prediction is wider than the robot's whole workspace beside the person (0.4-0.5 m around
+an arm at rest), so demanding it be free everywhere would hold the robot at its start.
 
 Re-planning (time counts). A plan costs ``planning_latency_s`` of simulated time (``latency`` "fixed",
 the deterministic default) or its measured wall time, but never less ("measured"). During it the
-robot keeps its trajectory if that is free for the latency and a second more, else it stops at once
-(jerk-limited) — unless the arm is forecast to come at the stopped robot sooner than at the moving
-one. The re-plan starts from the robot's state when the plan is ready; every candidate trajectory is
-time-parameterised by ruckig from that state (velocity and acceleration continuous, jerk-limited,
+robot keeps its trajectory if that is free of the hard part, else it stops at once (jerk-limited) —
+unless the arm is forecast to come at the stopped robot sooner than at the moving one. The re-plan
+starts from the robot's state when the plan is ready; every candidate trajectory is time-
+parameterised by ruckig from that state (velocity and acceleration continuous, jerk-limited,
 passing the waypoints) and accepted only if its timed samples are free of the obstacles and, in
-space-time, of the forecast arm with half the planning padding (else the same path at rest at each
-waypoint, on its straight segments). Candidates in order: the path ahead slowed down (only when
-the forecast moves: an arm predicted to pass lets a slower robot through; full speed resumes once
-that is free), then the planner's path (shortcut) in the arm at every step from the plan's start on,
-or — if the robot's own configuration or the goal lies inside that — at the steps of the next
-``near_s`` only. With none acceptable the robot finds a way out: it stops if the stop is free in
-space-time; else it retreats to a free configuration nearby (along the clearance gradient or at
-random, most clearance first); else, the last resort, it takes whichever of going on, stopping and
-those retreats meets the forecast arm latest. It tries again after the latency. The first plan (from
-rest at the start) is free.
+space-time, of the hard part with half the planning padding (else the same path at rest at each
+waypoint, on its straight segments); the first also free of the whole forecast is taken, else the
+one that meets it latest. Candidates in order: the path ahead slowed down (only when the forecast
+moves: an arm predicted to pass lets a slower robot through; full speed resumes once that is
+free), then the planner's path (shortcut) in each view the robot and the goal are outside of: the
+arm at every step from the plan's start on, at the steps of the hard part, the mean arm (no
+widening), the obstacles alone. With none acceptable the robot finds a way out: it stops if the
+stop is free of the hard part; else it retreats to a configuration nearby free of it (along the
+clearance gradient or at random, most clearance first); else, the last resort, it takes whichever
+of going on, stopping and those retreats meets the forecast arm latest. It tries again after the
+latency. The first plan (from rest at the start) is free.
 """
 
 from __future__ import annotations
@@ -69,7 +75,8 @@ class Settings:
     and whether it is ``fixed`` or ``measured``, the planner's time limit (s), the simulated horizon
     after the start (s), the Monte Carlo samples K, the motion resolution (rad), the shortcut attempts
     per path, the planning padding (m, beyond the margin: a hysteresis), ``near_s`` (the predicted
-    steps a planner sees when the robot or the goal is inside the whole forecast), the retreat
+    steps a way out moves away from), ``commit_s`` (s:
+    the forecast's hard part, see the module docstring), the retreat
     step sizes (rad) and directions tried, and the trial randomisation: the person's placement
     (uniform within +- ``placement_m`` in x and y, m) and heading (+- ``heading_rad`` about the
     vertical through the shoulder)."""
@@ -292,15 +299,15 @@ class _Replanner:
     def planning_views(self, fc: ArmForecast | None, t_s: float, q_s: np.ndarray, union_only: bool = False
                        ) -> list[CollisionChecker]:
         """The checkers to plan in, in order, each only if the robot and the goal are outside it: the
-        arm at every step from ``t_s`` on, then (unless ``union_only``) at the steps of the next
-        ``near_s``, the mean arm (no widening) at every step, and the obstacles alone (the timed
+        arm at every step from ``t_s`` on, then (unless ``union_only``) at the steps of the hard part
+        (``commit_s``), the mean arm (no widening) at every step, and the obstacles alone (the timed
         result is checked in space-time)."""
         if fc is None:
             return [self.scene.checker]
         pad, window = self.settings.planning_padding_m, DT_S
         ends = np.array([q_s, self.scene.goal])
         views = []
-        arms = ((fc, np.inf),) if union_only else ((fc, np.inf), (fc, t_s + self.settings.near_s),
+        arms = ((fc, np.inf),) if union_only else ((fc, np.inf), (fc.until(self.settings.commit_s), np.inf),
                                                   (fc.unwidened(), np.inf))
         for arm, t_to in arms:
             checker = self.scene.checker.with_human(arm.arm(arm.steps_between(t_s - window, t_to), pad))
@@ -545,7 +552,7 @@ def case_metrics(run: CaseRun, scene: Scene, reach_s: float | None, arrival: flo
             "min_clearance_m": float(run.clearance_m.min()),
             "reaction_lead_s": reaction_lead_s(run, arrival), "arrival_s": arrival,
             "first_replan_after_reach_s": None if first is None or reach_s is None else first - reach_s,
-            "replans": max(0, len(run.events) - 1), "retreats": sum(e.outcome == "retreat" for e in run.events),
+            "replans": sum(e.outcome != "keep" for e in run.events[1:]), "retreats": sum(e.outcome == "retreat" for e in run.events),
             "completion_time_s": run.completion_s, "completed": run.completion_s is not None,
             "ee_path_length_m": planning.ee_path_length(scene.robot, run.q, resolution_rad),
             "mean_abs_acceleration_rad_s2": acc, "mean_abs_jerk_rad_s3": jerk,
