@@ -146,3 +146,26 @@ def test_dataset_mixes_named_tasks_and_varied_scenes():
     data = motions.motion_dataset(2, seed=1, varied=3)
     assert list(data["kinds"]) == ["A", "A", "B", "B", "varied", "varied", "varied"]
     assert int(data["varied"]) == 3 and data["trajectories"].shape == (7, 300, 3, 3)
+
+
+def test_reach_labels_mark_where_the_wrist_travels_and_round_trip(tmp_path):
+    from hrcplan.human.generator import varied_motion
+
+    inside, outside = [], []
+    for s in range(6):
+        x, moving = varied_motion(s, with_moves=True)
+        np.testing.assert_array_equal(x, varied_motion(s))  # the labels do not change the motion
+        rel = x[:, 2] - x[:, 0]  # the wrist about the shoulder: a reach, not a step of the body
+        speed = np.linalg.norm(rel[6:] - rel[:-6], axis=1) / 0.24
+        inside.append(speed[moving[3:-3]])
+        outside.append(speed[~moving[3:-3]])
+    assert np.median(np.concatenate(inside)) > 4 * np.median(np.concatenate(outside))
+    a, moving_a = motions.synthetic_motion("A", seed=2, with_moves=True)
+    assert moving_a.any() and not moving_a[:50].any()  # A works 2.5-5 s before its first reach
+    data = motions.motion_dataset(1, seed=3, varied=2)
+    assert data["moving"].shape == data["trajectories"].shape[:2]
+    motions.save_dataset(tmp_path / "m.npz", data)
+    np.testing.assert_array_equal(np.stack(motions.load_moves(tmp_path / "m.npz")), data["moving"])
+    del data["moving"]
+    motions.save_dataset(tmp_path / "old.npz", data)
+    assert motions.load_moves(tmp_path / "old.npz") is None

@@ -226,3 +226,23 @@ def test_cleaning_removes_spikes_and_keeps_the_current_pose():
     noisy[30:32, 1] = 0.0  # a dropped marker
     clean = clean_observation(noisy)
     assert np.abs(clean - obs).max() < 0.01
+
+
+def test_window_types_and_the_reach_oracle_on_a_known_reach():
+    # a still arm, a straight reach of the wrist from frame 40 to 70, then still again
+    t = np.arange(100)
+    s = np.clip((t - 40) / 30, 0, 1)
+    wrist = np.stack([0.3 + 0.3 * s, 0.0 * s, -0.3 + 0.0 * s], axis=1)
+    arm_ = motions.arm_ik(np.zeros((100, 3)), wrist, 0.3, 0.27)
+    windows = np.stack([arm_, np.roll(arm_, 25, axis=0), np.repeat(arm_[:1], 100, axis=0)])
+    moving = np.stack([(t >= 40) & (t < 70), (t >= 65) & (t < 95), np.zeros(100, bool)])
+    assert list(evaluation.window_types(moving, 50)) == ["in_motion", "onset", "idle"]
+    oracle = evaluation.reach_oracle(windows[:, :50], windows[:, 50:], moving)
+    np.testing.assert_allclose(oracle[0], windows[0, 50:], atol=1e-12)  # the reach under way, then held
+    zero = evaluation.baselines(windows[:, :50], 50)["zero_velocity"]
+    np.testing.assert_allclose(oracle[1:], zero[1:])  # nothing under way: zero velocity
+    study = evaluation.by_window_type(zero, windows[:, :50], windows[:, 50:], moving)
+    assert study["all"]["model_ratio_to_zero_velocity"] == pytest.approx(1.0)
+    assert study["in_motion"]["reach_oracle_ratio_to_zero_velocity"] == pytest.approx(0.0, abs=1e-9)
+    assert study["onset"]["reach_oracle_ratio_to_zero_velocity"] == pytest.approx(1.0)
+    assert sum(study[k]["share_of_zero_velocity_error"] for k in ("in_motion", "onset")) == pytest.approx(1.0)

@@ -4,8 +4,8 @@
   constant-velocity extrapolations of the same cleaned observation;
 * uncertainty: for each variant — ``mc_dropout`` (the sample spread, paper Eq. 4),
   ``heteroscedastic`` (the sigma head alone) and ``combined`` (both, what the radius scales) —
-  Pearson r between uncertainty and error across >= 200 poses (horizon means) and across (pose,
-  step) pairs, and the coverage and mean radius of its split-conformal 95 % interval;
+  Pearson r between uncertainty and error across >= 200 poses (horizon means), across (pose,
+  step) pairs and across all windows (horizon means), and the coverage and mean radius of its split-conformal 95 % interval;
 * still arm: the predicted wrist drift (m) at 2 s from a motionless observation at bench poses,
   places and headings;
 * Table II: mean MC spread and inference time for K = 5, 10, 20.
@@ -103,6 +103,8 @@ def _uncertainty(error: np.ndarray, unc: dict[str, np.ndarray], poses: int, seed
                              for j, i in JOINTS.items() if j != "shoulder"},
                "pearson_r_per_step": {j: _pearson(error[pick][..., i], u[pick][..., i])
                                       for j, i in JOINTS.items() if j != "shoulder"},
+               "pearson_r_all_windows": {j: _pearson(error.mean(1)[:, i], u.mean(1)[:, i])
+                                         for j, i in JOINTS.items() if j != "shoulder"},
                "mean_uncertainty_m": {j: float(u[..., i].mean()) for j, i in JOINTS.items()}}
         if quantiles is not None and name in quantiles:
             radius = quantiles[name][None] * u
@@ -116,11 +118,57 @@ def _uncertainty(error: np.ndarray, unc: dict[str, np.ndarray], poses: int, seed
     return out
 
 
+def window_types(moving: np.ndarray, observed: int) -> np.ndarray:
+    """The type (B,) of each window from its reach labels ``moving`` (B, T) bool: "in_motion" (a reach
+    at the last observed frame), "onset" (still then, but a reach starts within the horizon: nothing
+    observed announces it) or "idle" (no reach at the last observed frame nor in the horizon)."""
+    moving = np.asarray(moving, bool)
+    now, ahead = moving[:, observed - 1], moving[:, observed:].any(axis=1)
+    return np.where(now, "in_motion", np.where(ahead, "onset", "idle"))
+
+
+def reach_oracle(observed: np.ndarray, truth: np.ndarray, moving: np.ndarray) -> np.ndarray:
+    """An upper bound on what extrapolating motion in progress can do (B, M, 3, 3) m: the truth
+    until the reach in progress at the last observed frame ends (its first frame out of the reach,
+    where it arrives), then held there; the zero-velocity
+    prediction for windows with no reach in progress. ``moving`` (B, N + M) bool reach labels."""
+    n = observed.shape[1]
+    out = baselines(observed, truth.shape[1])["zero_velocity"]
+    for w in np.flatnonzero(moving[:, n - 1]):
+        ahead = moving[w, n:]
+        end = int(np.argmin(ahead)) + 1 if not ahead.all() else len(ahead)  # through the reach's end point
+        out[w, :end], out[w, end:] = truth[w, :end], truth[w, end - 1]
+    return out
+
+
+def by_window_type(mean: np.ndarray, observed: np.ndarray, truth: np.ndarray, moving: np.ndarray) -> dict:
+    """ADE (elbow + wrist) of the MC ``mean`` (B, M, 3, 3) and of :func:`reach_oracle` over the zero-velocity
+    ADE, over all windows and per :func:`window_types`, with each type's share of windows and of the
+    zero-velocity error: how much of the error any predictor of this data can remove."""
+    zero = baselines(observed, truth.shape[1])["zero_velocity"]
+    ade = lambda p: np.linalg.norm(p - truth, axis=-1)[..., [ELBOW, WRIST]].mean(axis=(1, 2))  # noqa: E731
+    e_model, e_zero, e_oracle = ade(mean), ade(zero), ade(reach_oracle(observed, truth, moving))
+    types = window_types(moving, observed.shape[1])
+    out = {}
+    for name in ("all", "in_motion", "onset", "idle"):
+        m = np.ones(len(types), bool) if name == "all" else types == name
+        if not m.any():
+            continue
+        out[name] = {"windows": int(m.sum()), "share_of_windows": float(m.mean()),
+                     "share_of_zero_velocity_error": float(e_zero[m].sum() / e_zero.sum()),
+                     "zero_velocity_ade_m": float(e_zero[m].mean()),
+                     "model_ratio_to_zero_velocity": float(e_model[m].sum() / e_zero[m].sum()),
+                     "reach_oracle_ratio_to_zero_velocity": float(e_oracle[m].sum() / e_zero[m].sum())}
+    return out
+
+
 def evaluate_windows(predictor: Predictor, windows: np.ndarray, samples: int = SAMPLES_K, seed: int = 0,
                      poses: int = 200, quantiles: dict[str, np.ndarray] | None = None,
-                     advance: Callable[[int], None] | None = None) -> dict:
+                     advance: Callable[[int], None] | None = None, moving: np.ndarray | None = None) -> dict:
     """Accuracy and uncertainty on ``windows`` (B, 100, 3, 3). ``quantiles``: per variant (M, 3)
-    conformal quantiles for coverage (default the model's stored calibration, if any)."""
+    conformal quantiles for coverage (default the model's stored calibration, if any). ``moving``
+    (B, 100) bool reach labels of a synthetic dataset add the accuracy per window type
+    (:func:`by_window_type`)."""
     n = predictor.config.observed
     obs, truth = windows[:, :n], windows[:, n:]
     joints, sigma = predict_windows(predictor, obs, samples, seed, advance=advance)
@@ -130,7 +178,10 @@ def evaluate_windows(predictor: Predictor, windows: np.ndarray, samples: int = S
         quantiles = {k: np.asarray(v, float) for k, v in predictor.calibration["variants"].items()}
     study = _uncertainty(error, uncertainties(joints, sigma), poses, seed, quantiles)
     pick = study.pop("pose_indices")
-    return {"accuracy": _accuracy(mean, obs, truth, samples), "uncertainty": study,
+    accuracy = _accuracy(mean, obs, truth, samples)
+    if moving is not None:
+        accuracy["by_window_type"] = by_window_type(mean, obs, truth, moving)
+    return {"accuracy": accuracy, "uncertainty": study,
             "level": LEVEL if quantiles is not None else None,
             "fig4": {"error_m": {j: error[pick].mean(1)[:, i] for j, i in JOINTS.items() if j != "shoulder"},
                      "std_m": {j: uncertainties(joints[pick], sigma[pick])["combined"].mean(1)[..., i]
@@ -210,8 +261,9 @@ def inference_timing(predictor: Predictor, observed: np.ndarray, samples: int = 
 # ---- which windows of a file may be scored -----------------------------------------------------
 
 def held_out_windows(predictor: Predictor, path: Path, trajs: list[np.ndarray], sha256: str,
-                     stride: int) -> tuple[np.ndarray, str]:
-    """The windows of a file the model may be scored on, and which part that is.
+                     stride: int) -> tuple[np.ndarray, str, np.ndarray]:
+    """The windows of a file the model may be scored on, which part that is, and the indices of the
+    trajectories they are cut from.
 
     A motion dataset the model was trained on (same sha256) gives its test split, rebuilt with the
     training seed; a capture file it was trained on is refused; any other file gives all windows.
@@ -225,5 +277,5 @@ def held_out_windows(predictor: Predictor, path: Path, trajs: list[np.ndarray], 
         if path.suffix.lower() != ".npz":
             raise InputError("the model was trained on this capture file; evaluate it on files it has not seen", path)
         part = split(len(trajs), int(record["split_seed"]))["test"]
-        return cut_windows([trajs[i] for i in part], stride), "test split of the training dataset"
-    return cut_windows(trajs, stride), "all windows (not in the model's training data)"
+        return cut_windows([trajs[i] for i in part], stride), "test split of the training dataset", part
+    return cut_windows(trajs, stride), "all windows (not in the model's training data)", np.arange(len(trajs))

@@ -65,9 +65,11 @@ def _phases(rng: np.random.Generator, spots: dict[str, np.ndarray], duration_s: 
     return out
 
 
-def _wrist_path(rng: np.random.Generator, spots: dict[str, np.ndarray], t: np.ndarray) -> np.ndarray:
-    """The wrist (T, 3) in the body frame (forward, lateral, up) relative to the shoulder, m."""
-    out = np.empty((len(t), 3))
+def _wrist_path(rng: np.random.Generator, spots: dict[str, np.ndarray], t: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The wrist (T, 3) in the body frame (forward, lateral, up) relative to the shoulder, m, and
+    which frames (T,) bool lie in a reach ("move" phase)."""
+    out, moving = np.empty((len(t), 3)), np.zeros(len(t), bool)
     start = 0.0
     for phase in _phases(rng, spots, t[-1] + DT_S):
         seconds = phase[-1]
@@ -81,6 +83,7 @@ def _wrist_path(rng: np.random.Generator, spots: dict[str, np.ndarray], t: np.nd
             ctrl = 2.0 * via - (p0 + p1) / 2
             s = _min_jerk(tau)[:, None]
             out[sel] = (1 - s) ** 2 * p0 + 2 * s * (1 - s) * ctrl + s**2 * p1
+            moving[sel] = True
         elif count == 0:
             pass
         elif phase[0] == "hold":
@@ -98,7 +101,7 @@ def _wrist_path(rng: np.random.Generator, spots: dict[str, np.ndarray], t: np.nd
             circle = radius * np.stack([np.cos(phi), np.sin(phi), 0.3 * np.sin(2 * phi)], axis=-1)
             out[sel] = spots[phase[1]] + ramp * circle
         start += seconds
-    return out
+    return out, moving
 
 
 def _body(rng: np.random.Generator, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -124,8 +127,10 @@ def _body(rng: np.random.Generator, t: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return disp, turn
 
 
-def varied_motion(seed: int, duration_s: float = DURATION_S) -> np.ndarray:
-    """One varied trial (see the module docstring) -> joints (T, 3, 3), m, world frame, 25 Hz."""
+def varied_motion(seed: int, duration_s: float = DURATION_S, with_moves: bool = False
+                  ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    """One varied trial (see the module docstring) -> joints (T, 3, 3), m, world frame, 25 Hz;
+    with ``with_moves`` also which frames (T,) bool lie in a reach (a "move" phase)."""
     rng = np.random.default_rng([seed, 7919])
     t = np.arange(int(round(duration_s * RATE_HZ))) * DT_S
     upper, fore = rng.uniform(0.26, 0.36), rng.uniform(0.22, 0.30)
@@ -134,7 +139,7 @@ def varied_motion(seed: int, duration_s: float = DURATION_S) -> np.ndarray:
     origin = np.r_[rng.uniform(-2.0, 2.0, 2), rng.uniform(1.15, 1.55)]
     reach = upper + fore
     spots = _targets(rng, reach, rng.uniform(0.20, 0.45))
-    local = _wrist_path(rng, spots, t)  # (forward, lateral outward, up)
+    local, moving = _wrist_path(rng, spots, t)  # (forward, lateral outward, up)
     disp, turn = _body(rng, t)
     lean = 0.06 * (local - spots["work"]) * [1, 1, 0.5]
     heading = heading0 + turn
@@ -145,4 +150,5 @@ def varied_motion(seed: int, duration_s: float = DURATION_S) -> np.ndarray:
     wrist = shoulder + np.einsum("tij,tj->ti", rot, wrist_local)
     reference = np.einsum("tij,j->ti", rot, np.array([0.0, -0.5 * side, -1.0]) / np.sqrt(1.25))
     swivel = rng.normal(0.0, 0.2) + _smooth_noise(rng, len(t), 1, 0.08, 0.03)[:, 0]
-    return arm_ik(shoulder, wrist, upper, fore, side * swivel, reference)
+    joints = arm_ik(shoulder, wrist, upper, fore, side * swivel, reference)
+    return (joints, moving) if with_moves else joints

@@ -39,15 +39,29 @@ def _accuracy_table(name: str, acc: dict) -> dict:
                     f"{ratio['elbow']:.3f}, wrist {ratio['wrist']:.3f}."}
 
 
+def _window_type_table(name: str, by_type: dict) -> dict:
+    rows = [[t, v["windows"], v["share_of_zero_velocity_error"], v["zero_velocity_ade_m"],
+             v["model_ratio_to_zero_velocity"], v["reach_oracle_ratio_to_zero_velocity"]] for t, v in by_type.items()]
+    return {"title": f"Accuracy by window type: {name}",
+            "columns": ["windows", "count", "share of zero-velocity error", "zero-velocity ADE m",
+                        "model / zero velocity", "reach oracle / zero velocity"], "rows": rows,
+            "note": "ADE of elbow and wrist. in_motion: a reach is under way at the last observed frame; onset: the "
+                    "arm is not reaching then but a reach starts within the 2 s horizon; idle: neither. The reach "
+                    "oracle knows the truth until the reach under way ends and holds it there (zero velocity "
+                    "otherwise): no predictor that extrapolates motion in progress can do better than it."}
+
+
 def _uncertainty_table(name: str, unc: dict) -> dict:
     rows = []
     for variant, v in unc["variants"].items():
         cov, rad = v.get("coverage", {}), v.get("mean_radius_m", {})
+        every = v.get("pearson_r_all_windows", {})
         rows.append([variant, v["pearson_r"]["elbow"], v["pearson_r"]["wrist"], v["pearson_r_per_step"]["elbow"],
-                     v["pearson_r_per_step"]["wrist"], cov.get("elbow"), cov.get("wrist"), rad.get("elbow"),
-                     rad.get("wrist")])
+                     v["pearson_r_per_step"]["wrist"], every.get("elbow"), every.get("wrist"), cov.get("elbow"),
+                     cov.get("wrist"), rad.get("elbow"), rad.get("wrist")])
     return {"title": f"Uncertainty: {name} ({unc['poses']} poses for r)",
             "columns": ["variant", "r elbow (poses)", "r wrist (poses)", "r elbow (pose, step)", "r wrist (pose, step)",
+                        "r elbow (all windows)", "r wrist (all windows)",
                         "95 % coverage elbow", "95 % coverage wrist", "mean radius elbow m", "mean radius wrist m"],
             "rows": rows}
 
@@ -71,7 +85,10 @@ def card(meta: dict, calibration: dict | None) -> dict:
                      f"{calibration['n']} calibration windows, variant {calibration['variant']}")
     tables = []
     for name, score in meta["scores"].items():
-        tables += [_accuracy_table(name, score["accuracy"]), _uncertainty_table(name, score["uncertainty"])]
+        tables.append(_accuracy_table(name, score["accuracy"]))
+        if score["accuracy"].get("by_window_type"):
+            tables.append(_window_type_table(name, score["accuracy"]["by_window_type"]))
+        tables.append(_uncertainty_table(name, score["uncertainty"]))
     tables.append({"title": "Still arm (50 identical frames)", "columns": ["pose", "shoulder m", "heading rad",
                                                                          "wrist drift at 2 s m"],
                    "rows": [[r["pose"], [round(v, 2) for v in r["shoulder_m"]], r["heading_rad"], r["wrist_drift_2s_m"]]

@@ -81,10 +81,11 @@ def _timeline(kind: str, rng: np.random.Generator) -> list[tuple]:
             ("work", "table", np.inf)]
 
 
-def _wrist_offsets(kind: str, rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
-    """The wrist's path (T, 3) as offsets from the nominal shoulder, m, at times ``t`` (s)."""
+def _wrist_offsets(kind: str, rng: np.random.Generator, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The wrist's path (T, 3) as offsets from the nominal shoulder, m, at times ``t`` (s), and which
+    frames (T,) bool lie in a reach (a "move" phase)."""
     spots = {name: p + rng.normal(0.0, 0.015, 3) for name, p in SPOTS.items()}  # this trial's targets
-    out = np.empty((len(t), 3))
+    out, moving = np.empty((len(t), 3)), np.zeros(len(t), bool)
     start = 0.0
     for phase in _timeline(kind, rng):
         seconds = phase[-1]
@@ -96,6 +97,7 @@ def _wrist_offsets(kind: str, rng: np.random.Generator, t: np.ndarray) -> np.nda
             ctrl = 2.0 * via - (p0 + p1) / 2  # quadratic Bezier through ``via`` at s = 0.5
             s = _min_jerk(tau)[:, None]
             out[sel] = (1 - s) ** 2 * p0 + 2 * s * (1 - s) * ctrl + s**2 * p1
+            moving[sel] = True
         elif phase[0] == "hold":  # grab: a small dip and back
             dip = rng.uniform(0.01, 0.025)
             out[sel] = spots[phase[1]] - dip * np.sin(np.pi * tau)[:, None] ** 2 * np.array([0, 0, 1.0])
@@ -111,7 +113,7 @@ def _wrist_offsets(kind: str, rng: np.random.Generator, t: np.ndarray) -> np.nda
             drift = _smooth_noise(rng, int(sel.sum()) or 1, 3, 0.006, 0.02)[: int(sel.sum())]
             out[sel] = spots[phase[1]] + ramp[:, None] * (circle + drift)
         start += seconds
-    return out
+    return out, moving
 
 
 def arm_ik(shoulder: np.ndarray, wrist: np.ndarray, upper_arm_length: float, forearm_length: float,
@@ -143,8 +145,10 @@ def arm_ik(shoulder: np.ndarray, wrist: np.ndarray, upper_arm_length: float, for
 
 
 def synthetic_motion(kind: str, human: HumanSpec = DEFAULT_HUMAN, seed: int = 0,
-                     duration_s: float = DURATION_S) -> np.ndarray:
-    """One trial of disassembly motion ``kind`` ("A" or "B") -> joints (T, 3, 3), m, world frame, 25 Hz.
+                     duration_s: float = DURATION_S, with_moves: bool = False
+                     ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    """One trial of disassembly motion ``kind`` ("A" or "B") -> joints (T, 3, 3), m, world frame, 25 Hz
+    (with ``with_moves`` also which frames (T,) bool lie in a reach).
 
     A: work at the table, reach to the tool box, grab, return, resume work. B: work at the table,
     grab a part from the desktop, put it down on the table, resume work. The first reach starts
@@ -157,7 +161,7 @@ def synthetic_motion(kind: str, human: HumanSpec = DEFAULT_HUMAN, seed: int = 0,
     rng = np.random.default_rng([seed, KINDS.index(kind)])
     t = np.arange(int(round(duration_s * RATE_HZ))) * DT_S
     n = len(t)
-    offsets = _wrist_offsets(kind, rng, t)
+    offsets, moving = _wrist_offsets(kind, rng, t)
     nominal = np.asarray(human.shoulder, dtype=float)
     sway_freq = rng.uniform(0.15, 0.35, 2)
     sway = 0.004 * np.stack([np.sin(2 * np.pi * sway_freq[0] * t + rng.uniform(0, 6.3)),
@@ -167,14 +171,15 @@ def synthetic_motion(kind: str, human: HumanSpec = DEFAULT_HUMAN, seed: int = 0,
     shoulder = nominal + sway + lean
     wrist = nominal + offsets + _smooth_noise(rng, n, 3, 0.0012, 0.35)  # tremor
     swivel = rng.normal(0.0, 0.12) + _smooth_noise(rng, n, 1, 0.05, 0.03)[:, 0]
-    return arm_ik(shoulder, wrist, human.upper_arm_length, human.forearm_length, swivel)
+    joints = arm_ik(shoulder, wrist, human.upper_arm_length, human.forearm_length, swivel)
+    return (joints, moving) if with_moves else joints
 
 
 def motion_dataset(n_per_kind: int = 120, human: HumanSpec = DEFAULT_HUMAN, seed: int = 0, varied: int = 0) -> dict:
     """``n_per_kind`` trials of each motion kind and ``varied`` trials of
     :func:`hrcplan.human.generator.varied_motion`, as the arrays of a motion dataset file.
 
-    Keys: ``trajectories`` (N, T, 3, 3) m, ``kinds`` (N,) "A"/"B"/"varied", ``trial_seeds`` (N,), ``seed``,
+    Keys: ``trajectories`` (N, T, 3, 3) m, ``moving`` (N, T) bool (frames inside a reach), ``kinds`` (N,) "A"/"B"/"varied", ``trial_seeds`` (N,), ``seed``,
     ``per_kind``, ``varied``, ``rate_hz``, ``upper_arm_length``, ``forearm_length`` (m, of A and B),
     ``shoulder`` (3,) m, ``schema``.
     """
@@ -183,9 +188,10 @@ def motion_dataset(n_per_kind: int = 120, human: HumanSpec = DEFAULT_HUMAN, seed
     total = n_per_kind * len(KINDS) + varied
     trial_seeds = np.random.SeedSequence(seed).generate_state(total).astype(np.int64)
     kinds = np.array([*np.repeat(np.array(KINDS), n_per_kind), *([VARIED] * varied)])
-    trajectories = np.stack([varied_motion(int(s)) if k == VARIED else synthetic_motion(k, human, int(s))
-                             for k, s in zip(kinds, trial_seeds)])
-    return {"schema": np.array(DATASET_SCHEMA), "trajectories": trajectories, "kinds": kinds,
+    trials = [varied_motion(int(s), with_moves=True) if k == VARIED else
+              synthetic_motion(k, human, int(s), with_moves=True) for k, s in zip(kinds, trial_seeds)]
+    trajectories, moving = np.stack([x for x, _ in trials]), np.stack([m for _, m in trials])
+    return {"schema": np.array(DATASET_SCHEMA), "trajectories": trajectories, "moving": moving, "kinds": kinds,
             "trial_seeds": trial_seeds, "seed": np.array(seed), "per_kind": np.array(n_per_kind),
             "varied": np.array(varied), "rate_hz": np.array(RATE_HZ),
             "upper_arm_length": np.array(human.upper_arm_length),
@@ -215,6 +221,22 @@ def load_dataset(path: str | Path) -> tuple[list[np.ndarray], list[str]]:
         traj = np.stack([resample(x, rate) for x in traj])
     labels = [str(k) for k in kinds] if kinds is not None else ["?"] * len(traj)
     return list(traj.astype(float)), labels
+
+
+def load_moves(path: str | Path) -> list[np.ndarray] | None:
+    """The reach labels (each (T,) bool: frames inside a reach) of a 25 Hz motion dataset .npz, or None
+    for a dataset without them."""
+    try:
+        with np.load(Path(path), allow_pickle=False) as f:
+            if "moving" not in f or abs(float(f["rate_hz"]) - RATE_HZ) > 1e-9:
+                return None
+            moving, shape = f["moving"], f["trajectories"].shape
+    except (OSError, ValueError, KeyError) as exc:
+        raise InputError(f"cannot read motion dataset: {exc}", path) from None
+    if moving.shape != shape[:2]:
+        raise InputError(f"'moving' must have the shape {shape[:2]} of the trajectories' frames, got {moving.shape}",
+                         path, "moving")
+    return list(moving.astype(bool))
 
 
 # ---- captured motion files ---------------------------------------------------------------------

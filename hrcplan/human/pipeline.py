@@ -19,6 +19,7 @@ import numpy as np
 
 from hrcplan.errors import InputError
 from hrcplan.human import evaluation, model_card, training
+from hrcplan.human.motions import load_moves
 from hrcplan.human.predictor import Predictor
 from hrcplan.learning import file_record
 
@@ -48,14 +49,16 @@ def _plain(doc):
     return doc
 
 
-def _score(predictor: Predictor, sets: dict[str, np.ndarray], seed: int, progress: bool) -> dict:
-    out = {}
+def _score(predictor: Predictor, sets: dict[str, np.ndarray], seed: int, progress: bool,
+           moving: dict[str, np.ndarray] | None = None) -> dict:
+    """Scores of each named set of windows; ``moving``: reach labels (B, 100) of the sets that have them."""
+    out, moving = {}, moving or {}
     with _progress(progress) as bar:
         for name, windows in sets.items():
             if not len(windows):
                 continue
             task = bar.add_task(f"eval {name}", total=len(windows))
-            out[name] = evaluation.evaluate_windows(predictor, windows, seed=seed,
+            out[name] = evaluation.evaluate_windows(predictor, windows, seed=seed, moving=moving.get(name),
                                                     advance=lambda n, t=task: bar.advance(t, n))
     return out
 
@@ -87,11 +90,15 @@ def train_predictor(data: list[Path], out: Path, settings: training.TrainSetting
         task = bar.add_task("calibrate", total=len(calib))
         predictor.calibration = evaluation.calibrate(predictor, calib, seed=settings.seed,
                                                      advance=lambda n: bar.advance(task, n))
-    sets = {}
-    for source in sources:
+    sets, moving = {}, {}
+    for path, source in zip(data, sources):
         members = [i for i in parts["test"] if groups[i] == source["group"]]
         name = f"test split of {source['file']}" if Path(source["file"]).suffix == ".npz" else "test split of the captures"
         sets[name] = training.cut_windows([trajs[i] for i in members], EVAL_STRIDE)
+        moves = load_moves(path) if Path(path).suffix.lower() == ".npz" else None
+        if moves is not None and members:
+            first = int(np.flatnonzero(groups == source["group"])[0])
+            moving[name] = training.cut_windows([moves[i - first] for i in members], EVAL_STRIDE)
     extra, extra_sources = [], []
     for path in test:
         found = training.load_file(Path(path), rate_hz, columns)
@@ -99,7 +106,7 @@ def train_predictor(data: list[Path], out: Path, settings: training.TrainSetting
         extra_sources.append(file_record(path, trajectories=len(found)))
     if extra:
         sets["test files (never trained on)"] = training.cut_windows(extra, EVAL_STRIDE)
-    scores = _score(predictor, sets, settings.seed, progress)
+    scores = _score(predictor, sets, settings.seed, progress, moving)
     still = evaluation.still_arm(predictor, seed=settings.seed)
     first = next(iter(sets.values()))
     predictor.meta = _plain({
@@ -145,14 +152,16 @@ def evaluate_files(predictor: Predictor, paths: list[Path] | None, rate_hz: floa
     from hrcplan.human.training import cut_windows, load_file, split
     from hrcplan.workspace import HumanSpec, MotionSource
 
-    windows, sources = [], []
+    windows, sources, moving = [], [], []
     if paths:
         for path in map(Path, paths):
             trajs = load_file(path, rate_hz, columns)
             record = file_record(path)
-            found, part = evaluation.held_out_windows(predictor, path, trajs, record["sha256"], EVAL_STRIDE)
+            found, part, used = evaluation.held_out_windows(predictor, path, trajs, record["sha256"], EVAL_STRIDE)
             sources.append({**record, "scored": part, "windows": len(found)})
             windows.append(found)
+            moves = load_moves(path) if path.suffix.lower() == ".npz" else None
+            moving.append(None if moves is None else cut_windows([moves[i] for i in used], EVAL_STRIDE))
     else:
         records = [r for r in predictor.meta.get("synthetic", []) if r]
         if not records:
@@ -160,16 +169,20 @@ def evaluate_files(predictor: Predictor, paths: list[Path] | None, rate_hz: floa
         for r in records:
             human = HumanSpec(shoulder=tuple(r["shoulder"]), upper_arm_length=r["upper_arm_length"],
                               forearm_length=r["forearm_length"], motion=MotionSource(synthetic="A"))
-            trajs = list(motion_dataset(r["per_kind"], human, r["seed"], r["varied"])["trajectories"])
+            made = motion_dataset(r["per_kind"], human, r["seed"], r["varied"])
+            trajs = list(made["trajectories"])
             part = split(len(trajs), int(predictor.meta["split_seed"]))["test"]
             found = cut_windows([trajs[i] for i in part], EVAL_STRIDE)
             sources.append({"synthetic": r, "scored": "test split of the training dataset (rebuilt)",
                             "windows": len(found)})
             windows.append(found)
+            moving.append(cut_windows([made["moving"][i] for i in part], EVAL_STRIDE))
     windows = np.concatenate(windows) if windows else np.empty((0, 100, 3, 3))
     if not len(windows):
         raise InputError("no windows of 4 s to score in the given files", key="--data")
-    scores = _score(predictor, {"data": windows}, seed, progress)["data"]
+    labelled = all(m is not None for m in moving) and len(moving) > 0
+    scores = _score(predictor, {"data": windows}, seed, progress,
+                    {"data": np.concatenate(moving)} if labelled else None)["data"]
     fig4 = scores.pop("fig4")
     cal = predictor.calibration
     return {"schema": "hrcplan.eval.predictor/1", "data": sources, "seed": seed, "windows": len(windows),

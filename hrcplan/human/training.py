@@ -9,13 +9,15 @@ Each epoch the training windows are drawn afresh (capture files a fixed share, 2
 so a few real captures are neither drowned by a large synthetic set nor drown it) and augmented: played back at 0.8x and 1.25x
 speed (at the trajectory level), scaled by 0.85-1.15 (body size: lengths and speeds), mirrored
 (x -> -x: a left arm) with probability 1/2; then the observed part alone is corrupted like a real
-capture (:func:`corrupt`: capture rate 8-25 Hz, jitter up to 1.5 cm, marker dropouts) and cleaned
+capture (:func:`corrupt`: capture rate 8-25 Hz, jitter up to 1.5 cm on half of them, marker dropouts) and cleaned
 exactly as at inference. Targets stay clean. Rotations and translations need no augmentation:
 the predictor works in the observation's own frame.
 
-The loss, in that frame: per window, the mean squared shoulder, elbow and wrist position error
-(m^2) of the dropout-masked prediction relative to the zero-velocity prediction's (plus
-``REFERENCE_M``^2), so that fast captures and slow bench work weigh alike; plus ``NLL_WEIGHT``
+The loss, in that frame: per window, the mean shoulder, elbow and wrist position error (m, the
+window's ADE) of the dropout-masked prediction over the zero-velocity prediction's ADE plus
+``REFERENCE_M`` (0.1 m), so that fast whole-body captures do not drown bench work while a reach
+(zero-velocity ADE ~0.17 m) still weighs about twice an idle window — the ADE the predictor is
+scored by, not its square, is what it minimises; plus ``NLL_WEIGHT``
 times the Gaussian negative log-likelihood of the sigma head, 3 log sigma + |e|^2 / (2 sigma^2),
 on the detached error (so the sigma head learns the error's scale without pulling the mean).
 Validation, the early-stopping criterion, is the relative error alone, averaged over equal
@@ -41,7 +43,9 @@ WINDOW = 100  # observed + predicted frames
 PIECE = 300  # long captures are cut into 12 s pieces before the split
 SPEEDS = (0.8, 1.25)  # extra playback speeds of the training trajectories
 NLL_WEIGHT = 1e-2
-REFERENCE_M = 0.03  # the error scale below which a window's relative error stops growing
+REFERENCE_M = 0.10  # m: added to a window's zero-velocity ADE before dividing its ADE by it
+DIST_EPS_M2 = 1e-8  # m^2: keeps the distance's gradient finite at zero error
+CLEAN_SHARE = 0.5  # of the observations given no jitter (a marker-based capture)
 VAL_WINDOWS = 512  # per split group
 VAL_BATCH = 128
 
@@ -161,7 +165,8 @@ def corrupt(obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     slow = rng.random(b) < 0.3
     if slow.any():
         obs[slow] = _capture_rate(obs[slow], rng.uniform(8.0, 25.0), rng.uniform(0.0, 0.04))
-    obs += rng.normal(0.0, 1.0, obs.shape) * rng.uniform(0.0, 0.015, (b, 1, 1, 1))
+    jitter = np.where(rng.random((b, 1, 1, 1)) < CLEAN_SHARE, 0.0, rng.uniform(0.0, 0.015, (b, 1, 1, 1)))
+    obs += rng.normal(0.0, 1.0, obs.shape) * jitter
     for i in np.flatnonzero(rng.random(b) < 0.3):
         for _ in range(rng.integers(1, 4)):
             start, width, joint = rng.integers(0, n_obs), rng.integers(1, 4), rng.integers(0, 3)
@@ -200,16 +205,17 @@ def make_batch(predictor: Predictor, windows: np.ndarray, observed: np.ndarray |
 def loss(model: ArmLSTM, batch: tuple, training: bool) -> torch.Tensor:
     """Relative position error + NLL_WEIGHT * Gaussian NLL of the sigma head (see the module docstring).
 
-    Each window's mean squared joint error (m^2) is divided by its zero-velocity prediction's plus
-    REFERENCE_M^2, so windows of fast whole-body motion do not drown the rest. Validation
+    Each window's mean joint error (m) is divided by its zero-velocity prediction's plus
+    REFERENCE_M (m), so windows of fast whole-body motion do not drown the rest. Validation
     (``training`` False) scores the relative error alone: the early-stopping criterion.
     """
     x, gate, last, lengths, target = batch
     increments, sigma = model(x, model.sample_masks(len(x)) if training else None)
     err = decode(increments, gate, last, lengths) - target  # (B, M, 3, 3)
     sq = err.square().sum(-1)  # (B, M, 3)
-    zero = (target - last[:, None]).square().sum(-1).mean(dim=(1, 2))  # (B,) the zero-velocity error
-    relative = (sq.mean(dim=(1, 2)) / (zero + REFERENCE_M**2)).mean()
+    dist = (sq + DIST_EPS_M2).sqrt()  # (B, M, 3) m
+    zero = (target - last[:, None]).norm(dim=-1).mean(dim=(1, 2))  # (B,) the zero-velocity ADE, m
+    relative = (dist.mean(dim=(1, 2)) / (zero + REFERENCE_M)).mean()
     if not training:
         return relative
     nll = 3.0 * torch.log(sigma) + sq.detach() / (2.0 * sigma.square())
