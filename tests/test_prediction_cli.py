@@ -119,6 +119,8 @@ def test_train_predict_and_eval_a_new_model(tmp_path):
     assert doc["trajectories"] == 13 and (out / "model.pt").exists()
     card = (out / "model_card.md").read_text()
     assert "- seed: 3" in card and "m.npz" in card and "test files (never trained on)" in card
+    assert "Accuracy by window type: test split of m.npz" in card  # the dataset carries reach labels
+    assert "by_window_type" not in doc["scores"]["test files (never trained on)"]["accuracy"]  # captures do not
     res = _run("predict", "--motion", paths[0], "--model", out)
     assert res.exit_code == 0, res.output
     res = _run("eval", "predictor", "--model", out, "--data", paths[0])
@@ -126,10 +128,13 @@ def test_train_predict_and_eval_a_new_model(tmp_path):
     res = _run("eval", "predictor", "--model", out, "--data", data)
     assert res.exit_code == 0, res.output
     assert json.loads(res.stdout)["data"][0]["scored"] == "test split of the training dataset"
+    by_type = json.loads(res.stdout)["accuracy"]["by_window_type"]
+    assert by_type["all"]["reach_oracle_ratio_to_zero_velocity"] <= 1.0
     res = _run("eval", "predictor", "--model", out)  # the synthetic dataset rebuilt from the model's record
     assert res.exit_code == 0, res.output
-    assert json.loads(res.stdout)["windows"] == json.loads(_run("eval", "predictor", "--model", out, "--data",
-                                                                data).stdout)["windows"]
+    rebuilt = json.loads(res.stdout)
+    assert rebuilt["windows"] == json.loads(_run("eval", "predictor", "--model", out, "--data", data).stdout)["windows"]
+    assert {k: pytest.approx(v) for k, v in rebuilt["accuracy"]["by_window_type"].items()} == by_type
 
 
 def test_fine_tune_shipped_on_capture_files(tmp_path):

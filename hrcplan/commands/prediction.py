@@ -111,6 +111,10 @@ def _accuracy_table(name: str, acc: dict) -> None:
     for method, m in acc["methods"].items():
         table.add_row(method, *(f"{m[j][k]:.4f}" for j in ("elbow", "wrist") for k in ("ade_m", "fde_m")))
     console.print(table)
+    for kind, v in acc.get("by_window_type", {}).items():
+        console.print(f"{kind}: {v['windows']} windows, {v['share_of_zero_velocity_error']:.0%} of the zero-velocity "
+                      f"error; model {v['model_ratio_to_zero_velocity']:.3f}x, reach oracle "
+                      f"{v['reach_oracle_ratio_to_zero_velocity']:.3f}x zero velocity")
 
 
 def _observation_from_file(motion: Path, rate: Optional[float], columns: Optional[list[int]],
@@ -222,6 +226,8 @@ def eval_predictor(
         console.print(f"[green]wrote[/green] {plot}")
     _accuracy_table("data", doc["accuracy"])
     for name, v in doc["uncertainty"]["variants"].items():
-        console.print(f"{name}: r elbow {v['pearson_r']['elbow']:.3f} wrist {v['pearson_r']['wrist']:.3f}; "
-                      f"coverage {v.get('coverage')}")
+        every = v["pearson_r_all_windows"]
+        console.print(f"{name}: r elbow {v['pearson_r']['elbow']:.3f} wrist {v['pearson_r']['wrist']:.3f} "
+                      f"({doc['uncertainty']['poses']} poses), {every['elbow']:.3f} / {every['wrist']:.3f} "
+                      f"(all windows); coverage {v.get('coverage')}")
     emit_json({**doc, "model": model or "shipped"})
