@@ -246,3 +246,17 @@ def test_window_types_and_the_reach_oracle_on_a_known_reach():
     assert study["in_motion"]["reach_oracle_ratio_to_zero_velocity"] == pytest.approx(0.0, abs=1e-9)
     assert study["onset"]["reach_oracle_ratio_to_zero_velocity"] == pytest.approx(1.0)
     assert sum(study[k]["share_of_zero_velocity_error"] for k in ("in_motion", "onset")) == pytest.approx(1.0)
+
+
+def test_state_mean_error_correlation_knows_what_the_onset_label_adds():
+    rng = np.random.default_rng(0)
+    trials = [varied_motion(s, with_moves=True) for s in range(8)]
+    windows = training.cut_windows([x for x, _ in trials], 5)
+    labels = training.cut_windows([m for _, m in trials], 5)
+    obs, truth = windows[:, :50], windows[:, 50:]
+    types = evaluation.window_types(labels, 50)
+    error = rng.uniform(0.0, 0.01, (len(windows), 50, 3))
+    error[types == "onset"] += 0.5  # an error only the unobservable onset label explains
+    r = evaluation.error_by_state_correlation(error, obs, labels)
+    assert r["with_unannounced_onset"]["wrist"] > 0.95
+    assert r["observable_state"]["wrist"] < r["with_unannounced_onset"]["wrist"] - 0.2

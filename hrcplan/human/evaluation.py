@@ -162,6 +162,30 @@ def by_window_type(mean: np.ndarray, observed: np.ndarray, truth: np.ndarray, mo
     return out
 
 
+def error_by_state_correlation(error: np.ndarray, observed: np.ndarray, moving: np.ndarray, bins: int = 10) -> dict:
+    """How well an uncertainty that knew a window's state could rank its error: Pearson r between the
+    horizon-mean error (B, M, 3) m of each window and the mean error of the windows in the same cell
+    (in-sample), for cells of (reach under way at the last observed frame, decile of the wrist's
+    speed over the last 0.12 s of the cleaned observation) — what the observation shows — and the
+    same cells split by whether a reach starts inside the horizon, which nothing observed shows."""
+    clean = clean_observation(observed)
+    speed = np.linalg.norm(clean[:, -1, WRIST] - clean[:, -4, WRIST], axis=-1) / (3 * DT_S)
+    decile = np.digitize(speed, np.quantile(speed, np.linspace(0, 1, bins + 1)[1:-1]))
+    types = window_types(moving, observed.shape[1])
+    seen = decile * 2 + (types == "in_motion")
+    cells = {"observable_state": seen, "with_unannounced_onset": seen * 2 + (types == "onset")}
+    per_window = error.mean(axis=1)  # (B, 3)
+    out = {}
+    for name, cell in cells.items():
+        _, index = np.unique(cell, return_inverse=True)
+        out[name] = {}
+        for joint in ("elbow", "wrist"):
+            e = per_window[:, JOINTS[joint]]
+            means = np.bincount(index, weights=e) / np.bincount(index)
+            out[name][joint] = _pearson(e, means[index])
+    return out
+
+
 def evaluate_windows(predictor: Predictor, windows: np.ndarray, samples: int = SAMPLES_K, seed: int = 0,
                      poses: int = 200, quantiles: dict[str, np.ndarray] | None = None,
                      advance: Callable[[int], None] | None = None, moving: np.ndarray | None = None) -> dict:
@@ -181,6 +205,7 @@ def evaluate_windows(predictor: Predictor, windows: np.ndarray, samples: int = S
     accuracy = _accuracy(mean, obs, truth, samples)
     if moving is not None:
         accuracy["by_window_type"] = by_window_type(mean, obs, truth, moving)
+        study["pearson_r_of_state_mean_error"] = error_by_state_correlation(error, obs, moving)
     return {"accuracy": accuracy, "uncertainty": study,
             "level": LEVEL if quantiles is not None else None,
             "fig4": {"error_m": {j: error[pick].mean(1)[:, i] for j, i in JOINTS.items() if j != "shoulder"},

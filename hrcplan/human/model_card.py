@@ -63,7 +63,17 @@ def _uncertainty_table(name: str, unc: dict) -> dict:
             "columns": ["variant", "r elbow (poses)", "r wrist (poses)", "r elbow (pose, step)", "r wrist (pose, step)",
                         "r elbow (all windows)", "r wrist (all windows)",
                         "95 % coverage elbow", "95 % coverage wrist", "mean radius elbow m", "mean radius wrist m"],
-            "rows": rows}
+            "rows": rows, "note": _state_note(unc.get("pearson_r_of_state_mean_error"))}
+
+
+def _state_note(bound: dict | None) -> str | None:
+    if not bound:
+        return None
+    seen, onset = bound["observable_state"], bound["with_unannounced_onset"]
+    return (f"Reference (all windows, in-sample): the mean error of the windows in the same state as a window "
+            f"correlates with its error at r = {seen['elbow']:.3f} (elbow) / {seen['wrist']:.3f} (wrist) for the state "
+            f"the observation shows (reach under way or not, wrist speed decile), {onset['elbow']:.3f} / "
+            f"{onset['wrist']:.3f} if it also knew whether a reach starts inside the horizon.")
 
 
 def card(meta: dict, calibration: dict | None) -> dict:
