@@ -258,5 +258,5 @@ def test_state_mean_error_correlation_knows_what_the_onset_label_adds():
     error = rng.uniform(0.0, 0.01, (len(windows), 50, 3))
     error[types == "onset"] += 0.5  # an error only the unobservable onset label explains
     r = evaluation.error_by_state_correlation(error, obs, labels)
-    assert r["with_unannounced_onset"]["wrist"] > 0.95
-    assert r["observable_state"]["wrist"] < r["with_unannounced_onset"]["wrist"] - 0.2
+    assert r["plus_unannounced_onset"]["wrist"] > 0.95
+    assert r["reach_under_way_and_speed"]["wrist"] < r["plus_unannounced_onset"]["wrist"] - 0.2

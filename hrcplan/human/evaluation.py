@@ -165,15 +165,18 @@ def by_window_type(mean: np.ndarray, observed: np.ndarray, truth: np.ndarray, mo
 def error_by_state_correlation(error: np.ndarray, observed: np.ndarray, moving: np.ndarray, bins: int = 10) -> dict:
     """How well an uncertainty that knew a window's state could rank its error: Pearson r between the
     horizon-mean error (B, M, 3) m of each window and the mean error of the windows in the same cell
-    (in-sample), for cells of (reach under way at the last observed frame, decile of the wrist's
-    speed over the last 0.12 s of the cleaned observation) — what the observation shows — and the
-    same cells split by whether a reach starts inside the horizon, which nothing observed shows."""
+    (in-sample). Cells: ``wrist_speed``, the decile of the wrist's speed over the last 0.12 s of the
+    cleaned observation; ``reach_under_way_and_speed``, that decile and whether a reach is under way
+    at the last observed frame by the generator's labels ``moving`` (B, T) — optimistic for what an
+    observation shows, since the first frames of a reach hardly move; ``plus_unannounced_onset``,
+    those cells split by whether a reach starts inside the horizon, which nothing observed shows."""
     clean = clean_observation(observed)
     speed = np.linalg.norm(clean[:, -1, WRIST] - clean[:, -4, WRIST], axis=-1) / (3 * DT_S)
     decile = np.digitize(speed, np.quantile(speed, np.linspace(0, 1, bins + 1)[1:-1]))
     types = window_types(moving, observed.shape[1])
     seen = decile * 2 + (types == "in_motion")
-    cells = {"observable_state": seen, "with_unannounced_onset": seen * 2 + (types == "onset")}
+    cells = {"wrist_speed": decile, "reach_under_way_and_speed": seen,
+             "plus_unannounced_onset": seen * 2 + (types == "onset")}
     per_window = error.mean(axis=1)  # (B, 3)
     out = {}
     for name, cell in cells.items():

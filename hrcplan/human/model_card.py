@@ -69,11 +69,13 @@ def _uncertainty_table(name: str, unc: dict) -> dict:
 def _state_note(bound: dict | None) -> str | None:
     if not bound:
         return None
-    seen, onset = bound["observable_state"], bound["with_unannounced_onset"]
+    speed, seen, onset = bound["wrist_speed"], bound["reach_under_way_and_speed"], bound["plus_unannounced_onset"]
     return (f"Reference (all windows, in-sample): the mean error of the windows in the same state as a window "
-            f"correlates with its error at r = {seen['elbow']:.3f} (elbow) / {seen['wrist']:.3f} (wrist) for the state "
-            f"the observation shows (reach under way or not, wrist speed decile), {onset['elbow']:.3f} / "
-            f"{onset['wrist']:.3f} if it also knew whether a reach starts inside the horizon.")
+            f"correlates with its error at r = {speed['elbow']:.3f} (elbow) / {speed['wrist']:.3f} (wrist) for the wrist "
+            f"speed decile alone, {seen['elbow']:.3f} / {seen['wrist']:.3f} for the state "
+            f"(reach under way or not by the generator's labels, which the first frames of a reach hardly show; "
+            f"wrist speed decile), {onset['elbow']:.3f} / {onset['wrist']:.3f} if it also knew whether a reach starts "
+            f"inside the horizon.")
 
 
 def card(meta: dict, calibration: dict | None) -> dict:
