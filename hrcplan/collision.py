@@ -2,11 +2,22 @@
 
 It checks the robot against the static obstacles, against itself (pairs the SRDF does not
 disable) and against the person's arm: two capsules per arm pose (upper arm, forearm) whose radii
-carry the safety margin. Exact at hull speed: the convex hulls of the links are the fast test, and
-only where a hull pair collides are the real meshes (Coal BVHs) asked, so a configuration is in
-collision exactly when its meshes are (a hull contains its mesh: a free hull proves a free mesh). The arm can be one pose or a set of
-poses (K samples x M predicted steps); :meth:`CollisionChecker.at_steps` restricts a checker to
-some time steps. Geometry fixed to the world (the robot's base link) is never paired with the
+carry the safety margin. A configuration is in collision exactly when its real meshes (Coal BVHs)
+are, answered by three geometries of each link, cheapest first:
+
+* the convex hull (contains the mesh): a free hull proves a free mesh;
+* the witness, the ``WITNESS_TRIANGLES`` largest triangles of the mesh (a subset of its surface):
+  a colliding witness proves a colliding mesh, and on a colliding configuration it costs a fraction
+  of the mesh (most configurations whose hulls collide are settled here);
+* the mesh itself, only for configurations whose hulls collide and whose witnesses do not.
+
+Batches ask the witnesses first, and then the hulls of the rest, while witnesses settle many
+configurations (uniform sampling: most collide deeply), and skip them otherwise (a planner's
+motions are mostly free, and its hull contacts mostly near contacts that witnesses miss), as the
+checker's last few batches show: the order changes the cost, never the answer.
+
+The arm can be one pose or a set of poses (K samples x M predicted steps);
+:meth:`CollisionChecker.at_steps` restricts a checker to some time steps. Geometry fixed to the world (the robot's base link) is never paired with the
 world's obstacles or the arm: nothing the robot does can change such a contact.
 
 Batched checks go through Pinocchio's parallel tree broad phase (one dynamic AABB tree per joint
@@ -30,6 +41,10 @@ from hrcplan.workspace import HumanSpec, Obstacle
 HUMAN_PREFIX = "human"
 COARSE_STRIDE = 8  # motion checks test every 8th sample first: most colliding motions fail there, cheaply
 PARALLEL_MIN_BATCH = 256  # smaller batches run on one thread: waking the others costs more than it saves
+WITNESS_TRIANGLES = 48  # per link mesh: settle ~97 % of the colliding configurations in ~1.4x a hull pass
+WITNESS_FIRST_ABOVE = 0.35  # share witnesses settle above which they go first (both orders cost the same there)
+RECENT = 0.2  # weight of the latest batch in the shares of recent batches (about the last five count)
+CHUNK = 512  # a larger batch is checked in chunks, each ordered by the ones before it
 
 
 def _threads() -> int:
@@ -46,6 +61,42 @@ def obstacle_geometry(ob: Obstacle) -> coal.CollisionGeometry:
     if ob.type == "capsule":
         return coal.Capsule(s[0], s[1])
     return coal.Cylinder(s[0], s[1])
+
+
+def witness_mesh(mesh: coal.BVHModelBase, triangles: int = WITNESS_TRIANGLES) -> coal.BVHModelBase:
+    """A BVH of the ``triangles`` largest triangles of ``mesh`` (all of them if it has no more): a
+    subset of the mesh's surface, so whatever collides with it collides with the mesh."""
+    if mesh.num_tris <= triangles:
+        return mesh.clone()
+    v = np.asarray(mesh.vertices())
+    tri = np.array([[t[0], t[1], t[2]] for t in (mesh.tri_indices(i) for i in range(mesh.num_tris))])
+    area = np.linalg.norm(np.cross(v[tri[:, 1]] - v[tri[:, 0]], v[tri[:, 2]] - v[tri[:, 0]]), axis=1)
+    keep = tri[np.argsort(-area, kind="stable")[:triangles]]
+    used, local = np.unique(keep, return_inverse=True)
+    witness = type(mesh)()
+    witness.beginModel(len(keep), len(used))
+    witness.addVertices(v[used])
+    witness.addTriangles(local.reshape(-1, 3).astype(np.int64))
+    witness.endModel()
+    return witness
+
+
+_WITNESS_MODELS: dict[int, tuple[pin.GeometryModel, pin.GeometryModel]] = {}
+
+
+def witness_model(mesh_model: pin.GeometryModel) -> pin.GeometryModel:
+    """``mesh_model`` with every mesh replaced by its :func:`witness_mesh` (primitives kept: they are
+    exact), built once per mesh model."""
+    cached = _WITNESS_MODELS.get(id(mesh_model))
+    if cached is None or cached[0] is not mesh_model:
+        witness = mesh_model.clone()
+        for go in witness.geometryObjects:
+            if isinstance(go.geometry, coal.BVHModelBase):
+                go.geometry = witness_mesh(go.geometry)
+        if len(_WITNESS_MODELS) >= 8:
+            _WITNESS_MODELS.pop(next(iter(_WITNESS_MODELS)))
+        cached = _WITNESS_MODELS[id(mesh_model)] = (mesh_model, witness)  # holding the model keeps its id
+    return cached[1]
 
 
 def segment_placement(p0: np.ndarray, p1: np.ndarray) -> pin.SE3:
@@ -166,7 +217,7 @@ class CollisionChecker:
     merge_samples : check K > 1 arm samples as their per-step :meth:`HumanArm.envelope`, which
         contains every sample's capsules: conservative, with K times fewer pairs
     threads : threads for batched checks, fixed at construction (default: the CPUs this process may use)
-    exact : confirm hull collisions with the links' real meshes (False: the hulls' conservative answer)
+    exact : answer as the links' real meshes do (False: the hulls' conservative answer)
     """
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle] = (), human: HumanArm | None = None,
@@ -180,16 +231,22 @@ class CollisionChecker:
         self._threads = threads or _threads()
         self.geom = self._build_geometry(robot.collision_model)
         self.gdata = self.geom.createData()
-        # the same objects and pairs with the real meshes, asked only where hulls collide
+        # the same objects and pairs with the witnesses and the real meshes, asked where hulls collide
         self.exact = bool(exact and robot.mesh_model is not None)
         self.mesh_geom = self._build_geometry(robot.mesh_model) if self.exact else None
         self.mesh_gdata = self.mesh_geom.createData() if self.exact else None
+        self.witness_geom = self._build_geometry(witness_model(robot.mesh_model)) if self.exact else None
+        self.witness_gdata = self.witness_geom.createData() if self.exact else None
         self.data = robot.model.createData()
+        self._lower, self._upper = robot.lower - 1e-9, robot.upper + 1e-9  # rad, with a rounding tolerance
         self.pair_names = [(self.geom.geometryObjects[p.first].name, self.geom.geometryObjects[p.second].name)
                            for p in self.geom.collisionPairs]
         n_robot = robot.collision_model.ngeoms
         self.world_pairs = np.array([p.second >= n_robot for p in self.geom.collisionPairs], dtype=bool)
-        self._pool = self._mesh_pool = None
+        self._pool = self._mesh_pool = self._witness_pool = None
+        # over recent batches (for the test order): the share of configurations whose hulls collide,
+        # and of those, the share whose witnesses do (1 until witnesses are asked)
+        self._hull_share, self._proof_share, self._batches = 0.0, 1.0, 0
 
     # --- construction -------------------------------------------------------------------------
     def _build_geometry(self, robot_geom: pin.GeometryModel) -> pin.GeometryModel:
@@ -263,6 +320,14 @@ class CollisionChecker:
         return self._mesh_pool
 
     @property
+    def witness_pool(self):
+        """The broad-phase pool of the witnesses (built on first use; exact checkers only)."""
+        if self._witness_pool is None:
+            self._witness_pool = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(
+                self.robot.model, self.witness_geom, self.threads)
+        return self._witness_pool
+
+    @property
     def num_pairs(self) -> int:
         return len(self.geom.collisionPairs)
 
@@ -284,38 +349,77 @@ class CollisionChecker:
         q = np.asarray(q, dtype=float)
         hit = pin.computeCollisions(self.robot.model, self.data, self.geom, self.gdata, q, True)
         if hit and self.exact:
-            hit = pin.computeCollisions(self.robot.model, self.data, self.mesh_geom, self.mesh_gdata, q, True)
+            pin.updateGeometryPlacements(self.robot.model, self.data, self.witness_geom, self.witness_gdata)
+            hit = pin.computeCollisions(self.witness_geom, self.witness_gdata, True)
+            if not hit:
+                pin.updateGeometryPlacements(self.robot.model, self.data, self.mesh_geom, self.mesh_gdata)
+                hit = pin.computeCollisions(self.mesh_geom, self.mesh_gdata, True)
         return bool(hit)
 
     def collides_batch(self, qs: np.ndarray) -> np.ndarray:
         """Collision flags (N,), True where a configuration of ``qs`` (N, dof) collides, in parallel over
-        the broad-phase pool: hulls first, then the meshes of the configurations whose hulls collide."""
+        the broad-phase pools, in chunks of ``CHUNK`` (each ordered by the ones before it): while
+        witnesses settle many of the recent configurations (:meth:`witnesses_settle`), witnesses,
+        then the hulls of the others; else hulls alone; then the meshes of the configurations whose
+        hulls collide and whose witnesses did not."""
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
-        if len(qs) == 0:
+        if not self.exact:
+            return self._collides(self.pool, qs)
+        if len(qs) <= CHUNK:
+            return self._collides_exact(qs)
+        return np.concatenate([self._collides_exact(qs[i:i + CHUNK]) for i in range(0, len(qs), CHUNK)])
+
+    def _collides_exact(self, qs: np.ndarray) -> np.ndarray:
+        if not len(qs):
             return np.zeros(0, dtype=bool)
-        hit = self._collides(self.pool, qs)
-        if self.exact and hit.any():
-            hit[hit] = self._collides(self.mesh_pool, qs[hit])
+        if self.witnesses_settle() > WITNESS_FIRST_ABOVE:
+            hit = self._collides(self.witness_pool, qs)  # proven collisions
+            rest = np.flatnonzero(~hit)
+            unsure = rest[self._collides(self.pool, qs[rest])]  # hulls collide, no witness triangle does
+            proven = np.count_nonzero(hit)
+            hull_hits = proven + len(unsure)  # a colliding witness has a colliding hull
+            if hull_hits:
+                self._proof_share += RECENT * (proven / hull_hits - self._proof_share)
+            hit[unsure] = self._collides(self.mesh_pool, qs[unsure])
+        else:
+            hit = self._collides(self.pool, qs)
+            hull_hits = np.count_nonzero(hit)
+            if hull_hits:
+                hit[hit] = self._collides(self.mesh_pool, qs[hit])
+            self._proof_share += RECENT * RECENT * (1.0 - self._proof_share)  # unasked: back toward trying
+        self._batches += 1  # the first batches are averaged, then the latest weighs RECENT
+        self._hull_share += max(RECENT, 1.0 / self._batches) * (hull_hits / len(qs) - self._hull_share)
         return hit
 
+    def witnesses_settle(self) -> float:
+        """The estimated share of configurations that witnesses would settle, from the recent
+        batches: the share whose hulls collided times the share of those whose witnesses did (which
+        drifts back to 1 while witnesses are not asked, so that a run of colliding batches tries them)."""
+        return self._hull_share * self._proof_share
+
     def _collides(self, pool, qs: np.ndarray) -> np.ndarray:
-        threads = self.threads if len(qs) >= PARALLEL_MIN_BATCH else 1
-        return np.asarray(pin.computeCollisionsInParallel(threads, pool, np.asfortranarray(qs.T), True), dtype=bool)
+        if not len(qs):
+            return np.zeros(0, dtype=bool)
+        threads = self._threads if len(qs) >= PARALLEL_MIN_BATCH else 1
+        return pin.computeCollisionsInParallel(threads, pool, np.asfortranarray(qs.T), True)  # bool (N,)
 
     def within_limits(self, qs: np.ndarray) -> np.ndarray:
         qs = np.atleast_2d(qs)
-        return np.all((qs >= self.robot.lower - 1e-9) & (qs <= self.robot.upper + 1e-9), axis=1)
+        return ((qs >= self._lower) & (qs <= self._upper)).all(axis=1)
 
     def valid_batch(self, qs: np.ndarray) -> np.ndarray:
         """Flags (N,): inside the joint limits and free of collision."""
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
         ok = self.within_limits(qs)
+        if ok.all():  # the usual case, without copies
+            return ~self.collides_batch(qs)
         if ok.any():
             ok[ok] = ~self.collides_batch(qs[ok])
         return ok
 
     def is_valid(self, q: np.ndarray) -> bool:
-        return bool(self.within_limits(q)[0]) and not self.in_collision(q)
+        q = np.asarray(q, dtype=float)
+        return bool(((q >= self._lower) & (q <= self._upper)).all()) and not self.in_collision(q)
 
     # --- motions and paths ----------------------------------------------------------------------
     @staticmethod

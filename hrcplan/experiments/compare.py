@@ -125,18 +125,20 @@ def run_key(workspace: str, seed: int, scenario: int, planner: str) -> str:
 
 # --- workspaces and tasks -----------------------------------------------------------------------------
 def load_workspaces(files: list[Path] | None) -> list[tuple[Path, str, wsmod.Workspace]]:
-    """(file, YAML text, workspace) of each file, by default the shipped static workspaces; names must differ."""
+    """(file, YAML text, workspace) of each file (``-``: standard input), by default the shipped static
+    workspaces; names must differ."""
     if not files:
         files = harness.shipped_workspaces("static")
         if not files:
             raise InputError("no workspace files given and none shipped with hrcplan", key="WS.yaml")
     loaded, names = [], set()
     for path in files:
-        ws = wsmod.load(path)
+        text, name = wsmod.read_text(path)  # read once: "-" is standard input
+        ws = wsmod.parse(text, name)
         if ws.name in names:
-            raise InputError(f"workspace name {ws.name!r} given twice", path, "name")
+            raise InputError(f"workspace name {ws.name!r} given twice", name, "name")
         names.add(ws.name)
-        loaded.append((Path(path), Path(path).read_text(), ws))
+        loaded.append((Path(name), text, ws))
     return loaded
 
 
@@ -276,6 +278,23 @@ def compare(workspaces: list[tuple[Path, str, wsmod.Workspace]], settings: Compa
     ordered = [by_key[k] for k in keys if k in by_key]
     return CompareResult(settings, [ws.name for _, _, ws in workspaces], ordered, len(resumed),
                          time.perf_counter() - t0, limits)
+
+
+def run_comparison(files: list[Path] | None, settings: CompareSettings, workers: int = 1,
+                   executor: str = "processes", ray_address: str | None = None, jsonl: Path | None = None,
+                   resume: bool = False, db: Path | None = None, plot_file: Path | None = None,
+                   paper: bool = False) -> tuple[CompareResult, dict]:
+    """``hrcplan compare``: load the workspace files (default: the shipped static ones), run
+    :func:`compare`, and return its result with its ``hrcplan.compare/1`` summary (``paper``: the
+    paper's Table I figures beside); also write the OMPL benchmark database ``db`` and the box plots
+    ``plot_file`` if given."""
+    result = compare(load_workspaces(files), settings, workers, executor, ray_address, jsonl, resume)
+    summary = summarize(result, paper)
+    if db is not None:
+        write_db(db, result)
+    if plot_file is not None:
+        plot(plot_file, result)
+    return result, summary
 
 
 # --- summary and table ------------------------------------------------------------------------------

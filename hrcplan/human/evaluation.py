@@ -211,7 +211,7 @@ def evaluate_windows(predictor: Predictor, windows: np.ndarray, samples: int = S
         study["pearson_r_of_state_mean_error"] = error_by_state_correlation(error, obs, moving)
     return {"accuracy": accuracy, "uncertainty": study,
             "level": LEVEL if quantiles is not None else None,
-            "fig4": {"error_m": {j: error[pick].mean(1)[:, i] for j, i in JOINTS.items() if j != "shoulder"},
+            "fig6": {"error_m": {j: error[pick].mean(1)[:, i] for j, i in JOINTS.items() if j != "shoulder"},
                      "std_m": {j: uncertainties(joints[pick], sigma[pick])["combined"].mean(1)[..., i]
                                for j, i in JOINTS.items() if j != "shoulder"}}}
 
