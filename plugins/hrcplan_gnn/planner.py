@@ -102,24 +102,24 @@ class _Proposals:
         return cands
 
 
-def _connect(checker: Validity, branches: list[list[np.ndarray]], resolution: float) -> np.ndarray | None:
+def _connect(checker: Validity, branches: list[list[np.ndarray]], resolution_rad: float) -> np.ndarray | None:
     """The stitched path (L, dof) if the tips connect in a straight valid motion, or a branch's tip
     connects to the other branch's node nearest to it; else None."""
-    if checker.motion_valid(branches[0][-1], branches[1][-1], resolution):
+    if checker.motion_valid(branches[0][-1], branches[1][-1], resolution_rad):
         return np.array(branches[0] + branches[1][::-1])
     for b in range(2):
         other = np.asarray(branches[1 - b][:-1])
         if not len(other):
             continue
         j = int(np.abs(other - branches[b][-1]).max(1).argmin())
-        if checker.motion_valid(branches[b][-1], other[j], resolution):
+        if checker.motion_valid(branches[b][-1], other[j], resolution_rad):
             joined = [branches[b], branches[1 - b][:j + 1]]
             first, second = joined if b == 0 else joined[::-1]
             return np.array(first + second[::-1])
     return None
 
 
-def first_valid(checker: Validity, tips: np.ndarray, cands: np.ndarray, resolution: float, stats: dict,
+def first_valid(checker: Validity, tips: np.ndarray, cands: np.ndarray, resolution_rad: float, stats: dict,
                 chunk: int = CHECK_CHUNK) -> list[int | None]:
     """For each branch, the index of its best-ranked candidate whose state and motion from the tip
     are valid, or None. ``tips`` (2, dof), ``cands`` (2, C, dof) ranked.
@@ -142,14 +142,14 @@ def first_valid(checker: Validity, tips: np.ndarray, cands: np.ndarray, resoluti
                 continue
             if not valid:
                 stats["rejected_states"] += 1
-            elif checker.motion_valid(tips[b], cands[b, c], resolution):
+            elif checker.motion_valid(tips[b], cands[b, c], resolution_rad):
                 chosen[b] = c
             else:
                 stats["rejected_motions"] += 1
 
 
 def neural_bidirectional(proposals: _Proposals, checker: Validity, start: np.ndarray, goal: np.ndarray,
-                         resolution: float, max_iters: int, deadline: float, stats: dict, budget: float = 3.0
+                         resolution_rad: float, max_iters: int, deadline: float, stats: dict, budget: float = 3.0
                          ) -> tuple[np.ndarray, bool]:
     """Grow branches from both ends with the proposals until they connect (:func:`_connect`).
 
@@ -161,14 +161,14 @@ def neural_bidirectional(proposals: _Proposals, checker: Validity, start: np.nda
     stuck = np.zeros(2)
     straight_steps = int(np.ceil(np.abs(goal - start).max() / proposals.max_step))
     for _ in range(min(max_iters, int(budget * straight_steps) + 10)):
-        path = _connect(checker, branches, resolution)
+        path = _connect(checker, branches, resolution_rad)
         if path is not None:
             return path, True
         if time.perf_counter() > deadline:
             break
         tips = np.array([branches[0][-1], branches[1][-1]])
         cands = proposals(tips, tips[::-1], 1.0 + stuck)  # (2, C, dof)
-        for b, c in enumerate(first_valid(checker, tips, cands, resolution, stats)):
+        for b, c in enumerate(first_valid(checker, tips, cands, resolution_rad, stats)):
             if c is not None:
                 branches[b].append(cands[b, c])
             stuck[b] = 0 if c is not None else stuck[b] + 1
@@ -220,7 +220,7 @@ class GraphPlanner:
                              "`hrcplan dataset paths --workspaces WS.yaml --out paths.npz` and "
                              "`hrcplan train planner --data paths.npz --out DIR`, or plan with --planner rrtconnect",
                              key="--planner")
-        checker, res = problem.validity, problem.resolution_rad
+        checker, resolution_rad = problem.validity, problem.resolution_rad
         stats = {"trivial": False, "neural_path": False, "neural_only": False, "neural_waypoints": 0,
                  "network_calls": 0, "candidates": 0, "rejected_states": 0, "rejected_motions": 0,
                  "replanned_segments": 0, "fallback_segments": 0, "fallback_time_s": 0.0, "proposer": self.proposer}
@@ -232,13 +232,13 @@ class GraphPlanner:
         rng = np.random.default_rng(problem.seed)
         proposals = _Proposals(self.net, scene, problem.robot, self.proposer, self.perturbations, rng,
                                self.match_candidates)
-        path, connected = neural_bidirectional(proposals, checker, problem.start, problem.goal, res,
+        path, connected = neural_bidirectional(proposals, checker, problem.start, problem.goal, resolution_rad,
                                                self.max_iters, deadline, stats, self.budget)
         stats["neural_path"] = connected
         stats["neural_waypoints"] = len(path) - 2
-        path = self._repair(path, proposals, checker, res, deadline, stats, problem)
+        path = self._repair(path, proposals, checker, resolution_rad, deadline, stats, problem)
         if path is not None:
-            path = shortcut(path, checker, res, rng, self.shortcut_attempts, deadline)
+            path = shortcut(path, checker, resolution_rad, rng, self.shortcut_attempts, deadline)
             if checker.first_invalid(path, fine) is not None:  # close what only the core's check would see
                 path = self._repair(path, proposals, checker, fine, deadline, stats, problem)
         ok = path is not None
@@ -248,13 +248,14 @@ class GraphPlanner:
                                     and not stats["fallback_segments"])
         return PlanResult(path if ok else np.zeros((0, problem.robot.dof)), ok, time.perf_counter() - t0, stats)
 
-    def _repair(self, path, proposals, checker, res, deadline, stats, problem):
+    def _repair(self, path, proposals, checker, resolution_rad, deadline, stats, problem):
         """Contract, then re-plan infeasible segments: neurally first, then with the fallback."""
         valid = checker.valid_batch(path)
         valid[[0, -1]] = True
-        path = contract(path[valid], checker, res, deadline)
+        path = contract(path[valid], checker, resolution_rad, deadline)
         for depth in range(self.replan_depth + 1):
-            bad = [i for i in range(len(path) - 1) if not checker.motion_valid(path[i], path[i + 1], res)]
+            bad = [i for i in range(len(path) - 1)
+                   if not checker.motion_valid(path[i], path[i + 1], resolution_rad)]
             if not bad:
                 return path
             if time.perf_counter() > deadline:
@@ -263,29 +264,29 @@ class GraphPlanner:
             for i in bad:
                 pieces.append(path[last:i + 1])
                 if depth < self.replan_depth:
-                    seg, _ = neural_bidirectional(proposals, checker, path[i], path[i + 1], res, self.max_iters,
-                                                  deadline, stats, self.budget)
+                    seg, _ = neural_bidirectional(proposals, checker, path[i], path[i + 1], resolution_rad,
+                                                  self.max_iters, deadline, stats, self.budget)
                     stats["replanned_segments"] += 1
                 else:
                     t = time.perf_counter()
-                    seg = self._fallback(problem, path[i], path[i + 1], deadline, res)
+                    seg = self._fallback(problem, path[i], path[i + 1], deadline, resolution_rad)
                     stats["fallback_segments"] += 1
                     stats["fallback_time_s"] += time.perf_counter() - t
                 pieces.append((seg if seg is not None else path[i:i + 2])[1:-1])  # may keep a gap to close
                 last = i + 1
             pieces.append(path[last:])
-            path = contract(np.vstack([p for p in pieces if len(p)]), checker, res, deadline)
-        bad = any(not checker.motion_valid(path[i], path[i + 1], res) for i in range(len(path) - 1))
+            path = contract(np.vstack([p for p in pieces if len(p)]), checker, resolution_rad, deadline)
+        bad = any(not checker.motion_valid(path[i], path[i + 1], resolution_rad) for i in range(len(path) - 1))
         return None if bad else path
 
     @staticmethod
     def _fallback(problem: PlanningProblem, q0: np.ndarray, q1: np.ndarray, deadline: float,
-                  resolution: float) -> np.ndarray | None:
+                  resolution_rad: float) -> np.ndarray | None:
         remaining = deadline - time.perf_counter()
         if remaining <= 0.01:
             return None
         sub = problem.replace(start=q0, goal=q1, time_limit_s=remaining, cost_threshold_m=None,
-                              resolution_rad=resolution)
+                              resolution_rad=resolution_rad)
         result = get_planner(FALLBACK).plan(sub)
         return result.path if result.success and len(result.path) >= 2 else None
 
