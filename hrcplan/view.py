@@ -20,9 +20,15 @@ from dataclasses import dataclass, field
 from importlib.resources import files
 from pathlib import Path
 
+import warnings
+
 import numpy as np
 import pinocchio as pin
-from pinocchio.visualize.meshcat_visualizer import createCapsule
+
+with warnings.catch_warnings():  # meshcat's server imports pyzmq's deprecated ioloop: not the user's concern
+    warnings.simplefilter("ignore", DeprecationWarning)
+    import meshcat
+    from pinocchio.visualize.meshcat_visualizer import createCapsule
 
 from hrcplan.collision import HumanArm, obstacle_geometry, segment_placement
 from hrcplan.robot import Robot, se3
@@ -300,8 +306,6 @@ def build(scene: Scene, path: np.ndarray | None = None, arm: HumanArm | None = N
     robot is drawn with its URDF's visual meshes, or its collision geometry if the URDF has none.
     ``simulation`` = (a ``hrcplan.simulate/2`` replay, case): the robot, the true arm and the arm the
     case checked against, moving as simulated (instead of ``path`` and ``arm``)."""
-    import meshcat
-
     log = CommandLog()
     vis = meshcat.Visualizer(window=log)
     robot, ws = scene.robot, scene.workspace

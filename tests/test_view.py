@@ -96,10 +96,20 @@ def test_chromium_shows_robot_obstacles_and_arm(exported, chromium, tmp_path):
 def test_without_the_person_no_arm_is_drawn(chromium, tmp_path, cli):
     page = tmp_path / "bare.html"
     run = cli("view", DISASSEMBLY, "--no-human", "--out", page)
-    assert run.code == 0, run.stderr and run.json()["human"] is None
+    assert run.code == 0, run.stderr
+    assert run.json()["human"] is None
     image = screenshot(chromium, page, tmp_path / "shot.png", tmp_path / "profile")
     assert share_of(image, COLOURS["robot"]) > 0.003 and share_of(image, COLOURS["obstacle"]) > 0.05
     assert share_of(image, COLOURS["arm"]) < 0.0005
+
+
+def test_the_command_prints_no_library_warning(tmp_path):
+    """A fresh process (meshcat not yet imported): stderr carries the command's own line only."""
+    out = tmp_path / "scene.html"
+    run = subprocess.run([sys.executable, "-c", "from hrcplan.cli import main; main()", "view", str(DISASSEMBLY),
+                          "--no-human", "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert "warning" not in run.stderr.lower() and out.exists()
 
 
 def test_serve_serves_the_page_on_localhost(tmp_path):
