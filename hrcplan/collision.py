@@ -27,6 +27,7 @@ other); single checks run the narrow phase of every pair, which also names the p
 
 from __future__ import annotations
 
+import functools
 import os
 from dataclasses import dataclass, field
 from typing import Sequence
@@ -206,10 +207,11 @@ class CollisionReport:
     pairs: list[tuple[str, str]] = field(default_factory=list)
 
 
+@functools.lru_cache(maxsize=256)
 def spread_order(n: int) -> np.ndarray:
     """Indices 0..n-1 of a motion's samples in bisection order: the end, the midpoint, the quarter
     points, the eighths, ..., so that every prefix is spread along the motion; the start (usually a
-    known valid state) last. (n,)."""
+    known valid state) last. (n,), read-only (cached per n: motion checks ask for the same few n)."""
     order, seen, parts = [n - 1] if n > 1 else [], np.zeros(n, dtype=bool), 1
     seen[order] = True
     while len(order) < n - 1:
@@ -218,7 +220,9 @@ def spread_order(n: int) -> np.ndarray:
         new = grid[~seen[grid] & (grid > 0)]
         seen[new] = True
         order += new.tolist()
-    return np.array(order + [0], dtype=int)
+    out = np.array(order + [0], dtype=int)
+    out.flags.writeable = False
+    return out
 
 
 class CollisionChecker:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -115,6 +116,13 @@ def registered_commands() -> set[str]:
 
 def test_every_command_is_checked_for_its_schema():
     assert registered_commands() == set(QUICK) | set(ELSEWHERE)
+
+
+@pytest.mark.parametrize("name", sorted(ELSEWHERE))
+def test_the_commands_tested_elsewhere_have_their_schema_checked_there(name):
+    """The file named for a command asserts its schema (hrcplan.NAME/, spaces as dots)."""
+    schema = '"hrcplan.' + name.replace(" ", ".") + "/"
+    assert schema in (Path(__file__).parent / ELSEWHERE[name]).read_text(), (ELSEWHERE[name], schema)
 
 
 @pytest.mark.parametrize("name", sorted(QUICK))

@@ -166,6 +166,8 @@ def test_reach_labels_mark_where_the_wrist_travels_and_round_trip(tmp_path):
     assert data["moving"].shape == data["trajectories"].shape[:2]
     motions.save_dataset(tmp_path / "m.npz", data)
     np.testing.assert_array_equal(np.stack(motions.load_moves(tmp_path / "m.npz")), data["moving"])
+    np.savez(tmp_path / "no_rate.npz", trajectories=data["trajectories"], moving=data["moving"])  # 25 Hz implied
+    np.testing.assert_array_equal(np.stack(motions.load_moves(tmp_path / "no_rate.npz")), data["moving"])
     del data["moving"]
     motions.save_dataset(tmp_path / "old.npz", data)
     assert motions.load_moves(tmp_path / "old.npz") is None

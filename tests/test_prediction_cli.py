@@ -116,6 +116,7 @@ def test_train_predict_and_eval_a_new_model(tmp_path):
                "--test", paths[3], "--epochs", 1, "--windows-per-epoch", 64, "--hidden", 8, "--out", out, "--seed", 3)
     assert res.exit_code == 0, res.output
     doc = json.loads(res.stdout)
+    assert doc["schema"] == "hrcplan.train.predictor/1"
     assert doc["trajectories"] == 13 and (out / "model.pt").exists()
     card = (out / "model_card.md").read_text()
     assert "- seed: 3" in card and "m.npz" in card and "test files (never trained on)" in card

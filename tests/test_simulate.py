@@ -292,7 +292,7 @@ def test_the_three_cases_collide_replan_and_repeat_with_a_seed(cli):
     first = cli(*RUN)
     assert first.code == 0, first.stderr
     doc = first.json()
-    assert doc["schema"] == sim.SCHEMA and doc["cases"] == list(sim.CASES) and doc["latency"] == "fixed"
+    assert doc["schema"] == sim.SCHEMA == "hrcplan.simulate/2" and doc["cases"] == list(sim.CASES) and doc["latency"] == "fixed"
     cases = doc["per_trial"][0]["cases"]
     margin = 0.05  # the workspace's safety margin
     assert cases["no-human"]["min_clearance_m"] < margin and cases["no-human"]["replans"] == 0  # the arm is ignored

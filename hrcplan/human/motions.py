@@ -235,7 +235,8 @@ def load_moves(path: str | Path) -> list[np.ndarray] | None:
     for a dataset without them."""
     try:
         with np.load(Path(path), allow_pickle=False) as f:
-            if "moving" not in f or abs(float(f["rate_hz"]) - RATE_HZ) > 1e-9:
+            rate = float(f["rate_hz"]) if "rate_hz" in f else RATE_HZ  # as load_dataset reads it
+            if "moving" not in f or abs(rate - RATE_HZ) > 1e-9:
                 return None
             moving, shape = f["moving"], f["trajectories"].shape
     except (OSError, ValueError, KeyError) as exc:
