@@ -205,3 +205,93 @@ def test_contraction_and_shortcuts_stop_at_the_deadline():
     np.testing.assert_array_equal(contract(path, validity, 0.02, deadline=past), path)
     np.testing.assert_array_equal(shortcut(path, validity, 0.02, np.random.default_rng(0), 20, deadline=past), path)
     assert len(contract(path, validity, 0.02)) == 2
+
+
+class _CheckClock:
+    """A clock (s) that advances only when the world is checked: ``cost_s`` per sample, so a planner's
+    time depends on the checks it makes, not on the machine's load."""
+
+    def __init__(self, checker: CollisionChecker, cost_s: float = 1e-3):
+        self.now, real = 0.0, checker.valid_batch
+
+        def ticking(qs):
+            self.now += cost_s * len(np.atleast_2d(qs))
+            return real(qs)
+
+        checker.valid_batch = ticking  # the Validity a planner gets checks through this
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def _phases_of_a_plan(planner_module, monkeypatch, make_planner, problem, clock, limit_s):
+    """Plan with ``limit_s`` on ``clock``: the result and the (phase, time entered) the planner went through."""
+    entered = []
+
+    class Recorded(planner_module.Deadline):
+        def enter(self, phase):
+            entered.append((phase, self.clock()))
+            super().enter(phase)
+
+    monkeypatch.setattr(planner_module, "Deadline", Recorded)
+    start = clock()
+    result = make_planner().plan(problem.replace(time_limit_s=limit_s))
+    return result, [(p, t - start) for p, t in entered]
+
+
+def test_every_phase_stops_at_the_deadline(tiny_planner, monkeypatch):
+    """With a clock that counts checked samples, a deadline put in the middle of each phase a plan
+    without a deadline goes through stops the plan in that phase, within one batched check of the
+    limit, with an honest failure that says the time limit was reached."""
+    from hrcplan_gnn import planner as planner_module
+    from hrcplan_gnn.deadline import MAX_BATCH
+
+    ws = wsmod.load(STATIC[0])
+    checker = CollisionChecker(load_robot(), ws.obstacles, threads=1)
+    clock = _CheckClock(checker)
+    problem = PlanningProblem(checker, np.array(ws.task.start), np.array(ws.task.goal), 120.0, 0)
+    make = lambda: GraphPlanner(tiny_planner.weights, clock=clock)  # noqa: E731
+    free, phases = _phases_of_a_plan(planner_module, monkeypatch, make, problem, clock, 120.0)
+    assert free.success and not free.stats["time_limit_reached"] and free.stats["time_limit_phase"] is None
+    ends = [t for _, t in phases[1:]] + [free.planning_time_s]
+    spans = [(p, t0, t1) for (p, t0), t1 in zip(phases, ends) if t1 - t0 > 2 * MAX_BATCH * 1e-3 and p != "fallback"]
+    assert {"neural planning", "repair", "shortcut", "final check"} <= {p for p, _, _ in spans}, phases
+    for phase, t0, t1 in spans:
+        limit = (t0 + t1) / 2
+        result, _ = _phases_of_a_plan(planner_module, monkeypatch, make, problem, clock, limit)
+        stats = result.stats
+        assert not result.success and len(result.path) == 0, phase
+        assert stats["time_limit_reached"] and stats["time_limit_phase"] == phase
+        assert limit <= result.planning_time_s <= limit + MAX_BATCH * 1e-3 + 1e-9, (phase, result.planning_time_s)
+
+
+def test_the_fallback_gets_only_the_time_left(tiny_planner, monkeypatch):
+    """The fallback is handed the time left on the planner's clock, and a plan that used it all fails
+    with the time limit reached."""
+    from hrcplan_gnn import planner as planner_module
+
+    ws = wsmod.load(STATIC[0])
+    checker = CollisionChecker(load_robot(), ws.obstacles, threads=1)
+    clock = _CheckClock(checker)
+    given = []
+
+    class Spends:  # a fallback that uses all the time it is given and finds nothing
+        def plan(self, sub):
+            given.append((sub.time_limit_s, deadline_at[0] - clock()))
+            clock.now += sub.time_limit_s
+            return planning.PlanResult(np.zeros((0, 6)), False, sub.time_limit_s)
+
+    deadline_at = []
+
+    class Kept(planner_module.Deadline):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            deadline_at.append(self.at)
+
+    monkeypatch.setattr(planner_module, "get_planner", lambda name: Spends())
+    monkeypatch.setattr(planner_module, "Deadline", Kept)
+    planner = GraphPlanner(tiny_planner.weights, max_iters=0, replan_depth=0, clock=clock)
+    result = planner.plan(PlanningProblem(checker, np.array(ws.task.start), np.array(ws.task.goal), 2.0, 0))
+    assert given and all(0 < limit <= left + 1e-12 for limit, left in given)
+    assert not result.success and result.stats["time_limit_reached"] and result.stats["fallback_segments"] >= 1
+    assert result.planning_time_s <= 2.0 + 1e-9

@@ -15,6 +15,11 @@ complete by repair.
 4. Classical fallback: what is still infeasible is planned by an OMPL plugin found through the
    registry (RRT-Connect), so the planner is complete as far as its fallback is.
 
+Every phase respects ``problem.time_limit_s`` (:mod:`hrcplan_gnn.deadline`): all checks go through a
+:class:`~hrcplan_gnn.deadline.TimedValidity` that answers "not proven valid" once the time is up, the
+fallback gets only the time left, and a plan the time limit stopped fails honestly, its ``stats``
+saying ``time_limit_reached`` and the phase it stopped in (``time_limit_phase``).
+
 ``stats`` say honestly who made the path: ``trivial`` (the straight line was free: no network
 call), ``neural_only`` (the network's branches connected and nothing needed repair), the counts of
 network calls, candidates and rejections, and the segments and time the fallback took.
@@ -29,18 +34,21 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
+from hrcplan_gnn.deadline import Deadline, TimedValidity
 from hrcplan_gnn.graph import SceneGraph, graph_arm, scene_graph, state_features
 from hrcplan.errors import InputError
 from hrcplan.paths import contract, shortcut
-from hrcplan.planning import PlanningProblem, PlanResult, Validity, get_planner, validation_resolution
+from hrcplan.planning import PlanningProblem, PlanResult, get_planner, validation_resolution
 from hrcplan_gnn.numpy_net import NumpyPlannerNet, load as load_net
 
 FALLBACK = "rrtconnect"
 PROPOSERS = ("network", "straight")
 CHECK_CHUNK = 3  # candidate states checked per branch and batched call, in rank order
+MIN_FALLBACK_S = 0.01  # the fallback is not started with less time than this left
 
 
 def shipped_dir() -> Path:
@@ -102,7 +110,7 @@ class _Proposals:
         return cands
 
 
-def _connect(checker: Validity, branches: list[list[np.ndarray]], resolution_rad: float) -> np.ndarray | None:
+def _connect(checker: TimedValidity, branches: list[list[np.ndarray]], resolution_rad: float) -> np.ndarray | None:
     """The stitched path (L, dof) if the tips connect in a straight valid motion, or a branch's tip
     connects to the other branch's node nearest to it; else None."""
     if checker.motion_valid(branches[0][-1], branches[1][-1], resolution_rad):
@@ -119,7 +127,7 @@ def _connect(checker: Validity, branches: list[list[np.ndarray]], resolution_rad
     return None
 
 
-def first_valid(checker: Validity, tips: np.ndarray, cands: np.ndarray, resolution_rad: float, stats: dict,
+def first_valid(checker: TimedValidity, tips: np.ndarray, cands: np.ndarray, resolution_rad: float, stats: dict,
                 chunk: int = CHECK_CHUNK) -> list[int | None]:
     """For each branch, the index of its best-ranked candidate whose state and motion from the tip
     are valid, or None. ``tips`` (2, dof), ``cands`` (2, C, dof) ranked.
@@ -148,8 +156,8 @@ def first_valid(checker: Validity, tips: np.ndarray, cands: np.ndarray, resoluti
                 stats["rejected_motions"] += 1
 
 
-def neural_bidirectional(proposals: _Proposals, checker: Validity, start: np.ndarray, goal: np.ndarray,
-                         resolution_rad: float, max_iters: int, deadline: float, stats: dict, budget: float = 3.0
+def neural_bidirectional(proposals: _Proposals, checker: TimedValidity, start: np.ndarray, goal: np.ndarray,
+                         resolution_rad: float, max_iters: int, deadline: Deadline, stats: dict, budget: float = 3.0
                          ) -> tuple[np.ndarray, bool]:
     """Grow branches from both ends with the proposals until they connect (:func:`_connect`).
 
@@ -161,10 +169,12 @@ def neural_bidirectional(proposals: _Proposals, checker: Validity, start: np.nda
     stuck = np.zeros(2)
     straight_steps = int(np.ceil(np.abs(goal - start).max() / proposals.max_step))
     for _ in range(min(max_iters, int(budget * straight_steps) + 10)):
+        if deadline.passed():
+            break
         path = _connect(checker, branches, resolution_rad)
         if path is not None:
             return path, True
-        if time.perf_counter() > deadline:
+        if deadline.passed():
             break
         tips = np.array([branches[0][-1], branches[1][-1]])
         cands = proposals(tips, tips[::-1], 1.0 + stuck)  # (2, C, dof)
@@ -182,7 +192,9 @@ class GraphPlanner:
     ``proposer``: "network" (the GCN) or "straight" (the ablation, see the module docstring);
     ``perturbations``: random candidates per branch and step beside the proposals;
     ``match_candidates``: the ablation checks as many candidates as the network (see the module);
-    ``budget``: neural iterations per straight-line step (see :func:`neural_bidirectional`).
+    ``budget``: neural iterations per straight-line step (see :func:`neural_bidirectional`);
+    ``clock``: the clock (s) the time limit and ``planning_time_s`` are measured on (the fallback,
+    given the time left, keeps its own).
     """
 
     name = "graph"
@@ -190,7 +202,8 @@ class GraphPlanner:
 
     def __init__(self, weights: str | Path | None = None, max_iters: int = 60, replan_depth: int = 1,
                  shortcut_attempts: int = 40, perturbations: int = 4, proposer: str = "network",
-                 match_candidates: bool = True, budget: float = 3.0):
+                 match_candidates: bool = True, budget: float = 3.0,
+                 clock: Callable[[], float] = time.perf_counter):
         if proposer not in PROPOSERS:
             raise ValueError(f"proposer must be one of {PROPOSERS}, got {proposer!r}")
         self.weights = weights
@@ -201,6 +214,7 @@ class GraphPlanner:
         self.proposer = proposer
         self.match_candidates = match_candidates
         self.budget = budget
+        self.clock = clock
         self._net = None
 
     @property
@@ -212,22 +226,24 @@ class GraphPlanner:
         return self._net
 
     def plan(self, problem: PlanningProblem) -> PlanResult:
-        t0 = time.perf_counter()
-        deadline = t0 + problem.time_limit_s
+        t0 = self.clock()
+        deadline = Deadline(problem.time_limit_s, self.clock)
         if self.net.config.dof != problem.robot.dof:
             raise InputError(f"the graph planner's weights are for {self.net.config.dof}-joint robots, not "
                              f"{problem.robot.name} ({problem.robot.dof} joints): train weights for it with "
                              "`hrcplan dataset paths --workspaces WS.yaml --out paths.npz` and "
                              "`hrcplan train planner --data paths.npz --out DIR`, or plan with --planner rrtconnect",
                              key="--planner")
-        checker, resolution_rad = problem.validity, problem.resolution_rad
+        checker, resolution_rad = TimedValidity(problem.validity, deadline), problem.resolution_rad
         stats = {"trivial": False, "neural_path": False, "neural_only": False, "neural_waypoints": 0,
                  "network_calls": 0, "candidates": 0, "rejected_states": 0, "rejected_motions": 0,
                  "replanned_segments": 0, "fallback_segments": 0, "fallback_time_s": 0.0, "proposer": self.proposer}
         fine = validation_resolution(problem)  # the core will check there
+        deadline.enter("trivial check")
         if checker.motion_valid(problem.start, problem.goal, fine):
             stats["trivial"] = True
-            return PlanResult(np.array([problem.start, problem.goal]), True, time.perf_counter() - t0, stats)
+            return self._result(np.array([problem.start, problem.goal]), t0, deadline, stats)
+        deadline.enter("neural planning")
         scene = scene_graph(problem.robot.dof, list(problem.scene.obstacles), graph_arm(problem.scene.arm))
         rng = np.random.default_rng(problem.seed)
         proposals = _Proposals(self.net, scene, problem.robot, self.proposer, self.perturbations, rng,
@@ -238,54 +254,71 @@ class GraphPlanner:
         stats["neural_waypoints"] = len(path) - 2
         path = self._repair(path, proposals, checker, resolution_rad, deadline, stats, problem)
         if path is not None:
-            path = shortcut(path, checker, resolution_rad, rng, self.shortcut_attempts, deadline)
+            deadline.enter("shortcut")
+            path = shortcut(path, checker, resolution_rad, rng, self.shortcut_attempts)
+            deadline.enter("final check")
             if checker.first_invalid(path, fine) is not None:  # close what only the core's check would see
                 path = self._repair(path, proposals, checker, fine, deadline, stats, problem)
-        ok = path is not None
         stats["network_calls"] = proposals.calls
         stats["candidates"] = proposals.candidates
-        stats["neural_only"] = bool(connected and ok and not stats["replanned_segments"]
+        stats["neural_only"] = bool(connected and path is not None and not stats["replanned_segments"]
                                     and not stats["fallback_segments"])
-        return PlanResult(path if ok else np.zeros((0, problem.robot.dof)), ok, time.perf_counter() - t0, stats)
+        return self._result(path, t0, deadline, stats)
+
+    def _result(self, path: np.ndarray | None, t0: float, deadline: Deadline, stats: dict) -> PlanResult:
+        """The answer: ``path`` (L, dof) is a success (every motion of it was proven valid in time),
+        None a failure; the stats say whether and where the time limit stopped the planner."""
+        stats["time_limit_reached"] = deadline.reached
+        stats["time_limit_phase"] = deadline.reached_in
+        ok = path is not None
+        return PlanResult(path if ok else np.zeros((0, self.net.config.dof)), ok,
+                          self.clock() - t0, stats)
 
     def _repair(self, path, proposals, checker, resolution_rad, deadline, stats, problem):
-        """Contract, then re-plan infeasible segments: neurally first, then with the fallback."""
+        """Contract, then re-plan infeasible segments: neurally first, then with the fallback. None if
+        a segment stays infeasible or is not proven valid before the deadline."""
+        deadline.enter("repair")
         valid = checker.valid_batch(path)
         valid[[0, -1]] = True
-        path = contract(path[valid], checker, resolution_rad, deadline)
+        path = contract(path[valid], checker, resolution_rad)
         for depth in range(self.replan_depth + 1):
             bad = [i for i in range(len(path) - 1)
                    if not checker.motion_valid(path[i], path[i + 1], resolution_rad)]
             if not bad:
                 return path
-            if time.perf_counter() > deadline:
+            if deadline.passed():
                 return None
             pieces, last = [], 0
             for i in bad:
                 pieces.append(path[last:i + 1])
-                if depth < self.replan_depth:
+                if deadline.passed():
+                    seg = None
+                elif depth < self.replan_depth:
+                    deadline.enter("neural re-planning")
                     seg, _ = neural_bidirectional(proposals, checker, path[i], path[i + 1], resolution_rad,
                                                   self.max_iters, deadline, stats, self.budget)
                     stats["replanned_segments"] += 1
                 else:
-                    t = time.perf_counter()
+                    deadline.enter("fallback")
+                    t = self.clock()
                     seg = self._fallback(problem, path[i], path[i + 1], deadline, resolution_rad)
                     stats["fallback_segments"] += 1
-                    stats["fallback_time_s"] += time.perf_counter() - t
+                    stats["fallback_time_s"] += self.clock() - t
                 pieces.append((seg if seg is not None else path[i:i + 2])[1:-1])  # may keep a gap to close
                 last = i + 1
             pieces.append(path[last:])
-            path = contract(np.vstack([p for p in pieces if len(p)]), checker, resolution_rad, deadline)
+            deadline.enter("repair")
+            path = contract(np.vstack([p for p in pieces if len(p)]), checker, resolution_rad)
         bad = any(not checker.motion_valid(path[i], path[i + 1], resolution_rad) for i in range(len(path) - 1))
         return None if bad else path
 
     @staticmethod
-    def _fallback(problem: PlanningProblem, q0: np.ndarray, q1: np.ndarray, deadline: float,
+    def _fallback(problem: PlanningProblem, q0: np.ndarray, q1: np.ndarray, deadline: Deadline,
                   resolution_rad: float) -> np.ndarray | None:
-        remaining = deadline - time.perf_counter()
-        if remaining <= 0.01:
+        """The fallback's path q0 -> q1 (L, dof), planned in the time left, or None."""
+        if deadline.passed(within=MIN_FALLBACK_S):
             return None
-        sub = problem.replace(start=q0, goal=q1, time_limit_s=remaining, cost_threshold_m=None,
+        sub = problem.replace(start=q0, goal=q1, time_limit_s=deadline.remaining(), cost_threshold_m=None,
                               resolution_rad=resolution_rad)
         result = get_planner(FALLBACK).plan(sub)
         return result.path if result.success and len(result.path) >= 2 else None
