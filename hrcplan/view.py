@@ -457,12 +457,39 @@ def read_simulation(file: Path, case: str | None, dof: int) -> tuple[dict, str]:
     try:
         q = np.asarray(replay["cases"][case]["q_rad"], float)
         arm = np.asarray(replay["arm_m"], float)
-        float(replay["dt_s"])
+        dt = float(replay["dt_s"])
     except (KeyError, TypeError, ValueError):
         raise InputError("the replay must hold dt_s, arm_m and each case's q_rad as numbers", file, "replay") from None
+    if not 0 < dt < np.inf:
+        raise InputError(f"must be finite and > 0 s, got {dt:g}", file, "replay.dt_s")
     if q.ndim != 2 or q.shape[1] != dof or not len(q) or not np.all(np.isfinite(q)):
         raise InputError(f"expected a non-empty list of {dof} finite joint values per cycle", file,
                          f"replay.cases.{case}.q_rad")
     if arm.ndim != 3 or arm.shape[1:] != (3, 3) or not len(arm) or not np.all(np.isfinite(arm)):
         raise InputError("expected (shoulder, elbow, wrist) xyz per cycle", file, "replay.arm_m")
+    _check_forecast(replay["cases"][case].get("forecast"), len(q), file, f"replay.cases.{case}.forecast")
     return replay, case
+
+
+def _check_forecast(fc, cycles: int, file: Path, key: str) -> None:
+    """Raise InputError unless ``fc`` is null or a replay's forecast of ``cycles`` cycles: ``ahead_s`` (A,) s,
+    ``joints_m`` (cycles, A, 3, 3) m and ``radius_m`` (cycles, A, 2) m, finite — a step ahead the forecast
+    did not reach (the oracle's near the motion's end) null throughout, the arm now (step 0) never."""
+    from hrcplan.errors import InputError
+
+    if fc is None:
+        return
+    problem = "expected null or ahead_s (A,) s, joints_m (cycles, A, 3, 3) m and radius_m (cycles, A, 2) m, finite"
+    try:
+        ahead = np.asarray(fc["ahead_s"], float)
+        joints = np.asarray(fc["joints_m"], float)
+        radius = np.asarray(fc["radius_m"], float)
+    except (KeyError, TypeError, ValueError):
+        raise InputError(problem, file, key) from None
+    if (ahead.ndim != 1 or not len(ahead) or not np.all(np.isfinite(ahead))
+            or joints.shape != (cycles, len(ahead), 3, 3) or radius.shape != (cycles, len(ahead), 2)):
+        raise InputError(problem, file, key)
+    reached = np.isfinite(joints).all(axis=(2, 3))  # (cycles, A)
+    if (not reached[:, 0].all() or np.any(np.isfinite(joints).any(axis=(2, 3)) != reached)
+            or np.any(np.isfinite(radius) != reached[..., None])):
+        raise InputError(problem, file, key)

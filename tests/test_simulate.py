@@ -177,6 +177,33 @@ def test_a_forecast_cut_to_its_hard_part(scene):
     assert np.all(fc.unwidened().widen == 0) and np.allclose(fc.unwidened().joints, joints)
 
 
+def test_a_held_pose_is_planned_in_once_not_as_its_own_hard_part_and_mean_arm(scene):
+    replanner = sim._Replanner(scene, sim.Settings(LIMITS, "rrtconnect"), None)
+    far = _arm_on_tool(scene, scene.start) + [0.0, 2.0, 0.0]
+    held = ArmForecast(1.0, np.zeros(1), far[None], (0.05, 0.04), 0.05, np.zeros((1, 2)), True)
+    views = replanner.planning_views(held, 1.0, scene.start)
+    assert len(views) == 2 and views[-1] is scene.checker  # the arm held, then the obstacles alone
+    moving = ArmForecast(1.0, np.arange(51) * DT_S, np.stack([far + [0.0, 0.01 * i, 0.0] for i in range(51)]),
+                         (0.05, 0.04), 0.05, np.linspace(0.0, 0.3, 51)[:, None] * [1, 1], False)
+    assert len(replanner.planning_views(moving, 1.0, scene.start)) == 4  # all, hard part, mean arm, obstacles
+
+
+def test_a_late_plan_is_checked_against_the_whole_forecast_again(scene):
+    replanner = sim._Replanner(scene, sim.Settings(LIMITS, "rrtconnect"), None)
+    path, rest = np.array([scene.start, scene.goal]), Trajectory.hold(scene.start, LIMITS, 0.0)
+    on_time = replanner.timed(path, rest, 0.0, None)
+    far = _arm_on_tool(scene, scene.start) + [0.0, 2.0, 0.0]
+    # the arm forecast, 3 s ahead only, where the robot timed from 0 s passed 1 s before: there when 1 s late
+    joints = np.stack([far] * 75 + [_arm_on_tool(scene, on_time.position(2.0))] + [far] * 25)
+    fc = ArmForecast(0.0, np.arange(101) * DT_S, joints, (0.05, 0.04), 0.05, np.zeros((101, 2)), holds=False)
+    st = replanner.spacetime(fc, replanner.settings.planning_padding_m / 2)
+    assert replanner.first_conflict_s(on_time, 0.0, st) == np.inf
+    late, meets = replanner.retimed(path, rest, 1.0, fc, 1.0)
+    assert late is not None and np.allclose(late.position(3.0), on_time.position(2.0))
+    assert meets == pytest.approx(3.0, abs=2 * DT_S) and meets == replanner.first_conflict_s(late, 1.0, st)
+    assert replanner.retimed(path, rest, 1.0, None, 1.0)[1] == np.inf  # no arm: never met
+
+
 class _ForecastOnTheGoal:
     """An arm that is never near the robot, forecast each cycle to stand on the goal from 0.6 s ahead on."""
 

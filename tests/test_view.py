@@ -202,7 +202,20 @@ def test_a_bad_simulation_file_is_one_line(cli, tmp_path, replayed):
     out = tmp_path / "scene.html"
     old = tmp_path / "old.json"
     old.write_text(json.dumps({k: v for k, v in sim.items() if k != "replay"}))
-    for args, problem in (((folder / "sim.json", "--case", "oracle"), "was not simulated"), ((old,), "no replay"),
-                          ((folder / "scene.html",), "not a JSON document")):
+    cases = [((folder / "sim.json", "--case", "oracle"), "was not simulated"), ((old,), "no replay"),
+             ((folder / "scene.html",), "not a JSON document")]
+    forecast = sim["replay"]["cases"]["predicted"]["forecast"]
+    for n, (key, value) in enumerate((("dt_s", 0), ("forecast", {**forecast, "joints_m": []}),
+                                      ("forecast", {"ahead_s": forecast["ahead_s"]}),
+                                      ("forecast", {**forecast, "radius_m": [r[:-1] for r in forecast["radius_m"]]}))):
+        bad = json.loads(json.dumps(sim))
+        if key == "dt_s":
+            bad["replay"]["dt_s"], where = value, "replay.dt_s"
+        else:
+            bad["replay"]["cases"]["predicted"]["forecast"], where = value, "replay.cases.predicted.forecast"
+        (tmp_path / f"bad{n}.json").write_text(json.dumps(bad))
+        cases.append(((tmp_path / f"bad{n}.json",), where))
+    for args, problem in cases:
         run = cli("view", DISASSEMBLY, "--simulation", *args, "--out", out)
         assert run.code == 2 and problem in run.stderr and "Traceback" not in run.stderr and not out.exists()
+        assert len(run.stderr.strip().splitlines()) == 1, run.stderr

@@ -44,7 +44,7 @@ def _positive(value: float, option: str, unit: str) -> float:
 
 
 def table(doc: dict) -> Table:
-    """The summary of a ``hrcplan.simulate/1`` document: metrics (mean +- std over trials) by case."""
+    """The summary of a ``hrcplan.simulate/2`` document: metrics (mean +- std over trials) by case."""
     t = Table(title=f"hrcplan simulate: motion {doc['motion']}, {doc['trials']} trial(s), planner {doc['planner']}, "
                     f"latency {doc['latency']}")
     t.add_column("metric")

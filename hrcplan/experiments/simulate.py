@@ -301,16 +301,21 @@ class _Replanner:
         """The checkers to plan in, in order, each only if the robot and the goal are outside it: the
         arm at every step from ``t_s`` on, then (unless ``union_only``) at the steps of the hard part
         (``commit_s``), the mean arm (no widening) at every step, and the obstacles alone (the timed
-        result is checked in space-time)."""
+        result is checked in space-time). A view the same as one before it is left out (a held pose:
+        one step, no widening, is its own hard part and mean arm)."""
         if fc is None:
             return [self.scene.checker]
         pad, window = self.settings.planning_padding_m, DT_S
         ends = np.array([q_s, self.scene.goal])
-        views = []
-        arms = ((fc, np.inf),) if union_only else ((fc, np.inf), (fc.until(self.settings.commit_s), np.inf),
-                                                  (fc.unwidened(), np.inf))
-        for arm, t_to in arms:
-            checker = self.scene.checker.with_human(arm.arm(arm.steps_between(t_s - window, t_to), pad))
+        views, seen = [], []
+        arms = (fc,) if union_only else (fc, fc.until(self.settings.commit_s), fc.unwidened())
+        for arm in arms:
+            human = arm.arm(arm.steps_between(t_s - window, np.inf), pad)
+            if any(np.array_equal(human.joints, h.joints) and np.array_equal(human.extra_radius, h.extra_radius)
+                   for h in seen):
+                continue
+            seen.append(human)
+            checker = self.scene.checker.with_human(human)
             if checker.valid_batch(ends).all():
                 views.append(checker)
         return views if union_only else views + [self.scene.checker]
@@ -373,6 +378,18 @@ class _Replanner:
             if meets == np.inf:
                 break
         return best
+
+    def retimed(self, path: np.ndarray, cont: Trajectory, t_s: float, fc: ArmForecast | None, speed: float
+                ) -> tuple[Trajectory | None, float]:
+        """``path`` at ``speed`` timed again from ``cont``'s state at ``t_s`` (a plan ready later than it was
+        timed for) and checked as :meth:`plan` checks a candidate: the trajectory if free of the hard part,
+        and when it first meets the whole forecast (inf: never) — (None, -inf) if not free."""
+        pad = self.settings.planning_padding_m / 2
+        hard = self.spacetime(fc.until(self.settings.commit_s), pad) if fc is not None else None
+        traj = self.timed(path, cont, t_s, hard, speed=speed)
+        if traj is None:
+            return None, -np.inf
+        return traj, np.inf if fc is None else self.first_conflict_s(traj, t_s, self.spacetime(fc, pad))
 
     def continuation(self, traj: Trajectory, t: float, st: SpaceTimeChecker | None) -> Trajectory:
         """What the robot does while a plan is computed from ``t``: keep ``traj`` if it is free of ``st``
@@ -484,11 +501,9 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         wall = time.perf_counter() - wall0
         latency = max(nominal, wall) if settings.latency == "measured" and run.events else nominal
         if new is not None and latency > nominal:  # the plan is late: follow it from where the robot is then
-            new = replanner.timed(path, cont, t + latency,
-                                  replanner.spacetime(fc.until(settings.commit_s), settings.planning_padding_m / 2),
-                                  speed=speed)
+            new, meets = replanner.retimed(path, cont, t + latency, fc, speed)
         if soft and (new is None or meets < np.inf):
-            traj, outcome = cont, "keep"  # nothing meets the forecast later than going on
+            traj, outcome = cont, "keep"  # no plan free of the whole forecast: go on
         elif new is not None:
             traj, outcome = new, "plan"
             slowed = speed < 1.0
