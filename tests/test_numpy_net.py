@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import collections
+import io
 import pickle
 import zipfile
 
@@ -111,3 +113,83 @@ def test_a_file_that_is_no_checkpoint_is_one_input_error(tmp_path):
         numpy_net.load(tmp_path)
     with pytest.raises(InputError, match="checkpoint not found"):
         numpy_net.load(tmp_path / "elsewhere")
+
+
+class _Storage:
+    """A storage entry ``data/KEY`` of NUMEL floats, as a crafted pickle names it."""
+
+    def __init__(self, key: str, numel: int):
+        self.key, self.numel = key, numel
+
+
+class _Tensor:
+    """Unpickles as ``torch._utils._rebuild_tensor_v2(storage, offset, size, stride, ...)``, any values."""
+
+    def __init__(self, storage: _Storage, offset: int, size: tuple, stride: tuple):
+        self.args = (storage, offset, size, stride, False, collections.OrderedDict())
+
+    def __reduce__(self):
+        return torch._utils._rebuild_tensor_v2, self.args
+
+
+class _CraftingPickler(pickle.Pickler):
+    def persistent_id(self, obj):
+        return ("storage", torch.FloatStorage, obj.key, "cpu", obj.numel) if isinstance(obj, _Storage) else None
+
+
+def _crafted_checkpoint(tmp_path, blob, entries: dict[str, bytes]):
+    """A torch-style zip archive of ``blob`` and raw storage ``entries``, with tensor fields torch would never write."""
+    pkl = io.BytesIO()
+    _CraftingPickler(pkl, protocol=2).dump(blob)
+    path = tmp_path / "model.pt"
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("archive/data.pkl", pkl.getvalue())
+        for key, raw in entries.items():
+            z.writestr(f"archive/data/{key}", raw)
+    return path
+
+
+def test_a_crafted_tensor_inside_its_storage_reads_as_torch_does(tmp_path):
+    values = np.arange(12, dtype=np.float32)
+    cases = [(1, (3, 2), (1, 4)), (11, (), ()), (2, (2, 0, 5), (1, 99, 1)), (3, (3, 3), (3, 0))]
+    blob = {f"t{i}": _Tensor(_Storage("0", 12), *case) for i, case in enumerate(cases)}
+    got = numpy_net.read_checkpoint(_crafted_checkpoint(tmp_path, blob, {"0": values.tobytes()}))
+    for i, (offset, size, stride) in enumerate(cases):
+        expected = torch.as_strided(torch.from_numpy(values), size, stride, offset).numpy()
+        assert got[f"t{i}"].shape == size
+        np.testing.assert_array_equal(got[f"t{i}"], expected)
+
+
+@pytest.mark.parametrize("offset, size, stride, problem", [
+    (-1, (4,), (1,), "malformed"),  # storage[-1:] holds one element: the view would read 3 past the buffer
+    (4, (), (), "reaches past its storage"),  # a scalar one element past the end
+    (0, (2, 2), (1, -1), "malformed"),
+    (0, (-1, 2), (1, 1), "malformed"),
+    (0, (2,), (1, 1), "mismatched"),  # size and stride of different lengths
+    (1, (2, 2), (2, 1), "reaches past its storage"),  # last element at index 4 of 4
+])
+def test_a_tensor_reaching_outside_its_storage_is_one_input_error(tmp_path, offset, size, stride, problem):
+    blob = {"config": {}, "state_dict": {"step.bias": _Tensor(_Storage("0", 4), offset, size, stride)}}
+    path = _crafted_checkpoint(tmp_path, blob, {"0": np.zeros(4, np.float32).tobytes()})
+    with pytest.raises(InputError, match="not a graph-planner checkpoint: a tensor") as info:
+        numpy_net.load(path)
+    assert problem in str(info.value) and "\n" not in str(info.value)
+
+
+def test_a_state_dict_that_is_not_a_dict_is_one_input_error(tmp_path):
+    net = GraphPlannerNet(GNNConfig(hidden=8, layers=2, hypotheses=2))
+    path = _checkpoint_with(tmp_path, {"schema": "x", "config": net.config_dict(),
+                                       "state_dict": list(net.state_dict()), "meta": {}})
+    with pytest.raises(InputError, match="not a graph-planner checkpoint: state_dict is a list"):
+        numpy_net.load(path)
+
+
+def test_a_storage_of_the_wrong_declared_size_is_refused_before_it_is_inflated(tmp_path, monkeypatch):
+    blob = {"config": {}, "state_dict": {"step.bias": _Tensor(_Storage("0", 4), 0, (4,), (1,))}}
+    path = _crafted_checkpoint(tmp_path, blob, {"0": bytes(4_000_000)})  # deflates to a few kB
+    read = []
+    original = zipfile.ZipFile.read
+    monkeypatch.setattr(zipfile.ZipFile, "read", lambda self, name, *a: read.append(name) or original(self, name, *a))
+    with pytest.raises(InputError, match="storage 0 holds 4000000 bytes, not 4 x 4"):
+        numpy_net.load(path)
+    assert "archive/data/0" not in read

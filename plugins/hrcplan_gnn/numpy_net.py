@@ -12,6 +12,7 @@ The network has no dropout or batch statistics, so its inference is a plain func
 from __future__ import annotations
 
 import collections
+import math
 import pickle
 import zipfile
 from dataclasses import dataclass
@@ -49,11 +50,18 @@ class _StorageType:
 
 
 def _rebuild_tensor(storage: np.ndarray, offset: int, size: tuple, stride: tuple, *_ignored) -> np.ndarray:
-    """``torch._utils._rebuild_tensor_v2``: a strided view of a storage, copied to its own array."""
-    item = storage.itemsize
-    if size and (offset + sum((n - 1) * s for n, s in zip(size, stride)) >= len(storage) or min(stride) < 0):
+    """``torch._utils._rebuild_tensor_v2``: a strided view of a storage, copied to its own array.
+
+    Every element the view reaches must lie inside ``storage``: offset, sizes and strides (in
+    elements) are non-negative ints, and a non-empty tensor's last element index is below
+    ``len(storage)`` (a scalar, ``size == ()``, reads one element at ``offset``)."""
+    size, stride = tuple(size), tuple(stride)
+    if not isinstance(storage, np.ndarray) or len(size) != len(stride) \
+            or not all(type(v) is int and v >= 0 for v in (offset, *size, *stride)):
+        raise ValueError("a tensor has a malformed storage, offset, size or stride (negative, non-integer or mismatched)")
+    if math.prod(size) > 0 and offset + sum((n - 1) * s for n, s in zip(size, stride)) >= len(storage):
         raise ValueError("a tensor reaches past its storage")
-    view = np.lib.stride_tricks.as_strided(storage[offset:], tuple(size), tuple(s * item for s in stride))
+    view = np.lib.stride_tricks.as_strided(storage[offset:], size, tuple(s * storage.itemsize for s in stride))
     return np.array(view)
 
 
@@ -78,8 +86,12 @@ class _CheckpointUnpickler(pickle.Unpickler):
         if kind != "storage" or not isinstance(storage_type, _StorageType):
             raise pickle.UnpicklingError(f"unknown persistent object {kind!r}")
         dtype = storage_type.dtype.newbyteorder("<" if self.byteorder == "little" else ">")
-        raw = self.archive.read(f"{self.prefix}data/{key}")
-        if len(raw) != numel * dtype.itemsize:
+        name, nbytes = f"{self.prefix}data/{key}", numel * dtype.itemsize
+        declared = self.archive.getinfo(name).file_size  # checked before inflating the entry
+        if declared != nbytes:
+            raise pickle.UnpicklingError(f"storage {key} holds {declared} bytes, not {numel} x {dtype.itemsize}")
+        raw = self.archive.read(name)
+        if len(raw) != nbytes:  # an entry whose data ends before its declared size
             raise pickle.UnpicklingError(f"storage {key} holds {len(raw)} bytes, not {numel} x {dtype.itemsize}")
         return np.frombuffer(raw, dtype=dtype).astype(dtype.newbyteorder("="))
 
@@ -185,6 +197,8 @@ def load(folder: str | Path) -> tuple[NumpyPlannerNet, dict]:
             raise ValueError("no config")
         config = GNNConfig(**blob["config"])
         state = blob["state_dict"]
+        if not isinstance(state, dict) or not all(isinstance(name, str) for name in state):
+            raise ValueError(f"state_dict is a {type(state).__name__}, not a dict of weight names to tensors")
     except Exception as exc:  # a file that is not a checkpoint fails in many ways
         raise InputError(f"not a graph-planner checkpoint: {exc}".splitlines()[0], path) from None
     shapes = expected_shapes(config)
