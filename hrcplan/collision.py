@@ -225,6 +225,16 @@ def spread_order(n: int) -> np.ndarray:
     return out
 
 
+def spread_batches(n: int, max_batch: int | None = None):
+    """The indices of :func:`spread_order` (n samples) in batches of :data:`FIRST_BATCH`, each
+    :data:`BATCH_GROWTH` times larger than the one before (at most ``max_batch``): a motion check
+    stops at the first batch with an invalid sample."""
+    order, start, size = spread_order(n), 0, FIRST_BATCH
+    while start < len(order):
+        yield order[start:start + size]
+        start, size = start + size, size * BATCH_GROWTH if max_batch is None else min(size * BATCH_GROWTH, max_batch)
+
+
 class CollisionChecker:
     """Collision checks of a robot against static obstacles, itself and the human arm.
 
@@ -323,29 +333,27 @@ class CollisionChecker:
         """Threads of batched checks, fixed at construction (the broad-phase pool is built for them)."""
         return self._threads
 
+    def _broadphase_pool(self, attribute: str, geom: pin.GeometryModel):
+        """The broad-phase pool of ``geom`` kept in ``attribute`` (built on first use)."""
+        if getattr(self, attribute) is None:
+            setattr(self, attribute, pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(
+                self.robot.model, geom, self.threads))
+        return getattr(self, attribute)
+
     @property
     def pool(self):
         """The broad-phase pool of the hulls (built on first use)."""
-        if self._pool is None:
-            self._pool = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(
-                self.robot.model, self.geom, self.threads)
-        return self._pool
+        return self._broadphase_pool("_pool", self.geom)
 
     @property
     def mesh_pool(self):
         """The broad-phase pool of the meshes (built on first use; exact checkers only)."""
-        if self._mesh_pool is None:
-            self._mesh_pool = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(
-                self.robot.model, self.mesh_geom, self.threads)
-        return self._mesh_pool
+        return self._broadphase_pool("_mesh_pool", self.mesh_geom)
 
     @property
     def witness_pool(self):
         """The broad-phase pool of the witnesses (built on first use; exact checkers only)."""
-        if self._witness_pool is None:
-            self._witness_pool = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(
-                self.robot.model, self.witness_geom, self.threads)
-        return self._witness_pool
+        return self._broadphase_pool("_witness_pool", self.witness_geom)
 
     @property
     def num_pairs(self) -> int:
@@ -467,12 +475,7 @@ class CollisionChecker:
         batch with an invalid sample. A colliding motion usually fails in the first few samples
         checked; a free one costs a few batched calls. The answer is the same as checking all."""
         qs = self.interpolate(q0, q1, resolution_rad)
-        order, start, size = spread_order(len(qs)), 0, FIRST_BATCH
-        while start < len(order):
-            if not self.valid_batch(qs[order[start:start + size]]).all():
-                return False
-            start, size = start + size, size * BATCH_GROWTH
-        return True
+        return all(self.valid_batch(qs[batch]).all() for batch in spread_batches(len(qs)))
 
     def path_valid(self, path: np.ndarray, resolution_rad: float) -> bool:
         """Whether every segment of ``path`` (L, dof) is valid at ``resolution_rad``."""

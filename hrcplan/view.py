@@ -405,9 +405,8 @@ def serve(page: str, host: str = "127.0.0.1", port: int = 7000, on_ready=None) -
             pass
 
 
-def read_path(file: Path) -> np.ndarray:
-    """The path of a ``hrcplan.plan/1`` document (waypoints (L, dof) rad) or of a
-    ``hrcplan.trajectory/1`` document (its points' positions)."""
+def _read_document(file: Path) -> tuple[object, str | None]:
+    """The JSON document in ``file`` and its ``schema`` (None if it names none); one-line errors."""
     from hrcplan.errors import InputError
 
     try:
@@ -416,7 +415,15 @@ def read_path(file: Path) -> np.ndarray:
         raise InputError("file not found", file) from None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise InputError(f"not a JSON document: {exc}", file) from None
-    schema = doc.get("schema") if isinstance(doc, dict) else None
+    return doc, doc.get("schema") if isinstance(doc, dict) else None
+
+
+def read_path(file: Path) -> np.ndarray:
+    """The path of a ``hrcplan.plan/1`` document (waypoints (L, dof) rad) or of a
+    ``hrcplan.trajectory/1`` document (its points' positions)."""
+    from hrcplan.errors import InputError
+
+    doc, schema = _read_document(file)
     if schema == "hrcplan.plan/1":
         path, key = doc.get("path"), "path"
     elif schema == "hrcplan.trajectory/1":
@@ -438,13 +445,7 @@ def read_simulation(file: Path, case: str | None, dof: int) -> tuple[dict, str]:
     show: ``case``, or by default "predicted" if it was simulated, else the last case."""
     from hrcplan.errors import InputError
 
-    try:
-        doc = json.loads(Path(file).read_text())
-    except FileNotFoundError:
-        raise InputError("file not found", file) from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(f"not a JSON document: {exc}", file) from None
-    schema = doc.get("schema") if isinstance(doc, dict) else None
+    doc, schema = _read_document(file)
     if schema != "hrcplan.simulate/2":
         raise InputError(f"expected a hrcplan.simulate/2 document, got schema {schema!r}", file, "schema")
     replay = doc.get("replay")

@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from hrcplan.collision import BATCH_GROWTH, FIRST_BATCH, CollisionChecker, spread_order
+from hrcplan.collision import CollisionChecker, spread_batches
 from hrcplan.planning import Validity
 
 MAX_BATCH = 32  # the most samples checked in one call between two looks at the clock
@@ -70,12 +70,8 @@ class TimedValidity:
         (batches of FIRST_BATCH, growing BATCH_GROWTH times but at most MAX_BATCH); False at the first
         invalid batch or when the deadline passes before every sample was checked."""
         qs = CollisionChecker.interpolate(q0, q1, resolution_rad)
-        order, start, size = spread_order(len(qs)), 0, FIRST_BATCH
-        while start < len(order):
-            if self.deadline.passed() or not self.validity.valid_batch(qs[order[start:start + size]]).all():
-                return False
-            start, size = start + size, min(size * BATCH_GROWTH, MAX_BATCH)
-        return True
+        return all(not self.deadline.passed() and self.validity.valid_batch(qs[batch]).all()
+                   for batch in spread_batches(len(qs), MAX_BATCH))
 
     def first_invalid(self, path: np.ndarray, resolution_rad: float) -> int | None:
         """Index of the first segment of ``path`` (L, dof) not proven valid in time, or None."""
