@@ -91,6 +91,8 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
                                                   "(one JSON line) as it finishes"),
              planner_weights: Optional[Path] = typer.Option(None, "--planner-weights", help="trained weights for the "
                                                             "planner (a folder from `hrcplan train planner`)"),
+             predictor: Optional[str] = typer.Option(None, "--predictor", help="the arm predictor's folder (from "
+                                                     "`hrcplan train predictor`; default: the shipped one)"),
              plot: Optional[Path] = typer.Option(None, "--plot", callback=options.output_folder, help="write PNGs of trial 0 into this folder"),
              animate: Optional[Path] = typer.Option(None, "--animate", callback=options.output_file, help="write an animation of trial 0 (.gif or .html)")
              ) -> None:
@@ -114,13 +116,16 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
     if animate is not None and animate.suffix.lower() not in (".gif", ".html"):
         raise InputError("the animation must be a .gif or .html file", animate, "--animate")
     planning.check_weights(planner_weights, [planner or planning.DEFAULT_PLANNER])
+    if predictor is not None:
+        sim.load_predictor(predictor)  # a bad folder: one line, exit 2, before anything runs or is written
     ws = wsmod.load(path)
     scene = load_scene(ws, human="none")
     settings = sim.Settings(Limits.uniform(scene.robot.dof, max_velocity, max_acceleration, max_jerk),
                             planner or planning.DEFAULT_PLANNER, latency, latency_mode, ws.planning.time_limit_s,
                             horizon, resolution_rad=ws.planning.resolution_rad, placement_m=placement,
                             heading_rad=float(np.radians(heading)), commit_s=commit,
-                            planner_weights=None if planner_weights is None else str(planner_weights))
+                            planner_weights=None if planner_weights is None else str(planner_weights),
+                            predictor=predictor)
     columns = (TextColumn("[bold]simulate"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
                TimeElapsedColumn(), TimeRemainingColumn())
     with Progress(*columns, console=console) as progress:

@@ -46,6 +46,7 @@ import numpy as np
 from hrcplan import planning
 from hrcplan.collision import CollisionChecker
 from hrcplan.errors import InputError
+from hrcplan.experiments.separation import SeparationMonitor
 from hrcplan.experiments.spacetime import ArmForecast, LinkCapsuleCheck, SpaceTimeChecker
 from hrcplan.experiments.trajectory import Limits, Trajectory
 from hrcplan.human.motions import DT_S, KINDS, OBSERVED_STEPS, load_dataset, load_motion, synthetic_motion
@@ -57,12 +58,13 @@ SCHEMA = "hrcplan.simulate/2"
 CASES = ("no-human", "current", "predicted")
 ORACLE = "oracle"  # an ablation, not one of the paper's cases: the true arm over the next 2 s as the forecast
 LATENCIES = ("fixed", "measured")
+REACTIONS = ("arm", "separation")  # the events the arm causes: a re-plan for its forecast, the monitor's stop or retreat
 REACH_THRESHOLD_M = 0.05  # the reach starts when the wrist leaves its working spot by this much
 START_FRAME = OBSERVED_STEPS  # the robot starts at 2 s, when a full observation exists
 GOAL_TOL_RAD = 1e-6
 RESUME_EVERY = 5  # a slowed robot tries to resume full speed every 5 cycles (0.2 s)
 LOOK_AGAIN_EVERY = 10  # a conflict beyond the hard part is looked at again after 10 cycles (0.4 s)
-OUTCOMES = ("plan", "keep", "wait", "retreat", "stuck")
+OUTCOMES = ("plan", "keep", "wait", "retreat", "stuck", "stop")
 REPLAY_AHEAD_S = (0.0, 0.4, 1.0, 2.0)  # the forecast steps a replay keeps (s ahead; the last one the forecast has)
 METRICS = ("contact_cycles", "contact_time_s", "min_clearance_m", "reaction_lead_s", "first_replan_after_reach_s",
            "replans", "retreats", "completion_time_s", "ee_path_length_m", "mean_abs_acceleration_rad_s2",
@@ -91,6 +93,7 @@ class Settings:
     resolution_rad: float = 0.02
     shortcut_attempts: int = 100
     planner_weights: str | None = None  # trained weights for the planner (a folder from `train planner`)
+    predictor: str | None = None  # the predictor's folder (from `train predictor`); None: the shipped one
     planning_padding_m: float = 0.02
     near_s: float = 0.6
     commit_s: float = 0.5
@@ -143,6 +146,7 @@ class CaseRun:
     initial: Trajectory | None = None
     forecast: np.ndarray | None = None
     widen: np.ndarray | None = None
+    trajectory: Trajectory | None = None
 
 
 # --- the person's motion ------------------------------------------------------------------------------
@@ -279,6 +283,12 @@ class _Replanner:
         self.period = settings.period_s
         self.links = LinkCapsuleCheck(scene.robot)
 
+    def hard_part(self, fc: ArmForecast) -> ArmForecast:
+        """The part of the forecast the trajectory must be free of: the mean arm (with the margin) over
+        its first ``commit_s``. The widening steers (the whole forecast); keeping the robot off the arm
+        itself is the separation monitor's job."""
+        return fc.until(self.settings.commit_s).unwidened()
+
     def spacetime(self, fc: ArmForecast | None, padding: float = 0.0) -> SpaceTimeChecker | None:
         return SpaceTimeChecker(self.links, fc, DT_S, padding) if fc is not None else None
 
@@ -366,7 +376,7 @@ class _Replanner:
         s = self.settings
         q_s = cont.position(t_s)
         st = self.spacetime(fc, s.planning_padding_m / 2)
-        hard = self.spacetime(fc.until(s.commit_s), s.planning_padding_m / 2) if fc is not None else None
+        hard = self.spacetime(self.hard_part(fc), s.planning_padding_m / 2) if fc is not None else None
         best = (None, None, 0.0, -np.inf)
         for path, speed in self.candidates(fc, t_s, q_s, seed, ahead, thorough):
             traj = self.timed(path, cont, t_s, hard, speed=speed)
@@ -385,7 +395,7 @@ class _Replanner:
         timed for) and checked as :meth:`plan` checks a candidate: the trajectory if free of the hard part,
         and when it first meets the whole forecast (inf: never) — (None, -inf) if not free."""
         pad = self.settings.planning_padding_m / 2
-        hard = self.spacetime(fc.until(self.settings.commit_s), pad) if fc is not None else None
+        hard = self.spacetime(self.hard_part(fc), pad) if fc is not None else None
         traj = self.timed(path, cont, t_s, hard, speed=speed)
         if traj is None:
             return None, -np.inf
@@ -418,7 +428,7 @@ class _Replanner:
         among them."""
         s = self.settings
         stop = cont.brake(t_s)
-        st, hard = self.spacetime(fc), self.spacetime(fc.until(s.commit_s))
+        st, hard = self.spacetime(fc), self.spacetime(self.hard_part(fc))
         if self.free(stop, t_s, hard, static=False):
             return stop, "wait"
         q, v, a = cont.state(t_s)
@@ -455,10 +465,13 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
     replanner = _Replanner(scene, settings, planner)
     goal = scene.goal
     traj = Trajectory.hold(scene.start, settings.limits, 0.0)
-    need_plan, busy_until, slowed, next_try = True, -np.inf, False, 0
+    need_plan, busy_until, slowed, next_try, protective = True, -np.inf, False, 0, False
+    person = scene.workspace.human
+    monitor = None if case == "no-human" else SeparationMonitor(
+        replanner.links, scene.checker, settings.limits, (person.upper_arm_radius, person.forearm_radius),
+        person.safety_margin, dt, settings.period_s)
     times, qs, clear, contact, forecasts = [], [], [], [], []
     run = CaseRun(case, np.zeros(0), np.zeros((0, scene.robot.dof)), np.zeros(0), np.zeros(0, bool))
-    index = (CASES + (ORACLE,)).index(case)
     for k in range(n):
         t, frame = k * dt, START_FRAME + k
         q = traj.position(t)
@@ -471,12 +484,20 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         if not need_plan and t >= traj.t_end and np.max(np.abs(q - goal)) <= GOAL_TOL_RAD:
             run.completion_s = t
             break
+        if monitor is not None and k > 0:  # speed and separation monitoring of the measured arm, every cycle
+            traj, action, protective = monitor.respond(traj, t, arms.motion[frame], arms.motion[frame - 1], protective)
+            if action in ("stop", "retreat"):
+                run.events.append(Event(t, "separation", action, 0.0, 0.0))
+            if action is not None:  # a pending plan is dropped; the planner plans again once the monitor lets go
+                need_plan, busy_until = True, -np.inf
+            if protective:
+                continue
         if t < busy_until or (case == "no-human" and not need_plan):
             continue
         fc = arms.forecast(case, frame)
         forecasts[-1] = fc
         st = replanner.spacetime(fc)
-        hard = replanner.spacetime(fc.until(settings.commit_s)) if fc is not None else None
+        hard = replanner.spacetime(replanner.hard_part(fc)) if fc is not None else None
         soft = False
         if need_plan:
             reason = "initial" if not run.events else "retry"
@@ -496,7 +517,7 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         nominal = 0.0 if not run.events else settings.planning_latency_s
         cont = replanner.continuation(traj, t, hard)
         wall0 = time.perf_counter()
-        new, path, speed, meets = replanner.plan(fc, cont, t + nominal, _seed(seed, index, len(run.events)),
+        new, path, speed, meets = replanner.plan(fc, cont, t + nominal, _seed(seed, len(run.events)),
                                                  traj.waypoints_after(t + nominal), thorough=not soft)
         wall = time.perf_counter() - wall0
         latency = max(nominal, wall) if settings.latency == "measured" and run.events else nominal
@@ -510,7 +531,7 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         elif fc is None:
             traj, outcome = cont.brake(t + latency), "stuck"
         else:
-            traj, outcome = replanner.way_out(fc, cont, t + latency, _seed(seed, index, len(run.events), 1), traj)
+            traj, outcome = replanner.way_out(fc, cont, t + latency, _seed(seed, len(run.events), 1), traj)
         if soft:
             next_try = k + LOOK_AGAIN_EVERY
         if not run.events:
@@ -518,7 +539,7 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         run.events.append(Event(t, reason, outcome, time.perf_counter() - wall0, latency))
         busy_until = t + latency
         need_plan = outcome not in ("plan", "keep")
-    run.times_s, run.q = np.array(times), np.array(qs)
+    run.times_s, run.q, run.trajectory = np.array(times), np.array(qs), traj
     run.clearance_m, run.contact = np.array(clear), np.array(contact, bool)
     if case != "no-human":
         size = max((len(f.times_s) for f in forecasts if f is not None), default=1)
@@ -554,14 +575,14 @@ def arrival_s(traj: Trajectory, links: LinkCapsuleCheck, motion: np.ndarray, hum
 def reaction_lead_s(run: CaseRun, arrival: float | None) -> float | None:
     """``arrival`` (s, see :func:`arrival_s` of the run's initial trajectory) minus the time of the first
     re-plan the arm caused; positive: the robot reacted before the arm arrived. None if either is missing."""
-    first = next((e.t_s for e in run.events if e.reason == "arm" and e.outcome != "keep"), None)
+    first = next((e.t_s for e in run.events if e.reason in REACTIONS and e.outcome != "keep"), None)
     return None if first is None or arrival is None else arrival - first
 
 
 def case_metrics(run: CaseRun, scene: Scene, reach_s: float | None, arrival: float | None,
                  resolution_rad: float) -> dict:
     """The metrics of one case run (keys :data:`METRICS`, plus ``completed``, ``arrival_s`` and ``events``)."""
-    first = next((e.t_s for e in run.events if e.reason == "arm" and e.outcome != "keep"), None)
+    first = next((e.t_s for e in run.events if e.reason in REACTIONS and e.outcome != "keep"), None)
     acc, jerk = smoothness(run.q, DT_S)
     return {"contact_cycles": int(run.contact.sum()), "contact_time_s": float(run.contact.sum() * DT_S),
             "min_clearance_m": float(run.clearance_m.min()),
@@ -610,14 +631,15 @@ def replay(runs: dict[str, CaseRun], motion: np.ndarray, human: HumanSpec) -> di
 
 
 # --- the experiment -----------------------------------------------------------------------------------
-def load_predictor():
-    """The shipped predictor, on one torch thread (one small batch per cycle: threads only contend)."""
+def load_predictor(spec: str | None = None):
+    """The predictor in folder ``spec`` (None: the shipped one), on one torch thread (one small batch per
+    cycle: threads only contend); an InputError naming the folder if it holds no readable predictor."""
     import torch
 
-    from hrcplan.human.predictor import load_shipped
+    from hrcplan.human.predictor import load_model
 
     torch.set_num_threads(1)
-    return load_shipped()
+    return load_model(spec)
 
 
 def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int, settings: Settings,
@@ -636,7 +658,7 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
                                   settings.heading_rad)
     planner = planning.get_planner(settings.planner, settings.planner_weights)
     links = LinkCapsuleCheck(scene.robot)
-    predictor = load_predictor() if "predicted" in cases else None
+    predictor = load_predictor(settings.predictor) if "predicted" in cases else None
     docs, runs = [], []
     sink = open(jsonl, "w") if jsonl is not None else None
     for i, m in enumerate(motions):
@@ -663,7 +685,8 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
                    "collision_free_trials": sum(d["cases"][c]["contact_cycles"] == 0 for d in docs),
                    "completed_trials": sum(d["cases"][c]["completed"] for d in docs)} for c in cases}
     doc = {"schema": SCHEMA, "workspace": str(scene.workspace.path), "motion": motion, "cases": cases,
-           "trials": trials, "seed": seed, "planner": settings.planner, "planner_weights": settings.planner_weights, "rate_hz": 1.0 / DT_S,
+           "trials": trials, "seed": seed, "planner": settings.planner, "planner_weights": settings.planner_weights,
+           "predictor": settings.predictor or "shipped", "rate_hz": 1.0 / DT_S,
            "start_s": START_FRAME * DT_S, "horizon_s": settings.horizon_s,
            "latency": settings.latency, "planning_latency_s": settings.planning_latency_s,
            "time_limit_s": settings.time_limit_s, "samples": settings.samples,

@@ -1,0 +1,158 @@
+"""Speed and separation monitoring (ISO/TS 15066, clause 5.5.4) of the robot beside the measured arm.
+
+Each control cycle the separation ``S`` (the smallest distance between the robot's links and the
+arm's capsules, real radii, m) is compared with the protective separation distance
+
+    S_p = v_h (T_r + T_s) + v_r T_r + S_s + Z
+
+- ``v_h``: the arm's approach speed toward the robot, measured: how fast its own motion over the last
+  frame shrinks the separation (m/s, >= 0; an arm moving past or away does not count);
+- ``v_r``: the robot's approach speed toward the arm (the separation's rate of shrinking from the
+  robot's velocity, m/s, >= 0);
+- ``T_r``: the reaction time, one control cycle (s); ``T_s``: the robot's jerk-limited stopping time
+  from its state (s, ruckig);
+- ``S_s``: how much closer to the arm the robot's stop takes it (m, >= 0);
+- ``Z``: the position uncertainty of the measurement and the robot: the workspace's safety margin (m).
+
+Below ``S_p`` the robot stops (protective stop) or, if the arm is coming at it, retreats: a jerk-limited
+move from its state to the configuration nearby that is farthest from the arm now and from where the
+arm's measured velocity takes it (:data:`EXTRAPOLATE_S` ahead), free of the obstacles. It resumes
+(re-plans) only once the separation exceeds ``S_p`` at full speed by :data:`RESUME_HYSTERESIS_M`.
+The monitor sees only the measured arm (now and one frame before), so every case that senses the
+person runs the same monitor.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hrcplan.collision import CollisionChecker
+from hrcplan.experiments.spacetime import LinkCapsuleCheck
+from hrcplan.experiments.trajectory import Limits, Trajectory
+
+RESUME_HYSTERESIS_M = 0.05  # the separation must exceed the full-speed S_p by this to resume
+APPROACH_M_S = 0.05  # an arm approaching faster than this (m/s) makes the robot retreat, not only stop
+EXTRAPOLATE_S = 0.3  # a retreat keeps away from the arm moved on at its measured velocity this long
+RETREAT_STEPS_RAD = (0.1, 0.25, 0.45)  # the retreat's largest joint step, tried from the largest
+
+
+def capsules(joints: np.ndarray, radii: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """The arm's two capsules at ``joints`` (3, 3) m (shoulder, elbow, wrist): ends (2, 2, 3) m, radii (2,) m."""
+    return np.stack([joints[0:2], joints[1:3]]), np.asarray(radii, float)
+
+
+@dataclass(frozen=True)
+class Assessment:
+    """One cycle's monitoring: ``separation_m`` S, ``protective_m`` S_p, ``resume_m`` (S_p at full speed
+    plus the hysteresis), the arm's approach speed ``arm_speed_m_s`` (v_h) and the robot's stop time (s)."""
+
+    separation_m: float
+    protective_m: float
+    resume_m: float
+    arm_speed_m_s: float
+    stop_time_s: float
+
+    @property
+    def violated(self) -> bool:
+        return self.separation_m < self.protective_m
+
+    @property
+    def arm_approaching(self) -> bool:
+        return self.arm_speed_m_s > APPROACH_M_S
+
+
+class SeparationMonitor:
+    """ISO/TS 15066 speed and separation monitoring (see the module docstring).
+
+    Parameters
+    ----------
+    links : the robot's link checks (distances to capsules)
+    checker : the scene's checker (obstacles, self-collision, limits) a retreat must keep free of
+    limits : the robot's joint limits (its stop and retreats are jerk-limited within them)
+    radii : the arm's real capsule radii (upper arm, forearm), m
+    margin_m : Z, the position uncertainty, m
+    cycle_s : T_r, the control cycle, s
+    period_s : spacing of the checked samples of a retreat, s
+    """
+
+    def __init__(self, links: LinkCapsuleCheck, checker: CollisionChecker, limits: Limits,
+                 radii: tuple[float, float], margin_m: float, cycle_s: float, period_s: float):
+        self.links, self.checker, self.limits = links, checker, limits
+        self.radii, self.margin, self.cycle, self.period = radii, float(margin_m), float(cycle_s), float(period_s)
+        # the longest jerk-limited stop from full speed at rest acceleration (s): v/a + a/j per joint
+        self.full_stop_s = float(np.max(limits.velocity / limits.acceleration + limits.acceleration / limits.jerk))
+
+    def _separation(self, q: np.ndarray, joints: np.ndarray) -> float:
+        return self.links.clearance(q, *capsules(joints, self.radii))
+
+    def assess(self, traj: Trajectory, t: float, arm_now: np.ndarray, arm_before: np.ndarray) -> Assessment:
+        """The monitor at time ``t`` (s) for the robot on ``traj``, the arm measured at ``arm_now`` and one
+        cycle before at ``arm_before`` (each (3, 3) m)."""
+        q, v, _ = traj.state(t)
+        s = self._separation(q, arm_now)
+        v_h = max(0.0, (self._separation(q, arm_before) - s) / self.cycle)
+        moving = bool(np.any(np.abs(v) > 1e-9))
+        v_r = max(0.0, (s - self._separation(q + v * self.cycle, arm_now)) / self.cycle) if moving else 0.0
+        stop = traj.brake(t)
+        t_s = stop.t_end - t if moving else 0.0
+        s_s = max(0.0, s - self._separation(stop.final, arm_now)) if moving else 0.0
+        protective = v_h * (self.cycle + t_s) + v_r * self.cycle + s_s + self.margin
+        resume = v_h * (self.cycle + self.full_stop_s) + self.margin + RESUME_HYSTERESIS_M
+        return Assessment(s, protective, resume, v_h, t_s)
+
+    def retreat(self, traj: Trajectory, t: float, arm_now: np.ndarray, arm_before: np.ndarray) -> Trajectory | None:
+        """``traj`` until ``t``, then a jerk-limited move from its state there to the configuration nearby
+        farthest from the arm now and from where its measured velocity takes it in :data:`EXTRAPOLATE_S`
+        (along the gradient of that distance, the largest step in :data:`RETREAT_STEPS_RAD` whose timed
+        samples are free of the obstacles and that ends farther from the arm than the robot is); None if none."""
+        ahead = arm_now + (arm_now - arm_before) * (EXTRAPOLATE_S / self.cycle)
+        ends = np.concatenate([capsules(arm_now, self.radii)[0], capsules(ahead, self.radii)[0]])
+        radii = np.tile(np.asarray(self.radii, float), 2)
+        q, v, a = traj.state(t)
+        here, h = self.links.clearance(q, ends, radii), 1e-3
+        grad = np.array([self.links.clearance(q + h * e, ends, radii) - here for e in np.eye(len(q))]) / h
+        if not np.max(np.abs(grad)) > 1e-9:
+            return None
+        direction = grad * self.limits.velocity
+        direction /= np.max(np.abs(direction))
+        best, best_clear = None, here
+        for step in RETREAT_STEPS_RAD[::-1]:
+            target = q + step * direction
+            if not self.checker.valid_batch(target[None]).all():
+                continue
+            move = traj.then(Trajectory.from_path(np.array([q, target]), self.limits, t, (q, v, a), blend=False))
+            _, qs = move.sample(t, self.period)
+            if not self.checker.valid_batch(qs).all():
+                continue
+            clear = self.links.clearance(target, ends, radii)
+            if clear > best_clear:
+                best, best_clear = move, clear
+        return best
+
+    def respond(self, traj: Trajectory, t: float, arm_now: np.ndarray, arm_before: np.ndarray, protective: bool
+                ) -> tuple[Trajectory, str | None, bool]:
+        """One control cycle at ``t`` (s): the trajectory to follow, what the monitor did (None, "stop",
+        "retreat" or "resume": the planner may plan again) and whether it holds the robot (protective).
+
+        Not holding: below ``S_p`` while the robot moves toward the arm or the arm toward the robot, it
+        retreats if the arm approaches (stops if no retreat is free), else stops, and holds. Holding:
+        it resumes once the separation reaches the full-speed ``S_p`` plus the hysteresis, or the robot is
+        at rest and the arm no longer approaches; at rest with the arm still coming within that distance
+        (the robot at rest has no stop to make, but a retreat takes as long), it retreats again."""
+        verdict = self.assess(traj, t, arm_now, arm_before)
+        if protective:
+            at_rest = t >= traj.t_end
+            if verdict.separation_m >= verdict.resume_m or (at_rest and not verdict.arm_approaching):
+                return traj, "resume", False
+            if at_rest and verdict.arm_approaching and verdict.separation_m < verdict.resume_m:
+                back = self.retreat(traj, t, arm_now, arm_before)
+                if back is not None:
+                    return back, "retreat", True
+            return traj, None, True
+        if verdict.violated and (verdict.arm_approaching or verdict.stop_time_s > 0):
+            back = self.retreat(traj, t, arm_now, arm_before) if verdict.arm_approaching else None
+            return (back, "retreat", True) if back is not None else (traj.brake(t), "stop", True)
+        return traj, None, False
+
