@@ -339,6 +339,7 @@ def test_the_three_cases_collide_replan_and_repeat_with_a_seed(cli):
     (("--trials", "0"), ("--trials", ">= 1")),
     (("--latency", "sometimes"), ("--latency", "fixed or measured")),
     (("--placement", "-1"), ("--placement", ">= 0")),
+    (("--predictor", "no-such-predictor"), ("no-such-predictor", "checkpoint not found")),
 ])
 def test_bad_input_exits_2_with_one_line(cli, args, words):
     base = {"--motion": "A", "--cases": "no-human", "--trials": "1"}
@@ -347,3 +348,73 @@ def test_bad_input_exits_2_with_one_line(cli, args, words):
     assert run.code == 2
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and all(w in lines[0] for w in words), run.stderr
+
+
+def _walking_in(scene, q, frames: int = 75, speed_m_s: float = 0.6) -> np.ndarray:
+    """(frames, 3, 3) m: an arm 0.45 m off the tool at ``q`` in +x, walking straight at it (rigidly, at
+    ``speed_m_s``) until its forearm ends on the tool, then staying there."""
+    on = _arm_on_tool(scene, q)
+    off = np.clip(0.45 - speed_m_s * DT_S * np.arange(frames), 0.0, None)
+    return on[None] + off[:, None, None] * np.array([1.0, 0.0, 0.0])
+
+
+def test_an_arm_walking_into_a_stopped_robot_makes_it_retreat_without_contact(scene, links):
+    from hrcplan.experiments.separation import SeparationMonitor
+
+    human = scene.workspace.human
+    radii = (human.upper_arm_radius, human.forearm_radius)
+    monitor = SeparationMonitor(links, scene.checker, LIMITS, radii, human.safety_margin, DT_S, 0.01)
+    motion = _walking_in(scene, scene.start)
+    held = Trajectory.hold(scene.start, LIMITS, 0.0)
+    traj, protective, actions, clear, still = held, False, [], [], []
+    for k in range(1, len(motion)):
+        t = k * DT_S
+        traj, action, protective = monitor.respond(traj, t, motion[k], motion[k - 1], protective)
+        actions.append(action)
+        ends = np.stack([motion[k, 0:2], motion[k, 1:3]])
+        clear.append(links.clearance(traj.position(t), ends, np.array(radii)))
+        still.append(links.clearance(held.position(t), ends, np.array(radii)))
+    assert min(still) < 0.0  # a robot that stays where it is is walked into
+    assert "retreat" in actions and min(clear) > 0.0  # the monitored robot backs away in time
+    assert scene.checker.valid_batch(traj.sample(0.0, 0.01, traj.t_end)[1]).all()  # its retreat is free of obstacles
+
+
+def test_the_monitor_stops_a_robot_driving_at_a_still_arm_and_lets_it_go_when_clear(scene, links):
+    from hrcplan.experiments.separation import SeparationMonitor
+
+    human = scene.workspace.human
+    radii = (human.upper_arm_radius, human.forearm_radius)
+    monitor = SeparationMonitor(links, scene.checker, LIMITS, radii, human.safety_margin, DT_S, 0.01)
+    drive = Trajectory.from_path(np.array([scene.start, scene.goal]), LIMITS)
+    arm = _arm_on_tool(scene, drive.position(0.6 * drive.t_end))  # standing still on the way
+    far = arm + [0.0, 2.0, 0.0]
+    traj, protective = drive, False
+    for k in range(1, int(drive.t_end / DT_S)):
+        traj, action, protective = monitor.respond(traj, k * DT_S, arm, arm, protective)
+        if action is not None:
+            break
+    assert action == "stop" and traj.t_end < drive.t_end  # a jerk-limited stop short of the arm
+    ends = np.stack([arm[0:2], arm[1:3]])
+    assert links.clearance(traj.final, ends, np.array(radii)) >= human.safety_margin
+    assert monitor.respond(traj, traj.t_end + DT_S, far, far, True)[1:] == ("resume", False)  # the arm has gone
+
+
+class _SameForecast(sim._Arms):
+    """A trial whose predicted case is told only the current pose: the predicted case becomes the current one."""
+
+    def forecast(self, case, frame):
+        return super().forecast("current" if case == "predicted" else case, frame)
+
+
+def test_the_current_and_predicted_cases_differ_only_in_the_forecast(scene):
+    from hrcplan import planning
+    from hrcplan.human.motions import synthetic_motion
+
+    human = scene.workspace.human
+    settings = sim.Settings(LIMITS, "rrtconnect", horizon_s=5.0, time_limit_s=1.0)
+    motion = synthetic_motion("B", human, 3, (sim.START_FRAME + settings.cycles) * DT_S)
+    arms = _SameForecast(motion, human, settings, None, 0)
+    runs = [sim.run_case(c, scene, arms, settings, planning.get_planner("rrtconnect"), 0) for c in ("current", "predicted")]
+    assert np.array_equal(runs[0].q, runs[1].q)
+    assert [(e.t_s, e.reason, e.outcome) for e in runs[0].events] == [(e.t_s, e.reason, e.outcome) for e in runs[1].events]
+    assert any(e.reason == "separation" for e in runs[0].events)  # the monitor acts in both, the same way

@@ -10,13 +10,14 @@ arm's capsules, real radii, m) is compared with the protective separation distan
 - ``v_r``: the robot's approach speed toward the arm (the separation's rate of shrinking from the
   robot's velocity, m/s, >= 0);
 - ``T_r``: the reaction time, one control cycle (s); ``T_s``: the robot's jerk-limited stopping time
-  from its state (s, ruckig);
+  from its state (s, ruckig); for a robot at rest, whose response is to retreat, the stopping time
+  from full speed (a move away takes as long to get going);
 - ``S_s``: how much closer to the arm the robot's stop takes it (m, >= 0);
 - ``Z``: the position uncertainty of the measurement and the robot: the workspace's safety margin (m).
 
 Below ``S_p`` the robot stops (protective stop) or, if the arm is coming at it, retreats: a jerk-limited
-move from its state to the configuration nearby that is farthest from the arm now and from where the
-arm's measured velocity takes it (:data:`EXTRAPOLATE_S` ahead), free of the obstacles. It resumes
+move from its state away from the arm now and from where the arm's measured velocity takes it
+(:data:`EXTRAPOLATE_S` ahead), free of the obstacles. It resumes
 (re-plans) only once the separation exceeds ``S_p`` at full speed by :data:`RESUME_HYSTERESIS_M`.
 The monitor sees only the measured arm (now and one frame before), so every case that senses the
 person runs the same monitor.
@@ -35,7 +36,7 @@ from hrcplan.experiments.trajectory import Limits, Trajectory
 RESUME_HYSTERESIS_M = 0.05  # the separation must exceed the full-speed S_p by this to resume
 APPROACH_M_S = 0.05  # an arm approaching faster than this (m/s) makes the robot retreat, not only stop
 EXTRAPOLATE_S = 0.3  # a retreat keeps away from the arm moved on at its measured velocity this long
-RETREAT_STEPS_RAD = (0.1, 0.25, 0.45)  # the retreat's largest joint step, tried from the largest
+RETREAT_STEPS_RAD = (0.1, 0.25, 0.45)  # the retreat's largest joint step (rad), the one ending farthest taken
 
 
 def capsules(joints: np.ndarray, radii: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
@@ -98,15 +99,17 @@ class SeparationMonitor:
         stop = traj.brake(t)
         t_s = stop.t_end - t if moving else 0.0
         s_s = max(0.0, s - self._separation(stop.final, arm_now)) if moving else 0.0
-        protective = v_h * (self.cycle + t_s) + v_r * self.cycle + s_s + self.margin
+        respond_s = t_s if moving else self.full_stop_s  # at rest the response is a retreat: as slow to start
+        protective = v_h * (self.cycle + respond_s) + v_r * self.cycle + s_s + self.margin
         resume = v_h * (self.cycle + self.full_stop_s) + self.margin + RESUME_HYSTERESIS_M
         return Assessment(s, protective, resume, v_h, t_s)
 
     def retreat(self, traj: Trajectory, t: float, arm_now: np.ndarray, arm_before: np.ndarray) -> Trajectory | None:
-        """``traj`` until ``t``, then a jerk-limited move from its state there to the configuration nearby
-        farthest from the arm now and from where its measured velocity takes it in :data:`EXTRAPOLATE_S`
-        (along the gradient of that distance, the largest step in :data:`RETREAT_STEPS_RAD` whose timed
-        samples are free of the obstacles and that ends farther from the arm than the robot is); None if none."""
+        """``traj`` until ``t``, then a jerk-limited move from its state there away from the arm: along the
+        gradient of the distance to the arm now and to where its measured velocity takes it in
+        :data:`EXTRAPOLATE_S`, the step of :data:`RETREAT_STEPS_RAD` that ends farthest from both, its
+        timed samples free of the obstacles, its end farther from the arm than the robot is. None if
+        there is no such move (a shorter gentler step left more robots in the arm's way)."""
         ahead = arm_now + (arm_now - arm_before) * (EXTRAPOLATE_S / self.cycle)
         ends = np.concatenate([capsules(arm_now, self.radii)[0], capsules(ahead, self.radii)[0]])
         radii = np.tile(np.asarray(self.radii, float), 2)
@@ -118,13 +121,12 @@ class SeparationMonitor:
         direction = grad * self.limits.velocity
         direction /= np.max(np.abs(direction))
         best, best_clear = None, here
-        for step in RETREAT_STEPS_RAD[::-1]:
+        for step in RETREAT_STEPS_RAD:
             target = q + step * direction
             if not self.checker.valid_batch(target[None]).all():
                 continue
             move = traj.then(Trajectory.from_path(np.array([q, target]), self.limits, t, (q, v, a), blend=False))
-            _, qs = move.sample(t, self.period)
-            if not self.checker.valid_batch(qs).all():
+            if not self.checker.valid_batch(move.sample(t, self.period)[1]).all():
                 continue
             clear = self.links.clearance(target, ends, radii)
             if clear > best_clear:

@@ -5,15 +5,21 @@ and ``predicted`` (the arm now and where the predictor puts it at each step of i
 the mean of its K Monte Carlo samples widened by the calibrated radius; the horizon recedes).
 
 The loop runs at the 25 Hz observation rate. Each cycle the robot's position on its trajectory is
-measured against the TRUE arm (real radii, no margin) and, unless a plan is being computed, the
-trajectory still ahead is checked in space and time against the case's :class:`ArmForecast`
-(:mod:`hrcplan.experiments.spacetime`): each timed sample against the arm where the forecast puts it
-then. The forecast has a hard part, its first ``commit_s`` (0.5 s; the planning latency and most
-of a stop): the trajectory must be free of it, and a conflict there triggers a re-plan at once. The
-rest of the horizon steers: a conflict there is looked at (every 0.4 s at most) for a plan free of
-the whole forecast, and the robot keeps going if there is none ("keep") — the calibrated envelope
-of a 2 s prediction is wider than the robot's whole workspace beside the person (0.4-0.5 m around
-an arm at rest), so demanding it be free everywhere would hold the robot at its start.
+measured against the TRUE arm (real radii, no margin). In every case that senses the person, a speed
+and separation monitor (:mod:`hrcplan.experiments.separation`, ISO/TS 15066) then compares the
+robot's distance to the measured arm with the protective separation distance from the arm's
+approach speed and the robot's speed and stopping: below it the robot stops or, if the arm comes at
+it, retreats, and the planner waits until the monitor lets go. Otherwise, unless a plan is being
+computed, the trajectory still ahead is checked in space and time against the case's
+:class:`ArmForecast` (:mod:`hrcplan.experiments.spacetime`): each timed sample against the arm where
+the forecast puts it then. The forecast has a hard part, the mean arm (with the margin) over its
+first ``commit_s`` (0.5 s; the planning latency and most of a stop): the trajectory must be free of
+it, and a conflict there triggers a re-plan at once. The whole forecast, widened by the calibrated
+radius, steers: a conflict there is looked at (every 0.4 s at most) for a plan free of the whole
+forecast, and the robot keeps going if there is none ("keep") — the calibrated envelope of a 2 s
+prediction is wider than the robot's whole workspace beside the person (0.4-0.5 m around an arm at
+rest), so demanding it be free everywhere would hold the robot at its start. The current-pose case
+runs the same loop with the forecast replaced by the current pose, held.
 
 Re-planning (time counts). A plan costs ``planning_latency_s`` of simulated time (``latency`` "fixed",
 the deterministic default) or its measured wall time, but never less ("measured"). During it the
@@ -115,8 +121,9 @@ class Settings:
 
 @dataclass
 class Event:
-    """A re-plan decided at ``t_s`` (s after the start): why ("initial", "arm", "retry"), the ``outcome``
-    (:data:`OUTCOMES`), its wall time and the simulated latency charged (s)."""
+    """A re-plan decided at ``t_s`` (s after the start): why ("initial", "arm", "retry", "resume"; or
+    "separation": the monitor's "stop" or "retreat"), the ``outcome`` (:data:`OUTCOMES`), its wall time
+    and the simulated latency charged (s)."""
 
     t_s: float
     reason: str
@@ -134,7 +141,8 @@ class CaseRun:
     """One case of one trial: per cycle ``times_s`` (N,), ``q`` (N, dof) rad, ``clearance_m`` (N,) to the
     true arm, ``contact`` (N,); the re-plan ``events``; ``completion_s`` (None if the goal was not
     reached); ``initial`` the first trajectory; ``forecast`` (N, S, 3, 3) m and ``widen`` (N, S, 2) m:
-    the arm the case checked against each cycle (NaN where it did not check), or None."""
+    the arm the case checked against each cycle (NaN where it did not check), or None; ``trajectory``
+    the trajectory the robot followed (every re-plan keeps what came before it)."""
 
     case: str
     times_s: np.ndarray
