@@ -350,11 +350,11 @@ def test_bad_input_exits_2_with_one_line(cli, args, words):
     assert len(lines) == 1 and all(w in lines[0] for w in words), run.stderr
 
 
-def _walking_in(scene, q, frames: int = 75, speed_m_s: float = 0.6) -> np.ndarray:
-    """(frames, 3, 3) m: an arm 0.45 m off the tool at ``q`` in +x, walking straight at it (rigidly, at
+def _walking_in(scene, q, frames: int = 75, speed_m_s: float = 0.6, off_m: float = 0.45) -> np.ndarray:
+    """(frames, 3, 3) m: an arm ``off_m`` off the tool at ``q`` in +x, walking straight at it (rigidly, at
     ``speed_m_s``) until its forearm ends on the tool, then staying there."""
     on = _arm_on_tool(scene, q)
-    off = np.clip(0.45 - speed_m_s * DT_S * np.arange(frames), 0.0, None)
+    off = np.clip(off_m - speed_m_s * DT_S * np.arange(frames), 0.0, None)
     return on[None] + off[:, None, None] * np.array([1.0, 0.0, 0.0])
 
 
@@ -377,6 +377,26 @@ def test_an_arm_walking_into_a_stopped_robot_makes_it_retreat_without_contact(sc
     assert min(still) < 0.0  # a robot that stays where it is is walked into
     assert "retreat" in actions and min(clear) > 0.0  # the monitored robot backs away in time
     assert scene.checker.valid_batch(traj.sample(0.0, 0.01, traj.t_end)[1]).all()  # its retreat is free of obstacles
+
+
+def test_a_robot_stopping_for_the_monitor_retreats_when_the_arm_comes_at_it(scene, links):
+    from hrcplan.experiments.separation import SeparationMonitor
+
+    human = scene.workspace.human
+    radii = (human.upper_arm_radius, human.forearm_radius)
+    monitor = SeparationMonitor(links, scene.checker, LIMITS, radii, human.safety_margin, DT_S, 0.01)
+    drive = Trajectory.from_path(np.array([scene.start, scene.goal]), LIMITS)
+    t0 = 0.5 * drive.t_end
+    stopping = drive.brake(t0)  # a protective stop under way, with the arm about to come at where it ends
+    motion = _walking_in(scene, stopping.final, frames=60, speed_m_s=0.25, off_m=0.3)
+    traj, protective, first, clear = stopping, True, None, []
+    for k in range(1, len(motion)):
+        t = t0 + k * DT_S
+        traj, action, protective = monitor.respond(traj, t, motion[k], motion[k - 1], protective)
+        first = first or (action, t)
+        clear.append(links.clearance(traj.position(t), np.stack([motion[k, 0:2], motion[k, 1:3]]), np.array(radii)))
+    assert first[0] == "retreat" and first[1] < stopping.t_end  # at once, not once at rest
+    assert min(clear) > 0.0
 
 
 def test_the_monitor_stops_a_robot_driving_at_a_still_arm_and_lets_it_go_when_clear(scene, links):

@@ -141,14 +141,15 @@ class SeparationMonitor:
         Not holding: below ``S_p`` while the robot moves toward the arm or the arm toward the robot, it
         retreats if the arm approaches (stops if no retreat is free), else stops, and holds. Holding:
         it resumes once the separation reaches the full-speed ``S_p`` plus the hysteresis, or the robot is
-        at rest and the arm no longer approaches; at rest with the arm still coming within that distance
-        (the robot at rest has no stop to make, but a retreat takes as long), it retreats again."""
+        at rest and the arm no longer approaches; stopping or at rest with the arm coming within that
+        distance (the robot at rest has no stop to make, but a retreat takes as long), it retreats."""
         verdict = self.assess(traj, t, arm_now, arm_before)
         if protective:
             at_rest = t >= traj.t_end
             if verdict.separation_m >= verdict.resume_m or (at_rest and not verdict.arm_approaching):
                 return traj, "resume", False
-            if at_rest and verdict.arm_approaching and verdict.separation_m < verdict.resume_m:
+            braking = bool(traj.segments) and traj.segments[-1].target is None  # a stop, not a retreat
+            if (at_rest or braking) and verdict.arm_approaching and verdict.separation_m < verdict.resume_m:
                 back = self.retreat(traj, t, arm_now, arm_before)
                 if back is not None:
                     return back, "retreat", True

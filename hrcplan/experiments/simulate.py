@@ -12,10 +12,11 @@ approach speed and the robot's speed and stopping: below it the robot stops or, 
 it, retreats, and the planner waits until the monitor lets go. Otherwise, unless a plan is being
 computed, the trajectory still ahead is checked in space and time against the case's
 :class:`ArmForecast` (:mod:`hrcplan.experiments.spacetime`): each timed sample against the arm where
-the forecast puts it then. The forecast has a hard part, the mean arm (with the margin) over its
-first ``commit_s`` (0.5 s; the planning latency and most of a stop): the trajectory must be free of
-it, and a conflict there triggers a re-plan at once. The whole forecast, widened by the calibrated
-radius, steers: a conflict there is looked at (every 0.4 s at most) for a plan free of the whole
+the forecast puts it then. The forecast has a hard part, its first ``commit_s`` (0.5 s; the
+planning latency and most of a stop), widened by the calibrated radius over the first planning
+latency and cycle (0.24 s; the mean arm with the margin after): the trajectory must be free of it,
+and a conflict there triggers a re-plan at once. The whole forecast, widened, steers: a conflict
+there is looked at (every 0.4 s at most) for a plan free of the whole
 forecast, and the robot keeps going if there is none ("keep") — the calibrated envelope of a 2 s
 prediction is wider than the robot's whole workspace beside the person (0.4-0.5 m around an arm at
 rest), so demanding it be free everywhere would hold the robot at its start. The current-pose case
@@ -112,6 +113,12 @@ class Settings:
     @property
     def cycles(self) -> int:
         return int(round(self.horizon_s / DT_S)) + 1
+
+    @property
+    def widened_s(self) -> float:
+        """How far ahead (s) the hard part is widened by the calibrated radius: one plan and one cycle,
+        the time in which a conflict newly seen cannot be answered by a new plan."""
+        return self.planning_latency_s + DT_S
 
     @property
     def period_s(self) -> float:
@@ -291,11 +298,11 @@ class _Replanner:
         self.period = settings.period_s
         self.links = LinkCapsuleCheck(scene.robot)
 
+
     def hard_part(self, fc: ArmForecast) -> ArmForecast:
-        """The part of the forecast the trajectory must be free of: the mean arm (with the margin) over
-        its first ``commit_s``. The widening steers (the whole forecast); keeping the robot off the arm
-        itself is the separation monitor's job."""
-        return fc.until(self.settings.commit_s).unwidened()
+        """The part of the forecast the trajectory must be free of: its first ``commit_s``, widened by
+        the calibrated radius over the first ``widened_s`` of it, the mean arm (with the margin) after."""
+        return fc.until(self.settings.commit_s).widened_until(self.settings.widened_s)
 
     def spacetime(self, fc: ArmForecast | None, padding: float = 0.0) -> SpaceTimeChecker | None:
         return SpaceTimeChecker(self.links, fc, DT_S, padding) if fc is not None else None

@@ -50,8 +50,8 @@ def plot_runs(runs: dict[str, CaseRun], robot: Robot, motion: np.ndarray, reach_
             ax_v.plot(r.times_s, speed[:, j])
         for e in r.events[1:]:
             for a in (ax, ax_v):
-                a.axvline(e.t_s, color="k", lw=0.6, ls=":")
-        ax.set_title(f"{case}: joint positions (dotted: re-plans)")
+                a.axvline(e.t_s, color="r" if e.reason == "separation" else "k", lw=0.6, ls=":")
+        ax.set_title(f"{case}: joint positions (dotted: re-plans; red: the separation monitor)")
         ax_v.set_title(f"{case}: joint velocities")
         ax.set_ylabel("rad")
         ax_v.set_ylabel("rad/s")

@@ -158,6 +158,12 @@ class ArmForecast:
             return self
         return replace(self, times_s=self.times_s[:keep], joints=self.joints[:keep], widen=self.widen[:keep])
 
+    def widened_until(self, ahead_s: float) -> "ArmForecast":
+        """The same poses, widened only at the steps at most ``ahead_s`` (s) after the origin (the mean
+        arm with its real radii and the margin after them)."""
+        widen = np.where((self.times_s <= ahead_s + 1e-9)[:, None], self.widen, 0.0)
+        return replace(self, widen=widen)
+
     def unwidened(self) -> "ArmForecast":
         """The same poses with no widening: the mean arm with its real radii and the margin."""
         return replace(self, widen=np.zeros_like(self.widen))
