@@ -10,8 +10,8 @@ arm's capsules, real radii, m) is compared with the protective separation distan
 - ``v_r``: the robot's approach speed toward the arm (the separation's rate of shrinking from the
   robot's velocity, m/s, >= 0);
 - ``T_r``: the reaction time, one control cycle (s); ``T_s``: the robot's jerk-limited stopping time
-  from its state (s, ruckig); for a robot at rest, whose response is to retreat, the stopping time
-  from full speed (a move away takes as long to get going);
+  from its state (s, ruckig); when the answer is a retreat (the robot at rest, or the arm
+  approaching), at least the stopping time from full speed (a move away takes as long to get going);
 - ``S_s``: how much closer to the arm the robot's stop takes it (m, >= 0);
 - ``Z``: the position uncertainty of the measurement and the robot: the workspace's safety margin (m).
 
@@ -99,7 +99,9 @@ class SeparationMonitor:
         stop = traj.brake(t)
         t_s = stop.t_end - t if moving else 0.0
         s_s = max(0.0, s - self._separation(stop.final, arm_now)) if moving else 0.0
-        respond_s = t_s if moving else self.full_stop_s  # at rest the response is a retreat: as slow to start
+        # an arm coming at the robot is answered by a retreat, which takes a full stop's time to get going
+        # (from rest, or reversing a stop under way); otherwise by the stop, which takes T_s
+        respond_s = max(t_s, self.full_stop_s) if (not moving or v_h > APPROACH_M_S) else t_s
         protective = v_h * (self.cycle + respond_s) + v_r * self.cycle + s_s + self.margin
         resume = v_h * (self.cycle + self.full_stop_s) + self.margin + RESUME_HYSTERESIS_M
         return Assessment(s, protective, resume, v_h, t_s)
