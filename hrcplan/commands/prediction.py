@@ -15,6 +15,7 @@ from hrcplan.io import command_line, console, emit_json
 def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
     groups["dataset"].command("motions")(dataset_motions)
     groups["train"].command("predictor")(train_predictor)
+    groups["train"].command("calibration")(train_calibration)
     groups["eval"].command("predictor")(eval_predictor)
     app.command("predict")(predict)
 
@@ -49,6 +50,9 @@ def train_predictor(
     windows: int = typer.Option(4000, "--windows-per-epoch", min=32, help="training windows drawn per epoch"),
     capture_share: float = typer.Option(0.2, "--capture-share", min=0.0, max=1.0,
                                         help="share of each epoch's windows from capture files (with datasets too)"),
+    motion_share: Optional[float] = typer.Option(None, "--motion-share", min=0.0, max=1.0,
+                                                 help="share of each epoch's windows whose observed arm is moving "
+                                                 "(default: as drawn, about a seventh)"),
     lr: Optional[float] = typer.Option(None, "--lr", help="learning rate (default 2e-3, 5e-4 with --init)"),
     rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of capture files, Hz (default 25)"),
     columns: Optional[str] = typer.Option(None, "--columns", callback=options.columns, help="9 column indices of capture files"),
@@ -61,10 +65,37 @@ def train_predictor(
 
     settings = training.TrainSettings(epochs=epochs, seed=seed, hidden=hidden, augment=augment, threads=threads,
                                       windows_per_epoch=windows, max_minutes=minutes or float("inf"), patience=patience,
-                                      capture_share=capture_share,
+                                      capture_share=capture_share, motion_share=motion_share,
                                       lr=lr if lr is not None else (5e-4 if init is not None else 2e-3))
     doc = pipeline.train_predictor(data, out, settings, command_line(), load_model(init) if init else None, init,
                                    rate, columns, test)
+    for name, score in doc["scores"].items():
+        _accuracy_table(name, score["accuracy"])
+    emit_json(doc)
+
+
+def train_calibration(
+    data: Path = typer.Option(..., "--data", help="the motion dataset (.npz) the model was trained on"),
+    out: Path = typer.Option(..., "--out", callback=options.output_folder, help="folder for model.pt and model_card.md"),
+    model: Optional[str] = typer.Option(None, "--model", help="model folder (default: the shipped one)"),
+    test: Optional[list[Path]] = typer.Option(None, "--test", help="capture files never trained on, scored for the "
+                                              "model card (same --rate and --columns); repeatable"),
+    rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of --test files, Hz (default 25)"),
+    columns: Optional[str] = typer.Option(None, "--columns", callback=options.columns, help="9 column indices of --test files"),
+    seed: int = typer.Option(0, "--seed", **options.SEED, help="seeds the dropout masks and the 200-pose selection"),
+    note: Optional[list[str]] = typer.Option(None, "--note", help="a note for the model card, replacing the record's "
+                                             "notes; repeatable"),
+    threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
+) -> None:
+    """Re-calibrate trained weights (split conformal per motion state) on their calibration split, re-score them and
+    write them with a new model card; the weights are unchanged."""
+    import torch
+
+    from hrcplan.human import pipeline
+
+    torch.set_num_threads(threads)
+    doc = pipeline.recalibrate_predictor(model or "shipped", data, out, command_line(), test, rate, columns, seed,
+                                         note or None)
     for name, score in doc["scores"].items():
         _accuracy_table(name, score["accuracy"])
     emit_json(doc)

@@ -44,3 +44,27 @@ def calibrate(error_m: np.ndarray, uncertainty_m: np.ndarray, level: float = 0.9
 def coverage(error_m: np.ndarray, radius_m: np.ndarray) -> np.ndarray:
     """Share of windows (axis 0) whose error is within the radius, per remaining index."""
     return (np.asarray(error_m) <= np.asarray(radius_m)).mean(axis=0)
+
+
+def calibrate_by_group(error_m: np.ndarray, uncertainty_m: np.ndarray, groups: np.ndarray, names: tuple[str, ...],
+                       level: float = 0.95) -> tuple[dict[str, np.ndarray], list[str]]:
+    """Group-conditional (Mondrian) split conformal: per group, step and joint quantiles (M, 3).
+
+    ``groups`` (n,) gives each calibration window's group, one of ``names``. Each group's
+    quantile is :func:`conformal_quantile` of its own windows' scores, so a new window of that
+    group is covered with probability >= ``level`` (Vovk 2012, "Conditional validity of inductive
+    conformal predictors"). A group too small for a finite quantile (fewer than
+    ceil(level / (1 - level)) windows) takes the pooled quantile instead and is listed in the
+    second return value.
+    """
+    groups = np.asarray(groups)
+    pooled = calibrate(error_m, uncertainty_m, level)
+    out, fallback = {}, []
+    for name in names:
+        member = groups == name
+        q = calibrate(np.asarray(error_m)[member], np.asarray(uncertainty_m)[member], level) if member.any() else None
+        if q is None or not np.isfinite(q).all():
+            q = pooled
+            fallback.append(name)
+        out[name] = q
+    return out, fallback

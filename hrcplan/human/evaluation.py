@@ -26,12 +26,13 @@ from hrcplan.human import calibration as conformal
 from hrcplan.human.arm import ELBOW, SHOULDER, WRIST, rot_z
 from hrcplan.human.filtering import clean_observation
 from hrcplan.human.motions import DT_S, arm_ik
-from hrcplan.human.predictor import Predictor, combined_uncertainty
+from hrcplan.human.predictor import STATE_EDGES_M_S, STATES, Predictor, combined_uncertainty
 
 JOINTS = {"shoulder": SHOULDER, "elbow": ELBOW, "wrist": WRIST}
-VARIANTS = ("mc_dropout", "heteroscedastic", "combined")
+VARIANTS = ("mc_dropout", "heteroscedastic", "combined", "combined_by_state")
 LEVEL = 0.95
 SAMPLES_K = 5
+TABLE_STEPS = (4, 12, 24, 49)  # 0.2, 0.52, 1.0 and 2.0 s ahead
 
 
 def predict_windows(predictor: Predictor, observed: np.ndarray, samples: int = SAMPLES_K, seed: int = 0,
@@ -118,6 +119,26 @@ def _uncertainty(error: np.ndarray, unc: dict[str, np.ndarray], poses: int, seed
     return out
 
 
+def radius_table(error: np.ndarray, radius: np.ndarray, groups: np.ndarray, steps=TABLE_STEPS) -> dict:
+    """Per group of windows (``groups`` (B,) names): windows, coverage over all steps and its
+    worst step, and at each of ``steps`` the mean radius and the empirical 95 % quantile of the
+    error (m) of elbow and wrist, from errors and radii (B, M, 3) m."""
+    out = {}
+    for name in np.unique(groups):
+        m = groups == name
+        cover = conformal.coverage(error[m], radius[m])  # (M, 3)
+        row = {"windows": int(m.sum()), "coverage": {}, "coverage_min_step": {}, "steps_s": [(k + 1) * DT_S for k in steps],
+               "mean_radius_m": {}, "error_95_m": {}}
+        for joint in ("elbow", "wrist"):
+            i = JOINTS[joint]
+            row["coverage"][joint] = float(cover[:, i].mean())
+            row["coverage_min_step"][joint] = float(cover[:, i].min())
+            row["mean_radius_m"][joint] = [float(radius[m][:, k, i].mean()) for k in steps]
+            row["error_95_m"][joint] = [float(np.quantile(error[m][:, k, i], 0.95)) for k in steps]
+        out[str(name)] = row
+    return out
+
+
 def window_types(moving: np.ndarray, observed: int) -> np.ndarray:
     """The type (B,) of each window from its reach labels ``moving`` (B, T) bool: "in_motion" (a reach
     at the last observed frame), "onset" (still then, but a reach starts within the horizon: nothing
@@ -201,10 +222,23 @@ def evaluate_windows(predictor: Predictor, windows: np.ndarray, samples: int = S
     joints, sigma = predict_windows(predictor, obs, samples, seed, advance=advance)
     mean = joints.mean(axis=1)
     error = np.linalg.norm(mean - truth, axis=-1)
-    if quantiles is None and predictor.calibration is not None:
-        quantiles = {k: np.asarray(v, float) for k, v in predictor.calibration["variants"].items()}
-    study = _uncertainty(error, uncertainties(joints, sigma), poses, seed, quantiles)
+    unc = uncertainties(joints, sigma)
+    cal = predictor.calibration
+    if quantiles is None and cal is not None:
+        quantiles = {k: np.asarray(v, float) for k, v in cal["variants"].items()}
+    states = predictor.states(obs)
+    if quantiles is not None and cal is not None and cal.get("states"):
+        # the radius itself is this variant's uncertainty (quantile 1): q of the window's state times u
+        unc["combined_by_state"] = np.stack([predictor.quantile(str(g)) for g in states]) * unc["combined"]
+        quantiles = {**quantiles, "combined_by_state": np.ones_like(quantiles["combined"])}
+    study = _uncertainty(error, unc, poses, seed, quantiles)
     pick = study.pop("pose_indices")
+    if quantiles is not None:
+        groups = {"state": states}
+        if moving is not None:
+            groups["window_type"] = window_types(moving, n)
+        study["radius_by_group"] = {v: {by: radius_table(error, quantiles[v][None] * unc[v], g) for by, g in groups.items()}
+                                    for v in ("combined", "combined_by_state") if v in quantiles}
     accuracy = _accuracy(mean, obs, truth, samples)
     if moving is not None:
         accuracy["by_window_type"] = by_window_type(mean, obs, truth, moving)
@@ -221,13 +255,21 @@ def calibrate(predictor: Predictor, windows: np.ndarray, level: float = LEVEL, s
     """Split-conformal quantiles per step and joint for every variant on calibration ``windows``.
 
     Returns the calibration a :class:`Predictor` stores: ``level``, ``samples_k``, ``n`` (windows),
-    ``quantile`` (M, 3) of the combined variant (the one the radius uses) and ``variants``."""
+    ``quantile`` (M, 3) of the combined variant pooled over all windows, ``variants``, and
+    ``states``: the group-conditional quantiles of the combined variant per motion state (the ones
+    the radius uses; ``edges_m_s``, ``quantile`` per state, calibration ``windows`` per state and the
+    states ``pooled`` for want of windows)."""
     n = predictor.config.observed
     joints, sigma = predict_windows(predictor, windows[:, :n], samples, seed, advance=advance)
     error = np.linalg.norm(joints.mean(axis=1) - windows[:, n:], axis=-1)
-    variants = {k: conformal.calibrate(error, u, level) for k, u in uncertainties(joints, sigma).items()}
-    return {"level": level, "samples_k": samples, "n": len(windows), "variant": "combined",
-            "quantile": variants["combined"].tolist(), "variants": {k: v.tolist() for k, v in variants.items()}}
+    unc = uncertainties(joints, sigma)
+    variants = {k: conformal.calibrate(error, u, level) for k, u in unc.items()}
+    states = predictor.states(windows[:, :n], STATE_EDGES_M_S)
+    by_state, pooled = conformal.calibrate_by_group(error, unc["combined"], states, STATES, level)
+    return {"level": level, "samples_k": samples, "n": len(windows), "variant": "combined_by_state",
+            "quantile": variants["combined"].tolist(), "variants": {k: v.tolist() for k, v in variants.items()},
+            "states": {"edges_m_s": list(STATE_EDGES_M_S), "quantile": {k: v.tolist() for k, v in by_state.items()},
+                       "windows": {k: int((states == k).sum()) for k in STATES}, "pooled": pooled}}
 
 
 def still_arm(predictor: Predictor, samples: int = SAMPLES_K, seed: int = 0) -> list[dict]:

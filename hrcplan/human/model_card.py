@@ -66,6 +66,22 @@ def _uncertainty_table(name: str, unc: dict) -> dict:
             "rows": rows, "note": _state_note(unc.get("pearson_r_of_state_mean_error"))}
 
 
+def _radius_tables(name: str, by_group: dict) -> list[dict]:
+    tables = []
+    for variant, groupings in by_group.items():
+        for by, groups in groupings.items():
+            rows = []
+            for group, v in groups.items():
+                for joint in ("elbow", "wrist"):
+                    rows.append([group, joint, v["windows"], v["coverage"][joint], v["coverage_min_step"][joint],
+                                 *(f"{r:.3f} / {e:.3f}" for r, e in zip(v["mean_radius_m"][joint], v["error_95_m"][joint]))])
+            steps = next(iter(groups.values()))["steps_s"]
+            tables.append({"title": f"Calibrated radius by {by.replace('_', ' ')}: {name}, variant {variant}",
+                           "columns": [by.replace("_", " "), "joint", "windows", "coverage", "worst step coverage",
+                                       *(f"radius / 95 % error m at {t:.2f} s" for t in steps)], "rows": rows})
+    return tables
+
+
 def _state_note(bound: dict | None) -> str | None:
     if not bound:
         return None
@@ -95,12 +111,21 @@ def card(meta: dict, calibration: dict | None) -> dict:
     if calibration is not None:
         facts.append(f"calibration: level {calibration['level']}, K = {calibration['samples_k']}, "
                      f"{calibration['n']} calibration windows, variant {calibration['variant']}")
+        if calibration.get("states"):
+            st = calibration["states"]
+            facts.append(f"motion states (fastest joint's speed over the last 0.12 s, edges {st['edges_m_s']} m/s): "
+                         f"calibration windows {st['windows']}" + (f"; pooled for want of windows: {st['pooled']}"
+                                                                   if st["pooled"] else ""))
+    if meta.get("calibrated_by"):
+        facts.append(f"calibrated by: `{meta['calibrated_by']['command']}` (seed {meta['calibrated_by']['seed']}; "
+                     f"weights unchanged)")
     tables = []
     for name, score in meta["scores"].items():
         tables.append(_accuracy_table(name, score["accuracy"]))
         if score["accuracy"].get("by_window_type"):
             tables.append(_window_type_table(name, score["accuracy"]["by_window_type"]))
         tables.append(_uncertainty_table(name, score["uncertainty"]))
+        tables += _radius_tables(name, score["uncertainty"].get("radius_by_group", {}))
     tables.append({"title": "Still arm (50 identical frames)", "columns": ["pose", "shoulder m", "heading rad",
                                                                          "wrist drift at 2 s m"],
                    "rows": [[r["pose"], [round(v, 2) for v in r["shoulder_m"]], r["heading_rad"], r["wrist_drift_2s_m"]]

@@ -4,6 +4,9 @@
 * :func:`train_predictor` — load the data, train (:mod:`hrcplan.human.training`), calibrate on the
   calibration split, score the test split of every motion dataset, any extra test files (e.g. CMU
   subjects never trained on) and the still-arm check; save the weights and the model card.
+* :func:`recalibrate_predictor` — re-calibrate trained weights on their dataset's calibration split
+  (group-conditional split conformal by motion state), re-score them and rewrite the model card
+  (``train calibration``).
 * :func:`predict_document` — predict the arm after an observation from a workspace or a captured
   motion file (``predict``).
 * :func:`evaluate_files` — score a model on any files: a motion dataset it was trained on by its
@@ -135,6 +138,64 @@ def train_predictor(data: list[Path], out: Path, settings: training.TrainSetting
             "epochs_run": len(result.fit.history), "best_epoch": result.fit.best_epoch, "training_time_s": seconds,
             "trajectories": len(trajs), "windows": predictor.meta["windows"], "scores": predictor.meta["scores"],
             "still_arm": still, "calibration": {k: predictor.calibration[k] for k in ("level", "samples_k", "n")}}
+
+
+def recalibrate_predictor(model: str, data: Path, out: Path, command: str, test: list[Path] | None = None,
+                          rate_hz: float | None = None, columns: list[int] | None = None, seed: int = 0,
+                          notes: list[str] | None = None, progress: bool = True) -> dict:
+    """Re-calibrate the weights of ``model`` on the calibration split of ``data``, the motion dataset
+    (.npz) they were trained on, score its test split and the ``test`` capture files, and save the
+    weights unchanged with the new calibration and card to ``out``.
+
+    ``notes`` replace the record's notes (their numbers may describe the old calibration).
+    """
+    from hrcplan.human.predictor import load_model
+
+    predictor = load_model(model)
+    data = Path(data)
+    trajs, sources, _ = training.load_training_data([data])
+    trained = {s.get("sha256") for s in predictor.meta.get("data", [])}
+    if data.suffix.lower() != ".npz" or sources[0]["sha256"] not in trained:
+        raise InputError("give the motion dataset (.npz) the model was trained on: its calibration split is "
+                         "the one no weight has seen", data, "--data")
+    if "split_seed" not in predictor.meta:
+        raise InputError("the model's record has no split_seed", model, "meta.record")
+    parts = training.split(len(trajs), int(predictor.meta["split_seed"]))
+    calib = training.cut_windows([trajs[i] for i in parts["calib"]], EVAL_STRIDE)
+    with _progress(progress) as bar:
+        task = bar.add_task("calibrate", total=len(calib))
+        predictor.calibration = evaluation.calibrate(predictor, calib, seed=seed, advance=lambda n: bar.advance(task, n))
+    name = f"test split of {data.name}"
+    sets = {name: training.cut_windows([trajs[i] for i in parts["test"]], EVAL_STRIDE)}
+    moves = load_moves(data)
+    moving = {name: training.cut_windows([moves[i] for i in parts["test"]], EVAL_STRIDE)} if moves is not None else {}
+    extra, extra_sources = [], []
+    for path in test or []:
+        found = training.load_file(Path(path), rate_hz, columns)
+        extra += found
+        extra_sources.append(file_record(path, trajectories=len(found)))
+    if {s["sha256"] for s in extra_sources} & trained:
+        raise InputError("a --test file is training data of this model", key="--test")
+    if extra:
+        sets["test files (never trained on)"] = training.cut_windows(extra, EVAL_STRIDE)
+    scores = _score(predictor, sets, seed, progress, moving)
+    meta = dict(predictor.meta)
+    meta["scores"] = {k: {"accuracy": v["accuracy"], "uncertainty": v["uncertainty"]} for k, v in scores.items()}
+    meta["windows"] = {"calib": len(calib), **{k: len(v) for k, v in sets.items()}}
+    if extra_sources:
+        meta["test_files"] = extra_sources
+    meta["calibrated_by"] = {"command": command, "seed": seed, "data": sources[0]}
+    meta["still_arm"] = evaluation.still_arm(predictor, seed=seed)
+    if notes is not None:
+        meta["notes"] = list(notes)
+    predictor.meta = _plain(meta)
+    out = Path(out)
+    predictor.save(out)
+    model_card.write(out, predictor.meta, predictor.calibration)
+    return {"schema": "hrcplan.train.calibration/1", "out": str(out), "seed": seed, "windows": predictor.meta["windows"],
+            "scores": predictor.meta["scores"], "still_arm": predictor.meta["still_arm"],
+            "calibration": {k: predictor.calibration[k] for k in ("level", "samples_k", "n", "variant")}
+            | {"states": {k: predictor.calibration["states"][k] for k in ("edges_m_s", "windows", "pooled")}}}
 
 
 def _synthetic_record(path: Path) -> dict | None:

@@ -24,7 +24,10 @@ says is tied to the motion, not to where the person stands:
 * **Calibrated radius**: per step and joint, radius = q * u, with q the finite-sample
   split-conformal quantile of |error| / u on a calibration split (stored with the weights, see
   :mod:`hrcplan.human.calibration`): a ball of that radius about the MC mean holds the true joint
-  with probability >= ``level`` on data like the calibration split.
+  with probability >= ``level`` on data like the calibration split. A calibration with
+  ``states`` is group-conditional (Mondrian): q is that of the observation's motion state
+  (:func:`motion_state`: still, slow or moving by the fastest joint's speed over the last 0.12 s),
+  so the guarantee holds within each state, not only on average over them.
 """
 
 from __future__ import annotations
@@ -51,6 +54,10 @@ OUTPUTS = 9  # increments of the bone vectors (6) and of the shoulder position (
 JOINTS = 3  # shoulder, elbow, wrist: one aleatoric sigma each
 GATE_FRAMES = 12  # the motion gate looks at the net displacement over the last 12 frames (0.48 s)
 SIGMA_FLOOR_M = 1e-3
+STATE_FRAMES = 3  # the motion state looks at the last 3 frame steps (0.12 s)
+STATE_EDGES_M_S = (0.05, 0.3)  # fastest-joint speed edges between the motion states, m/s
+STATES = ("still", "slow", "moving")
+MOVING = STATES[-1]
 
 
 @dataclass(frozen=True)
@@ -137,13 +144,15 @@ class ArmLSTM(nn.Module):
 @dataclass
 class Encoded:
     """An observation batch in its own frame: network ``x`` (B, N, 15), the motion ``gate`` (B,),
-    the last cleaned frame-joints ``last`` (B, 3, 3) m, and the frame (``origin`` (B, 3), ``heading`` (B,))."""
+    the last cleaned frame-joints ``last`` (B, 3, 3) m, the frame (``origin`` (B, 3), ``heading``
+    (B,)) and the :func:`motion_state` ``state`` (B,)."""
 
     x: torch.Tensor
     gate: torch.Tensor
     last: np.ndarray
     origin: np.ndarray
     heading: np.ndarray
+    state: np.ndarray
 
 
 def features(frame_joints: np.ndarray) -> np.ndarray:
@@ -159,6 +168,18 @@ def motion_gate(frame_joints: np.ndarray, still_speed_m_s: float) -> np.ndarray:
     span = min(GATE_FRAMES, frame_joints.shape[1] - 1)
     speed = np.linalg.norm(frame_joints[:, -1] - frame_joints[:, -1 - span], axis=-1).max(axis=-1) / (span * DT_S)
     return speed**2 / (speed**2 + still_speed_m_s**2)
+
+
+def recent_speed(frame_joints: np.ndarray) -> np.ndarray:
+    """The fastest joint's speed (B,), m/s, over the last 0.12 s of cleaned joints (B, N, 3, 3)."""
+    span = min(STATE_FRAMES, frame_joints.shape[1] - 1)
+    return np.linalg.norm(frame_joints[:, -1] - frame_joints[:, -1 - span], axis=-1).max(axis=-1) / (span * DT_S)
+
+
+def motion_state(frame_joints: np.ndarray, edges_m_s=STATE_EDGES_M_S) -> np.ndarray:
+    """The motion state (B,) of cleaned observations (B, N, 3, 3): one of :data:`STATES` by
+    :func:`recent_speed` against ``edges_m_s`` (ascending, one fewer than the states)."""
+    return np.asarray(STATES)[np.digitize(recent_speed(frame_joints), np.asarray(edges_m_s, float))]
 
 
 def decode(increments: torch.Tensor, gate: torch.Tensor, last: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
@@ -278,7 +299,7 @@ class Predictor:
             local = clean_observation(local)
         return Encoded(torch.as_tensor(features(local), dtype=torch.float32),
                        torch.as_tensor(motion_gate(local, self.config.still_speed_m_s), dtype=torch.float32),
-                       local[:, -1], origin, heading)
+                       local[:, -1], origin, heading, motion_state(local))
 
     @torch.no_grad()
     def sample(self, observed_joints: np.ndarray, samples: int, seed: int = 0, lengths: np.ndarray | None = None,
@@ -328,9 +349,32 @@ class Predictor:
         mean, variance = mc_statistics(bones)
         radius, level = None, None
         if self.calibration is not None:
-            q = np.asarray(self.calibration["quantile"], dtype=float)
-            radius, level = q * combined_uncertainty(joints, sigma), float(self.calibration["level"])
+            state = self.states(obs[None])[0] if self.calibration.get("states") else None
+            radius = self.quantile(state) * combined_uncertainty(joints, sigma)
+            level = float(self.calibration["level"])
         return ArmPrediction(bones, mean, variance, joints, sigma, radius, level, DT_S, elapsed)
+
+    def states(self, observed_joints: np.ndarray, edges_m_s: tuple[float, ...] | None = None) -> np.ndarray:
+        """The :func:`motion_state` (B,) of observations (B, N, 3, 3), m, world, cleaned in their own
+        frame as the network sees them; ``edges_m_s`` default :attr:`state_edges`."""
+        obs = np.asarray(observed_joints, dtype=float)
+        origin, heading = body_frame(obs)
+        local = clean_observation(to_frame(obs, origin, heading))
+        return motion_state(local, self.state_edges if edges_m_s is None else edges_m_s)
+
+    @property
+    def state_edges(self) -> tuple[float, ...]:
+        """The speed edges (m/s) of the motion states of the calibration (default :data:`STATE_EDGES_M_S`)."""
+        states = (self.calibration or {}).get("states")
+        return tuple(states["edges_m_s"]) if states else STATE_EDGES_M_S
+
+    def quantile(self, state: str | None = None) -> np.ndarray:
+        """The calibrated quantile (M, 3) that scales the combined uncertainty: that of motion
+        ``state`` for a group-conditional calibration, else the pooled one."""
+        cal = self.calibration
+        if state is not None and cal.get("states"):
+            return np.asarray(cal["states"]["quantile"][state], dtype=float)
+        return np.asarray(cal["quantile"], dtype=float)
 
     # -- files -------------------------------------------------------------------------------
     def save(self, folder: str | Path) -> Path:
@@ -356,7 +400,29 @@ class Predictor:
             if q.shape != (model.config.predicted, JOINTS) or not np.isfinite(q).all() or not (q > 0).all():
                 raise InputError(f"calibration quantile must be positive ({model.config.predicted}, {JOINTS}), "
                                  f"got shape {q.shape}", path, "meta.calibration")
+            _check_states(calibration.get("states"), model.config.predicted, path)
         return cls(model, meta.get("record", {}), calibration)
+
+
+def _check_states(states, steps: int, path: Path) -> None:
+    """InputError unless ``states`` is None or {edges_m_s: ascending speeds, quantile: {state:
+    positive (steps, 3)}} over exactly the :data:`STATES`."""
+    if states is None:
+        return
+    key = "meta.calibration.states"
+    try:
+        edges = np.asarray(states["edges_m_s"], dtype=float)
+        quantiles = {name: np.asarray(states["quantile"][name], dtype=float) for name in STATES}
+        extra = set(states["quantile"]) - set(STATES)
+    except (TypeError, ValueError, KeyError, IndexError):
+        raise InputError(f"must hold edges_m_s and a quantile for each of {list(STATES)}", path, key) from None
+    if extra or edges.shape != (len(STATES) - 1,) or not (np.diff(edges) > 0).all() or not (edges > 0).all():
+        raise InputError(f"edges_m_s must be {len(STATES) - 1} ascending positive speeds and the states "
+                         f"{list(STATES)}", path, key)
+    for name, q in quantiles.items():
+        if q.shape != (steps, JOINTS) or not np.isfinite(q).all() or not (q > 0).all():
+            raise InputError(f"quantile of state {name!r} must be positive ({steps}, {JOINTS}), got shape {q.shape}",
+                             path, key)
 
 
 def load_shipped() -> Predictor:

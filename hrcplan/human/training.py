@@ -35,8 +35,9 @@ import torch
 
 from hrcplan.errors import InputError
 from hrcplan.human.arm import bone_vectors, to_frame
-from hrcplan.human.motions import RATE_HZ, load_dataset, load_motion, resample
-from hrcplan.human.predictor import ArmLSTM, Predictor, PredictorConfig, decode
+from hrcplan.human.filtering import clean_observation
+from hrcplan.human.motions import OBSERVED_STEPS, RATE_HZ, load_dataset, load_motion, resample
+from hrcplan.human.predictor import MOVING, ArmLSTM, Predictor, PredictorConfig, decode, motion_state
 from hrcplan.learning import FitResult, FitSettings, file_record, fit
 
 WINDOW = 100  # observed + predicted frames
@@ -64,6 +65,7 @@ class TrainSettings:
     threads: int = 1
     max_minutes: float = math.inf
     capture_share: float = 0.2  # of each epoch's windows drawn from capture files, when there are both kinds
+    motion_share: float | None = None  # of each epoch's windows in motion at the last observed frame; None: as drawn
 
 
 @dataclass
@@ -232,6 +234,21 @@ def normalisation(predictor: Predictor, windows: np.ndarray) -> tuple[np.ndarray
     return feats.mean(0), feats.std(0) + 1e-3, inc.std(0) + 1e-4
 
 
+def oversample_motion(weights: np.ndarray, observed: np.ndarray, share: float | None) -> np.ndarray:
+    """Draw probabilities (W,) re-weighted so that windows whose observed arm (W, N, 3, 3) is moving
+    at its last frame (:func:`~hrcplan.human.predictor.motion_state` "moving") make up ``share`` of
+    the draws (each side keeps its relative weights); unchanged for ``None`` or when one side is
+    empty. A reach under way is where extrapolation pays, and about a seventh of the windows."""
+    if share is None:
+        return weights
+    moving = np.concatenate([motion_state(clean_observation(observed[i:i + 4096])) == MOVING
+                             for i in range(0, len(observed), 4096)])
+    if moving.all() or not moving.any():
+        return weights
+    out = np.where(moving, share * weights / weights[moving].sum(), (1 - share) * weights / weights[~moving].sum())
+    return out / out.sum()
+
+
 def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | None = None,
           progress: bool = True, groups: np.ndarray | None = None, capture_group: int | None = None
           ) -> TrainResult:
@@ -260,7 +277,7 @@ def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | No
     share = [(settings.capture_share if g == capture_group else (1 - settings.capture_share) / (len(names) - 1))
              if mixed else 1.0 / len(names) for g in names]
     weights = np.concatenate([np.full(len(w), s / len(w)) for w, s in zip(per_group, share)])
-    weights /= weights.sum()
+    weights = oversample_motion(weights / weights.sum(), windows[:, :OBSERVED_STEPS], settings.motion_share)
     val_sets = [cut_windows([trajs[i] for i in parts["val"] if groups[i] == g], 10) for g in np.unique(groups)]
     val_sets = [v[np.sort(rng.permutation(len(v))[:VAL_WINDOWS])] for v in val_sets if len(v)]
     if not len(windows) or not val_sets:

@@ -1,0 +1,163 @@
+"""Group-conditional (Mondrian) calibration by motion state, and training that favours moving windows."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from hrcplan.errors import InputError
+from hrcplan.human import calibration, evaluation, motions, training
+from hrcplan.human.predictor import (STATES, ArmLSTM, Predictor, PredictorConfig, combined_uncertainty, motion_state,
+                                     recent_speed)
+
+torch.set_num_threads(1)
+
+
+def test_each_group_gets_its_own_finite_sample_quantile_and_small_groups_the_pooled_one():
+    rng = np.random.default_rng(1)
+    groups = np.array(["still"] * 40 + ["slow"] * 25 + ["moving"] * 10)  # 10 < 19: no finite 95 % quantile
+    error = rng.exponential(size=(75, 4, 3)) * np.where(groups == "moving", 5.0, 1.0)[:, None, None]
+    u = rng.uniform(0.5, 2.0, size=(75, 4, 3))
+    got, pooled = calibration.calibrate_by_group(error, u, groups, STATES, 0.95)
+    for name in ("still", "slow"):
+        s = np.sort(error[groups == name] / u[groups == name], axis=0)
+        n = len(s)
+        np.testing.assert_array_equal(got[name], s[math.ceil((n + 1) * 0.95) - 1])
+    np.testing.assert_array_equal(got["moving"], calibration.calibrate(error, u, 0.95))
+    assert pooled == ["moving"]
+
+
+def test_group_conditional_intervals_cover_every_group_where_pooled_ones_do_not():
+    rng = np.random.default_rng(0)
+    scale = {"still": 0.02, "slow": 0.05, "moving": 0.3}  # m: the error's spread in each state
+    draw = lambda n: rng.choice(STATES, size=n, p=[0.5, 0.35, 0.15])  # noqa: E731
+    cal_g, test_g = draw(20000), draw(30000)  # ~3000 moving calibration windows: coverage within ~0.4 %
+    err = lambda g: np.array([scale[s] for s in g])[:, None, None] * rng.rayleigh(size=(len(g), 1, 1))  # noqa: E731
+    cal_e, test_e = err(cal_g), err(test_g)
+    ones = lambda e: np.ones_like(e)  # noqa: E731
+    by_state, _ = calibration.calibrate_by_group(cal_e, ones(cal_e), cal_g, STATES, 0.95)
+    pooled = calibration.calibrate(cal_e, ones(cal_e), 0.95)
+    for s in STATES:
+        m = test_g == s
+        assert 0.94 <= calibration.coverage(test_e[m], by_state[s]).mean() <= 0.97
+    assert calibration.coverage(test_e[test_g == "moving"], pooled).mean() < 0.8  # the pooled radius fails there
+    assert by_state["still"].item() < 0.25 * pooled.item()  # and is far wider than a still arm needs
+
+
+def _line(speed_m_s, frames=50):
+    """Cleaned joints (1, N, 3, 3) of an arm whose joints all move at ``speed_m_s`` along x."""
+    t = np.arange(frames) * motions.DT_S
+    base = np.array([[0.0, 0.0, 1.4], [0.0, -0.1, 1.12], [0.25, -0.1, 1.0]])
+    return (base[None] + speed_m_s * t[:, None, None] * np.array([1.0, 0.0, 0.0]))[None]
+
+
+@pytest.mark.parametrize("speed, state", [(0.0, "still"), (0.02, "still"), (0.1, "slow"), (0.8, "moving")])
+def test_motion_state_by_the_fastest_joints_recent_speed(speed, state):
+    assert recent_speed(_line(speed))[0] == pytest.approx(speed)
+    assert motion_state(_line(speed))[0] == state
+
+
+def _calibrated_tiny_predictor():
+    torch.manual_seed(0)
+    model = ArmLSTM(PredictorConfig(hidden=8))
+    for p in model.head.parameters():
+        torch.nn.init.normal_(p, std=0.1)
+    q = {name: np.full((50, 3), float(i + 1)).tolist() for i, name in enumerate(STATES)}
+    cal = {"level": 0.95, "quantile": np.full((50, 3), 9.0).tolist(), "samples_k": 5, "n": 100,
+           "variant": "combined_by_state", "variants": {},
+           "states": {"edges_m_s": [0.05, 0.3], "quantile": q, "windows": {}, "pooled": []}}
+    return Predictor(model, {}, cal)
+
+
+def test_the_radius_predict_reports_is_the_quantile_of_the_observations_state(tmp_path):
+    pred = _calibrated_tiny_predictor()
+    pred.save(tmp_path)
+    back = Predictor.load(tmp_path)
+    for speed, factor in ((0.0, 1.0), (0.1, 2.0), (0.8, 3.0)):
+        p = back.predict(_line(speed)[0], samples=3, seed=1)
+        np.testing.assert_allclose(p.radius_m, factor * combined_uncertainty(p.joints, p.sigma_m), rtol=1e-12)
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda s: s.update(edges_m_s=[0.3, 0.05]), "ascending"),
+    (lambda s: s["quantile"].pop("slow"), "a quantile for each"),
+    (lambda s: s["quantile"].update(moving=np.full((50, 3), -1.0).tolist()), "'moving' must be positive"),
+])
+def test_bad_state_calibrations_are_refused_with_the_key(tmp_path, edit, message):
+    pred = _calibrated_tiny_predictor()
+    edit(pred.calibration["states"])
+    pred.save(tmp_path)
+    with pytest.raises(InputError, match=message):
+        Predictor.load(tmp_path)
+
+
+def test_oversampling_gives_moving_windows_the_asked_share_and_keeps_their_relative_weights():
+    still = np.repeat(_line(0.0), 30, axis=0)
+    moving = np.repeat(_line(0.8), 10, axis=0)
+    observed = np.concatenate([still, moving])
+    weights = np.concatenate([np.full(30, 1.0), np.linspace(1.0, 2.0, 10)])
+    weights /= weights.sum()
+    out = training.oversample_motion(weights, observed, 0.6)
+    assert out[30:].sum() == pytest.approx(0.6)
+    np.testing.assert_allclose(out[30:] / out[30:].sum(), weights[30:] / weights[30:].sum())
+    np.testing.assert_array_equal(training.oversample_motion(weights, observed, None), weights)
+
+
+def _pauses_and_swings(n, seed):
+    """Tiny data: 8 s of a wrist resting, then circling a spot (0.3-0.5 Hz, 8-15 cm)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(200) * motions.DT_S
+    out = []
+    for _ in range(n):
+        centre = np.array([0.35, -0.1, -0.3]) + rng.normal(0, 0.03, 3)
+        f, r, phase = rng.uniform(0.3, 0.5), rng.uniform(0.08, 0.15), rng.uniform(0, 2 * np.pi)
+        start = rng.uniform(1.0, 4.0)
+        tt = np.maximum(t - start, 0.0)
+        wrist = centre + r * np.stack([np.cos(2 * np.pi * f * tt + phase), np.sin(2 * np.pi * f * tt + phase),
+                                       np.zeros_like(t)], -1)
+        shoulder = np.zeros((len(t), 3)) + [0.0, 0.0, 1.4]
+        out.append(motions.arm_ik(shoulder, shoulder + wrist, 0.3, 0.27))
+    return out
+
+
+def test_training_with_moving_windows_oversampled_beats_zero_velocity_on_moving_windows():
+    settings = training.TrainSettings(epochs=10, hidden=16, windows_per_epoch=256, batch=32, patience=10, seed=1,
+                                      lr=5e-3, augment=False, motion_share=0.7)
+    result = training.train(_pauses_and_swings(12, seed=5), settings, progress=False)
+    held_out = training.cut_windows(_pauses_and_swings(4, seed=99), 5)
+    moving = result.predictor.states(held_out[:, :50]) == "moving"
+    assert moving.sum() >= 20
+    acc = evaluation.evaluate_windows(result.predictor, held_out[moving], samples=3)["accuracy"]
+    zero = acc["methods"]["zero_velocity"]["wrist"]["ade_m"]
+    assert acc["methods"]["model_mc_mean"]["wrist"]["ade_m"] < 0.8 * zero
+
+
+def test_train_calibration_recalibrates_by_state_and_keeps_the_weights(tmp_path):
+    from typer.testing import CliRunner
+
+    from hrcplan.cli import app
+
+    run = lambda *a: CliRunner().invoke(app, [str(x) for x in a])  # noqa: E731
+    data = tmp_path / "m.npz"
+    assert run("dataset", "motions", "--out", data, "--per-kind", 4, "--varied", 16, "--seed", 2).exit_code == 0
+    first = tmp_path / "first"
+    res = run("train", "predictor", "--data", data, "--epochs", 1, "--windows-per-epoch", 64, "--hidden", 8,
+              "--out", first, "--seed", 3)
+    assert res.exit_code == 0, res.output
+    again = tmp_path / "again"
+    res = run("train", "calibration", "--model", first, "--data", data, "--out", again, "--note", "recalibrated")
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    assert doc["schema"] == "hrcplan.train.calibration/1" and doc["calibration"]["variant"] == "combined_by_state"
+    a, b = Predictor.load(first), Predictor.load(again)
+    for k, v in a.model.state_dict().items():
+        torch.testing.assert_close(v, b.model.state_dict()[k])
+    assert set(b.calibration["states"]["quantile"]) == set(STATES)
+    card = (again / "model_card.md").read_text()
+    assert "calibrated by: `" in card and "Calibrated radius by state" in card and "recalibrated" in card
+    other = tmp_path / "other.npz"
+    assert run("dataset", "motions", "--out", other, "--per-kind", 2, "--seed", 9).exit_code == 0
+    res = run("train", "calibration", "--model", first, "--data", other, "--out", tmp_path / "bad")
+    assert res.exit_code == 2 and "trained on" in res.stderr and not (tmp_path / "bad" / "model.pt").exists()
