@@ -101,7 +101,7 @@ QUICK = {
 }
 ELSEWHERE = {"compare": "test_compare.py", "simulate": "test_simulate.py", "view": "test_view.py",
              "train predictor": "test_prediction_cli.py", "eval predictor": "test_prediction_cli.py",
-             "train planner": "test_graph_planner.py"}
+             "train planner": "test_graph_planner.py", "train calibration": "test_conditional_calibration.py"}
 
 
 def registered_commands() -> set[str]:

@@ -172,4 +172,11 @@ def eval_predictor(
         console.print(f"{name}: r elbow {v['pearson_r']['elbow']:.3f} wrist {v['pearson_r']['wrist']:.3f} "
                       f"({doc['uncertainty']['poses']} poses), {every['elbow']:.3f} / {every['wrist']:.3f} "
                       f"(all windows); coverage {v.get('coverage')}")
+    for variant, groupings in doc["uncertainty"].get("radius_by_group", {}).items():
+        for by, groups in groupings.items():
+            for group, v in groups.items():
+                steps = ", ".join(f"{t:.2f} s {r:.3f}/{e:.3f}" for t, r, e in
+                                  zip(v["steps_s"], v["mean_radius_m"]["wrist"], v["error_95_m"]["wrist"]))
+                console.print(f"{variant} {by} {group} ({v['windows']} windows): wrist coverage "
+                              f"{v['coverage']['wrist']:.3f}, radius/95 % error m {steps}")
     emit_json({**doc, "model": model or "shipped"})

@@ -258,7 +258,8 @@ def evaluate_files(predictor: Predictor, paths: list[Path] | None, rate_hz: floa
     doc = {"schema": "hrcplan.eval.predictor/1", "data": sources, "seed": seed, "windows": len(windows),
            **_plain(scores), "still_arm": evaluation.still_arm(predictor, seed=seed),
            "table_ii": evaluation.sampling_table(predictor, windows[:200], seed=seed),
-           "calibration": None if cal is None else {k: cal[k] for k in ("level", "samples_k", "n", "variant")}}
+           "calibration": None if cal is None else {k: cal[k] for k in ("level", "samples_k", "n", "variant")}
+           | ({"states": {k: cal["states"][k] for k in ("edges_m_s", "windows", "pooled")}} if cal.get("states") else {})}
     if plot is not None:
         from hrcplan.human.plotting import plot_study
 
@@ -371,6 +372,7 @@ def predict_document(workspace: Path | None = None, motion: Path | None = None, 
     if result.radius_m is not None:
         doc["interval_level"] = result.level
         doc["interval_radius_m"] = result.radius_m
+        doc["motion_state"] = result.state
     doc["capsule_radius_m"] = result.capsule_radius_m
     if include_samples:
         doc["samples"] = result.joints

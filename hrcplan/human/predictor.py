@@ -205,7 +205,8 @@ class ArmPrediction:
     ``variance`` (M, 6) per paper Eq. 4 (unbiased, K - 1); ``sigma_m`` (K, M, 3) the aleatoric
     per-axis std of each joint's position; ``radius_m`` (M, 3) the calibrated interval radius of
     each joint (shoulder, elbow, wrist) about :attr:`mean_joints` at probability ``level``, or
-    None for an uncalibrated model.
+    None for an uncalibrated model; ``state`` the observation's :func:`motion_state` whose quantile
+    scaled the radius (None for a calibration pooled over the states).
     """
 
     samples: np.ndarray
@@ -217,6 +218,7 @@ class ArmPrediction:
     level: float | None
     dt_s: float
     inference_time_s: float
+    state: str | None = None
 
     @property
     def mean_joints(self) -> np.ndarray:
@@ -347,12 +349,12 @@ class Predictor:
                              f"{where})", key="model")
         bones = bone_vectors(joints)
         mean, variance = mc_statistics(bones)
-        radius, level = None, None
+        radius, level, state = None, None, None
         if self.calibration is not None:
-            state = self.states(obs[None])[0] if self.calibration.get("states") else None
+            state = str(self.states(obs[None])[0]) if self.calibration.get("states") else None
             radius = self.quantile(state) * combined_uncertainty(joints, sigma)
             level = float(self.calibration["level"])
-        return ArmPrediction(bones, mean, variance, joints, sigma, radius, level, DT_S, elapsed)
+        return ArmPrediction(bones, mean, variance, joints, sigma, radius, level, DT_S, elapsed, state)
 
     def states(self, observed_joints: np.ndarray, edges_m_s: tuple[float, ...] | None = None) -> np.ndarray:
         """The :func:`motion_state` (B,) of observations (B, N, 3, 3), m, world, cleaned in their own
