@@ -57,6 +57,8 @@ def train_predictor(
     rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of capture files, Hz (default 25)"),
     columns: Optional[str] = typer.Option(None, "--columns", callback=options.columns, help="9 column indices of capture files"),
     augment: bool = typer.Option(True, "--augment/--no-augment", help="noise, dropout, rate, speed, size, mirror"),
+    by_state: bool = typer.Option(True, "--by-state/--pooled", help="the radius uses the calibration quantile of "
+                                  "the observed motion state (still, slow, moving) or the one pooled over all windows"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
 ) -> None:
     """Train the arm-motion predictor, calibrate it (split conformal) and write it with its model card."""
@@ -68,7 +70,7 @@ def train_predictor(
                                       capture_share=capture_share, motion_share=motion_share,
                                       lr=lr if lr is not None else (5e-4 if init is not None else 2e-3))
     doc = pipeline.train_predictor(data, out, settings, command_line(), load_model(init) if init else None, init,
-                                   rate, columns, test)
+                                   rate, columns, test, by_state=by_state)
     for name, score in doc["scores"].items():
         _accuracy_table(name, score["accuracy"])
     emit_json(doc)
@@ -85,6 +87,8 @@ def train_calibration(
     seed: int = typer.Option(0, "--seed", **options.SEED, help="seeds the dropout masks and the 200-pose selection"),
     note: Optional[list[str]] = typer.Option(None, "--note", help="a note for the model card, replacing the record's "
                                              "notes; repeatable"),
+    by_state: bool = typer.Option(True, "--by-state/--pooled", help="the radius uses the calibration quantile of "
+                                  "the observed motion state (still, slow, moving) or the one pooled over all windows"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
 ) -> None:
     """Re-calibrate trained weights (split conformal per motion state) on their calibration split, re-score them and
@@ -95,7 +99,7 @@ def train_calibration(
 
     torch.set_num_threads(threads)
     doc = pipeline.recalibrate_predictor(model or "shipped", data, out, command_line(), test, rate, columns, seed,
-                                         note or None)
+                                         note or None, by_state=by_state)
     for name, score in doc["scores"].items():
         _accuracy_table(name, score["accuracy"])
     emit_json(doc)

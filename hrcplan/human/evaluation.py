@@ -26,7 +26,7 @@ from hrcplan.human import calibration as conformal
 from hrcplan.human.arm import ELBOW, SHOULDER, WRIST, rot_z
 from hrcplan.human.filtering import clean_observation
 from hrcplan.human.motions import DT_S, arm_ik
-from hrcplan.human.predictor import STATE_EDGES_M_S, STATES, Predictor, combined_uncertainty
+from hrcplan.human.predictor import BY_STATE, STATE_EDGES_M_S, STATES, Predictor, combined_uncertainty
 
 JOINTS = {"shoulder": SHOULDER, "elbow": ELBOW, "wrist": WRIST}
 VARIANTS = ("mc_dropout", "heteroscedastic", "combined", "combined_by_state")
@@ -251,14 +251,15 @@ def evaluate_windows(predictor: Predictor, windows: np.ndarray, samples: int = S
 
 
 def calibrate(predictor: Predictor, windows: np.ndarray, level: float = LEVEL, samples: int = SAMPLES_K,
-              seed: int = 0, advance: Callable[[int], None] | None = None) -> dict:
+              seed: int = 0, advance: Callable[[int], None] | None = None, by_state: bool = True) -> dict:
     """Split-conformal quantiles per step and joint for every variant on calibration ``windows``.
 
     Returns the calibration a :class:`Predictor` stores: ``level``, ``samples_k``, ``n`` (windows),
     ``quantile`` (M, 3) of the combined variant pooled over all windows, ``variants``, and
-    ``states``: the group-conditional quantiles of the combined variant per motion state (the ones
-    the radius uses; ``edges_m_s``, ``quantile`` per state, calibration ``windows`` per state and the
-    states ``pooled`` for want of windows)."""
+    ``states``: the group-conditional quantiles of the combined variant per motion state
+    (``edges_m_s``, ``quantile`` per state, calibration ``windows`` per state and the states
+    ``pooled`` for want of windows). ``variant`` names the one the radius uses: "combined_by_state"
+    (``by_state``) or "combined" (pooled)."""
     n = predictor.config.observed
     joints, sigma = predict_windows(predictor, windows[:, :n], samples, seed, advance=advance)
     error = np.linalg.norm(joints.mean(axis=1) - windows[:, n:], axis=-1)
@@ -266,7 +267,7 @@ def calibrate(predictor: Predictor, windows: np.ndarray, level: float = LEVEL, s
     variants = {k: conformal.calibrate(error, u, level) for k, u in unc.items()}
     states = predictor.states(windows[:, :n], STATE_EDGES_M_S)
     by_state, pooled = conformal.calibrate_by_group(error, unc["combined"], states, STATES, level)
-    return {"level": level, "samples_k": samples, "n": len(windows), "variant": "combined_by_state",
+    return {"level": level, "samples_k": samples, "n": len(windows), "variant": BY_STATE if by_state else "combined",
             "quantile": variants["combined"].tolist(), "variants": {k: v.tolist() for k, v in variants.items()},
             "states": {"edges_m_s": list(STATE_EDGES_M_S), "quantile": {k: v.tolist() for k, v in by_state.items()},
                        "windows": {k: int((states == k).sum()) for k in STATES}, "pooled": pooled}}

@@ -76,10 +76,11 @@ def _score(predictor: Predictor, sets: dict[str, np.ndarray], seed: int, progres
 def train_predictor(data: list[Path], out: Path, settings: training.TrainSettings, command: str,
                     init: Predictor | None = None, init_name: str | None = None, rate_hz: float | None = None,
                     columns: list[int] | None = None, test: list[Path] | None = None,
-                    progress: bool = True) -> dict:
+                    progress: bool = True, by_state: bool = True) -> dict:
     """Train, calibrate, evaluate and save a predictor to ``out`` (model.pt, model_card.md).
 
     ``test``: capture files never trained on (same ``rate_hz`` and ``columns``), scored for the card.
+    ``by_state``: the radius uses the quantile of the observation's motion state (else the pooled one).
     """
     import torch
 
@@ -99,7 +100,7 @@ def train_predictor(data: list[Path], out: Path, settings: training.TrainSetting
     with _progress(progress) as bar:
         task = bar.add_task("calibrate", total=len(calib))
         predictor.calibration = evaluation.calibrate(predictor, calib, seed=settings.seed,
-                                                     advance=lambda n: bar.advance(task, n))
+                                                     advance=lambda n: bar.advance(task, n), by_state=by_state)
     sets, moving = {}, {}
     for path, source in zip(data, sources):
         members = [i for i in parts["test"] if groups[i] == source["group"]]
@@ -142,12 +143,13 @@ def train_predictor(data: list[Path], out: Path, settings: training.TrainSetting
 
 def recalibrate_predictor(model: str, data: Path, out: Path, command: str, test: list[Path] | None = None,
                           rate_hz: float | None = None, columns: list[int] | None = None, seed: int = 0,
-                          notes: list[str] | None = None, progress: bool = True) -> dict:
+                          notes: list[str] | None = None, progress: bool = True, by_state: bool = True) -> dict:
     """Re-calibrate the weights of ``model`` on the calibration split of ``data``, the motion dataset
     (.npz) they were trained on, score its test split and the ``test`` capture files, and save the
     weights unchanged with the new calibration and card to ``out``.
 
-    ``notes`` replace the record's notes (their numbers may describe the old calibration).
+    ``notes`` replace the record's notes (their numbers may describe the old calibration);
+    ``by_state`` as in :func:`train_predictor`.
     """
     from hrcplan.human.predictor import load_model
 
@@ -164,7 +166,8 @@ def recalibrate_predictor(model: str, data: Path, out: Path, command: str, test:
     calib = training.cut_windows([trajs[i] for i in parts["calib"]], EVAL_STRIDE)
     with _progress(progress) as bar:
         task = bar.add_task("calibrate", total=len(calib))
-        predictor.calibration = evaluation.calibrate(predictor, calib, seed=seed, advance=lambda n: bar.advance(task, n))
+        predictor.calibration = evaluation.calibrate(predictor, calib, seed=seed, advance=lambda n: bar.advance(task, n),
+                                                     by_state=by_state)
     name = f"test split of {data.name}"
     sets = {name: training.cut_windows([trajs[i] for i in parts["test"]], EVAL_STRIDE)}
     moves = load_moves(data)

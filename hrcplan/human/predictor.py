@@ -58,6 +58,7 @@ STATE_FRAMES = 3  # the motion state looks at the last 3 frame steps (0.12 s)
 STATE_EDGES_M_S = (0.05, 0.3)  # fastest-joint speed edges between the motion states, m/s
 STATES = ("still", "slow", "moving")
 MOVING = STATES[-1]
+BY_STATE = "combined_by_state"  # the calibration variant whose radius uses the motion state's quantile
 
 
 @dataclass(frozen=True)
@@ -351,7 +352,7 @@ class Predictor:
         mean, variance = mc_statistics(bones)
         radius, level, state = None, None, None
         if self.calibration is not None:
-            state = str(self.states(obs[None])[0]) if self.calibration.get("states") else None
+            state = str(self.states(obs[None])[0]) if self.by_state else None
             radius = self.quantile(state) * combined_uncertainty(joints, sigma)
             level = float(self.calibration["level"])
         return ArmPrediction(bones, mean, variance, joints, sigma, radius, level, DT_S, elapsed, state)
@@ -370,9 +371,16 @@ class Predictor:
         states = (self.calibration or {}).get("states")
         return tuple(states["edges_m_s"]) if states else STATE_EDGES_M_S
 
+    @property
+    def by_state(self) -> bool:
+        """Whether the radius uses the quantile of the observation's motion state (calibration
+        variant "combined_by_state") rather than the one pooled over all windows ("combined")."""
+        cal = self.calibration
+        return cal is not None and cal.get("variant") == BY_STATE and bool(cal.get("states"))
+
     def quantile(self, state: str | None = None) -> np.ndarray:
         """The calibrated quantile (M, 3) that scales the combined uncertainty: that of motion
-        ``state`` for a group-conditional calibration, else the pooled one."""
+        ``state`` when the calibration has per-state quantiles, else the pooled one."""
         cal = self.calibration
         if state is not None and cal.get("states"):
             return np.asarray(cal["states"]["quantile"][state], dtype=float)
@@ -403,6 +411,10 @@ class Predictor:
                 raise InputError(f"calibration quantile must be positive ({model.config.predicted}, {JOINTS}), "
                                  f"got shape {q.shape}", path, "meta.calibration")
             _check_states(calibration.get("states"), model.config.predicted, path)
+            variant = calibration.get("variant", "combined")
+            if variant not in ("combined", BY_STATE) or (variant == BY_STATE and not calibration.get("states")):
+                raise InputError(f"calibration variant must be 'combined' or '{BY_STATE}' (with states), got "
+                                 f"{variant!r}", path, "meta.calibration.variant")
         return cls(model, meta.get("record", {}), calibration)
 
 
