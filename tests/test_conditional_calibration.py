@@ -75,19 +75,26 @@ def test_the_radius_predict_reports_is_the_quantile_of_the_observations_state(tm
     pred = _calibrated_tiny_predictor()
     pred.save(tmp_path)
     back = Predictor.load(tmp_path)
-    for speed, factor in ((0.0, 1.0), (0.1, 2.0), (0.8, 3.0)):
+    for speed, factor, state in ((0.0, 1.0, "still"), (0.1, 2.0, "slow"), (0.8, 3.0, "moving")):
         p = back.predict(_line(speed)[0], samples=3, seed=1)
         np.testing.assert_allclose(p.radius_m, factor * combined_uncertainty(p.joints, p.sigma_m), rtol=1e-12)
+        assert p.state == state
+    back.calibration["variant"] = "combined"  # pooled: the states' quantiles are only reported
+    p = back.predict(_line(0.8)[0], samples=3, seed=1)
+    np.testing.assert_allclose(p.radius_m, 9.0 * combined_uncertainty(p.joints, p.sigma_m), rtol=1e-12)
+    assert p.state is None
 
 
 @pytest.mark.parametrize("edit, message", [
-    (lambda s: s.update(edges_m_s=[0.3, 0.05]), "ascending"),
-    (lambda s: s["quantile"].pop("slow"), "a quantile for each"),
-    (lambda s: s["quantile"].update(moving=np.full((50, 3), -1.0).tolist()), "'moving' must be positive"),
+    (lambda c: c["states"].update(edges_m_s=[0.3, 0.05]), "ascending"),
+    (lambda c: c["states"]["quantile"].pop("slow"), "a quantile for each"),
+    (lambda c: c["states"]["quantile"].update(moving=np.full((50, 3), -1.0).tolist()), "'moving' must be positive"),
+    (lambda c: c.pop("states"), "variant must be"),
+    (lambda c: c.update(variant="mc_dropout"), "variant must be"),
 ])
 def test_bad_state_calibrations_are_refused_with_the_key(tmp_path, edit, message):
     pred = _calibrated_tiny_predictor()
-    edit(pred.calibration["states"])
+    edit(pred.calibration)
     pred.save(tmp_path)
     with pytest.raises(InputError, match=message):
         Predictor.load(tmp_path)
