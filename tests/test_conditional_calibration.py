@@ -164,6 +164,9 @@ def test_train_calibration_recalibrates_by_state_and_keeps_the_weights(tmp_path)
     assert set(b.calibration["states"]["quantile"]) == set(STATES)
     card = (again / "model_card.md").read_text()
     assert "calibrated by: `" in card and "Calibrated radius by state" in card and "recalibrated" in card
+    res = run("train", "calibration", "--model", again, "--data", data, "--out", tmp_path / "pooled", "--pooled")
+    assert res.exit_code == 0, res.output
+    assert Predictor.load(tmp_path / "pooled").by_state is False and b.by_state is True
     other = tmp_path / "other.npz"
     assert run("dataset", "motions", "--out", other, "--per-kind", 2, "--seed", 9).exit_code == 0
     res = run("train", "calibration", "--model", first, "--data", other, "--out", tmp_path / "bad")

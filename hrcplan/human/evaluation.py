@@ -266,10 +266,10 @@ def calibrate(predictor: Predictor, windows: np.ndarray, level: float = LEVEL, s
     unc = uncertainties(joints, sigma)
     variants = {k: conformal.calibrate(error, u, level) for k, u in unc.items()}
     states = predictor.states(windows[:, :n], STATE_EDGES_M_S)
-    by_state, pooled = conformal.calibrate_by_group(error, unc["combined"], states, STATES, level)
+    per_state, pooled = conformal.calibrate_by_group(error, unc["combined"], states, STATES, level)
     return {"level": level, "samples_k": samples, "n": len(windows), "variant": BY_STATE if by_state else "combined",
             "quantile": variants["combined"].tolist(), "variants": {k: v.tolist() for k, v in variants.items()},
-            "states": {"edges_m_s": list(STATE_EDGES_M_S), "quantile": {k: v.tolist() for k, v in by_state.items()},
+            "states": {"edges_m_s": list(STATE_EDGES_M_S), "quantile": {k: v.tolist() for k, v in per_state.items()},
                        "windows": {k: int((states == k).sum()) for k in STATES}, "pooled": pooled}}
 
 
