@@ -3,9 +3,12 @@
 * accuracy: ADE/FDE (m) of shoulder, elbow and wrist of the MC mean beside the zero- and
   constant-velocity extrapolations of the same cleaned observation;
 * uncertainty: for each variant — ``mc_dropout`` (the sample spread, paper Eq. 4),
-  ``heteroscedastic`` (the sigma head alone) and ``combined`` (both, what the radius scales) —
-  Pearson r between uncertainty and error across >= 200 poses (horizon means), across (pose,
-  step) pairs and across all windows (horizon means), and the coverage and mean radius of its split-conformal 95 % interval;
+  ``heteroscedastic`` (the sigma head alone), ``combined`` (both, what the radius scales) and
+  ``combined_by_state`` (the radius itself with each motion state's own quantile) — Pearson r
+  between uncertainty and error across >= 200 poses (horizon means), across (pose, step) pairs
+  and across all windows (horizon means), and the coverage and mean radius of its split-conformal
+  95 % interval; and for the pooled and the per-state radius, per motion state and window type,
+  the coverage and the mean radius beside the empirical 95 % error a few steps ahead;
 * still arm: the predicted wrist drift (m) at 2 s from a motionless observation at bench poses,
   places and headings;
 * Table II: mean MC spread and inference time for K = 5, 10, 20.

@@ -22,8 +22,9 @@ SUMMARY = (
     "(origin at the mean shoulder, heading of the mean horizontal arm direction): 50 observed steps (2 s at "
     "25 Hz) -> 50 predicted steps of residual increments (zero output = the zero-velocity prediction, gated to "
     "zero for a still arm), plus a heteroscedastic head (Gaussian NLL). The calibrated radius (finite-sample "
-    "split-conformal per step and joint, on a calibration split) is what `predict` reports and what the planner's "
-    "collision checker widens the arm capsules by.")
+    "split-conformal per step and joint, on a calibration split; with variant combined_by_state per motion state "
+    "of the observation: still, slow or moving) is what `predict` reports and what the planner's collision checker "
+    "widens the arm capsules by.")
 
 
 def _accuracy_table(name: str, acc: dict) -> dict:
