@@ -154,7 +154,9 @@ def test_train_calibration_recalibrates_by_state_and_keeps_the_weights(tmp_path)
               "--out", first, "--seed", 3)
     assert res.exit_code == 0, res.output
     again = tmp_path / "again"
-    res = run("train", "calibration", "--model", first, "--data", data, "--out", again, "--note", "recalibrated")
+    (tmp_path / "notes.txt").write_text("recalibrated\n\nby state\n")
+    res = run("train", "calibration", "--model", first, "--data", data, "--out", again, "--notes", tmp_path / "notes.txt",
+              "--by-state")
     assert res.exit_code == 0, res.output
     doc = json.loads(res.stdout)
     assert doc["schema"] == "hrcplan.train.calibration/1" and doc["calibration"]["variant"] == "combined_by_state"
@@ -163,10 +165,12 @@ def test_train_calibration_recalibrates_by_state_and_keeps_the_weights(tmp_path)
         torch.testing.assert_close(v, b.model.state_dict()[k])
     assert set(b.calibration["states"]["quantile"]) == set(STATES)
     card = (again / "model_card.md").read_text()
+    assert b.meta["notes"] == ["recalibrated", "by state"]
     assert "calibrated by: `" in card and "Calibrated radius by state" in card and "recalibrated" in card
-    res = run("train", "calibration", "--model", again, "--data", data, "--out", tmp_path / "pooled", "--pooled")
+    res = run("train", "calibration", "--model", again, "--data", data, "--out", tmp_path / "pooled")  # the default
     assert res.exit_code == 0, res.output
     assert Predictor.load(tmp_path / "pooled").by_state is False and b.by_state is True
+    assert Predictor.load(first).by_state is False
     other = tmp_path / "other.npz"
     assert run("dataset", "motions", "--out", other, "--per-kind", 2, "--seed", 9).exit_code == 0
     res = run("train", "calibration", "--model", first, "--data", other, "--out", tmp_path / "bad")

@@ -9,6 +9,7 @@ import typer
 
 from hrcplan import workspace as wsmod
 from hrcplan.commands import options
+from hrcplan.errors import InputError
 from hrcplan.io import command_line, console, emit_json
 
 
@@ -57,7 +58,7 @@ def train_predictor(
     rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of capture files, Hz (default 25)"),
     columns: Optional[str] = typer.Option(None, "--columns", callback=options.columns, help="9 column indices of capture files"),
     augment: bool = typer.Option(True, "--augment/--no-augment", help="noise, dropout, rate, speed, size, mirror"),
-    by_state: bool = typer.Option(True, "--by-state/--pooled", help="the radius uses the calibration quantile of "
+    by_state: bool = typer.Option(False, "--by-state/--pooled", help="the radius uses the calibration quantile of "
                                   "the observed motion state (still, slow, moving) or the one pooled over all windows"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
 ) -> None:
@@ -85,9 +86,9 @@ def train_calibration(
     rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of --test files, Hz (default 25)"),
     columns: Optional[str] = typer.Option(None, "--columns", callback=options.columns, help="9 column indices of --test files"),
     seed: int = typer.Option(0, "--seed", **options.SEED, help="seeds the dropout masks and the 200-pose selection"),
-    note: Optional[list[str]] = typer.Option(None, "--note", help="a note for the model card, replacing the record's "
-                                             "notes; repeatable"),
-    by_state: bool = typer.Option(True, "--by-state/--pooled", help="the radius uses the calibration quantile of "
+    notes: Optional[Path] = typer.Option(None, "--notes", help="a text file of notes for the model card (one per "
+                                         "non-empty line), replacing the record's notes"),
+    by_state: bool = typer.Option(False, "--by-state/--pooled", help="the radius uses the calibration quantile of "
                                   "the observed motion state (still, slow, moving) or the one pooled over all windows"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
 ) -> None:
@@ -98,8 +99,14 @@ def train_calibration(
     from hrcplan.human import pipeline
 
     torch.set_num_threads(threads)
+    lines = None
+    if notes is not None:
+        try:
+            lines = [line.strip() for line in notes.read_text(encoding="utf-8").splitlines() if line.strip()]
+        except (OSError, UnicodeDecodeError) as exc:
+            raise InputError(f"cannot read the notes: {exc}", notes, "--notes") from None
     doc = pipeline.recalibrate_predictor(model or "shipped", data, out, command_line(), test, rate, columns, seed,
-                                         note or None, by_state=by_state)
+                                         lines, by_state=by_state)
     for name, score in doc["scores"].items():
         _accuracy_table(name, score["accuracy"])
     emit_json(doc)

@@ -254,7 +254,7 @@ def evaluate_windows(predictor: Predictor, windows: np.ndarray, samples: int = S
 
 
 def calibrate(predictor: Predictor, windows: np.ndarray, level: float = LEVEL, samples: int = SAMPLES_K,
-              seed: int = 0, advance: Callable[[int], None] | None = None, by_state: bool = True) -> dict:
+              seed: int = 0, advance: Callable[[int], None] | None = None, by_state: bool = False) -> dict:
     """Split-conformal quantiles per step and joint for every variant on calibration ``windows``.
 
     Returns the calibration a :class:`Predictor` stores: ``level``, ``samples_k``, ``n`` (windows),

@@ -76,7 +76,7 @@ def _score(predictor: Predictor, sets: dict[str, np.ndarray], seed: int, progres
 def train_predictor(data: list[Path], out: Path, settings: training.TrainSettings, command: str,
                     init: Predictor | None = None, init_name: str | None = None, rate_hz: float | None = None,
                     columns: list[int] | None = None, test: list[Path] | None = None,
-                    progress: bool = True, by_state: bool = True) -> dict:
+                    progress: bool = True, by_state: bool = False) -> dict:
     """Train, calibrate, evaluate and save a predictor to ``out`` (model.pt, model_card.md).
 
     ``test``: capture files never trained on (same ``rate_hz`` and ``columns``), scored for the card.
@@ -143,7 +143,7 @@ def train_predictor(data: list[Path], out: Path, settings: training.TrainSetting
 
 def recalibrate_predictor(model: str, data: Path, out: Path, command: str, test: list[Path] | None = None,
                           rate_hz: float | None = None, columns: list[int] | None = None, seed: int = 0,
-                          notes: list[str] | None = None, progress: bool = True, by_state: bool = True) -> dict:
+                          notes: list[str] | None = None, progress: bool = True, by_state: bool = False) -> dict:
     """Re-calibrate the weights of ``model`` on the calibration split of ``data``, the motion dataset
     (.npz) they were trained on, score its test split and the ``test`` capture files, and save the
     weights unchanged with the new calibration and card to ``out``.
