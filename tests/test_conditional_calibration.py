@@ -82,7 +82,7 @@ def test_the_radius_predict_reports_is_the_quantile_of_the_observations_state(tm
     back.calibration["variant"] = "combined"  # pooled: the states' quantiles are only reported
     p = back.predict(_line(0.8)[0], samples=3, seed=1)
     np.testing.assert_allclose(p.radius_m, 9.0 * combined_uncertainty(p.joints, p.sigma_m), rtol=1e-12)
-    assert p.state is None
+    assert p.state == "moving"
 
 
 @pytest.mark.parametrize("edit, message", [

@@ -375,6 +375,7 @@ def predict_document(workspace: Path | None = None, motion: Path | None = None, 
     if result.radius_m is not None:
         doc["interval_level"] = result.level
         doc["interval_radius_m"] = result.radius_m
+        doc["interval_variant"] = predictor.calibration.get("variant", "combined")
         doc["motion_state"] = result.state
     doc["capsule_radius_m"] = result.capsule_radius_m
     if include_samples:

@@ -206,8 +206,9 @@ class ArmPrediction:
     ``variance`` (M, 6) per paper Eq. 4 (unbiased, K - 1); ``sigma_m`` (K, M, 3) the aleatoric
     per-axis std of each joint's position; ``radius_m`` (M, 3) the calibrated interval radius of
     each joint (shoulder, elbow, wrist) about :attr:`mean_joints` at probability ``level``, or
-    None for an uncalibrated model; ``state`` the observation's :func:`motion_state` whose quantile
-    scaled the radius (None for a calibration pooled over the states).
+    None for an uncalibrated model; ``state`` the observation's :func:`motion_state` (None for a
+    calibration without per-state quantiles), whose quantile scales the radius when the
+    calibration's variant is "combined_by_state".
     """
 
     samples: np.ndarray
@@ -352,8 +353,8 @@ class Predictor:
         mean, variance = mc_statistics(bones)
         radius, level, state = None, None, None
         if self.calibration is not None:
-            state = str(self.states(obs[None])[0]) if self.by_state else None
-            radius = self.quantile(state) * combined_uncertainty(joints, sigma)
+            state = str(self.states(obs[None])[0]) if self.calibration.get("states") else None
+            radius = self.quantile(state if self.by_state else None) * combined_uncertainty(joints, sigma)
             level = float(self.calibration["level"])
         return ArmPrediction(bones, mean, variance, joints, sigma, radius, level, DT_S, elapsed, state)
 
