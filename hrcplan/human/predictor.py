@@ -24,10 +24,11 @@ says is tied to the motion, not to where the person stands:
 * **Calibrated radius**: per step and joint, radius = q * u, with q the finite-sample
   split-conformal quantile of |error| / u on a calibration split (stored with the weights, see
   :mod:`hrcplan.human.calibration`): a ball of that radius about the MC mean holds the true joint
-  with probability >= ``level`` on data like the calibration split. A calibration with
-  ``states`` is group-conditional (Mondrian): q is that of the observation's motion state
-  (:func:`motion_state`: still, slow or moving by the fastest joint's speed over the last 0.12 s),
-  so the guarantee holds within each state, not only on average over them.
+  with probability >= ``level`` on data like the calibration split. The calibration also holds a
+  group-conditional (Mondrian) quantile per motion state of the observation (:func:`motion_state`:
+  still, slow or moving by the fastest joint's speed over the last 0.12 s); with the variant
+  "combined_by_state" q is that of the observation's state, so the guarantee holds within each
+  state, not only on average over them.
 """
 
 from __future__ import annotations
@@ -145,15 +146,13 @@ class ArmLSTM(nn.Module):
 @dataclass
 class Encoded:
     """An observation batch in its own frame: network ``x`` (B, N, 15), the motion ``gate`` (B,),
-    the last cleaned frame-joints ``last`` (B, 3, 3) m, the frame (``origin`` (B, 3), ``heading``
-    (B,)) and the :func:`motion_state` ``state`` (B,)."""
+    the last cleaned frame-joints ``last`` (B, 3, 3) m, and the frame (``origin`` (B, 3), ``heading`` (B,))."""
 
     x: torch.Tensor
     gate: torch.Tensor
     last: np.ndarray
     origin: np.ndarray
     heading: np.ndarray
-    state: np.ndarray
 
 
 def features(frame_joints: np.ndarray) -> np.ndarray:
@@ -303,7 +302,7 @@ class Predictor:
             local = clean_observation(local)
         return Encoded(torch.as_tensor(features(local), dtype=torch.float32),
                        torch.as_tensor(motion_gate(local, self.config.still_speed_m_s), dtype=torch.float32),
-                       local[:, -1], origin, heading, motion_state(local))
+                       local[:, -1], origin, heading)
 
     @torch.no_grad()
     def sample(self, observed_joints: np.ndarray, samples: int, seed: int = 0, lengths: np.ndarray | None = None,

@@ -65,7 +65,7 @@ class TrainSettings:
     threads: int = 1
     max_minutes: float = math.inf
     capture_share: float = 0.2  # of each epoch's windows drawn from capture files, when there are both kinds
-    motion_share: float | None = None  # of each epoch's windows in motion at the last observed frame; None: as drawn
+    motion_share: float | None = None  # of each epoch's windows whose observed arm is "moving"; None: as drawn
 
 
 @dataclass
