@@ -175,3 +175,17 @@ def test_train_calibration_recalibrates_by_state_and_keeps_the_weights(tmp_path)
     assert run("dataset", "motions", "--out", other, "--per-kind", 2, "--seed", 9).exit_code == 0
     res = run("train", "calibration", "--model", first, "--data", other, "--out", tmp_path / "bad")
     assert res.exit_code == 2 and "trained on" in res.stderr and not (tmp_path / "bad" / "model.pt").exists()
+
+
+def test_shipped_radius_covers_held_out_trials_in_every_motion_state():
+    """Trials of another generator seed, never trained on: both the pooled radius (shipped) and the
+    per-state one cover 90-100 % of each state's windows (about 95 % expected; 56-217 windows a state)."""
+    from hrcplan.human.predictor import load_shipped
+
+    trajs = list(motions.motion_dataset(4, seed=12345, varied=24)["trajectories"])
+    doc = evaluation.evaluate_windows(load_shipped(), training.cut_windows(trajs, 20), samples=5)
+    for variant in ("combined", "combined_by_state"):
+        by_state = doc["uncertainty"]["radius_by_group"][variant]["state"]
+        assert set(by_state) == set(STATES)
+        for row in by_state.values():
+            assert row["windows"] >= 30 and 0.90 <= min(row["coverage"].values()) <= 1.0
