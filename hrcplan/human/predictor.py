@@ -24,7 +24,11 @@ says is tied to the motion, not to where the person stands:
 * **Calibrated radius**: per step and joint, radius = q * u, with q the finite-sample
   split-conformal quantile of |error| / u on a calibration split (stored with the weights, see
   :mod:`hrcplan.human.calibration`): a ball of that radius about the MC mean holds the true joint
-  with probability >= ``level`` on data like the calibration split.
+  with probability >= ``level`` on data like the calibration split. The calibration also holds a
+  group-conditional (Mondrian) quantile per motion state of the observation (:func:`motion_state`:
+  still, slow or moving by the fastest joint's speed over the last 0.12 s); with the variant
+  "combined_by_state" q is that of the observation's state, so the guarantee holds within each
+  state, not only on average over them.
 """
 
 from __future__ import annotations
@@ -51,6 +55,11 @@ OUTPUTS = 9  # increments of the bone vectors (6) and of the shoulder position (
 JOINTS = 3  # shoulder, elbow, wrist: one aleatoric sigma each
 GATE_FRAMES = 12  # the motion gate looks at the net displacement over the last 12 frames (0.48 s)
 SIGMA_FLOOR_M = 1e-3
+STATE_FRAMES = 3  # the motion state looks at the last 3 frame steps (0.12 s)
+STATE_EDGES_M_S = (0.05, 0.3)  # fastest-joint speed edges between the motion states, m/s
+STATES = ("still", "slow", "moving")
+MOVING = STATES[-1]
+BY_STATE = "combined_by_state"  # the calibration variant whose radius uses the motion state's quantile
 
 
 @dataclass(frozen=True)
@@ -161,6 +170,18 @@ def motion_gate(frame_joints: np.ndarray, still_speed_m_s: float) -> np.ndarray:
     return speed**2 / (speed**2 + still_speed_m_s**2)
 
 
+def recent_speed(frame_joints: np.ndarray) -> np.ndarray:
+    """The fastest joint's speed (B,), m/s, over the last 0.12 s of cleaned joints (B, N, 3, 3)."""
+    span = min(STATE_FRAMES, frame_joints.shape[1] - 1)
+    return np.linalg.norm(frame_joints[:, -1] - frame_joints[:, -1 - span], axis=-1).max(axis=-1) / (span * DT_S)
+
+
+def motion_state(frame_joints: np.ndarray, edges_m_s=STATE_EDGES_M_S) -> np.ndarray:
+    """The motion state (B,) of cleaned observations (B, N, 3, 3): one of :data:`STATES` by
+    :func:`recent_speed` against ``edges_m_s`` (ascending, one fewer than the states)."""
+    return np.asarray(STATES)[np.digitize(recent_speed(frame_joints), np.asarray(edges_m_s, float))]
+
+
 def decode(increments: torch.Tensor, gate: torch.Tensor, last: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
     """Frame joints (B, M, 3, 3) from gated increments (B, M, 9), the last frame joints (B, 3, 3)
     and bone lengths (B, 2) m: bone vectors and shoulder summed from the last frame, renormalised."""
@@ -184,7 +205,9 @@ class ArmPrediction:
     ``variance`` (M, 6) per paper Eq. 4 (unbiased, K - 1); ``sigma_m`` (K, M, 3) the aleatoric
     per-axis std of each joint's position; ``radius_m`` (M, 3) the calibrated interval radius of
     each joint (shoulder, elbow, wrist) about :attr:`mean_joints` at probability ``level``, or
-    None for an uncalibrated model.
+    None for an uncalibrated model; ``state`` the observation's :func:`motion_state` (None for a
+    calibration without per-state quantiles), whose quantile scales the radius when the
+    calibration's variant is "combined_by_state".
     """
 
     samples: np.ndarray
@@ -196,6 +219,7 @@ class ArmPrediction:
     level: float | None
     dt_s: float
     inference_time_s: float
+    state: str | None = None
 
     @property
     def mean_joints(self) -> np.ndarray:
@@ -326,11 +350,41 @@ class Predictor:
                              f"{where})", key="model")
         bones = bone_vectors(joints)
         mean, variance = mc_statistics(bones)
-        radius, level = None, None
+        radius, level, state = None, None, None
         if self.calibration is not None:
-            q = np.asarray(self.calibration["quantile"], dtype=float)
-            radius, level = q * combined_uncertainty(joints, sigma), float(self.calibration["level"])
-        return ArmPrediction(bones, mean, variance, joints, sigma, radius, level, DT_S, elapsed)
+            state = str(self.states(obs[None])[0]) if self.calibration.get("states") else None
+            radius = self.quantile(state if self.by_state else None) * combined_uncertainty(joints, sigma)
+            level = float(self.calibration["level"])
+        return ArmPrediction(bones, mean, variance, joints, sigma, radius, level, DT_S, elapsed, state)
+
+    def states(self, observed_joints: np.ndarray, edges_m_s: tuple[float, ...] | None = None) -> np.ndarray:
+        """The :func:`motion_state` (B,) of observations (B, N, 3, 3), m, world, cleaned in their own
+        frame as the network sees them; ``edges_m_s`` default :attr:`state_edges`."""
+        obs = np.asarray(observed_joints, dtype=float)
+        origin, heading = body_frame(obs)
+        local = clean_observation(to_frame(obs, origin, heading))
+        return motion_state(local, self.state_edges if edges_m_s is None else edges_m_s)
+
+    @property
+    def state_edges(self) -> tuple[float, ...]:
+        """The speed edges (m/s) of the motion states of the calibration (default :data:`STATE_EDGES_M_S`)."""
+        states = (self.calibration or {}).get("states")
+        return tuple(states["edges_m_s"]) if states else STATE_EDGES_M_S
+
+    @property
+    def by_state(self) -> bool:
+        """Whether the radius uses the quantile of the observation's motion state (calibration
+        variant "combined_by_state") rather than the one pooled over all windows ("combined")."""
+        cal = self.calibration
+        return cal is not None and cal.get("variant") == BY_STATE and bool(cal.get("states"))
+
+    def quantile(self, state: str | None = None) -> np.ndarray:
+        """The calibrated quantile (M, 3) that scales the combined uncertainty: that of motion
+        ``state`` when the calibration has per-state quantiles, else the pooled one."""
+        cal = self.calibration
+        if state is not None and cal.get("states"):
+            return np.asarray(cal["states"]["quantile"][state], dtype=float)
+        return np.asarray(cal["quantile"], dtype=float)
 
     # -- files -------------------------------------------------------------------------------
     def save(self, folder: str | Path) -> Path:
@@ -356,7 +410,33 @@ class Predictor:
             if q.shape != (model.config.predicted, JOINTS) or not np.isfinite(q).all() or not (q > 0).all():
                 raise InputError(f"calibration quantile must be positive ({model.config.predicted}, {JOINTS}), "
                                  f"got shape {q.shape}", path, "meta.calibration")
+            _check_states(calibration.get("states"), model.config.predicted, path)
+            variant = calibration.get("variant", "combined")
+            if variant not in ("combined", BY_STATE) or (variant == BY_STATE and not calibration.get("states")):
+                raise InputError(f"calibration variant must be 'combined' or '{BY_STATE}' (with states), got "
+                                 f"{variant!r}", path, "meta.calibration.variant")
         return cls(model, meta.get("record", {}), calibration)
+
+
+def _check_states(states, steps: int, path: Path) -> None:
+    """InputError unless ``states`` is None or {edges_m_s: ascending speeds, quantile: {state:
+    positive (steps, 3)}} over exactly the :data:`STATES`."""
+    if states is None:
+        return
+    key = "meta.calibration.states"
+    try:
+        edges = np.asarray(states["edges_m_s"], dtype=float)
+        quantiles = {name: np.asarray(states["quantile"][name], dtype=float) for name in STATES}
+        extra = set(states["quantile"]) - set(STATES)
+    except (TypeError, ValueError, KeyError, IndexError):
+        raise InputError(f"must hold edges_m_s and a quantile for each of {list(STATES)}", path, key) from None
+    if extra or edges.shape != (len(STATES) - 1,) or not (np.diff(edges) > 0).all() or not (edges > 0).all():
+        raise InputError(f"edges_m_s must be {len(STATES) - 1} ascending positive speeds and the states "
+                         f"{list(STATES)}", path, key)
+    for name, q in quantiles.items():
+        if q.shape != (steps, JOINTS) or not np.isfinite(q).all() or not (q > 0).all():
+            raise InputError(f"quantile of state {name!r} must be positive ({steps}, {JOINTS}), got shape {q.shape}",
+                             path, key)
 
 
 def load_shipped() -> Predictor:
