@@ -37,6 +37,7 @@ import numpy as np
 import pinocchio as pin
 
 from hrcplan.robot import Robot, se3
+from hrcplan.sphere_proof import SphereProof
 from hrcplan.workspace import HumanSpec, Obstacle
 
 HUMAN_PREFIX = "human"
@@ -45,8 +46,11 @@ BATCH_GROWTH = 4  # each further batch of a motion check is this many times larg
 PARALLEL_MIN_BATCH = 256  # smaller batches run on one thread: waking the others costs more than it saves
 WITNESS_TRIANGLES = 48  # per link mesh: settle ~97 % of the colliding configurations in ~1.4x a hull pass
 WITNESS_FIRST_ABOVE = 0.35  # share witnesses settle above which they go first (both orders cost the same there)
+WITNESS_ON_CONTACTS_ABOVE = 0.4  # share of hull contacts witnesses settle above which they go before the meshes
 RECENT = 0.2  # weight of the latest batch in the shares of recent batches (about the last five count)
 CHUNK = 512  # a larger batch is checked in chunks, each ordered by the ones before it
+SPHERES_MIN_BATCH = 64  # smaller batches skip the sphere proof: its NumPy calls cost more than it saves
+SPHERES_FIRST_ABOVE = 0.05  # share of configurations the spheres prove above which they go first
 
 
 def _threads() -> int:
@@ -267,6 +271,10 @@ class CollisionChecker:
         self.mesh_gdata = self.mesh_geom.createData() if self.exact else None
         self.witness_geom = self._build_geometry(witness_model(robot.mesh_model)) if self.exact else None
         self.witness_gdata = self.witness_geom.createData() if self.exact else None
+        self.sphere_proof = SphereProof(robot.model, self.mesh_geom, robot.collision_model.ngeoms) \
+            if self.exact and SphereProof.supports(robot.model) else None
+        if self.sphere_proof is not None and self.sphere_proof.empty:
+            self.sphere_proof = None
         self.data = robot.model.createData()
         self._lower, self._upper = robot.lower - 1e-9, robot.upper + 1e-9  # rad, with a rounding tolerance
         self.pair_names = [(self.geom.geometryObjects[p.first].name, self.geom.geometryObjects[p.second].name)
@@ -277,6 +285,7 @@ class CollisionChecker:
         # over recent batches (for the test order): the share of configurations whose hulls collide,
         # and of those, the share whose witnesses do (1 until witnesses are asked)
         self._hull_share, self._proof_share, self._batches = 0.0, 1.0, 0
+        self._sphere_share = 1.0  # of recent large batches, the share the inner spheres proved (1: try them)
 
     # --- construction -------------------------------------------------------------------------
     def _build_geometry(self, robot_geom: pin.GeometryModel) -> pin.GeometryModel:
@@ -386,18 +395,40 @@ class CollisionChecker:
 
     def collides_batch(self, qs: np.ndarray) -> np.ndarray:
         """Collision flags (N,), True where a configuration of ``qs`` (N, dof) collides, in parallel over
-        the broad-phase pools, in chunks of ``CHUNK`` (each ordered by the ones before it): while
-        witnesses settle many of the recent configurations (:meth:`witnesses_settle`), witnesses,
-        then the hulls of the others; else hulls alone; then the meshes of the configurations whose
-        hulls collide and whose witnesses did not."""
+        the broad-phase pools. Exact checkers first let the links' inscribed spheres prove what they
+        can of a large batch (:mod:`hrcplan.sphere_proof`, while they prove enough of the recent
+        batches), then check the rest in chunks of ``CHUNK`` (each ordered by the ones before it):
+        while witnesses settle many of the recent configurations (:meth:`witnesses_settle`),
+        witnesses, then the hulls of the others; else hulls alone; then the meshes of the
+        configurations whose hulls collide and whose witnesses did not."""
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
         if not self.exact:
             return self._collides(self.pool, qs)
-        if len(qs) <= CHUNK:
-            return self._collides_exact(qs)
-        return np.concatenate([self._collides_exact(qs[i:i + CHUNK]) for i in range(0, len(qs), CHUNK)])
+        if len(qs) < SPHERES_MIN_BATCH:
+            return self._confirmed(qs)
+        hit = self._proven_by_spheres(qs)
+        rest = np.flatnonzero(~hit)
+        if len(rest) == len(qs) and len(qs) <= CHUNK:
+            return self._confirmed(qs)
+        for start in range(0, len(rest), CHUNK):
+            chunk = rest[start:start + CHUNK]
+            hit[chunk] = self._confirmed(qs[chunk])
+        return hit
 
-    def _collides_exact(self, qs: np.ndarray) -> np.ndarray:
+    def _proven_by_spheres(self, qs: np.ndarray) -> np.ndarray:
+        """Flags (N,) of the configurations the inscribed spheres prove colliding (all False for a
+        small batch, or while they prove too few: then their share drifts back toward trying)."""
+        if self.sphere_proof is None or len(qs) < SPHERES_MIN_BATCH:
+            return np.zeros(len(qs), dtype=bool)
+        if self._sphere_share <= SPHERES_FIRST_ABOVE:
+            self._sphere_share += RECENT * RECENT * (1.0 - self._sphere_share)
+            return np.zeros(len(qs), dtype=bool)
+        hit = self.sphere_proof.collides(qs)
+        self._sphere_share += RECENT * (hit.mean() - self._sphere_share)
+        return hit
+
+    def _confirmed(self, qs: np.ndarray) -> np.ndarray:
+        """Exact flags (N,) of ``qs`` by witnesses, hulls and meshes (see :meth:`collides_batch`)."""
         if not len(qs):
             return np.zeros(0, dtype=bool)
         if self.witnesses_settle() > WITNESS_FIRST_ABOVE:
@@ -411,10 +442,16 @@ class CollisionChecker:
             hit[unsure] = self._collides(self.mesh_pool, qs[unsure])
         else:
             hit = self._collides(self.pool, qs)
-            hull_hits = np.count_nonzero(hit)
-            if hull_hits:
-                hit[hit] = self._collides(self.mesh_pool, qs[hit])
-            self._proof_share += RECENT * RECENT * (1.0 - self._proof_share)  # unasked: back toward trying
+            unsure = np.flatnonzero(hit)
+            hull_hits = len(unsure)
+            if hull_hits and self._proof_share > WITNESS_ON_CONTACTS_ABOVE:
+                proven = self._collides(self.witness_pool, qs[unsure])
+                self._proof_share += RECENT * (proven.mean() - self._proof_share)
+                unsure = unsure[~proven]
+            else:
+                self._proof_share += RECENT * RECENT * (1.0 - self._proof_share)  # unasked: back toward trying
+            if len(unsure):
+                hit[unsure] = self._collides(self.mesh_pool, qs[unsure])
         self._batches += 1  # the first batches are averaged, then the latest weighs RECENT
         self._hull_share += max(RECENT, 1.0 / self._batches) * (hull_hits / len(qs) - self._hull_share)
         return hit
@@ -475,7 +512,23 @@ class CollisionChecker:
         batch with an invalid sample. A colliding motion usually fails in the first few samples
         checked; a free one costs a few batched calls. The answer is the same as checking all."""
         qs = self.interpolate(q0, q1, resolution_rad)
-        return all(self.valid_batch(qs[batch]).all() for batch in spread_batches(len(qs)))
+        return all(self.all_valid(qs[batch]) for batch in spread_batches(len(qs)))
+
+    def all_valid(self, qs: np.ndarray) -> bool:
+        """Whether every configuration of ``qs`` (N, dof) is valid: ``valid_batch(qs).all()``, with
+        less work where some collide: the meshes of the hull-colliding ones are asked only until the
+        first collision (Pinocchio's stop at the first collision in the batch)."""
+        qs = np.atleast_2d(np.asarray(qs, dtype=float))
+        if not self.within_limits(qs).all():
+            return False
+        if not self.exact or len(qs) >= SPHERES_MIN_BATCH:
+            return not self.collides_batch(qs).any()
+        contacts = qs[self._collides(self.pool, qs)]
+        if not len(contacts):
+            return True
+        threads = self._threads if len(contacts) >= PARALLEL_MIN_BATCH else 1
+        return not pin.computeCollisionsInParallel(threads, self.mesh_pool, np.asfortranarray(contacts.T), True,
+                                                   True).any()
 
     def path_valid(self, path: np.ndarray, resolution_rad: float) -> bool:
         """Whether every segment of ``path`` (L, dof) is valid at ``resolution_rad``."""

@@ -1,0 +1,190 @@
+"""Collisions proven by spheres inside the links' meshes, for a whole batch in NumPy.
+
+A sphere inside a link's closed mesh that reaches into a world object (an obstacle or an arm
+capsule) proves the mesh collides with it, when the object is too large to fit in the link's hull
+(:mod:`hrcplan.inner_spheres`). The objects are tested shrunk by :data:`DEPTH_M`, so that the mesh's
+surface reaches at least that deep into the object and Coal's narrow phase, which the answer must
+match, sees the contact for certain. The proof never says "free": configurations it does not prove
+go on to the hulls and meshes. One batched forward kinematics and a few array operations per
+object cost a fraction of one pass of Pinocchio's broad phase.
+"""
+
+from __future__ import annotations
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from hrcplan.geometry_cache import cached_arrays
+from hrcplan.inner_spheres import hull_bounds, inscribed_spheres, mesh_arrays, mesh_key
+from hrcplan.kinematics import BatchedKinematics
+
+DEPTH_M = 1e-4  # the mesh must reach this deep into an object for the proof to count
+MIN_YIELD = 0.02  # an object is tested while it proves at least this share of the configurations tested
+RECENT = 0.2  # weight of the latest batch in an object's yield
+SPHERES_PER_LINK = 4  # the largest inscribed spheres of each link's mesh
+SPHERES_VERSION = 2  # bump when inner_spheres changes what it computes (names new cache entries)
+
+
+def link_spheres(mesh) -> dict[str, np.ndarray]:
+    """Inscribed spheres (``centres`` (K, 3), ``radii`` (K,), mesh frame, m) and hull bounds
+    (``bounds``: diameter, inradius bound) of a Coal BVH mesh, cached on disk by its content."""
+    vertices, triangles = mesh_arrays(mesh)
+
+    def compute() -> dict[str, np.ndarray]:
+        centres, radii = inscribed_spheres(vertices, triangles, SPHERES_PER_LINK)
+        return {"centres": centres, "radii": radii, "bounds": np.array(hull_bounds(vertices))}
+
+    return cached_arrays(f"spheres{SPHERES_VERSION}x{SPHERES_PER_LINK}", mesh_key(vertices, triangles), compute)
+
+
+def _object_size(shape) -> tuple[str, np.ndarray, float, float] | None:
+    """(kind, parameters shrunk by DEPTH_M, diameter m, inscribed-ball radius m) of a convex world
+    object, or None for a shape the proof does not handle (or one thinner than 2 DEPTH_M)."""
+    if isinstance(shape, coal.Box):
+        half = np.asarray(shape.halfSide, float) - DEPTH_M
+        return ("box", half, 2 * float(np.linalg.norm(half)), float(half.min())) if half.min() > 0 else None
+    if isinstance(shape, coal.Sphere):
+        r = shape.radius - DEPTH_M
+        return ("sphere", np.array([r]), 2 * r, r) if r > 0 else None
+    if isinstance(shape, coal.Capsule):
+        r = shape.radius - DEPTH_M
+        return ("capsule", np.array([r, shape.halfLength]), 2 * (r + shape.halfLength), r) if r > 0 else None
+    if isinstance(shape, coal.Cylinder):
+        r, h = shape.radius - DEPTH_M, shape.halfLength - DEPTH_M
+        return ("cylinder", np.array([r, h]), 2 * float(np.hypot(r, h)), min(r, h)) if min(r, h) > 0 else None
+    return None
+
+
+def _volume(kind: str, params: np.ndarray) -> float:
+    """Volume (m^3) of a shrunk object (see :func:`_object_size`)."""
+    if kind == "box":
+        return float(np.prod(2 * params))
+    if kind == "sphere":
+        return 4 / 3 * np.pi * params[0] ** 3
+    if kind == "capsule":
+        return np.pi * params[0] ** 2 * (2 * params[1] + 4 / 3 * params[0])
+    return np.pi * params[0] ** 2 * 2 * params[1]
+
+
+class SphereProof:
+    """Proves collisions of configurations with world objects by the links' inscribed spheres.
+
+    Parameters
+    ----------
+    model : the robot's kinematic model
+    geom : a geometry model whose first ``n_robot`` objects are the robot's real meshes (BVHs) and
+        the rest world objects (parent joint 0); its collision pairs say which links meet which objects
+    n_robot : number of robot objects in ``geom``
+    """
+
+    def __init__(self, model: pin.Model, geom: pin.GeometryModel, n_robot: int):
+        self.kinematics = BatchedKinematics(model)
+        pairs = {(p.first, p.second) for p in geom.collisionPairs if p.second >= n_robot}
+        links, joints, centres, radii = [], [], [], []
+        for i in range(n_robot):
+            go = geom.geometryObjects[i]
+            if go.parentJoint == 0 or not isinstance(go.geometry, coal.BVHModelBase):
+                continue
+            spheres = link_spheres(go.geometry)
+            placement = go.placement
+            local = spheres["centres"] @ np.asarray(placement.rotation).T + np.asarray(placement.translation)
+            links += [(i, spheres["bounds"])] * len(local)
+            joints += [go.parentJoint] * len(local)
+            centres.append(local)
+            radii.append(spheres["radii"])
+        self.joints = np.array(joints, dtype=int)
+        self.centres = np.concatenate(centres) if centres else np.zeros((0, 3))  # joint frames
+        self.radii = np.concatenate(radii) if radii else np.zeros(0)
+        self.objects = []  # (kind, params, rotation R (None: identity), t @ R, spheres allowed (S,) bool)
+        for j in range(n_robot, geom.ngeoms):
+            go = geom.geometryObjects[j]
+            size = _object_size(go.geometry)
+            if size is None or go.parentJoint != 0:
+                continue
+            kind, params, diameter, inradius = size
+            # the object cannot lie inside the link's hull: larger diameter or larger inscribed ball
+            allowed = np.array([(i, j) in pairs and (diameter > bounds[0] or inradius > bounds[1])
+                                for i, bounds in links], dtype=bool)
+            if allowed.any():
+                rot = np.ascontiguousarray(go.placement.rotation, dtype=float)
+                trans = np.asarray(go.placement.translation, float) @ rot
+                self.objects.append((kind, params, None if np.array_equal(rot, np.eye(3)) else rot, trans, allowed,
+                                     _volume(kind, params)))
+        self.objects = [(kind, params.astype(np.float32), rot if rot is None else rot.astype(np.float32),
+                         trans.astype(np.float32), allowed)
+                        for kind, params, rot, trans, allowed, _ in sorted(self.objects, key=lambda o: -o[5])]
+        self.radii2 = (self.radii ** 2).astype(np.float32)
+        self.yields = np.ones(len(self.objects))  # recent share of the tested configurations each proved
+        self._by_joint = [(j, np.flatnonzero(self.joints == j)) for j in np.unique(self.joints)]
+
+    @staticmethod
+    def supports(model: pin.Model) -> bool:
+        return BatchedKinematics.supports(model)
+
+    @property
+    def empty(self) -> bool:
+        """True when no sphere can prove anything (no closed mesh, or no large enough object)."""
+        return not self.objects
+
+    def sphere_centres(self, qs: np.ndarray) -> np.ndarray:
+        """World centres (N, S, 3) m of every sphere at configurations ``qs`` (N, nq)."""
+        rot, trans = self.kinematics.placements(qs)
+        n = len(qs)
+        out = np.empty((n, len(self.radii), 3))
+        for j, idx in self._by_joint:  # (3 N, 3) x (3, s): one matrix product per joint
+            local = (rot[j].reshape(3 * n, 3) @ self.centres[idx].T).reshape(n, 3, len(idx))
+            out[:, idx] = local.transpose(0, 2, 1) + trans[j][:, None]
+        return out
+
+    def collides(self, qs: np.ndarray) -> np.ndarray:
+        """(N,) bool: True where a sphere reaches into an object, i.e. the meshes are proven to collide.
+
+        Objects are tested largest first, each on the configurations no earlier object proved, and
+        only while it proves at least :data:`MIN_YIELD` of the configurations it is tested on (its
+        recent yield; an object skipped drifts back toward being tested). Distances are compared
+        in float32: its rounding (< 1e-6 m here) is far inside the :data:`DEPTH_M` margin."""
+        qs = np.atleast_2d(np.asarray(qs, dtype=float))
+        hit = np.zeros(len(qs), dtype=bool)
+        if self.empty or not len(qs):
+            return hit
+        world = self.sphere_centres(qs).astype(np.float32)
+        todo = None  # None: every configuration
+        for k, (kind, params, rot, trans, allowed) in enumerate(self.objects):
+            if self.yields[k] < MIN_YIELD:
+                self.yields[k] += RECENT * RECENT * (1.0 - self.yields[k])
+                continue
+            spheres = world if todo is None else world[todo]
+            if not allowed.all():
+                spheres = spheres[:, allowed]
+            n, r2 = len(spheres), self.radii2[allowed]
+            if rot is None:  # axis-aligned: a translation
+                p = spheres - trans
+            else:
+                p = (spheres.reshape(-1, 3) @ rot).reshape(n, r2.size, 3)
+                p -= trans  # in the object's frame
+            if kind == "box":
+                np.abs(p, out=p)
+                p -= params
+                np.maximum(p, 0.0, out=p)
+                inside = np.einsum("nsk,nsk->ns", p, p) < r2
+            elif kind == "sphere":
+                inside = np.einsum("nsk,nsk->ns", p, p) < (self.radii[allowed] + params[0]) ** 2
+            elif kind == "capsule":
+                axial = np.maximum(np.abs(p[..., 2]) - params[1], 0.0)
+                inside = np.einsum("nsk,nsk->ns", p[..., :2], p[..., :2]) + axial ** 2 \
+                    < (self.radii[allowed] + params[0]) ** 2
+            else:  # cylinder
+                radial = np.maximum(np.hypot(p[..., 0], p[..., 1]) - params[0], 0.0)
+                axial = np.maximum(np.abs(p[..., 2]) - params[1], 0.0)
+                inside = radial ** 2 + axial ** 2 < r2
+            proven = inside.any(axis=1)
+            self.yields[k] += RECENT * (proven.mean() - self.yields[k])
+            if todo is None:
+                hit, todo = proven, np.flatnonzero(~proven)
+            else:
+                hit[todo[proven]] = True
+                todo = todo[~proven]
+            if not len(todo):
+                break
+        return hit
