@@ -50,6 +50,7 @@ WITNESS_ON_CONTACTS_ABOVE = 0.4  # share of hull contacts witnesses settle above
 RECENT = 0.2  # weight of the latest batch in the shares of recent batches (about the last five count)
 CHUNK = 512  # a larger batch is checked in chunks, each ordered by the ones before it
 SPHERES_MIN_BATCH = 64  # smaller batches skip the sphere proof: its NumPy calls cost more than it saves
+SPHERES_ABOVE = 0.3  # share of colliding configurations (recent large batches) above which spheres are asked
 SPHERES_FIRST_ABOVE = 0.05  # share of configurations the spheres prove above which they go first
 
 
@@ -271,10 +272,6 @@ class CollisionChecker:
         self.mesh_gdata = self.mesh_geom.createData() if self.exact else None
         self.witness_geom = self._build_geometry(witness_model(robot.mesh_model)) if self.exact else None
         self.witness_gdata = self.witness_geom.createData() if self.exact else None
-        self.sphere_proof = SphereProof(robot.model, self.mesh_geom, robot.collision_model.ngeoms) \
-            if self.exact and SphereProof.supports(robot.model) else None
-        if self.sphere_proof is not None and self.sphere_proof.empty:
-            self.sphere_proof = None
         self.data = robot.model.createData()
         self._lower, self._upper = robot.lower - 1e-9, robot.upper + 1e-9  # rad, with a rounding tolerance
         self.pair_names = [(self.geom.geometryObjects[p.first].name, self.geom.geometryObjects[p.second].name)
@@ -282,10 +279,12 @@ class CollisionChecker:
         n_robot = robot.collision_model.ngeoms
         self.world_pairs = np.array([p.second >= n_robot for p in self.geom.collisionPairs], dtype=bool)
         self._pool = self._mesh_pool = self._witness_pool = None
+        self._sphere_proof: SphereProof | None | bool = False  # False: not built yet
         # over recent batches (for the test order): the share of configurations whose hulls collide,
         # and of those, the share whose witnesses do (1 until witnesses are asked)
         self._hull_share, self._proof_share, self._batches = 0.0, 1.0, 0
-        self._sphere_share = 1.0  # of recent large batches, the share the inner spheres proved (1: try them)
+        # over recent large batches: the share of configurations that collided, and that spheres proved
+        self._collision_share, self._sphere_share, self._large_batches = 0.0, 1.0, 0
 
     # --- construction -------------------------------------------------------------------------
     def _build_geometry(self, robot_geom: pin.GeometryModel) -> pin.GeometryModel:
@@ -365,6 +364,16 @@ class CollisionChecker:
         return self._broadphase_pool("_witness_pool", self.witness_geom)
 
     @property
+    def sphere_proof(self) -> SphereProof | None:
+        """The inscribed-sphere proof of collisions (built on first use; None when the checker is not
+        exact, the robot has joints it cannot move in NumPy, or no sphere can prove anything)."""
+        if self._sphere_proof is False:
+            proof = SphereProof(self.robot.model, self.mesh_geom, self.robot.collision_model.ngeoms) \
+                if self.exact and SphereProof.supports(self.robot.model) else None
+            self._sphere_proof = None if proof is None or proof.empty else proof
+        return self._sphere_proof
+
+    @property
     def num_pairs(self) -> int:
         return len(self.geom.collisionPairs)
 
@@ -396,9 +405,8 @@ class CollisionChecker:
     def collides_batch(self, qs: np.ndarray) -> np.ndarray:
         """Collision flags (N,), True where a configuration of ``qs`` (N, dof) collides, in parallel over
         the broad-phase pools. Exact checkers first let the links' inscribed spheres prove what they
-        can of a large batch (:mod:`hrcplan.sphere_proof`, while they prove enough of the recent
-        batches), then check the rest in chunks of ``CHUNK`` (each ordered by the ones before it):
-        while witnesses settle many of the recent configurations (:meth:`witnesses_settle`),
+        can of a large batch (:mod:`hrcplan.sphere_proof`; see :meth:`_proven_by_spheres`), then
+        check the rest in chunks of ``CHUNK`` (each ordered by the ones before it): while witnesses settle many of the recent configurations (:meth:`witnesses_settle`),
         witnesses, then the hulls of the others; else hulls alone; then the meshes of the
         configurations whose hulls collide and whose witnesses did not."""
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
@@ -408,17 +416,19 @@ class CollisionChecker:
             return self._confirmed(qs)
         hit = self._proven_by_spheres(qs)
         rest = np.flatnonzero(~hit)
-        if len(rest) == len(qs) and len(qs) <= CHUNK:
-            return self._confirmed(qs)
         for start in range(0, len(rest), CHUNK):
             chunk = rest[start:start + CHUNK]
             hit[chunk] = self._confirmed(qs[chunk])
+        self._large_batches += 1  # the first ones are averaged, then the latest weighs RECENT
+        self._collision_share += max(RECENT, 1.0 / self._large_batches) * (hit.mean() - self._collision_share)
         return hit
 
     def _proven_by_spheres(self, qs: np.ndarray) -> np.ndarray:
-        """Flags (N,) of the configurations the inscribed spheres prove colliding (all False for a
-        small batch, or while they prove too few: then their share drifts back toward trying)."""
-        if self.sphere_proof is None or len(qs) < SPHERES_MIN_BATCH:
+        """Flags (N,) of the configurations of a large batch that the inscribed spheres prove colliding:
+        asked while most recent large batches collided (a planner's path checks, mostly free, never
+        pay for them) and the spheres proved enough of them (while they are not asked, that share
+        drifts back toward trying). All False when not asked."""
+        if self._collision_share <= SPHERES_ABOVE or self.sphere_proof is None:
             return np.zeros(len(qs), dtype=bool)
         if self._sphere_share <= SPHERES_FIRST_ABOVE:
             self._sphere_share += RECENT * RECENT * (1.0 - self._sphere_share)

@@ -69,6 +69,11 @@ class Validity:
         """Flags (N,), True where the configuration (row of ``qs`` (N, dof) rad) is valid."""
         return self._checker.valid_batch(qs)
 
+    def all_valid(self, qs: np.ndarray) -> bool:
+        """Whether every row of ``qs`` (N, dof) rad is valid: ``valid_batch(qs).all()``, with less work
+        where some are not (a motion check's batch)."""
+        return self._checker.all_valid(qs)
+
     def motion_valid(self, q0: np.ndarray, q1: np.ndarray, resolution_rad: float) -> bool:
         """The straight joint-space motion q0 -> q1, checked spread first (bisection order), in batches."""
         return self._checker.motion_valid(q0, q1, resolution_rad)

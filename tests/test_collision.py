@@ -10,7 +10,7 @@ import pytest
 
 from conftest import DISASSEMBLY, FIXTURES, STATIC
 from hrcplan import workspace
-from hrcplan.collision import WITNESS_FIRST_ABOVE, WITNESS_TRIANGLES, CollisionChecker, HumanArm, witness_model
+from hrcplan.collision import SPHERES_ABOVE, WITNESS_FIRST_ABOVE, WITNESS_TRIANGLES, CollisionChecker, HumanArm, witness_model
 from hrcplan.robot import load_robot
 from hrcplan.scene import load_scene
 from hrcplan.workspace import Obstacle, Pose, RobotSpec
@@ -264,8 +264,11 @@ def test_exact_checker_answers_as_the_meshes_on_random_configurations():
     assert (hull_hit & ~reference).sum() >= 3 and 0.3 < reference.mean() < 0.95  # both kinds of case occur
     proven = checker.sphere_proof.collides(qs)
     assert proven.sum() > 0.5 * reference.sum() and not (proven & ~reference).any()  # spheres prove most, never wrongly
-    assert checker.witnesses_settle() == 0.0  # a new checker starts with the hulls
+    assert checker.witnesses_settle() == 0.0  # a new checker starts with the hulls, without spheres
+    np.testing.assert_array_equal(checker.collides_batch(qs), reference)
+    assert checker._collision_share > SPHERES_ABOVE  # most collided: the next large batch asks the spheres
     np.testing.assert_array_equal(checker.collides_batch(qs), reference)  # spheres, then hulls and meshes
+    assert checker._sphere_share > 0.2
     np.testing.assert_array_equal(checker.collides_batch(qs[:40]), reference[:40])  # small: no spheres
     checker._hull_share = checker._proof_share = 1.0  # as after batches that collided: witnesses first
     assert checker.witnesses_settle() > WITNESS_FIRST_ABOVE

@@ -212,13 +212,16 @@ class _CheckClock:
     time depends on the checks it makes, not on the machine's load."""
 
     def __init__(self, checker: CollisionChecker, cost_s: float = 1e-3):
-        self.now, real = 0.0, checker.valid_batch
+        self.now = 0.0
+        for name in ("valid_batch", "all_valid"):  # the Validity a planner gets checks through these
+            setattr(checker, name, self._ticking(getattr(checker, name), cost_s))
 
+    def _ticking(self, real, cost_s: float):
         def ticking(qs):
             self.now += cost_s * len(np.atleast_2d(qs))
             return real(qs)
 
-        checker.valid_batch = ticking  # the Validity a planner gets checks through this
+        return ticking
 
     def __call__(self) -> float:
         return self.now

@@ -70,7 +70,7 @@ class TimedValidity:
         (batches of FIRST_BATCH, growing BATCH_GROWTH times but at most MAX_BATCH); False at the first
         invalid batch or when the deadline passes before every sample was checked."""
         qs = CollisionChecker.interpolate(q0, q1, resolution_rad)
-        return all(not self.deadline.passed() and self.validity.valid_batch(qs[batch]).all()
+        return all(not self.deadline.passed() and self.validity.all_valid(qs[batch])
                    for batch in spread_batches(len(qs), MAX_BATCH))
 
     def first_invalid(self, path: np.ndarray, resolution_rad: float) -> int | None:
