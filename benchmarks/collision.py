@@ -20,6 +20,7 @@ The goal (issue 15) is an exact / hull ratio >= 0.8 on the static workspaces.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
@@ -112,30 +113,51 @@ def exact_cost(n: int, motions: int) -> None:
               f"{mot[1]:>12.0f} {mot[1] / mot[0]:>6.2f} {only_hull:>15}")
         profiles.append(profile(exact, qs))
     print(f"all static workspaces: exact throughput / hull throughput = {totals[0] / totals[1]:.2f} "
-          f"(configurations), {totals[2] / totals[3]:.2f} (motions)")
+          f"(configurations), {totals[2] / totals[3]:.2f} (motions); load average {os.getloadavg()[0]:.2f} "
+          f"on {os.cpu_count()} CPUs")
     p = np.mean(profiles, axis=0)
-    print(f"\nwhere the time goes on random configurations (mean over the workspaces, 1 thread): hulls collide "
-          f"{p[0]:.0%}, witnesses settle {p[1]:.0%}, meshes needed {p[2]:.1%} (of which {p[3]:.0%} collide)\n"
-          f"pass over all, us/configuration: hulls {p[4]:.2f}, witnesses {p[5]:.2f}, meshes {p[6]:.2f}; a mesh "
-          f"confirmation costs {p[7]:.1f} us per configuration whose hulls collide ({p[8]:.1f} us where witnesses "
-          f"miss)\nplain order hulls -> meshes: ratio {p[4] / (p[4] + p[0] * p[7]):.2f}; witnesses first, hulls "
-          f"of the rest, meshes where both are unsure: ratio {p[4] / (p[5] + (1 - p[1]) * p[4] + p[2] * p[8]):.2f}")
+    print(f"\nwhere the time goes on random configurations (mean over the workspaces, 1 thread, us per configuration "
+          f"of the batch):\n  one hull pass {p[0]:.2f} = forward kinematics {p[1]:.2f} + placements and broad phase "
+          f"(AABB trees, no pair tested) {p[2] - p[1]:.2f} + narrow phase {p[0] - p[2]:.2f}\n"
+          f"  exact: inscribed spheres (NumPy) {p[3]:.2f}, proving {p[4]:.0%}; hulls of the rest {p[5]:.2f}, "
+          f"leaving {p[6]:.1%} hull contacts; witnesses on those {p[7]:.2f}, settling {p[8]:.0%}; meshes of the "
+          f"others {p[9]:.2f}\n  sum {p[3] + p[5] + p[7] + p[9]:.2f} against {p[0]:.2f}: ratio "
+          f"{p[0] / (p[3] + p[5] + p[7] + p[9]):.2f}; with spheres for free {p[0] / (p[5] + p[7] + p[9]):.2f}")
 
 
 def profile(checker: CollisionChecker, qs: np.ndarray) -> list[float]:
-    """Shares of ``qs`` whose hulls collide, that witnesses settle, that need meshes (and of those the
-    colliding share); us per configuration of one pass of hulls, witnesses, meshes over all of
-    ``qs``, of meshes over the hull-colliding ones and over the unsettled ones."""
-    def pass_us(pool, q):
-        return 1e6 / max(rate(lambda x: checker._collides(pool, x), q) for _ in range(3)) if len(q) else 0.0
+    """Us per configuration of ``qs`` (best of three) of: one hull pass; the forward kinematics
+    alone (a pool without geometry); kinematics, placements and broad phase without a pair to test;
+    the exact order's stages (spheres, hulls of the rest, witnesses on the hull contacts left,
+    meshes of those the witnesses did not settle), with the shares each settles."""
+    import pinocchio as pin
 
-    hull = checker._collides(checker.pool, qs)
-    witness = checker._collides(checker.witness_pool, qs)
-    unsure = hull & ~witness
-    mesh_unsure = checker._collides(checker.mesh_pool, qs[unsure])
-    return [hull.mean(), witness.mean(), unsure.mean(), mesh_unsure.mean() if len(mesh_unsure) else 0.0,
-            pass_us(checker.pool, qs), pass_us(checker.witness_pool, qs), pass_us(checker.mesh_pool, qs),
-            pass_us(checker.mesh_pool, qs[hull]), pass_us(checker.mesh_pool, qs[unsure])]
+    def pass_us(fn, q):
+        return 1e6 * min(timed(fn, q) for _ in range(3)) / len(qs) if len(q) else 0.0
+
+    def timed(fn, q):
+        t = time.perf_counter()
+        fn(q)
+        return time.perf_counter() - t
+
+    def pool_pass(pool):
+        return lambda q: pin.computeCollisionsInParallel(1, pool, np.asfortranarray(q.T), True)
+
+    model = checker.robot.model
+    no_pairs = checker.geom.clone()
+    no_pairs.removeAllCollisionPairs()
+    kinematics_only = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(model, pin.GeometryModel(), 1)
+    broad_only = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(model, no_pairs, 1)
+    proof = checker.sphere_proof
+    proven = proof.collides(qs)
+    rest = qs[~proven]
+    contacts = rest[checker._collides(checker.pool, rest)]
+    settled = checker._collides(checker.witness_pool, contacts)
+    return [pass_us(pool_pass(checker.pool), qs), pass_us(pool_pass(kinematics_only), qs),
+            pass_us(pool_pass(broad_only), qs), pass_us(proof.collides, qs), proven.mean(),
+            pass_us(pool_pass(checker.pool), rest), len(contacts) / len(qs),
+            pass_us(pool_pass(checker.witness_pool), contacts), settled.mean() if len(settled) else 0.0,
+            pass_us(pool_pass(checker.mesh_pool), contacts[~settled])]
 
 
 if __name__ == "__main__":

@@ -4,7 +4,9 @@
 
 Runs each command ``--repeats`` times as a fresh process, interleaved (so that a busy moment of
 the machine hits every command alike), and prints the median and the best wall time (s):
-``python -c pass`` (the interpreter alone), ``hrcplan --version`` (the CLI's imports),
+``python -c pass`` (the interpreter alone), importing the third-party modules a classical plan
+needs (numpy, Pinocchio, Coal, pydantic, PyYAML, typer, OMPL: the floor no change to hrcplan goes
+below), ``import hrcplan.cli``, ``hrcplan --version`` (the CLI's imports),
 ``hrcplan plan WS --planner rrtconnect`` (a classical plan: no torch) and ``--planner graph``
 (torch and the network), and the batch form: N queries of one JSON Lines file in one process
 (``plan --queries``), per query; then the ratios to the classical plan and the load average
@@ -32,6 +34,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+# the third-party modules a classical plan cannot do without: no change to hrcplan goes below this
+FLOOR = "import numpy, pinocchio, coal, pydantic, yaml, typer, ompl.base, ompl.geometric"
 
 
 def wall(cmd: list[str]) -> float:
@@ -58,6 +62,8 @@ def main() -> None:
                                  for k in range(args.queries)))
         commands = {
             "python -c pass": [sys.executable, "-c", "pass"],
+            "import plan's dependencies": [sys.executable, "-c", FLOOR],
+            "import hrcplan.cli": [sys.executable, "-c", "import hrcplan.cli"],
             "hrcplan --version": [hrcplan, "--version"],
             "plan --planner rrtconnect": [hrcplan, "plan", args.workspace, "--planner", "rrtconnect"],
             "plan --planner graph": [hrcplan, "plan", args.workspace, "--planner", "graph"],
@@ -78,6 +84,10 @@ def main() -> None:
     doc["batch_per_query_s"] = per_query
     classical = doc["commands"]["plan --planner rrtconnect"]["median_s"]
     doc["graph_over_rrtconnect"] = doc["commands"]["plan --planner graph"]["median_s"] / classical
+    floor = doc["commands"]["import plan's dependencies"]["median_s"]
+    doc["rrtconnect_over_dependencies"] = classical / floor
+    print(f"rrtconnect / importing its dependencies: {doc['rrtconnect_over_dependencies']:.2f} "
+          f"({classical - floor:.3f} s above that floor)", file=sys.stderr)
     doc["load_average_1min"] = {"before": load_before[0], "after": os.getloadavg()[0]}
     print(f"graph / rrtconnect: {doc['graph_over_rrtconnect']:.2f}; load average (1 min) {load_before[0]:.2f} "
           f"before, {doc['load_average_1min']['after']:.2f} after, on {os.cpu_count()} CPUs", file=sys.stderr)

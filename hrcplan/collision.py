@@ -3,18 +3,23 @@
 It checks the robot against the static obstacles, against itself (pairs the SRDF does not
 disable) and against the person's arm: two capsules per arm pose (upper arm, forearm) whose radii
 carry the safety margin. A configuration is in collision exactly when its real meshes (Coal BVHs)
-are, answered by three geometries of each link, cheapest first:
+are, answered by four geometries of each link, cheapest first:
 
+* spheres inside the mesh (:mod:`hrcplan.sphere_proof`): one reaching into a world object too large
+  to fit in the link's hull proves the mesh collides with it; tested in NumPy for a whole large
+  batch at once, while recent large batches mostly collide (uniform sampling);
 * the convex hull (contains the mesh): a free hull proves a free mesh;
 * the witness, the ``WITNESS_TRIANGLES`` largest triangles of the mesh (a subset of its surface):
   a colliding witness proves a colliding mesh, and on a colliding configuration it costs a fraction
   of the mesh (most configurations whose hulls collide are settled here);
 * the mesh itself, only for configurations whose hulls collide and whose witnesses do not.
 
-Batches ask the witnesses first, and then the hulls of the rest, while witnesses settle many
-configurations (uniform sampling: most collide deeply), and skip them otherwise (a planner's
-motions are mostly free, and its hull contacts mostly near contacts that witnesses miss), as the
-checker's last few batches show: the order changes the cost, never the answer.
+After the spheres, batches ask the witnesses first, and then the hulls of the rest, while
+witnesses settle many configurations; else the hulls, then witnesses on the hull contacts while
+they settle most of them, then the meshes (a planner's motions are mostly free, and its hull
+contacts mostly near contacts that witnesses miss), as the checker's last few batches show: the
+order changes the cost, never the answer. Motion checks only ask whether every sample is valid
+(:meth:`CollisionChecker.all_valid`): the meshes stop at the first collision.
 
 The arm can be one pose or a set of poses (K samples x M predicted steps);
 :meth:`CollisionChecker.at_steps` restricts a checker to some time steps. Geometry fixed to the world (the robot's base link) is never paired with the
