@@ -23,6 +23,8 @@ DEPTH_M = 1e-4  # the mesh must reach this deep into an object for the proof to 
 MIN_YIELD = 0.02  # an object is tested while it proves at least this share of the configurations tested
 RECENT = 0.2  # weight of the latest batch in an object's yield
 BLOCK = 1024  # configurations tested at once (larger batches in blocks: 25 % faster than 5000 at once)
+REFRESH = 8  # every this many tests an object tries all its spheres and chooses the few it keeps
+MIN_GAIN = 0.002  # a sphere is kept while it proves at least this share of the configurations more
 SPHERES_PER_LINK = 4  # inscribed spheres per link mesh (a greedy cover of its interior)
 SPHERES_VERSION = 2  # bump when inner_spheres changes what it computes (names new cache entries)
 
@@ -108,7 +110,7 @@ class SphereProof:
         self.joints = np.array(joints, dtype=int)
         self.centres = np.concatenate(centres) if centres else np.zeros((0, 3))  # joint frames
         self.radii = np.concatenate(radii) if radii else np.zeros(0)
-        self.objects = []  # (kind, params, rotation R (None: identity), t @ R, spheres allowed (S,) bool)
+        self.objects = []  # (kind, params, rotation R (None: identity), t @ R, spheres allowed (S,), volume)
         for j in range(n_robot, geom.ngeoms):
             go = geom.geometryObjects[j]
             size = _object_size(go.geometry)
@@ -123,11 +125,14 @@ class SphereProof:
                 trans = np.asarray(go.placement.translation, float) @ rot
                 self.objects.append((kind, params, None if np.array_equal(rot, np.eye(3)) else rot, trans, allowed,
                                      _volume(kind, params)))
+        ordered = sorted(self.objects, key=lambda o: -o[5])  # largest first
         self.objects = [(kind, params.astype(np.float32), rot if rot is None else rot.astype(np.float32),
-                         trans.astype(np.float32), allowed)
-                        for kind, params, rot, trans, allowed, _ in sorted(self.objects, key=lambda o: -o[5])]
+                         trans.astype(np.float32)) for kind, params, rot, trans, _, _ in ordered]
+        self.candidates = [np.flatnonzero(o[4]) for o in ordered]  # the spheres each object may be tested with
+        self.chosen = list(self.candidates)  # those it is tested with between refreshes
         self.radii2 = (self.radii ** 2).astype(np.float32)
         self.yields = np.ones(len(self.objects))  # recent share of the tested configurations each proved
+        self.tests = np.zeros(len(self.objects), dtype=int)
         self._by_joint = [(j, np.flatnonzero(self.joints == j)) for j in np.unique(self.joints)]
 
     @staticmethod
@@ -139,14 +144,18 @@ class SphereProof:
         """True when no sphere can prove anything (no closed mesh, or no large enough object)."""
         return not self.objects
 
-    def sphere_centres(self, qs: np.ndarray) -> np.ndarray:
-        """World centres (N, S, 3) m of every sphere at configurations ``qs`` (N, nq)."""
+    def sphere_centres(self, qs: np.ndarray, spheres: np.ndarray | None = None) -> np.ndarray:
+        """World centres (N, S, 3) m of the spheres (indices ``spheres``, default all S) at
+        configurations ``qs`` (N, nq); the others' rows are left unset."""
         rot, trans = self.kinematics.placements(qs)
         n = len(qs)
+        wanted = np.ones(len(self.radii), dtype=bool) if spheres is None else np.isin(np.arange(len(self.radii)), spheres)
         out = np.empty((n, len(self.radii), 3))
         for j, idx in self._by_joint:  # (3 N, 3) x (3, s): one matrix product per joint
-            local = (rot[j].reshape(3 * n, 3) @ self.centres[idx].T).reshape(n, 3, len(idx))
-            out[:, idx] = local.transpose(0, 2, 1) + trans[j][:, None]
+            idx = idx[wanted[idx]]
+            if len(idx):
+                local = (rot[j].reshape(3 * n, 3) @ self.centres[idx].T).reshape(n, 3, len(idx))
+                out[:, idx] = local.transpose(0, 2, 1) + trans[j][:, None]
         return out
 
     def collides(self, qs: np.ndarray) -> np.ndarray:
@@ -154,44 +163,35 @@ class SphereProof:
 
         Objects are tested largest first, each on the configurations no earlier object proved, and
         only while it proves at least :data:`MIN_YIELD` of the configurations it is tested on (its
-        recent yield; an object skipped drifts back toward being tested). Distances are compared
-        in float32: its rounding (< 1e-6 m here) is far inside the :data:`DEPTH_M` margin."""
+        recent yield; an object skipped drifts back toward being tested). Each object tests the
+        few spheres that proved most for it: every :data:`REFRESH` th test it tries all of them and
+        keeps a greedy cover of what they proved (each next sphere proving at least
+        :data:`MIN_GAIN` more of the configurations). Distances are compared in float32: its
+        rounding (< 1e-6 m here) is far inside the :data:`DEPTH_M` margin. Testing fewer spheres
+        only proves less: never a collision the meshes do not have."""
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
         if len(qs) > BLOCK:  # blocks whose arrays stay in the cache
             return np.concatenate([self.collides(qs[i:i + BLOCK]) for i in range(0, len(qs), BLOCK)])
         hit = np.zeros(len(qs), dtype=bool)
         if self.empty or not len(qs):
             return hit
-        world = self.sphere_centres(qs).astype(np.float32)
-        todo = None  # None: every configuration
-        for k, (kind, params, rot, trans, allowed) in enumerate(self.objects):
+        plan = []  # (object index, sphere indices, refresh)
+        for k in range(len(self.objects)):
             if self.yields[k] < MIN_YIELD:
                 self.yields[k] += RECENT * RECENT * (1.0 - self.yields[k])
                 continue
-            spheres = world if todo is None else world[todo]
-            if not allowed.all():
-                spheres = spheres[:, allowed]
-            n, r2 = len(spheres), self.radii2[allowed]
-            if rot is None:  # axis-aligned: a translation
-                p = spheres - trans
-            else:
-                p = (spheres.reshape(-1, 3) @ rot).reshape(n, r2.size, 3)
-                p -= trans  # in the object's frame
-            if kind == "box":
-                np.abs(p, out=p)
-                p -= params
-                np.maximum(p, 0.0, out=p)
-                inside = np.einsum("nsk,nsk->ns", p, p) < r2
-            elif kind == "sphere":
-                inside = np.einsum("nsk,nsk->ns", p, p) < (self.radii[allowed] + params[0]) ** 2
-            elif kind == "capsule":
-                axial = np.maximum(np.abs(p[..., 2]) - params[1], 0.0)
-                inside = np.einsum("nsk,nsk->ns", p[..., :2], p[..., :2]) + axial ** 2 \
-                    < (self.radii[allowed] + params[0]) ** 2
-            else:  # cylinder
-                radial = np.maximum(np.hypot(p[..., 0], p[..., 1]) - params[0], 0.0)
-                axial = np.maximum(np.abs(p[..., 2]) - params[1], 0.0)
-                inside = radial ** 2 + axial ** 2 < r2
+            refresh = self.tests[k] % REFRESH == 0
+            plan.append((k, self.candidates[k] if refresh else self.chosen[k], refresh))
+            self.tests[k] += 1
+        if not plan:
+            return hit
+        world = self.sphere_centres(qs, np.unique(np.concatenate([cols for _, cols, _ in plan]))).astype(np.float32)
+        todo = None  # None: every configuration
+        for k, cols, refresh in plan:
+            kind, params, rot, trans = self.objects[k]
+            inside = self._inside(kind, params, rot, trans, (world if todo is None else world[todo])[:, cols], cols)
+            if refresh:
+                self.chosen[k] = cols[_greedy_cover(inside, MIN_GAIN)]
             proven = inside.any(axis=1)
             self.yields[k] += RECENT * (proven.mean() - self.yields[k])
             if todo is None:
@@ -202,3 +202,42 @@ class SphereProof:
             if not len(todo):
                 break
         return hit
+
+    def _inside(self, kind: str, params: np.ndarray, rot: np.ndarray | None, trans: np.ndarray, spheres: np.ndarray,
+                cols: np.ndarray) -> np.ndarray:
+        """(n, s) bool: sphere ``cols`` (centres ``spheres`` (n, s, 3), float32) reaches into the object."""
+        n = len(spheres)
+        if rot is None:  # axis-aligned: a translation
+            p = spheres - trans
+        else:
+            p = (spheres.reshape(-1, 3) @ rot).reshape(n, len(cols), 3)
+            p -= trans  # in the object's frame
+        if kind == "box":
+            np.abs(p, out=p)
+            p -= params
+            np.maximum(p, 0.0, out=p)
+            return np.einsum("nsk,nsk->ns", p, p) < self.radii2[cols]
+        if kind == "sphere":
+            return np.einsum("nsk,nsk->ns", p, p) < (self.radii[cols] + params[0]) ** 2
+        if kind == "capsule":
+            axial = np.maximum(np.abs(p[..., 2]) - params[1], 0.0)
+            return np.einsum("nsk,nsk->ns", p[..., :2], p[..., :2]) + axial ** 2 < (self.radii[cols] + params[0]) ** 2
+        radial = np.maximum(np.hypot(p[..., 0], p[..., 1]) - params[0], 0.0)  # cylinder
+        axial = np.maximum(np.abs(p[..., 2]) - params[1], 0.0)
+        return radial ** 2 + axial ** 2 < self.radii2[cols]
+
+
+def _greedy_cover(inside: np.ndarray, min_gain: float) -> np.ndarray:
+    """Column indices of ``inside`` (n, s) bool in greedy order, each next covering the most rows not
+    yet covered, while it covers at least ``min_gain`` n of them (at least one column)."""
+    covered = np.zeros(len(inside), dtype=bool)
+    chosen: list[int] = []
+    while len(chosen) < inside.shape[1]:
+        gain = (inside & ~covered[:, None]).sum(axis=0)
+        gain[chosen] = -1
+        best = int(np.argmax(gain))
+        if chosen and gain[best] < max(1.0, min_gain * len(inside)):
+            break
+        chosen.append(best)
+        covered |= inside[:, best]
+    return np.array(chosen, dtype=int)
