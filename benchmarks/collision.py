@@ -9,7 +9,7 @@ and the arm as K x M predicted capsules (merged per step, the default, and each 
 then the ratios. Then, on every shipped static workspace (1 thread): the exact checker (hulls,
 then the meshes of configurations whose hulls collide) against hulls alone, on random
 configurations (``valid_batch``) and on a planner's work, straight motions of at most 0.3 rad per
-joint from valid configurations (``motion_valid`` at 0.02 rad); the best of three alternating
+joint from valid configurations (``motion_valid`` at 0.02 rad); the best of five alternating
 rounds; and how many configurations the two disagree on (hull-colliding, mesh-free). Then where
 the exact checker's time goes on the random configurations: the share whose hulls collide, whose
 witnesses (each mesh's largest triangles) settle them, that need the meshes, and the cost of a
@@ -104,7 +104,7 @@ def exact_cost(n: int, motions: int) -> None:
 
         cfg = [0.0, 0.0]
         mot = [0.0, 0.0]
-        for _ in range(3):  # alternate, so that a busy moment of the machine hits both
+        for _ in range(5):  # alternate, so that a busy moment of the machine hits both
             cfg = [max(cfg[0], rate(hulls.valid_batch, qs)), max(cfg[1], rate(exact.valid_batch, qs))]
             mot = [max(mot[0], rate(motion_rate(hulls), pairs)), max(mot[1], rate(motion_rate(exact), pairs))]
         only_hull = int((exact.valid_batch(qs) & ~hulls.valid_batch(qs)).sum())

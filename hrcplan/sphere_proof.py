@@ -146,11 +146,12 @@ class SphereProof:
 
     def sphere_centres(self, qs: np.ndarray, spheres: np.ndarray | None = None) -> np.ndarray:
         """World centres (N, S, 3) m of the spheres (indices ``spheres``, default all S) at
-        configurations ``qs`` (N, nq); the others' rows are left unset."""
+        configurations ``qs`` (N, nq); the others' rows are 0."""
         rot, trans = self.kinematics.placements(qs)
         n = len(qs)
         wanted = np.ones(len(self.radii), dtype=bool) if spheres is None else np.isin(np.arange(len(self.radii)), spheres)
         out = np.empty((n, len(self.radii), 3))
+        out[:, ~wanted] = 0.0
         for j, idx in self._by_joint:  # (3 N, 3) x (3, s): one matrix product per joint
             idx = idx[wanted[idx]]
             if len(idx):
