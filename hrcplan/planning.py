@@ -71,7 +71,10 @@ class Validity:
 
     def all_valid(self, qs: np.ndarray) -> bool:
         """Whether every row of ``qs`` (N, dof) rad is valid: ``valid_batch(qs).all()``, with less work
-        where some are not (a motion check's batch)."""
+        where some are not (a motion check's batch). A subclass that redefines ``valid_batch`` only
+        gets exactly that."""
+        if type(self).valid_batch is not Validity.valid_batch:
+            return bool(self.valid_batch(qs).all())
         return self._checker.all_valid(qs)
 
     def motion_valid(self, q0: np.ndarray, q1: np.ndarray, resolution_rad: float) -> bool:

@@ -157,3 +157,20 @@ def test_a_plugin_that_does_not_load_is_one_line():
     info = planning.PlannerInfo("broken", None, None, EntryPoint("broken", "no_such_module:make", "hrcplan.planners"))
     with pytest.raises(InputError, match="cannot load planner 'broken'"):
         info.load()
+
+
+def test_all_valid_is_valid_batch_all_even_for_a_subclass(robot):
+    """The motion checks' all_valid answers as valid_batch(qs).all(); a Validity that redefines
+    valid_batch (a custom constraint) is asked through it."""
+    checker = CollisionChecker(robot, [Obstacle(name="wall", type="box", size=[0.05, 2.0, 2.0],
+                                                pose=Pose(xyz=(0.5, 0.0, 0.5)))], threads=1)
+    validity = planning.Validity(checker)
+    qs = np.random.default_rng(3).uniform(robot.lower, robot.upper, (200, robot.dof))
+    for batch in np.array_split(qs, 40):
+        assert validity.all_valid(batch) == bool(validity.valid_batch(batch).all())
+
+    class NoneValid(planning.Validity):
+        def valid_batch(self, qs):
+            return np.zeros(len(np.atleast_2d(qs)), dtype=bool)
+
+    assert not NoneValid(checker).all_valid(qs[:1]) and validity.valid_batch(qs).any()
