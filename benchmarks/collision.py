@@ -11,9 +11,10 @@ then the meshes of configurations whose hulls collide) against hulls alone, on r
 configurations (``valid_batch``) and on a planner's work, straight motions of at most 0.3 rad per
 joint from valid configurations (``motion_valid`` at 0.02 rad); the best of five alternating
 rounds; and how many configurations the two disagree on (hull-colliding, mesh-free). Then where
-the exact checker's time goes on the random configurations: the share whose hulls collide, whose
-witnesses (each mesh's largest triangles) settle them, that need the meshes, and the cost of a
-pass of each geometry over them (us per configuration) beside the plain order hulls -> meshes.
+the time goes on the random configurations (us per configuration): a hull pass split into forward
+kinematics, placements and broad phase, and narrow phase; and the exact checker's stages in the
+order it gives random configurations (witnesses, the mesh's largest triangles, on all; hulls of
+the rest; meshes where both are unsure), with the share each settles.
 The goal (issue 15) is an exact / hull ratio >= 0.8 on the static workspaces.
 """
 
@@ -119,17 +120,17 @@ def exact_cost(n: int, motions: int) -> None:
     print(f"\nwhere the time goes on random configurations (mean over the workspaces, 1 thread, us per configuration "
           f"of the batch):\n  one hull pass {p[0]:.2f} = forward kinematics {p[1]:.2f} + placements and broad phase "
           f"(AABB trees, no pair tested) {p[2] - p[1]:.2f} + narrow phase {p[0] - p[2]:.2f}\n"
-          f"  exact: inscribed spheres (NumPy) {p[3]:.2f}, proving {p[4]:.0%}; hulls of the rest {p[5]:.2f}, "
-          f"leaving {p[6]:.1%} hull contacts; witnesses on those {p[7]:.2f}, settling {p[8]:.0%}; meshes of the "
-          f"others {p[9]:.2f}\n  sum {p[3] + p[5] + p[7] + p[9]:.2f} against {p[0]:.2f}: ratio "
-          f"{p[0] / (p[3] + p[5] + p[7] + p[9]):.2f}; with spheres for free {p[0] / (p[5] + p[7] + p[9]):.2f}")
+          f"  exact: witnesses on all {p[3]:.2f}, settling {p[4]:.0%}; hulls of the rest {p[5]:.2f}, leaving "
+          f"{p[6]:.1%} unsure; meshes of those {p[7]:.2f}\n  sum {p[3] + p[5] + p[7]:.2f} against {p[0]:.2f}: "
+          f"ratio {p[0] / (p[3] + p[5] + p[7]):.2f}")
 
 
 def profile(checker: CollisionChecker, qs: np.ndarray) -> list[float]:
     """Us per configuration of ``qs`` (best of three) of: one hull pass; the forward kinematics
     alone (a pool without geometry); kinematics, placements and broad phase without a pair to test;
-    the exact order's stages (spheres, hulls of the rest, witnesses on the hull contacts left,
-    meshes of those the witnesses did not settle), with the shares each settles."""
+    the exact checker's stages on random configurations (witnesses on all, hulls of the rest,
+    meshes of the configurations whose hulls collide and whose witnesses do not), with the shares
+    of ``qs`` the witnesses settle and that are left unsure."""
     import pinocchio as pin
 
     def pass_us(fn, q):
@@ -148,16 +149,13 @@ def profile(checker: CollisionChecker, qs: np.ndarray) -> list[float]:
     no_pairs.removeAllCollisionPairs()
     kinematics_only = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(model, pin.GeometryModel(), 1)
     broad_only = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(model, no_pairs, 1)
-    proof = checker.sphere_proof
-    proven = proof.collides(qs)
-    rest = qs[~proven]
-    contacts = rest[checker._collides(checker.pool, rest)]
-    settled = checker._collides(checker.witness_pool, contacts)
+    settled = checker._collides(checker.witness_pool, qs)
+    rest = qs[~settled]
+    unsure = rest[checker._collides(checker.pool, rest)]
     return [pass_us(pool_pass(checker.pool), qs), pass_us(pool_pass(kinematics_only), qs),
-            pass_us(pool_pass(broad_only), qs), pass_us(proof.collides, qs), proven.mean(),
-            pass_us(pool_pass(checker.pool), rest), len(contacts) / len(qs),
-            pass_us(pool_pass(checker.witness_pool), contacts), settled.mean() if len(settled) else 0.0,
-            pass_us(pool_pass(checker.mesh_pool), contacts[~settled])]
+            pass_us(pool_pass(broad_only), qs), pass_us(pool_pass(checker.witness_pool), qs), settled.mean(),
+            pass_us(pool_pass(checker.pool), rest), len(unsure) / len(qs),
+            pass_us(pool_pass(checker.mesh_pool), unsure)]
 
 
 if __name__ == "__main__":

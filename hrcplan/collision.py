@@ -3,23 +3,20 @@
 It checks the robot against the static obstacles, against itself (pairs the SRDF does not
 disable) and against the person's arm: two capsules per arm pose (upper arm, forearm) whose radii
 carry the safety margin. A configuration is in collision exactly when its real meshes (Coal BVHs)
-are, answered by four geometries of each link, cheapest first:
+are, answered by three geometries of each link, cheapest first:
 
-* spheres inside the mesh (:mod:`hrcplan.sphere_proof`): one reaching into a world object too large
-  to fit in the link's hull proves the mesh collides with it; tested in NumPy for a whole large
-  batch at once, while recent large batches mostly collide (uniform sampling);
 * the convex hull (contains the mesh): a free hull proves a free mesh;
 * the witness, the ``WITNESS_TRIANGLES`` largest triangles of the mesh (a subset of its surface):
   a colliding witness proves a colliding mesh, and on a colliding configuration it costs a fraction
   of the mesh (most configurations whose hulls collide are settled here);
 * the mesh itself, only for configurations whose hulls collide and whose witnesses do not.
 
-After the spheres, batches ask the witnesses first, and then the hulls of the rest, while
-witnesses settle many configurations; else the hulls, then witnesses on the hull contacts while
-they settle most of them, then the meshes (a planner's motions are mostly free, and its hull
-contacts mostly near contacts that witnesses miss), as the checker's last few batches show: the
-order changes the cost, never the answer. Motion checks only ask whether every sample is valid
-(:meth:`CollisionChecker.all_valid`): the meshes stop at the first collision.
+Batches ask the witnesses first, and then the hulls of the rest, while witnesses settle many
+configurations (uniform sampling: most collide deeply); else the hulls, then witnesses on the hull
+contacts while they settle enough of them, then the meshes (a planner's motions are mostly free,
+and its hull contacts mostly near contacts that witnesses miss), as the checker's last few
+batches show: the order changes the cost, never the answer. Motion checks only ask whether every
+sample is valid (:meth:`CollisionChecker.all_valid`): the meshes stop at the first collision.
 
 The arm can be one pose or a set of poses (K samples x M predicted steps);
 :meth:`CollisionChecker.at_steps` restricts a checker to some time steps. Geometry fixed to the world (the robot's base link) is never paired with the
@@ -42,7 +39,6 @@ import numpy as np
 import pinocchio as pin
 
 from hrcplan.robot import Robot, se3
-from hrcplan.sphere_proof import SphereProof
 from hrcplan.workspace import HumanSpec, Obstacle
 
 HUMAN_PREFIX = "human"
@@ -54,9 +50,6 @@ WITNESS_FIRST_ABOVE = 0.35  # share witnesses settle above which they go first (
 WITNESS_ON_CONTACTS_ABOVE = 0.4  # share of hull contacts witnesses settle above which they go before the meshes
 RECENT = 0.2  # weight of the latest batch in the shares of recent batches (about the last five count)
 CHUNK = 512  # a larger batch is checked in chunks, each ordered by the ones before it
-SPHERES_MIN_BATCH = 64  # smaller batches skip the sphere proof: its NumPy calls cost more than it saves
-SPHERES_ABOVE = 0.3  # share of colliding configurations (recent large batches) above which spheres are asked
-SPHERES_FIRST_ABOVE = 0.05  # share of configurations the spheres prove above which they go first
 
 
 def _threads() -> int:
@@ -284,12 +277,9 @@ class CollisionChecker:
         n_robot = robot.collision_model.ngeoms
         self.world_pairs = np.array([p.second >= n_robot for p in self.geom.collisionPairs], dtype=bool)
         self._pool = self._mesh_pool = self._witness_pool = None
-        self._sphere_proof: SphereProof | None | bool = False  # False: not built yet
         # over recent batches (for the test order): the share of configurations whose hulls collide,
         # and of those, the share whose witnesses do (1 until witnesses are asked)
         self._hull_share, self._proof_share, self._batches = 0.0, 1.0, 0
-        # over recent large batches: the share of configurations that collided, and that spheres proved
-        self._collision_share, self._sphere_share, self._large_batches = 0.0, 1.0, 0
 
     # --- construction -------------------------------------------------------------------------
     def _build_geometry(self, robot_geom: pin.GeometryModel) -> pin.GeometryModel:
@@ -369,16 +359,6 @@ class CollisionChecker:
         return self._broadphase_pool("_witness_pool", self.witness_geom)
 
     @property
-    def sphere_proof(self) -> SphereProof | None:
-        """The inscribed-sphere proof of collisions (built on first use; None when the checker is not
-        exact, the robot has joints it cannot move in NumPy, or no sphere can prove anything)."""
-        if self._sphere_proof is False:
-            proof = SphereProof(self.robot.model, self.mesh_geom, self.robot.collision_model.ngeoms) \
-                if self.exact and SphereProof.supports(self.robot.model) else None
-            self._sphere_proof = None if proof is None or proof.empty else proof
-        return self._sphere_proof
-
-    @property
     def num_pairs(self) -> int:
         return len(self.geom.collisionPairs)
 
@@ -409,40 +389,19 @@ class CollisionChecker:
 
     def collides_batch(self, qs: np.ndarray) -> np.ndarray:
         """Collision flags (N,), True where a configuration of ``qs`` (N, dof) collides, in parallel over
-        the broad-phase pools. Exact checkers first let the links' inscribed spheres prove what they
-        can of a large batch (:mod:`hrcplan.sphere_proof`; see :meth:`_proven_by_spheres`), then
-        check the rest in chunks of ``CHUNK`` (each ordered by the ones before it): while witnesses settle many of the recent configurations (:meth:`witnesses_settle`),
-        witnesses, then the hulls of the others; else hulls alone; then the meshes of the
-        configurations whose hulls collide and whose witnesses did not."""
+        the broad-phase pools, in chunks of ``CHUNK`` (each ordered by the ones before it): while
+        witnesses settle many of the recent configurations (:meth:`witnesses_settle`), witnesses,
+        then the hulls of the others; else hulls, then witnesses on the hull contacts while they
+        settle enough of them (``WITNESS_ON_CONTACTS_ABOVE``); then the meshes of the configurations
+        whose hulls collide and whose witnesses did not."""
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
         if not self.exact:
             return self._collides(self.pool, qs)
-        if len(qs) < SPHERES_MIN_BATCH:
-            return self._confirmed(qs)
-        hit = self._proven_by_spheres(qs)
-        rest = np.flatnonzero(~hit)
-        for start in range(0, len(rest), CHUNK):
-            chunk = rest[start:start + CHUNK]
-            hit[chunk] = self._confirmed(qs[chunk])
-        self._large_batches += 1  # the first ones are averaged, then the latest weighs RECENT
-        self._collision_share += max(RECENT, 1.0 / self._large_batches) * (hit.mean() - self._collision_share)
-        return hit
+        if len(qs) <= CHUNK:
+            return self._collides_exact(qs)
+        return np.concatenate([self._collides_exact(qs[i:i + CHUNK]) for i in range(0, len(qs), CHUNK)])
 
-    def _proven_by_spheres(self, qs: np.ndarray) -> np.ndarray:
-        """Flags (N,) of the configurations of a large batch that the inscribed spheres prove colliding:
-        asked while most recent large batches collided (a planner's path checks, mostly free, never
-        pay for them) and the spheres proved enough of them (while they are not asked, that share
-        drifts back toward trying). All False when not asked."""
-        if self._collision_share <= SPHERES_ABOVE or self.sphere_proof is None:
-            return np.zeros(len(qs), dtype=bool)
-        if self._sphere_share <= SPHERES_FIRST_ABOVE:
-            self._sphere_share += RECENT * RECENT * (1.0 - self._sphere_share)
-            return np.zeros(len(qs), dtype=bool)
-        hit = self.sphere_proof.collides(qs)
-        self._sphere_share += RECENT * (hit.mean() - self._sphere_share)
-        return hit
-
-    def _confirmed(self, qs: np.ndarray) -> np.ndarray:
+    def _collides_exact(self, qs: np.ndarray) -> np.ndarray:
         """Exact flags (N,) of ``qs`` by witnesses, hulls and meshes (see :meth:`collides_batch`)."""
         if not len(qs):
             return np.zeros(0, dtype=bool)
@@ -536,7 +495,7 @@ class CollisionChecker:
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
         if not self.within_limits(qs).all():
             return False
-        if not self.exact or len(qs) >= SPHERES_MIN_BATCH:
+        if not self.exact:
             return not self.collides_batch(qs).any()
         contacts = qs[self._collides(self.pool, qs)]
         if not len(contacts):

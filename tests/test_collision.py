@@ -10,7 +10,7 @@ import pytest
 
 from conftest import DISASSEMBLY, FIXTURES, STATIC
 from hrcplan import workspace
-from hrcplan.collision import SPHERES_ABOVE, WITNESS_FIRST_ABOVE, WITNESS_TRIANGLES, CollisionChecker, HumanArm, witness_model
+from hrcplan.collision import WITNESS_FIRST_ABOVE, WITNESS_TRIANGLES, CollisionChecker, HumanArm, witness_model
 from hrcplan.robot import load_robot
 from hrcplan.scene import load_scene
 from hrcplan.workspace import Obstacle, Pose, RobotSpec
@@ -252,9 +252,9 @@ def test_witnesses_are_parts_of_the_meshes(ur5):
 
 
 def test_exact_checker_answers_as_the_meshes_on_random_configurations():
-    """Whichever test runs first (inscribed spheres, witnesses, hulls), a configuration collides
-    exactly when its real meshes do; random configurations over the whole joint range (most
-    collide, some only by their hulls)."""
+    """Whichever test runs first (witnesses, or hulls with or without witnesses on their contacts),
+    a configuration collides exactly when its real meshes do; random configurations over the whole
+    joint range (most collide, some only by their hulls)."""
     scene = load_scene(workspace.load(STATIC[0]), check_task=False, threads=1)
     checker = scene.checker
     hulls = CollisionChecker(scene.robot, scene.workspace.obstacles, threads=1, exact=False)
@@ -262,19 +262,13 @@ def test_exact_checker_answers_as_the_meshes_on_random_configurations():
     reference = np.array([_meshes_collide(checker, q) for q in qs])
     hull_hit = hulls.collides_batch(qs)
     assert (hull_hit & ~reference).sum() >= 3 and 0.3 < reference.mean() < 0.95  # both kinds of case occur
-    proven = checker.sphere_proof.collides(qs)
-    assert proven.sum() > 0.5 * reference.sum() and not (proven & ~reference).any()  # spheres prove most, never wrongly
-    assert checker.witnesses_settle() == 0.0  # a new checker starts with the hulls, without spheres
+    assert checker.witnesses_settle() == 0.0  # a new checker starts with the hulls, witnesses on their contacts
+    np.testing.assert_array_equal(checker.collides_batch(qs[:300]), reference[:300])
+    assert checker.witnesses_settle() > WITNESS_FIRST_ABOVE  # after a batch that mostly collided: witnesses first
     np.testing.assert_array_equal(checker.collides_batch(qs), reference)
-    assert checker._collision_share > SPHERES_ABOVE  # most collided: the next large batch asks the spheres
-    np.testing.assert_array_equal(checker.collides_batch(qs), reference)  # spheres, then hulls and meshes
-    assert checker._sphere_share > 0.2
-    np.testing.assert_array_equal(checker.collides_batch(qs[:40]), reference[:40])  # small: no spheres
-    checker._hull_share = checker._proof_share = 1.0  # as after batches that collided: witnesses first
-    assert checker.witnesses_settle() > WITNESS_FIRST_ABOVE
-    np.testing.assert_array_equal(checker.collides_batch(qs[:40]), reference[:40])
-    checker._sphere_share = 0.0  # spheres proved too little lately: skipped
-    np.testing.assert_array_equal(checker.collides_batch(qs), reference)
+    assert checker.witnesses_settle() > WITNESS_FIRST_ABOVE  # and they did settle most
+    checker._hull_share = checker._proof_share = 0.0  # as after free batches: hulls, then the meshes alone
+    np.testing.assert_array_equal(checker.collides_batch(qs[:300]), reference[:300])
     np.testing.assert_array_equal([checker.in_collision(q) for q in qs], reference)
     for batch in np.array_split(np.arange(len(qs)), 60):  # motion checks ask whether all are valid
         assert checker.all_valid(qs[batch]) == (not reference[batch].any())
