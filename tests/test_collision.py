@@ -252,8 +252,9 @@ def test_witnesses_are_parts_of_the_meshes(ur5):
 
 
 def test_exact_checker_answers_as_the_meshes_on_random_configurations():
-    """Whichever test runs first, a configuration collides exactly when its real meshes do; random
-    configurations over the whole joint range (most collide, some only by their hulls)."""
+    """Whichever test runs first (witnesses, or hulls with or without witnesses on their contacts),
+    a configuration collides exactly when its real meshes do; random configurations over the whole
+    joint range (most collide, some only by their hulls)."""
     scene = load_scene(workspace.load(STATIC[0]), check_task=False, threads=1)
     checker = scene.checker
     hulls = CollisionChecker(scene.robot, scene.workspace.obstacles, threads=1, exact=False)
@@ -261,9 +262,13 @@ def test_exact_checker_answers_as_the_meshes_on_random_configurations():
     reference = np.array([_meshes_collide(checker, q) for q in qs])
     hull_hit = hulls.collides_batch(qs)
     assert (hull_hit & ~reference).sum() >= 3 and 0.3 < reference.mean() < 0.95  # both kinds of case occur
-    assert checker.witnesses_settle() == 0.0  # a new checker starts with the hulls
-    np.testing.assert_array_equal(checker.collides_batch(qs), reference)
-    assert checker.witnesses_settle() > WITNESS_FIRST_ABOVE  # after a batch that mostly collided: witnesses
+    assert checker.witnesses_settle() == 0.0  # a new checker starts with the hulls, witnesses on their contacts
+    np.testing.assert_array_equal(checker.collides_batch(qs[:300]), reference[:300])
+    assert checker.witnesses_settle() > WITNESS_FIRST_ABOVE  # after a batch that mostly collided: witnesses first
     np.testing.assert_array_equal(checker.collides_batch(qs), reference)
     assert checker.witnesses_settle() > WITNESS_FIRST_ABOVE  # and they did settle most
+    checker._hull_share = checker._proof_share = 0.0  # as after free batches: hulls, then the meshes alone
+    np.testing.assert_array_equal(checker.collides_batch(qs[:300]), reference[:300])
     np.testing.assert_array_equal([checker.in_collision(q) for q in qs], reference)
+    for batch in np.array_split(np.arange(len(qs)), 60):  # motion checks ask whether all are valid
+        assert checker.all_valid(qs[batch]) == (not reference[batch].any())
