@@ -9,17 +9,19 @@ and the arm as K x M predicted capsules (merged per step, the default, and each 
 then the ratios. Then, on every shipped static workspace (1 thread): the exact checker (hulls,
 then the meshes of configurations whose hulls collide) against hulls alone, on random
 configurations (``valid_batch``) and on a planner's work, straight motions of at most 0.3 rad per
-joint from valid configurations (``motion_valid`` at 0.02 rad); the best of three alternating
+joint from valid configurations (``motion_valid`` at 0.02 rad); the best of five alternating
 rounds; and how many configurations the two disagree on (hull-colliding, mesh-free). Then where
-the exact checker's time goes on the random configurations: the share whose hulls collide, whose
-witnesses (each mesh's largest triangles) settle them, that need the meshes, and the cost of a
-pass of each geometry over them (us per configuration) beside the plain order hulls -> meshes.
+the time goes on the random configurations (us per configuration): a hull pass split into forward
+kinematics, placements and broad phase, and narrow phase; and the exact checker's stages in the
+order it gives random configurations (witnesses, the mesh's largest triangles, on all; hulls of
+the rest; meshes where both are unsure), with the share each settles.
 The goal (issue 15) is an exact / hull ratio >= 0.8 on the static workspaces.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
@@ -103,7 +105,7 @@ def exact_cost(n: int, motions: int) -> None:
 
         cfg = [0.0, 0.0]
         mot = [0.0, 0.0]
-        for _ in range(3):  # alternate, so that a busy moment of the machine hits both
+        for _ in range(5):  # alternate, so that a busy moment of the machine hits both
             cfg = [max(cfg[0], rate(hulls.valid_batch, qs)), max(cfg[1], rate(exact.valid_batch, qs))]
             mot = [max(mot[0], rate(motion_rate(hulls), pairs)), max(mot[1], rate(motion_rate(exact), pairs))]
         only_hull = int((exact.valid_batch(qs) & ~hulls.valid_batch(qs)).sum())
@@ -112,30 +114,48 @@ def exact_cost(n: int, motions: int) -> None:
               f"{mot[1]:>12.0f} {mot[1] / mot[0]:>6.2f} {only_hull:>15}")
         profiles.append(profile(exact, qs))
     print(f"all static workspaces: exact throughput / hull throughput = {totals[0] / totals[1]:.2f} "
-          f"(configurations), {totals[2] / totals[3]:.2f} (motions)")
+          f"(configurations), {totals[2] / totals[3]:.2f} (motions); load average {os.getloadavg()[0]:.2f} "
+          f"on {os.cpu_count()} CPUs")
     p = np.mean(profiles, axis=0)
-    print(f"\nwhere the time goes on random configurations (mean over the workspaces, 1 thread): hulls collide "
-          f"{p[0]:.0%}, witnesses settle {p[1]:.0%}, meshes needed {p[2]:.1%} (of which {p[3]:.0%} collide)\n"
-          f"pass over all, us/configuration: hulls {p[4]:.2f}, witnesses {p[5]:.2f}, meshes {p[6]:.2f}; a mesh "
-          f"confirmation costs {p[7]:.1f} us per configuration whose hulls collide ({p[8]:.1f} us where witnesses "
-          f"miss)\nplain order hulls -> meshes: ratio {p[4] / (p[4] + p[0] * p[7]):.2f}; witnesses first, hulls "
-          f"of the rest, meshes where both are unsure: ratio {p[4] / (p[5] + (1 - p[1]) * p[4] + p[2] * p[8]):.2f}")
+    print(f"\nwhere the time goes on random configurations (mean over the workspaces, 1 thread, us per configuration "
+          f"of the batch):\n  one hull pass {p[0]:.2f} = forward kinematics {p[1]:.2f} + placements and broad phase "
+          f"(AABB trees, no pair tested) {p[2] - p[1]:.2f} + narrow phase {p[0] - p[2]:.2f}\n"
+          f"  exact: witnesses on all {p[3]:.2f}, settling {p[4]:.0%}; hulls of the rest {p[5]:.2f}, leaving "
+          f"{p[6]:.1%} unsure; meshes of those {p[7]:.2f}\n  sum {p[3] + p[5] + p[7]:.2f} against {p[0]:.2f}: "
+          f"ratio {p[0] / (p[3] + p[5] + p[7]):.2f}")
 
 
 def profile(checker: CollisionChecker, qs: np.ndarray) -> list[float]:
-    """Shares of ``qs`` whose hulls collide, that witnesses settle, that need meshes (and of those the
-    colliding share); us per configuration of one pass of hulls, witnesses, meshes over all of
-    ``qs``, of meshes over the hull-colliding ones and over the unsettled ones."""
-    def pass_us(pool, q):
-        return 1e6 / max(rate(lambda x: checker._collides(pool, x), q) for _ in range(3)) if len(q) else 0.0
+    """Us per configuration of ``qs`` (best of three) of: one hull pass; the forward kinematics
+    alone (a pool without geometry); kinematics, placements and broad phase without a pair to test;
+    the exact checker's stages on random configurations (witnesses on all, hulls of the rest,
+    meshes of the configurations whose hulls collide and whose witnesses do not), with the shares
+    of ``qs`` the witnesses settle and that are left unsure."""
+    import pinocchio as pin
 
-    hull = checker._collides(checker.pool, qs)
-    witness = checker._collides(checker.witness_pool, qs)
-    unsure = hull & ~witness
-    mesh_unsure = checker._collides(checker.mesh_pool, qs[unsure])
-    return [hull.mean(), witness.mean(), unsure.mean(), mesh_unsure.mean() if len(mesh_unsure) else 0.0,
-            pass_us(checker.pool, qs), pass_us(checker.witness_pool, qs), pass_us(checker.mesh_pool, qs),
-            pass_us(checker.mesh_pool, qs[hull]), pass_us(checker.mesh_pool, qs[unsure])]
+    def pass_us(fn, q):
+        return 1e6 * min(timed(fn, q) for _ in range(3)) / len(qs) if len(q) else 0.0
+
+    def timed(fn, q):
+        t = time.perf_counter()
+        fn(q)
+        return time.perf_counter() - t
+
+    def pool_pass(pool):
+        return lambda q: pin.computeCollisionsInParallel(1, pool, np.asfortranarray(q.T), True)
+
+    model = checker.robot.model
+    no_pairs = checker.geom.clone()
+    no_pairs.removeAllCollisionPairs()
+    kinematics_only = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(model, pin.GeometryModel(), 1)
+    broad_only = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(model, no_pairs, 1)
+    settled = checker._collides(checker.witness_pool, qs)
+    rest = qs[~settled]
+    unsure = rest[checker._collides(checker.pool, rest)]
+    return [pass_us(pool_pass(checker.pool), qs), pass_us(pool_pass(kinematics_only), qs),
+            pass_us(pool_pass(broad_only), qs), pass_us(pool_pass(checker.witness_pool), qs), settled.mean(),
+            pass_us(pool_pass(checker.pool), rest), len(unsure) / len(qs),
+            pass_us(pool_pass(checker.mesh_pool), unsure)]
 
 
 if __name__ == "__main__":
