@@ -189,3 +189,25 @@ def test_shipped_radius_covers_held_out_trials_in_every_motion_state():
         assert set(by_state) == set(STATES)
         for row in by_state.values():
             assert row["windows"] >= 30 and 0.90 <= min(row["coverage"].values()) <= 1.0
+
+
+def test_a_test_file_that_is_training_data_or_missing_is_refused_naming_it(tmp_path):
+    """train predictor / train calibration: a --test file that is missing or is training data gives one
+    line naming it, exit 2, and nothing written (recalibration refuses it before calibrating)."""
+    from typer.testing import CliRunner
+
+    from hrcplan.cli import app
+
+    run = lambda *a: CliRunner().invoke(app, [str(x) for x in a])  # noqa: E731
+    data = tmp_path / "m.npz"
+    assert run("dataset", "motions", "--out", data, "--per-kind", 4, "--varied", 16, "--seed", 2).exit_code == 0
+    missing = tmp_path / "nope.csv"
+    res = run("train", "predictor", "--data", data, "--epochs", 1, "--windows-per-epoch", 64, "--hidden", 8,
+              "--out", tmp_path / "never", "--test", missing)
+    assert res.exit_code == 2 and "nope.csv" in res.stderr and "Traceback" not in res.output
+    first = tmp_path / "first"
+    assert run("train", "predictor", "--data", data, "--epochs", 1, "--windows-per-epoch", 64, "--hidden", 8,
+               "--out", first, "--seed", 3).exit_code == 0
+    res = run("train", "calibration", "--model", first, "--data", data, "--out", tmp_path / "bad", "--test", data)
+    assert res.exit_code == 2 and "m.npz" in res.stderr and "--test" in res.stderr
+    assert not (tmp_path / "bad" / "model.pt").exists()

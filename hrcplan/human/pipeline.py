@@ -86,9 +86,12 @@ def train_predictor(data: list[Path], out: Path, settings: training.TrainSetting
 
     trajs, sources, groups = training.load_training_data(data, rate_hz, columns)
     test = list(test or [])
-    overlap = {file_record(p)["sha256"] for p in test} & {s["sha256"] for s in sources}
-    if overlap:
-        raise InputError("a --test file is also training data", key="--test")
+    trained = {s["sha256"] for s in sources}
+    for p in test:
+        if not Path(p).is_file():
+            raise InputError("no such --test file", p, "--test")
+        if file_record(p)["sha256"] in trained:
+            raise InputError("this --test file is also training data", p, "--test")
     start = time.perf_counter()
     npz = sum(Path(p).suffix.lower() == ".npz" for p in data)
     result = training.train(trajs, settings, init, progress, groups, capture_group=npz)
@@ -162,6 +165,13 @@ def recalibrate_predictor(model: str, data: Path, out: Path, command: str, test:
                          "the one no weight has seen", data, "--data")
     if "split_seed" not in predictor.meta:
         raise InputError("the model's record has no split_seed", model, "meta.record")
+    extra, extra_sources = [], []  # read and checked before the (long) calibration
+    for path in test or []:
+        found = training.load_file(Path(path), rate_hz, columns)
+        extra += found
+        extra_sources.append(file_record(path, trajectories=len(found)))
+        if extra_sources[-1]["sha256"] in trained:
+            raise InputError("this --test file is training data of this model", path, "--test")
     parts = training.split(len(trajs), int(predictor.meta["split_seed"]))
     calib = training.cut_windows([trajs[i] for i in parts["calib"]], EVAL_STRIDE)
     with _progress(progress) as bar:
@@ -172,13 +182,6 @@ def recalibrate_predictor(model: str, data: Path, out: Path, command: str, test:
     sets = {name: training.cut_windows([trajs[i] for i in parts["test"]], EVAL_STRIDE)}
     moves = load_moves(data)
     moving = {name: training.cut_windows([moves[i] for i in parts["test"]], EVAL_STRIDE)} if moves is not None else {}
-    extra, extra_sources = [], []
-    for path in test or []:
-        found = training.load_file(Path(path), rate_hz, columns)
-        extra += found
-        extra_sources.append(file_record(path, trajectories=len(found)))
-    if {s["sha256"] for s in extra_sources} & trained:
-        raise InputError("a --test file is training data of this model", key="--test")
     if extra:
         sets["test files (never trained on)"] = training.cut_windows(extra, EVAL_STRIDE)
     scores = _score(predictor, sets, seed, progress, moving)
