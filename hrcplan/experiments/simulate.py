@@ -148,8 +148,7 @@ class CaseRun:
     """One case of one trial: per cycle ``times_s`` (N,), ``q`` (N, dof) rad, ``clearance_m`` (N,) to the
     true arm, ``contact`` (N,); the re-plan ``events``; ``completion_s`` (None if the goal was not
     reached); ``initial`` the first trajectory; ``forecast`` (N, S, 3, 3) m and ``widen`` (N, S, 2) m:
-    the arm the case checked against each cycle (NaN where it did not check), or None; ``trajectory``
-    the trajectory the robot followed (every re-plan keeps what came before it)."""
+    the arm the case checked against each cycle (NaN where it did not check), or None."""
 
     case: str
     times_s: np.ndarray
@@ -161,7 +160,6 @@ class CaseRun:
     initial: Trajectory | None = None
     forecast: np.ndarray | None = None
     widen: np.ndarray | None = None
-    trajectory: Trajectory | None = None
 
 
 # --- the person's motion ------------------------------------------------------------------------------
@@ -554,7 +552,7 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         run.events.append(Event(t, reason, outcome, time.perf_counter() - wall0, latency))
         busy_until = t + latency
         need_plan = outcome not in ("plan", "keep")
-    run.times_s, run.q, run.trajectory = np.array(times), np.array(qs), traj
+    run.times_s, run.q = np.array(times), np.array(qs)
     run.clearance_m, run.contact = np.array(clear), np.array(contact, bool)
     if case != "no-human":
         size = max((len(f.times_s) for f in forecasts if f is not None), default=1)

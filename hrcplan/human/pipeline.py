@@ -73,6 +73,21 @@ def _score(predictor: Predictor, sets: dict[str, np.ndarray], seed: int, progres
     return out
 
 
+def _test_files(paths: list[Path] | None, rate_hz: float | None, columns: list[int] | None, trained: set[str]
+                ) -> tuple[list[np.ndarray], list[dict]]:
+    """The trajectories of the ``--test`` capture files and a record of each; InputError naming the
+    first that cannot be read or whose sha256 is one of the ``trained`` files'."""
+    extra, records = [], []
+    for path in paths or []:
+        found = training.load_file(Path(path), rate_hz, columns)
+        record = file_record(path, trajectories=len(found))
+        if record["sha256"] in trained:
+            raise InputError("this --test file is training data of the model", path, "--test")
+        extra += found
+        records.append(record)
+    return extra, records
+
+
 def train_predictor(data: list[Path], out: Path, settings: training.TrainSettings, command: str,
                     init: Predictor | None = None, init_name: str | None = None, rate_hz: float | None = None,
                     columns: list[int] | None = None, test: list[Path] | None = None,
@@ -85,13 +100,7 @@ def train_predictor(data: list[Path], out: Path, settings: training.TrainSetting
     import torch
 
     trajs, sources, groups = training.load_training_data(data, rate_hz, columns)
-    test = list(test or [])
-    trained = {s["sha256"] for s in sources}
-    for p in test:
-        if not Path(p).is_file():
-            raise InputError("no such --test file", p, "--test")
-        if file_record(p)["sha256"] in trained:
-            raise InputError("this --test file is also training data", p, "--test")
+    extra, extra_sources = _test_files(test, rate_hz, columns, {s["sha256"] for s in sources})
     start = time.perf_counter()
     npz = sum(Path(p).suffix.lower() == ".npz" for p in data)
     result = training.train(trajs, settings, init, progress, groups, capture_group=npz)
@@ -113,11 +122,6 @@ def train_predictor(data: list[Path], out: Path, settings: training.TrainSetting
         if moves is not None and members:
             first = int(np.flatnonzero(groups == source["group"])[0])
             moving[name] = training.cut_windows([moves[i - first] for i in members], EVAL_STRIDE)
-    extra, extra_sources = [], []
-    for path in test:
-        found = training.load_file(Path(path), rate_hz, columns)
-        extra += found
-        extra_sources.append(file_record(path, trajectories=len(found)))
     if extra:
         sets["test files (never trained on)"] = training.cut_windows(extra, EVAL_STRIDE)
     scores = _score(predictor, sets, settings.seed, progress, moving)
@@ -165,13 +169,7 @@ def recalibrate_predictor(model: str, data: Path, out: Path, command: str, test:
                          "the one no weight has seen", data, "--data")
     if "split_seed" not in predictor.meta:
         raise InputError("the model's record has no split_seed", model, "meta.record")
-    extra, extra_sources = [], []  # read and checked before the (long) calibration
-    for path in test or []:
-        found = training.load_file(Path(path), rate_hz, columns)
-        extra += found
-        extra_sources.append(file_record(path, trajectories=len(found)))
-        if extra_sources[-1]["sha256"] in trained:
-            raise InputError("this --test file is training data of this model", path, "--test")
+    extra, extra_sources = _test_files(test, rate_hz, columns, trained)  # before the (long) calibration
     parts = training.split(len(trajs), int(predictor.meta["split_seed"]))
     calib = training.cut_windows([trajs[i] for i in parts["calib"]], EVAL_STRIDE)
     with _progress(progress) as bar:
