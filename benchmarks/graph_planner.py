@@ -20,7 +20,9 @@ ones say nothing) in each held-out workspace:
 
 With --person every held-out workspace gets a person across the workstation (seeded, motion A or
 B) and the checker the arm now and the shipped predictor's 5 Monte Carlo samples 2 s ahead.
-Prints success (graph and ablation: neural-only and with repair), median planning time and
+Prints success (graph and ablation: neural-only, i.e. every step of the path from the proposer, the
+network or in the ablation the straight step; "with random candidates", the old measure that let
+random steps count; and with repair), median planning time and
 median EE path length per planner, and the ratios the issue asks about (stderr); the JSON document
 (schema hrcplan.bench.graph_planner/1) goes to stdout. Every path is validated by the core.
 """
@@ -39,9 +41,9 @@ from hrcplan.io import console, emit_json
 from hrcplan.paths import shortcut
 from hrcplan.scenarios import scenarios
 from hrcplan.scene import load_scene
+from hrcplan_gnn.datasets import HELD_OUT  # never in training: `dataset paths` refuses them
 from hrcplan_gnn.planner import GraphPlanner
 
-HELD_OUT = ("03_boxes", "07_pipes", "11_corner")  # never in the shipped model's training data
 PLANNERS = ("graph", "graph_straight", "graph_straight_noise", "bfmt", "rrt", "rrtconnect")
 
 
@@ -92,10 +94,12 @@ def write_card_section(args, summary: dict, ratios: dict) -> None:
              f"{args.time_limit:g} --seed {args.seed}{' --person' if args.person else ''}`: held-out workspaces "
              f"{', '.join(HELD_OUT)} (never in the training data), start/goal pairs whose straight line is "
              "blocked, one run, planners side by side.", "",
-             "| planner | runs | success | neural-only | median time (s) | median EE length (m) |", "|---|---|---|---|---|---|"]
+             "| planner | runs | success | neural-only (proposer steps only) | with random candidates (old measure) "
+             "| median time (s) | median EE length (m) |", "|---|---|---|---|---|---|---|"]
     for name, s in summary.items():
         no = f"{s['neural_only_rate']:.1%}" if "neural_only_rate" in s else ""
-        lines.append(f"| {LABELS[name]} | {s['runs']} | {s['success_rate']:.1%} | {no} | "
+        nr = f"{s['neural_only_with_random_rate']:.1%}" if "neural_only_with_random_rate" in s else ""
+        lines.append(f"| {LABELS[name]} | {s['runs']} | {s['success_rate']:.1%} | {no} | {nr} | "
                      f"{s['median_planning_time_s']:.3f} | {s['median_ee_path_length_m']:.3f} |")
     lines += ["", "Ratios: " + "; ".join(f"{k} {v:.3f}" for k, v in ratios.items()), ""]
     card = Path(args.card)
@@ -168,7 +172,7 @@ def report(args, rows: list[dict]) -> None:
     """The table and ratios (stderr), the card section (with --card) and the JSON document (stdout)."""
     names = list(PLANNERS) + ["rrtstar", "rrtconnect_shortcut"]
     summary = {}
-    table = Table("planner", "runs", "success", "neural-only", "median time (s)", "median EE length (m)",
+    table = Table("planner", "runs", "success", "neural-only", "with random", "median time (s)", "median EE length (m)",
                   title=f"held-out {', '.join(HELD_OUT)}" + (" with the person's arm (now + 5 predicted)" if args.person
                                                               else ""))
     for name in names:
@@ -179,12 +183,17 @@ def report(args, rows: list[dict]) -> None:
              "median_ee_path_length_m": median([x["ee_path_length_m"] for x in ok])}
         if name.startswith("graph"):
             s["neural_only_rate"] = sum(bool(x["success"] and x["stats"].get("neural_only")) for x in r) / max(1, len(r))
+            s["neural_only_with_random_rate"] = sum(bool(x["success"] and x["stats"].get("neural_only_with_random"))
+                                                    for x in r) / max(1, len(r))
+            s["mean_random_steps"] = float(np.mean([x["stats"].get("random_steps", 0) for x in r])) if r else 0.0
+            s["mean_proposer_steps"] = float(np.mean([x["stats"].get("proposer_steps", 0) for x in r])) if r else 0.0
             s["median_fallback_time_s"] = median([x["stats"].get("fallback_time_s", 0.0) for x in r])
             s["mean_candidates"] = float(np.mean([x["stats"].get("candidates", 0) for x in r])) if r else 0.0
             s["mean_network_calls"] = float(np.mean([x["stats"].get("network_calls", 0) for x in r])) if r else 0.0
         summary[name] = s
         table.add_row(name, str(s["runs"]), f"{s['success_rate']:.1%}",
                       f"{s['neural_only_rate']:.1%}" if "neural_only_rate" in s else "",
+                      f"{s['neural_only_with_random_rate']:.1%}" if "neural_only_with_random_rate" in s else "",
                       f"{s['median_planning_time_s']:.3f}", f"{s['median_ee_path_length_m']:.3f}")
     console.print(table)
     g = summary["graph"]
@@ -192,6 +201,10 @@ def report(args, rows: list[dict]) -> None:
         "neural_only_minus_ablation_points": 100 * (g["neural_only_rate"] - summary["graph_straight"]["neural_only_rate"]),
         "neural_only_minus_noise_ablation_points":
             100 * (g["neural_only_rate"] - summary["graph_straight_noise"]["neural_only_rate"]),
+        "with_random_minus_ablation_points":
+            100 * (g["neural_only_with_random_rate"] - summary["graph_straight"]["neural_only_with_random_rate"]),
+        "with_random_minus_noise_ablation_points":
+            100 * (g["neural_only_with_random_rate"] - summary["graph_straight_noise"]["neural_only_with_random_rate"]),
         "time_vs_rrt": g["median_planning_time_s"] / summary["rrt"]["median_planning_time_s"],
         "time_vs_bfmt": g["median_planning_time_s"] / summary["bfmt"]["median_planning_time_s"],
         "ee_vs_rrtstar_10x_time": g["median_ee_path_length_m"] / summary["rrtstar"]["median_ee_path_length_m"],

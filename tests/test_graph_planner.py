@@ -92,8 +92,27 @@ def test_planner_is_complete_through_repair(tiny_planner):
     assert outcome.success, outcome.validation.reason
     stats = outcome.result.stats
     assert stats["network_calls"] > 0
-    assert stats["neural_only"] == (stats["neural_path"] and not stats["replanned_segments"]
-                                    and not stats["fallback_segments"])
+    unrepaired = stats["neural_path"] and not stats["replanned_segments"] and not stats["fallback_segments"]
+    assert stats["neural_only_with_random"] == unrepaired
+    assert stats["neural_only"] == (unrepaired and stats["random_steps"] == 0)
+
+
+def test_a_path_random_steps_made_is_not_neural_only(tiny_planner):
+    """The straight-step proposer stays on the blocked straight line, so any path its branches make
+    needs random steps: it may count "with random candidates", never as neural-only (the old accounting
+    counted it as neural-only)."""
+    ws = wsmod.load(STATIC[0])
+    checker = CollisionChecker(load_robot(), ws.obstacles, threads=1)
+    start, goal = np.array(ws.task.start), np.array(ws.task.goal)
+    ablation = GraphPlanner(tiny_planner.weights, proposer="straight", replan_depth=0, max_iters=200, budget=20.0)
+    connected = 0
+    for seed in range(3):
+        stats = ablation.plan(PlanningProblem(checker, start, goal, 10.0, seed)).stats
+        assert not stats["neural_only"]
+        if stats["neural_path"]:
+            assert stats["random_steps"] > 0
+        connected += stats["neural_only_with_random"]
+    assert connected  # random steps did make paths: they are what the old measure counted
 
 
 def test_a_free_straight_line_is_trivial_and_asks_no_network(tiny_planner):
@@ -295,3 +314,14 @@ def test_the_fallback_gets_only_the_time_left(tiny_planner, monkeypatch):
     assert given and all(0 < limit <= left + 1e-12 for limit, left in given)
     assert not result.success and result.stats["time_limit_reached"] and result.stats["fallback_segments"] >= 1
     assert result.planning_time_s <= 2.0 + 1e-9
+
+
+def test_the_benchmark_workspaces_cannot_enter_training():
+    from hrcplan.errors import InputError
+    from hrcplan_gnn.datasets import HELD_OUT
+    from hrcplan_gnn.pipeline import expert_workspaces
+
+    held = [p for p in STATIC if any(h in p.stem for h in HELD_OUT)]
+    assert len(held) == len(HELD_OUT)
+    with pytest.raises(InputError, match="held out"):
+        expert_workspaces(held[:1])

@@ -15,6 +15,7 @@ def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
     app.command("build-graph")(build_graph_cmd)
     groups["dataset"].command("paths")(dataset_paths)
     groups["train"].command("planner")(train_planner)
+    groups["train"].command("planner-ranking")(train_planner_ranking)
 
 
 def train_planner(
@@ -33,6 +34,25 @@ def train_planner(
     settings = training.TrainSettings(epochs=epochs, seed=seed, hidden=hidden, hypotheses=hypotheses,
                                       time_budget_s=time_budget)
     doc = pipeline.train_planner(data, out, settings, command_line(), init)
+    console.print(f"saved {doc['out']}")
+    emit_json(doc)
+
+
+def train_planner_ranking(
+        data: list[Path] = typer.Option(..., "--data", help="expert paths from `hrcplan dataset paths`; repeatable"),
+        out: Path = typer.Option(..., "--out", help="folder for model.pt"),
+        init: str = typer.Option("shipped", "--init", help="'shipped' or the checkpoint folder whose ranking to train"),
+        samples: int = typer.Option(60000, "--samples", min=1, help="training states labelled by their outcomes"),
+        val_samples: int = typer.Option(20000, "--val-samples", min=1, help="validation states (held-out workspaces)"),
+        epochs: int = typer.Option(60, "--epochs", min=1),
+        threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
+        seed: int = typer.Option(0, "--seed", **options.SEED)) -> None:
+    """Train the graph planner's ranking on outcomes: each hypothesis labelled valid or not (state and
+    motion, the core's checker) and by its error to the expert's step; the steps stay as they are."""
+    from hrcplan_gnn import pipeline, ranking
+
+    settings = ranking.RankSettings(epochs=epochs, seed=seed, threads=threads)
+    doc = pipeline.rank_planner(data, out, init, settings, command_line(), samples, val_samples)
     console.print(f"saved {doc['out']}")
     emit_json(doc)
 

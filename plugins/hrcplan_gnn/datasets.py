@@ -37,6 +37,7 @@ from hrcplan.robot import load_robot
 from hrcplan.workspace import HumanSpec, MotionSource, Obstacle, Pose, Workspace
 
 ORACLE = "rrtconnect"
+HELD_OUT = ("03_boxes", "07_pipes", "11_corner")  # static workspaces never trained on: the benchmark's
 STEP_RAD = 0.3
 WORKSTATION = Obstacle(name="workstation", type="box", size=[1.8, 1.6, 0.04], pose=Pose(xyz=(0.3, 0.0, -0.02)))
 

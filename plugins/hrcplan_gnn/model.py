@@ -82,15 +82,14 @@ class GraphPlannerNet(nn.Module):
     def _head(self, robot: torch.Tensor, goal_nodes: torch.Tensor, pooled: torch.Tensor, q: torch.Tensor,
               goal: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Per-joint readout: node embeddings ``robot``, ``goal_nodes`` (B, dof, C), ``pooled`` (B, C)
-        -> steps (B, H, dof) and logits (B, H)."""
+        -> steps (B, H, dof) and the score head's input (B, 2C), detached."""
         straight = self.straight_step(q, goal)
         dof = q.shape[1]
         x = torch.cat([robot, goal_nodes, pooled[:, None].expand(-1, dof, -1),
                        torch.stack([q, goal - q, straight], dim=-1)], dim=-1)
         z = self.joint(x)  # (B, dof, C)
         steps = straight[:, None, :] + self.step(z).transpose(1, 2)  # (B, H, dof)
-        logits = self.score(torch.cat([pooled, z.mean(1)], dim=-1).detach())  # ranking must not bend the steps
-        return steps, logits
+        return steps, torch.cat([pooled, z.mean(1)], dim=-1).detach()  # detached: ranking must not bend the steps
 
     def forward(self, h: torch.Tensor, a: torch.Tensor, mask: torch.Tensor, q: torch.Tensor,
                 goal: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -105,13 +104,21 @@ class GraphPlannerNet(nn.Module):
             h = conv(h, a_norm)
         pooled = (h * mask[..., None].to(h.dtype)).sum(1)
         dof = q.shape[1]
-        return self._head(h[:, :dof], h[:, dof:2 * dof], pooled, q, goal)
+        steps, rank_input = self._head(h[:, :dof], h[:, dof:2 * dof], pooled, q, goal)
+        return steps, self.score(rank_input)
 
     def forward_packed(self, h: torch.Tensor, a_norm: torch.Tensor, graph: torch.Tensor, first: torch.Tensor,
                        q: torch.Tensor, goal: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Packed batch (no padding, sparse adjacency; what training uses): ``h`` (T, 6) stacked nodes,
         ``a_norm`` sparse (T, T) block-diagonal normalised adjacency, ``graph`` (T,) the batch index of
         each node, ``first`` (B,) the index of each graph's first node -> steps (B, H, dof), logits (B, H)."""
+        steps, rank_input = self.encode_packed(h, a_norm, graph, first, q, goal)
+        return steps, self.score(rank_input)
+
+    def encode_packed(self, h: torch.Tensor, a_norm: torch.Tensor, graph: torch.Tensor, first: torch.Tensor,
+                      q: torch.Tensor, goal: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """As :meth:`forward_packed`, but the steps (B, H, dof) and the score head's input (B, 2C)
+        (detached): the ranking can be trained on the latter alone (:mod:`hrcplan_gnn.ranking`)."""
         for conv in self.convs:
             h = conv(h, a_norm)
         pooled = torch.zeros(len(q), h.shape[1], dtype=h.dtype).index_add_(0, graph, h)

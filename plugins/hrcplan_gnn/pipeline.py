@@ -5,6 +5,8 @@
   the expert-path dataset planned in them (``dataset paths``).
 * :func:`train_planner` — train the GCN by imitation of expert paths and save it with its training
   record: command, seed, data files with their hashes, settings, metrics (``train planner``).
+* :func:`rank_planner` — train its score head on the outcomes of its hypotheses
+  (``train planner-ranking``).
 """
 
 from __future__ import annotations
@@ -45,7 +47,15 @@ def expert_workspaces(files: list[Path] | None = None, random: int = 0, disassem
     from hrcplan import workspace as wsmod
     from hrcplan_gnn.datasets import disassembly_workspace, random_workspace
 
-    wss = [wsmod.load(p) for p in files or []]
+    from hrcplan_gnn.datasets import HELD_OUT
+
+    wss = []
+    for p in files or []:
+        ws = wsmod.load(p)
+        if any(h in Path(p).stem or h in ws.name for h in HELD_OUT):
+            raise InputError(f"workspace {ws.name!r} is held out from training (the graph planner's benchmark "
+                             f"measures on {', '.join(HELD_OUT)})", p, "--workspaces")
+        wss.append(ws)
     rng_random, rng_disassembly = np.random.default_rng([seed, 0]), np.random.default_rng([seed, 1])
     randoms = [random_workspace(rng_random, i) for i in range(random)]
     layouts = [disassembly_workspace(rng_disassembly, i) for i in range(disassembly)]
@@ -102,3 +112,60 @@ def train_planner(data: list[Path], out: Path, settings, command: str, init: str
             "data": [data_record(d) for d in data], "settings": settings.__dict__, "metrics": result.metrics}
     path = training.save(result.net, out, meta)
     return {"schema": "hrcplan.train.planner/1", "out": str(path), **result.metrics, "history": result.history}
+
+
+def rank_planner(data: list[Path], out: Path, init: str, settings, command: str, samples: int = 60000,
+                 val_samples: int = 20000) -> dict:
+    """Train the score head of the network ``init`` (``"shipped"`` or a checkpoint folder) on outcome
+    labels (:mod:`hrcplan_gnn.ranking`) of up to ``samples`` training and ``val_samples`` validation
+    states drawn from the expert-path files ``data``, split by workspace as the network's imitation
+    training split them; save the network to ``out`` with both training records and the model card;
+    return the ``hrcplan.train.planner_ranking/1`` document."""
+    from dataclasses import replace
+
+    import torch
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from hrcplan.io import console
+    from hrcplan.robot import load_robot
+    from hrcplan_gnn import ranking, training
+    from hrcplan_gnn.datasets import load_expert_files
+    from hrcplan_gnn.planner import shipped_dir
+
+    net, meta = training.load(shipped_dir() if init == "shipped" else init)
+    if "metrics" not in meta or "settings" not in meta:
+        raise InputError("the network to rank has no imitation-training record (train it with `hrcplan train "
+                         "planner` first)", key="--init")
+    expert = load_expert_files(data)
+    resolution = float(expert.meta.get("settings", {}).get("resolution_rad", 0.02))
+    imitation = meta["settings"]
+    train_ids, val_ids = training.split_by_workspace(expert, imitation.get("val_fraction", 0.1),
+                                                     imitation.get("seed", 0))
+    robot = load_robot()
+    rng = np.random.default_rng(settings.seed)
+
+    def drawn(ids, count: int, seed: int):
+        s = training.build_samples(expert, robot, ids, imitation.get("later_goals", 1), seed)
+        pick = np.sort(rng.permutation(len(s))[:count])
+        return replace(s, scene=s.scene[pick], q=s.q[pick], goal=s.goal[pick], target=s.target[pick])
+
+    tr, va = drawn(train_ids, samples, settings.seed), drawn(val_ids, val_samples, settings.seed + 1)
+    if len(tr) == 0:
+        raise InputError("the expert-path files hold no training samples", key="--data")
+    checkers = ranking.scene_checkers(robot, expert.scenes, np.concatenate([tr.scene, va.scene]))
+    torch.set_num_threads(settings.threads)  # the labels' network calls; the fit sets it again
+    columns = [TextColumn("outcome labels"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn()]
+    with Progress(*columns, console=console) as progress:
+        task = progress.add_task("", total=len(tr) + len(va))
+        step = lambda n: progress.update(task, advance=n)  # noqa: E731
+        labels_tr = ranking.label_outcomes(net, tr, checkers, resolution, step)
+        labels_va = ranking.label_outcomes(net, va, checkers, resolution, step)
+    result = ranking.train_ranking(net, labels_tr, labels_va, settings)
+    metrics = {"train_states": len(tr), "val_states": len(va), "train_scenes": len(train_ids),
+               "val_scenes": len(val_ids), "resolution_rad": resolution, "epochs_run": len(result["history"]),
+               "best_epoch": result["best_epoch"], "train_time_s": result["seconds"],
+               "before": result["before"], "after": result["after"]}
+    record = {"command": command, "seed": settings.seed, "init": str(init), "settings": settings.__dict__,
+              "data": [data_record(d) for d in data], "metrics": metrics}
+    path = training.save(net, out, {**meta, "ranking": record})
+    return {"schema": "hrcplan.train.planner_ranking/1", "out": str(path), **metrics, "history": result["history"]}

@@ -21,8 +21,12 @@ fallback gets only the time left, and a plan the time limit stopped fails honest
 saying ``time_limit_reached`` and the phase it stopped in (``time_limit_phase``).
 
 ``stats`` say honestly who made the path: ``trivial`` (the straight line was free: no network
-call), ``neural_only`` (the network's branches connected and nothing needed repair), the counts of
-network calls, candidates and rejections, and the segments and time the fallback took.
+call); ``neural_only`` (the branches connected, nothing needed repair, and every step came from the
+proposer: the network's hypotheses, or in the ablation the straight step); ``neural_only_with_random``
+(the same but random steps allowed: the measure before issue 12's fix, which counted random sampling
+as the network's); ``proposer_steps`` and ``random_steps`` (steps taken from either kind of
+candidate); the counts of network calls, candidates and rejections, and the segments and time the
+fallback took.
 
 ``proposer="straight"`` is the ablation: the same planner with the network replaced by the
 straight step toward the other tip, with the same random candidates around it, plus (with
@@ -90,9 +94,11 @@ class _Proposals:
         order = np.argsort(-logits, axis=1, kind="stable")
         return np.take_along_axis(steps.astype(float), order[..., None], axis=1)
 
-    def __call__(self, q: np.ndarray, target: np.ndarray, spread: np.ndarray) -> np.ndarray:
+    def __call__(self, q: np.ndarray, target: np.ndarray, spread: np.ndarray) -> tuple[np.ndarray, int]:
         """Candidate next configurations (B, C, dof), ranked, for tips ``q`` (B, dof) heading to
-        ``target`` (B, dof); ``spread`` (B,) scales the random candidates (1 = a step's size)."""
+        ``target`` (B, dof), and how many of them come first from the proposer (the network's
+        hypotheses, or the straight step): the other ``C - k`` are random steps (sampling, not the
+        proposer). ``spread`` (B,) scales the random candidates (1 = a step's size)."""
         if self.proposer == "network":
             first = self._network(q, target)
             extra = self.perturbations
@@ -107,7 +113,7 @@ class _Proposals:
         dist = np.abs(cands[:, k:] - target[:, None]).max(-1)
         cands[:, k:] = np.take_along_axis(cands[:, k:], dist.argsort(1)[..., None], axis=1)
         self.candidates += cands.shape[0] * cands.shape[1]
-        return cands
+        return cands, k
 
 
 def _connect(checker: TimedValidity, branches: list[list[np.ndarray]], resolution_rad: float) -> np.ndarray | None:
@@ -164,7 +170,9 @@ def neural_bidirectional(proposals: _Proposals, checker: TimedValidity, start: n
     Returns the stitched path (L, dof) and whether it is connected; if not, the path is both
     branches with one infeasible gap between their tips, for repair to close. A branch whose
     candidates are all rejected waits a turn, and its random candidates spread wider. The budget
-    is ``max_iters`` or, if fewer, ``budget`` times the steps a straight line would take plus 10."""
+    is ``max_iters`` or, if fewer, ``budget`` times the steps a straight line would take plus 10.
+    Counts the steps taken from the proposer's candidates (``stats["proposer_steps"]``) and from the
+    random ones (``stats["random_steps"]``)."""
     branches = [[start], [goal]]  # from the start, from the goal
     stuck = np.zeros(2)
     straight_steps = int(np.ceil(np.abs(goal - start).max() / proposals.max_step))
@@ -177,10 +185,11 @@ def neural_bidirectional(proposals: _Proposals, checker: TimedValidity, start: n
         if deadline.passed():
             break
         tips = np.array([branches[0][-1], branches[1][-1]])
-        cands = proposals(tips, tips[::-1], 1.0 + stuck)  # (2, C, dof)
+        cands, proposed = proposals(tips, tips[::-1], 1.0 + stuck)  # (2, C, dof); the first `proposed` the proposer's
         for b, c in enumerate(first_valid(checker, tips, cands, resolution_rad, stats)):
             if c is not None:
                 branches[b].append(cands[b, c])
+                stats["proposer_steps" if c < proposed else "random_steps"] += 1
             stuck[b] = 0 if c is not None else stuck[b] + 1
     return np.array(branches[0] + branches[1][::-1]), False
 
@@ -235,8 +244,8 @@ class GraphPlanner:
                              "`hrcplan train planner --data paths.npz --out DIR`, or plan with --planner rrtconnect",
                              key="--planner")
         checker, resolution_rad = TimedValidity(problem.validity, deadline), problem.resolution_rad
-        stats = {"trivial": False, "neural_path": False, "neural_only": False, "neural_waypoints": 0,
-                 "network_calls": 0, "candidates": 0, "rejected_states": 0, "rejected_motions": 0,
+        stats = {"trivial": False, "neural_path": False, "neural_only": False, "neural_only_with_random": False,
+                 "neural_waypoints": 0, "proposer_steps": 0, "random_steps": 0, "network_calls": 0, "candidates": 0, "rejected_states": 0, "rejected_motions": 0,
                  "replanned_segments": 0, "fallback_segments": 0, "fallback_time_s": 0.0, "proposer": self.proposer}
         fine = validation_resolution(problem)  # the core will check there
         deadline.enter("trivial check")
@@ -261,8 +270,10 @@ class GraphPlanner:
                 path = self._repair(path, proposals, checker, fine, deadline, stats, problem)
         stats["network_calls"] = proposals.calls
         stats["candidates"] = proposals.candidates
-        stats["neural_only"] = bool(connected and path is not None and not stats["replanned_segments"]
-                                    and not stats["fallback_segments"])
+        unrepaired = bool(connected and path is not None and not stats["replanned_segments"]
+                          and not stats["fallback_segments"])
+        stats["neural_only_with_random"] = unrepaired  # the branches connected, random steps allowed
+        stats["neural_only"] = unrepaired and stats["random_steps"] == 0  # every step from the proposer
         return self._result(path, t0, deadline, stats)
 
     def _result(self, path: np.ndarray | None, t0: float, deadline: Deadline, stats: dict) -> PlanResult:

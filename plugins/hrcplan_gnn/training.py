@@ -271,8 +271,35 @@ def card(net: GraphPlannerNet, meta: dict) -> dict:
              "rows": [["this network, the hypothesis it ranks first", m["val_top1_error"]],
                       [f"this network, the best of its {net.config.hypotheses} hypotheses", m["val_best_of_error"]],
                       ["straight step toward the goal (baseline)", m["val_straight_line_loss"]]]}
-    return {"title": "hrcplan graph planner", "summary": SUMMARY, "command": meta["command"], "seed": meta["seed"],
-            "data": data, "facts": facts, "tables": [table]}
+    out = {"title": "hrcplan graph planner", "summary": SUMMARY, "command": meta["command"], "seed": meta["seed"],
+           "data": data, "facts": facts, "tables": [table]}
+    if "ranking" in meta:
+        _ranking_card(out, meta["ranking"], net.config.hypotheses)
+    return out
+
+
+def _ranking_card(out: dict, r: dict, hypotheses: int) -> None:
+    """Add the outcome-ranking stage (:func:`hrcplan_gnn.pipeline.rank_planner`) to a card dict."""
+    m = r["metrics"]
+    out["command"] += "\n" + r["command"]
+    out["facts"] += [f"ranking (second command): init {r['init']}, seed {r['seed']}, settings "
+                     f"{json.dumps(r['settings'])}; {m['epochs_run']} epochs run, best epoch {m['best_epoch']}, "
+                     f"{m['train_time_s']:.0f} s of fitting; {m['train_states']} training states of "
+                     f"{m['train_scenes']} scenes, {m['val_states']} validation states of {m['val_scenes']} held-out "
+                     f"scenes, checked at {m['resolution_rad']} rad"]
+    seen = {d["sha256"] for d in out["data"]}
+    out["data"] += [{"file": d["file"], "sha256": d["sha256"], "expert paths": d["paths"], "scenes": d["scenes"]}
+                    for d in r["data"] if d["sha256"] not in seen]
+    b, a = m["before"], m["after"]
+    out["tables"].append({
+        "title": "Ranking (validation states on held-out workspaces)",
+        "columns": ["ranking", "first-ranked step valid", "its one-step error (rad^2)"],
+        "rows": [["imitation scores (before)", b["top1_valid"], b["top1_error"]],
+                 ["outcome-trained scores (these weights)", a["top1_valid"], a["top1_error"]],
+                 ["straight step toward the goal (baseline)", a["straight_valid"], a["straight_error"]],
+                 [f"any of the {hypotheses} hypotheses valid (a perfect ranking)", a["any_valid"], ""]],
+        "note": "Valid: the step's state and its straight motion from the current state are free and inside "
+                "the limits (the core's checker)."})
 
 
 def load(folder: str | Path) -> tuple[GraphPlannerNet, dict]:
