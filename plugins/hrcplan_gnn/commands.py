@@ -14,6 +14,7 @@ from hrcplan.io import command_line, console, emit_json
 def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
     app.command("build-graph")(build_graph_cmd)
     groups["dataset"].command("paths")(dataset_paths)
+    groups["dataset"].command("dagger")(dataset_dagger)
     groups["train"].command("planner")(train_planner)
     groups["train"].command("planner-ranking")(train_planner_ranking)
 
@@ -27,13 +28,16 @@ def train_planner(
         time_budget: float = typer.Option(None, "--time-budget", min=1.0,
                                           help="stop after the epoch that passes this many seconds"),
         init: str = typer.Option(None, "--init", help="'shipped' or a checkpoint folder to fine-tune"),
+        threads: int = typer.Option(2, "--threads", min=1, help="torch CPU threads"),
+        balance_data: bool = typer.Option(False, "--balance-data",
+                                          help="each epoch draws as many samples from every --data file"),
         seed: int = typer.Option(0, "--seed", **options.SEED)) -> None:
     """Train the graph planner by imitation of expert paths (paper Eq. 7); validation on held-out workspaces."""
     from hrcplan_gnn import pipeline, training
 
     settings = training.TrainSettings(epochs=epochs, seed=seed, hidden=hidden, hypotheses=hypotheses,
-                                      time_budget_s=time_budget)
-    doc = pipeline.train_planner(data, out, settings, command_line(), init)
+                                      time_budget_s=time_budget, balance_files=balance_data)
+    doc = pipeline.train_planner(data, out, settings, command_line(), init, threads)
     console.print(f"saved {doc['out']}")
     emit_json(doc)
 
@@ -96,3 +100,21 @@ def dataset_paths(
     settings = DatasetSettings(per_workspace=per_workspace, seed=seed, human_fraction=human_fraction,
                                straight_fraction=straight_fraction, oracle_runs=oracle_runs)
     emit_json(expert_dataset(wss, out, settings, workers, command_line()))
+
+
+def dataset_dagger(
+        data: list[Path] = typer.Option(..., "--data", help="expert paths whose training scenes to plan in; repeatable"),
+        weights: Path = typer.Option(None, "--weights", help="graph-planner checkpoint folder (default: shipped)"),
+        scenes: int = typer.Option(300, "--scenes", min=1, help="training scenes drawn from the data"),
+        queries: int = typer.Option(2, "--queries", min=1, help="blocked start/goal pairs per scene"),
+        per_query: int = typer.Option(3, "--per-query", min=1, help="stuck states labelled by the oracle per query"),
+        out: Path = typer.Option(..., "--out", help="output .npz; shards in OUT.parts/ make reruns resume"),
+        workers: int = typer.Option(1, "--workers", min=1, help="processes"),
+        seed: int = typer.Option(0, "--seed", **options.SEED)) -> None:
+    """A DAgger round: the graph planner's stuck states in training scenes, labelled by the oracle
+    (the shortest of several shortcut RRT-Connect paths to the other branch's tip)."""
+    from hrcplan_gnn.dagger import DaggerSettings, dagger_round
+    from hrcplan_gnn.planner import shipped_dir
+
+    settings = DaggerSettings(queries=queries, per_query=per_query, seed=seed)
+    emit_json(dagger_round(data, weights or shipped_dir(), out, scenes, settings, workers, command_line()))

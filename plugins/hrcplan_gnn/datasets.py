@@ -208,12 +208,14 @@ def _shard_job(args) -> tuple[int, int]:
 
 @dataclass
 class ExpertData:
-    """Loaded expert paths: scenes (JSON records), the scene of each path, the paths (L, dof) rad."""
+    """Loaded expert paths: scenes (JSON records), the scene of each path, the paths (L, dof) rad, and
+    (several files loaded as one) the file each scene came from, ``scene_file`` (scenes,)."""
 
     scenes: list[dict]
     path_scene: np.ndarray
     paths: list[np.ndarray]
     meta: dict
+    scene_file: np.ndarray | None = None
 
 
 def load_expert_data(path: str | Path) -> ExpertData:
@@ -234,12 +236,14 @@ def load_expert_data(path: str | Path) -> ExpertData:
 def load_expert_files(paths: list[Path]) -> ExpertData:
     """Several expert-path files (or shards) as one: scene indices renumbered, meta of the first."""
     parts = [load_expert_data(p) for p in paths]
-    scenes, path_scene, paths_out = [], [], []
-    for d in parts:
+    scenes, path_scene, paths_out, scene_file = [], [], [], []
+    for k, d in enumerate(parts):
         path_scene += [int(s) + len(scenes) for s in d.path_scene]
         scenes += d.scenes
         paths_out += d.paths
-    return ExpertData(scenes, np.asarray(path_scene, dtype=np.int64), paths_out, parts[0].meta if parts else {})
+        scene_file += [k] * len(d.scenes)
+    return ExpertData(scenes, np.asarray(path_scene, dtype=np.int64), paths_out, parts[0].meta if parts else {},
+                      np.asarray(scene_file, dtype=np.int64))
 
 
 def make_dataset(workspaces: list[Workspace], out: Path, settings: DatasetSettings, workers: int = 1,

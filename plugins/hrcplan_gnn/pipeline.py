@@ -104,11 +104,16 @@ def train_planner(data: list[Path], out: Path, settings, command: str, init: str
     settings = replace(settings, threads=threads)  # the fit loop sets torch's threads
     expert = load_expert_files(data)
     step = float(expert.meta.get("settings", {}).get("step_rad", STEP_RAD))
-    net = None
+    net, init_record = None, None
     if init is not None:
-        net, _ = training.load(shipped_dir() if init == "shipped" else init)
+        from hrcplan.learning import file_record
+
+        folder = shipped_dir() if init == "shipped" else Path(init)
+        net, init_meta = training.load(folder)
+        init_record = {"init": init, **file_record(folder / training.CHECKPOINT if folder.is_dir() else folder),
+                       "made by": init_meta.get("command")}
     result = training.train(expert, load_robot(), settings, step, init=net)
-    meta = {"command": command, "seed": settings.seed,
+    meta = {"command": command, "seed": settings.seed, "init": init_record,
             "data": [data_record(d) for d in data], "settings": settings.__dict__, "metrics": result.metrics}
     path = training.save(result.net, out, meta)
     return {"schema": "hrcplan.train.planner/1", "out": str(path), **result.metrics, "history": result.history}

@@ -163,7 +163,8 @@ def first_valid(checker: TimedValidity, tips: np.ndarray, cands: np.ndarray, res
 
 
 def neural_bidirectional(proposals: _Proposals, checker: TimedValidity, start: np.ndarray, goal: np.ndarray,
-                         resolution_rad: float, max_iters: int, deadline: Deadline, stats: dict, budget: float = 3.0
+                         resolution_rad: float, max_iters: int, deadline: Deadline, stats: dict, budget: float = 3.0,
+                         observe: Callable[[np.ndarray, np.ndarray, list], None] | None = None
                          ) -> tuple[np.ndarray, bool]:
     """Grow branches from both ends with the proposals until they connect (:func:`_connect`).
 
@@ -172,7 +173,8 @@ def neural_bidirectional(proposals: _Proposals, checker: TimedValidity, start: n
     candidates are all rejected waits a turn, and its random candidates spread wider. The budget
     is ``max_iters`` or, if fewer, ``budget`` times the steps a straight line would take plus 10.
     Counts the steps taken from the proposer's candidates (``stats["proposer_steps"]``) and from the
-    random ones (``stats["random_steps"]``)."""
+    random ones (``stats["random_steps"]``). ``observe(tips, targets, taken)``, if given, sees every
+    iteration: the tips and their targets (2, dof) and per branch "proposer", "random" or None (stuck)."""
     branches = [[start], [goal]]  # from the start, from the goal
     stuck = np.zeros(2)
     straight_steps = int(np.ceil(np.abs(goal - start).max() / proposals.max_step))
@@ -186,11 +188,15 @@ def neural_bidirectional(proposals: _Proposals, checker: TimedValidity, start: n
             break
         tips = np.array([branches[0][-1], branches[1][-1]])
         cands, proposed = proposals(tips, tips[::-1], 1.0 + stuck)  # (2, C, dof); the first `proposed` the proposer's
+        taken = []
         for b, c in enumerate(first_valid(checker, tips, cands, resolution_rad, stats)):
+            taken.append(None if c is None else "proposer" if c < proposed else "random")
             if c is not None:
                 branches[b].append(cands[b, c])
-                stats["proposer_steps" if c < proposed else "random_steps"] += 1
+                stats[f"{taken[-1]}_steps"] += 1
             stuck[b] = 0 if c is not None else stuck[b] + 1
+        if observe is not None:
+            observe(tips, tips[::-1], taken)
     return np.array(branches[0] + branches[1][::-1]), False
 
 

@@ -47,6 +47,7 @@ class TrainSettings:
     hypotheses: int = 6
     later_goals: int = 1  # random later waypoints per waypoint used as goals, beside the path's end
     samples_per_epoch: int = 20000  # a fresh random subset each epoch (all samples if fewer)
+    balance_files: bool = False  # each epoch's subset draws alike from every data file (e.g. DAgger rounds)
     time_budget_s: float | None = None  # stop after the epoch that passes this
     threads: int = 2  # torch CPU threads
 
@@ -210,8 +211,15 @@ def train(data: ExpertData, robot: Robot, settings: TrainSettings, step_rad: flo
                                             max_step_rad=step_rad))
     held = va if len(va) else tr
 
+    draw = None  # each training sample's chance to be drawn: uniform, or alike per data file
+    if settings.balance_files and data.scene_file is not None:
+        file_of = data.scene_file[tr.scene]
+        draw = 1.0 / np.bincount(file_of)[file_of]
+        draw /= draw.sum()
+
     def train_batches(epoch: int):
-        order = rng.permutation(len(tr))[: settings.samples_per_epoch]
+        n = min(settings.samples_per_epoch, len(tr))
+        order = rng.permutation(len(tr))[:n] if draw is None else rng.choice(len(tr), n, replace=False, p=draw)
         return (tr.batch(order[b: b + settings.batch_size]) for b in range(0, len(order), settings.batch_size))
 
     val_batches = [held.batch(np.arange(b, min(b + VAL_BATCH, len(held)))) for b in range(0, len(held), VAL_BATCH)]
@@ -266,6 +274,9 @@ def card(net: GraphPlannerNet, meta: dict) -> dict:
              f"{m.get('best_epoch', 'n/a')}",
              f"validation holds out whole workspaces: {m['train_scenes']} training scenes ({m['train_samples']} "
              f"samples), {m['val_scenes']} validation scenes ({m['val_samples']} samples)"]
+    if meta.get("init"):
+        i = meta["init"]
+        facts.append(f"fine-tuned from `{i['init']}` (model.pt sha256 {i['sha256'][:16]}), made by `{i['made by']}`")
     table = {"title": "Metrics (one-step error, rad^2, on the held-out workspaces)",
              "columns": ["model", "validation error"],
              "rows": [["this network, the hypothesis it ranks first", m["val_top1_error"]],

@@ -1,0 +1,82 @@
+"""The graph planner's outcome labels, ranking training and DAgger round, on tiny data made here."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from hrcplan.collision import CollisionChecker
+from hrcplan.robot import load_robot
+from hrcplan_gnn import ranking, training
+from hrcplan_gnn.datasets import DatasetSettings, load_expert_data, make_dataset, random_workspace, scene_from_record
+from hrcplan_gnn.model import GNNConfig, GraphPlannerNet
+from hrcplan_gnn.planner import limit_step
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    out = tmp_path_factory.mktemp("expert") / "paths.npz"
+    rng = np.random.default_rng(1)
+    make_dataset([random_workspace(rng, i) for i in range(3)], out,
+                 DatasetSettings(per_workspace=3, human_fraction=0.0, oracle_time_s=1.0, shortcut_attempts=20))
+    data = load_expert_data(out)
+    robot = load_robot()
+    torch.manual_seed(0)
+    net = GraphPlannerNet(GNNConfig(hidden=16, hypotheses=6))
+    torch.nn.init.normal_(net.step.weight, std=1.0)  # hypotheses far apart: some valid, some not
+    samples = training.build_samples(data, robot)
+    checkers = ranking.scene_checkers(robot, data.scenes, samples.scene)
+    return out, data, robot, net, samples, checkers, ranking.label_outcomes(net, samples, checkers, 0.02)
+
+
+def test_outcome_labels_match_the_checker(tiny):
+    _, data, robot, net, samples, _, labels = tiny
+    assert labels.valid.shape == labels.error.shape == (len(samples), 6)
+    with torch.no_grad():
+        steps, logits = net.forward_packed(*samples.batch(np.arange(len(samples)))[:6])
+    np.testing.assert_allclose(labels.logits, logits.numpy(), atol=1e-5)
+    for i in np.random.default_rng(0).permutation(len(samples))[:25]:
+        obstacles, arm = scene_from_record(data.scenes[samples.scene[i]])
+        checker = CollisionChecker(robot, obstacles, arm, threads=1)
+        ends = samples.q[i] + limit_step(steps[i].double().numpy(), 0.3)
+        assert [checker.motion_valid(samples.q[i], e, 0.02) for e in ends] == labels.valid[i].tolist()
+        np.testing.assert_allclose(labels.error[i], ((ends - samples.target[i]) ** 2).sum(-1), rtol=1e-6)
+        straight = samples.q[i] + limit_step(samples.goal[i] - samples.q[i], 0.3)
+        assert labels.straight_valid[i] == checker.motion_valid(samples.q[i], straight, 0.02)
+    target = labels.target()
+    has = labels.valid.any(1)
+    np.testing.assert_allclose(target[has].sum(1), 1.0)
+    assert (target[~labels.valid] == 0).all()  # an invalid step is never a target
+
+
+def test_ranking_trained_on_outcomes_beats_chance(tiny):
+    *_, net, samples, _, labels = tiny
+    chance = float((labels.valid.sum(1) / labels.valid.shape[1]).mean())  # a random ranking's top-1 valid rate
+    assert 0.2 < chance < 0.9  # there is something to learn
+    result = ranking.train_ranking(net, labels, labels, ranking.RankSettings(epochs=80, lr=3e-3, patience=80))
+    after = result["after"]
+    print(chance, result["before"], after)
+    # it closes at least half the gap between a random ranking and a perfect one (any valid hypothesis first)
+    assert after["top1_valid"] - chance > 0.5 * (after["any_valid"] - chance)
+    assert after["top1_valid"] > result["before"]["top1_valid"]
+
+
+def test_a_dagger_round_labels_stuck_states(tiny, tmp_path):
+    from hrcplan_gnn.dagger import DaggerSettings, dagger_round
+
+    out, data, robot, *_ = tiny
+    result = training.train(data, robot, training.TrainSettings(epochs=2, hidden=16), step_rad=0.3)
+    training.save(result.net, tmp_path / "w", {"settings": {"val_fraction": 0.34, "seed": 0}})
+    doc = dagger_round([out], tmp_path / "w", tmp_path / "dagger.npz", 2, DaggerSettings(queries=2, per_query=2))
+    dag = load_expert_data(tmp_path / "dagger.npz")
+    train_ids, val_ids = training.split_by_workspace(data, 0.34, 0)
+    held = {data.scenes[i]["workspace"] for i in val_ids}
+    assert doc["scenes"] == 2 and not {s["workspace"] for s in dag.scenes} & held  # validation stays unseen
+    assert doc["paths"] == len(dag.paths) > 0
+    for s, path in zip(dag.path_scene, dag.paths):
+        obstacles, arm = scene_from_record(dag.scenes[s])
+        assert CollisionChecker(robot, obstacles, arm, threads=1).path_valid(path, 0.02)
+        assert np.abs(np.diff(path, axis=0)).max() <= 0.3 + 1e-9
+    again = dagger_round([out], tmp_path / "w", tmp_path / "dagger.npz", 2, DaggerSettings(queries=2, per_query=2))
+    assert again["resumed_shards"] == 1 and again["paths"] == doc["paths"]
