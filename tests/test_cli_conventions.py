@@ -101,7 +101,8 @@ QUICK = {
 }
 ELSEWHERE = {"compare": "test_compare.py", "simulate": "test_simulate.py", "view": "test_view.py",
              "train predictor": "test_prediction_cli.py", "eval predictor": "test_prediction_cli.py",
-             "train planner": "test_graph_planner.py"}
+             "train planner": "test_graph_planner.py", "train planner-ranking": "test_gnn_ranking.py",
+             "dataset dagger": "test_gnn_ranking.py"}
 
 
 def registered_commands() -> set[str]:

@@ -173,4 +173,4 @@ def rank_planner(data: list[Path], out: Path, init: str, settings, command: str,
     record = {"command": command, "seed": settings.seed, "init": str(init), "settings": settings.__dict__,
               "data": [data_record(d) for d in data], "metrics": metrics}
     path = training.save(net, out, {**meta, "ranking": record})
-    return {"schema": "hrcplan.train.planner_ranking/1", "out": str(path), **metrics, "history": result["history"]}
+    return {"schema": "hrcplan.train.planner-ranking/1", "out": str(path), **metrics, "history": result["history"]}
