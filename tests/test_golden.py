@@ -23,7 +23,7 @@ ROOT = str(GOLDEN.parents[1])
 PLAN_WORKSPACES = ("01_shelf", "05_window", "09_passage")
 PLANNERS = ("graph", "rrt", "rrtstar", "bfmt", "rrtconnect")
 # Timings vary from run to run; so do the counters of work done before a time check.
-VOLATILE = {"planning_time_s", "wall_time_s", "inference_time_s", "time_s"}
+VOLATILE = {"planning_time_s", "wall_time_s", "inference_time_s", "time_s", "fallback_time_s"}
 REL_TOL, ABS_TOL = 1e-6, 1e-9
 
 # A generous cost threshold stops RRT* and BFMT* at their first solution, and a time limit far above
