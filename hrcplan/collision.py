@@ -12,9 +12,11 @@ are, answered by three geometries of each link, cheapest first:
 * the mesh itself, only for configurations whose hulls collide and whose witnesses do not.
 
 Batches ask the witnesses first, and then the hulls of the rest, while witnesses settle many
-configurations (uniform sampling: most collide deeply), and skip them otherwise (a planner's
-motions are mostly free, and its hull contacts mostly near contacts that witnesses miss), as the
-checker's last few batches show: the order changes the cost, never the answer.
+configurations (uniform sampling: most collide deeply); else the hulls, then witnesses on the hull
+contacts while they settle enough of them, then the meshes (a planner's motions are mostly free,
+and its hull contacts mostly near contacts that witnesses miss), as the checker's last few
+batches show: the order changes the cost, never the answer. Motion checks only ask whether every
+sample is valid (:meth:`CollisionChecker.all_valid`): the meshes stop at the first collision.
 
 The arm can be one pose or a set of poses (K samples x M predicted steps);
 :meth:`CollisionChecker.at_steps` restricts a checker to some time steps. Geometry fixed to the world (the robot's base link) is never paired with the
@@ -45,6 +47,7 @@ BATCH_GROWTH = 4  # each further batch of a motion check is this many times larg
 PARALLEL_MIN_BATCH = 256  # smaller batches run on one thread: waking the others costs more than it saves
 WITNESS_TRIANGLES = 48  # per link mesh: settle ~97 % of the colliding configurations in ~1.4x a hull pass
 WITNESS_FIRST_ABOVE = 0.35  # share witnesses settle above which they go first (both orders cost the same there)
+WITNESS_ON_CONTACTS_ABOVE = 0.4  # share of hull contacts witnesses settle above which they go before the meshes
 RECENT = 0.2  # weight of the latest batch in the shares of recent batches (about the last five count)
 CHUNK = 512  # a larger batch is checked in chunks, each ordered by the ones before it
 
@@ -388,8 +391,9 @@ class CollisionChecker:
         """Collision flags (N,), True where a configuration of ``qs`` (N, dof) collides, in parallel over
         the broad-phase pools, in chunks of ``CHUNK`` (each ordered by the ones before it): while
         witnesses settle many of the recent configurations (:meth:`witnesses_settle`), witnesses,
-        then the hulls of the others; else hulls alone; then the meshes of the configurations whose
-        hulls collide and whose witnesses did not."""
+        then the hulls of the others; else hulls, then witnesses on the hull contacts while they
+        settle enough of them (``WITNESS_ON_CONTACTS_ABOVE``); then the meshes of the configurations
+        whose hulls collide and whose witnesses did not."""
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
         if not self.exact:
             return self._collides(self.pool, qs)
@@ -398,6 +402,7 @@ class CollisionChecker:
         return np.concatenate([self._collides_exact(qs[i:i + CHUNK]) for i in range(0, len(qs), CHUNK)])
 
     def _collides_exact(self, qs: np.ndarray) -> np.ndarray:
+        """Exact flags (N,) of ``qs`` by witnesses, hulls and meshes (see :meth:`collides_batch`)."""
         if not len(qs):
             return np.zeros(0, dtype=bool)
         if self.witnesses_settle() > WITNESS_FIRST_ABOVE:
@@ -411,10 +416,16 @@ class CollisionChecker:
             hit[unsure] = self._collides(self.mesh_pool, qs[unsure])
         else:
             hit = self._collides(self.pool, qs)
-            hull_hits = np.count_nonzero(hit)
-            if hull_hits:
-                hit[hit] = self._collides(self.mesh_pool, qs[hit])
-            self._proof_share += RECENT * RECENT * (1.0 - self._proof_share)  # unasked: back toward trying
+            unsure = np.flatnonzero(hit)
+            hull_hits = len(unsure)
+            if hull_hits and self._proof_share > WITNESS_ON_CONTACTS_ABOVE:
+                proven = self._collides(self.witness_pool, qs[unsure])
+                self._proof_share += RECENT * (proven.mean() - self._proof_share)
+                unsure = unsure[~proven]
+            else:
+                self._proof_share += RECENT * RECENT * (1.0 - self._proof_share)  # unasked: back toward trying
+            if len(unsure):
+                hit[unsure] = self._collides(self.mesh_pool, qs[unsure])
         self._batches += 1  # the first batches are averaged, then the latest weighs RECENT
         self._hull_share += max(RECENT, 1.0 / self._batches) * (hull_hits / len(qs) - self._hull_share)
         return hit
@@ -475,7 +486,23 @@ class CollisionChecker:
         batch with an invalid sample. A colliding motion usually fails in the first few samples
         checked; a free one costs a few batched calls. The answer is the same as checking all."""
         qs = self.interpolate(q0, q1, resolution_rad)
-        return all(self.valid_batch(qs[batch]).all() for batch in spread_batches(len(qs)))
+        return all(self.all_valid(qs[batch]) for batch in spread_batches(len(qs)))
+
+    def all_valid(self, qs: np.ndarray) -> bool:
+        """Whether every configuration of ``qs`` (N, dof) is valid: ``valid_batch(qs).all()``, with
+        less work where some collide: the meshes of the hull-colliding ones are asked only until the
+        first collision (Pinocchio's stop at the first collision in the batch)."""
+        qs = np.atleast_2d(np.asarray(qs, dtype=float))
+        if not self.within_limits(qs).all():
+            return False
+        if not self.exact:
+            return not self.collides_batch(qs).any()
+        contacts = qs[self._collides(self.pool, qs)]
+        if not len(contacts):
+            return True
+        threads = self._threads if len(contacts) >= PARALLEL_MIN_BATCH else 1
+        return not pin.computeCollisionsInParallel(threads, self.mesh_pool, np.asfortranarray(contacts.T), True,
+                                                   True).any()
 
     def path_valid(self, path: np.ndarray, resolution_rad: float) -> bool:
         """Whether every segment of ``path`` (L, dof) is valid at ``resolution_rad``."""

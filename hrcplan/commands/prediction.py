@@ -9,12 +9,14 @@ import typer
 
 from hrcplan import workspace as wsmod
 from hrcplan.commands import options
+from hrcplan.errors import InputError
 from hrcplan.io import command_line, console, emit_json
 
 
 def register(app: typer.Typer, groups: dict[str, typer.Typer]) -> None:
     groups["dataset"].command("motions")(dataset_motions)
     groups["train"].command("predictor")(train_predictor)
+    groups["train"].command("calibration")(train_calibration)
     groups["eval"].command("predictor")(eval_predictor)
     app.command("predict")(predict)
 
@@ -49,10 +51,15 @@ def train_predictor(
     windows: int = typer.Option(4000, "--windows-per-epoch", min=32, help="training windows drawn per epoch"),
     capture_share: float = typer.Option(0.2, "--capture-share", min=0.0, max=1.0,
                                         help="share of each epoch's windows from capture files (with datasets too)"),
+    motion_share: Optional[float] = typer.Option(None, "--motion-share", min=0.0, max=1.0,
+                                                 help="share of each epoch's windows whose observed arm is moving "
+                                                 "(default: as drawn, about a seventh)"),
     lr: Optional[float] = typer.Option(None, "--lr", help="learning rate (default 2e-3, 5e-4 with --init)"),
     rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of capture files, Hz (default 25)"),
     columns: Optional[str] = typer.Option(None, "--columns", callback=options.columns, help="9 column indices of capture files"),
     augment: bool = typer.Option(True, "--augment/--no-augment", help="noise, dropout, rate, speed, size, mirror"),
+    by_state: bool = typer.Option(False, "--by-state/--pooled", help="the radius uses the calibration quantile of "
+                                  "the observed motion state (still, slow, moving) or the one pooled over all windows"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
 ) -> None:
     """Train the arm-motion predictor, calibrate it (split conformal) and write it with its model card."""
@@ -61,10 +68,45 @@ def train_predictor(
 
     settings = training.TrainSettings(epochs=epochs, seed=seed, hidden=hidden, augment=augment, threads=threads,
                                       windows_per_epoch=windows, max_minutes=minutes or float("inf"), patience=patience,
-                                      capture_share=capture_share,
+                                      capture_share=capture_share, motion_share=motion_share,
                                       lr=lr if lr is not None else (5e-4 if init is not None else 2e-3))
     doc = pipeline.train_predictor(data, out, settings, command_line(), load_model(init) if init else None, init,
-                                   rate, columns, test)
+                                   rate, columns, test, by_state=by_state)
+    for name, score in doc["scores"].items():
+        _accuracy_table(name, score["accuracy"])
+    emit_json(doc)
+
+
+def train_calibration(
+    data: Path = typer.Option(..., "--data", help="the motion dataset (.npz) the model was trained on"),
+    out: Path = typer.Option(..., "--out", callback=options.output_folder, help="folder for model.pt and model_card.md"),
+    model: Optional[str] = typer.Option(None, "--model", help="model folder (default: the shipped one)"),
+    test: Optional[list[Path]] = typer.Option(None, "--test", help="capture files never trained on, scored for the "
+                                              "model card (same --rate and --columns); repeatable"),
+    rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of --test files, Hz (default 25)"),
+    columns: Optional[str] = typer.Option(None, "--columns", callback=options.columns, help="9 column indices of --test files"),
+    seed: int = typer.Option(0, "--seed", **options.SEED, help="seeds the dropout masks and the 200-pose selection"),
+    notes: Optional[Path] = typer.Option(None, "--notes", help="a text file of notes for the model card (one per "
+                                         "non-empty line), replacing the record's notes"),
+    by_state: bool = typer.Option(False, "--by-state/--pooled", help="the radius uses the calibration quantile of "
+                                  "the observed motion state (still, slow, moving) or the one pooled over all windows"),
+    threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
+) -> None:
+    """Re-calibrate trained weights (split conformal per motion state) on their calibration split, re-score them and
+    write them with a new model card; the weights are unchanged."""
+    import torch
+
+    from hrcplan.human import pipeline
+
+    torch.set_num_threads(threads)
+    lines = None
+    if notes is not None:
+        try:
+            lines = [line.strip() for line in notes.read_text(encoding="utf-8").splitlines() if line.strip()]
+        except (OSError, UnicodeDecodeError) as exc:
+            raise InputError(f"cannot read the notes: {exc}", notes, "--notes") from None
+    doc = pipeline.recalibrate_predictor(model or "shipped", data, out, command_line(), test, rate, columns, seed,
+                                         lines, by_state=by_state)
     for name, score in doc["scores"].items():
         _accuracy_table(name, score["accuracy"])
     emit_json(doc)
@@ -141,4 +183,11 @@ def eval_predictor(
         console.print(f"{name}: r elbow {v['pearson_r']['elbow']:.3f} wrist {v['pearson_r']['wrist']:.3f} "
                       f"({doc['uncertainty']['poses']} poses), {every['elbow']:.3f} / {every['wrist']:.3f} "
                       f"(all windows); coverage {v.get('coverage')}")
+    for variant, groupings in doc["uncertainty"].get("radius_by_group", {}).items():
+        for by, groups in groupings.items():
+            for group, v in groups.items():
+                steps = ", ".join(f"{t:.2f} s {r:.3f}/{e:.3f}" for t, r, e in
+                                  zip(v["steps_s"], v["mean_radius_m"]["wrist"], v["error_95_m"]["wrist"]))
+                console.print(f"{variant} {by} {group} ({v['windows']} windows): wrist coverage "
+                              f"{v['coverage']['wrist']:.3f}, radius/95 % error m {steps}")
     emit_json({**doc, "model": model or "shipped"})
