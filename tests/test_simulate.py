@@ -379,6 +379,26 @@ def test_an_arm_walking_into_a_stopped_robot_makes_it_retreat_without_contact(sc
     assert scene.checker.valid_batch(traj.sample(0.0, 0.01, traj.t_end)[1]).all()  # its retreat is free of obstacles
 
 
+def test_a_retreat_is_re_aimed_while_an_arm_faster_than_the_robot_keeps_coming(scene, links):
+    from hrcplan.experiments.separation import SeparationMonitor
+
+    human = scene.workspace.human
+    radii = (human.upper_arm_radius, human.forearm_radius)
+    monitor = SeparationMonitor(links, scene.checker, LIMITS, radii, human.safety_margin, DT_S, 0.01)
+    on = _arm_on_tool(scene, scene.start)  # a hand at 0.6 m/s that goes on 0.3 m past where the tool was
+    off = np.clip(0.45 - 0.6 * DT_S * np.arange(100), -0.3, None)
+    motion = on[None] + off[:, None, None] * np.array([1.0, 0.0, 0.0])
+    traj, protective, actions, clear = Trajectory.hold(scene.start, LIMITS, 0.0), False, [], []
+    for k in range(1, len(motion)):
+        t = k * DT_S
+        traj, action, protective = monitor.respond(traj, t, motion[k], motion[k - 1], protective)
+        actions.append(action)
+        clear.append(links.clearance(traj.position(t), np.stack([motion[k, 0:2], motion[k, 1:3]]), np.array(radii)))
+    assert min(clear) > 0.0  # a single retreat target is outrun by this hand (contact)
+    assert actions.count("retreat") == 1 and "reaim" in actions  # one retreat, re-aimed as the hand comes on
+    assert scene.checker.valid_batch(traj.sample(0.0, 0.01, traj.t_end)[1]).all()  # free of obstacles
+
+
 def test_a_robot_stopping_for_the_monitor_retreats_when_the_arm_comes_at_it(scene, links):
     from hrcplan.experiments.separation import SeparationMonitor
 

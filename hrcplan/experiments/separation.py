@@ -18,7 +18,9 @@ arm's capsules, real radii, m) is compared with the protective separation distan
 Below ``S_p`` the robot stops (protective stop) or, if the arm is coming at it, retreats: a jerk-limited
 move from its state away from the arm now and from where the arm's measured velocity takes it
 (:data:`EXTRAPOLATE_S` ahead), free of the obstacles. It resumes
-(re-plans) only once the separation exceeds ``S_p`` at full speed by :data:`RESUME_HYSTERESIS_M`.
+(re-plans) only once the separation exceeds ``S_p`` at full speed by :data:`RESUME_HYSTERESIS_M`; while
+the arm keeps approaching within that distance the retreat is re-aimed every cycle from the robot's
+moving state.
 The monitor sees only the measured arm (now and one frame before), so every case that senses the
 person runs the same monitor.
 """
@@ -138,23 +140,28 @@ class SeparationMonitor:
     def respond(self, traj: Trajectory, t: float, arm_now: np.ndarray, arm_before: np.ndarray, protective: bool
                 ) -> tuple[Trajectory, str | None, bool]:
         """One control cycle at ``t`` (s): the trajectory to follow, what the monitor did (None, "stop",
-        "retreat" or "resume": the planner may plan again) and whether it holds the robot (protective).
+        "retreat", "reaim" or "resume": the planner may plan again) and whether it holds the robot
+        (protective).
 
         Not holding: below ``S_p`` while the robot moves toward the arm or the arm toward the robot, it
         retreats if the arm approaches (stops if no retreat is free), else stops, and holds. Holding:
         it resumes once the separation reaches the full-speed ``S_p`` plus the hysteresis, or the robot is
         at rest and the arm no longer approaches; stopping or at rest with the arm coming within that
-        distance (the robot at rest has no stop to make, but a retreat takes as long), it retreats."""
+        distance (the robot at rest has no stop to make, but a retreat takes as long), it retreats;
+        retreating with the arm still coming within it, it re-aims the retreat ("reaim"): a new one from
+        the moving state, along the distance gradient now (an arm faster than the robot outruns a single
+        target)."""
         verdict = self.assess(traj, t, arm_now, arm_before)
         if protective:
             at_rest = t >= traj.t_end
             if verdict.separation_m >= verdict.resume_m or (at_rest and not verdict.arm_approaching):
                 return traj, "resume", False
             braking = bool(traj.segments) and traj.segments[-1].target is None  # a stop, not a retreat
-            if (at_rest or braking) and verdict.arm_approaching and verdict.separation_m < verdict.resume_m:
+            if verdict.arm_approaching and verdict.separation_m < verdict.resume_m:
+                # a retreat under way is re-aimed every cycle: an arm faster than the robot outruns one target
                 back = self.retreat(traj, t, arm_now, arm_before)
                 if back is not None:
-                    return back, "retreat", True
+                    return back, ("retreat" if at_rest or braking else "reaim"), True
             return traj, None, True
         if verdict.violated and (verdict.arm_approaching or verdict.stop_time_s > 0):
             back = self.retreat(traj, t, arm_now, arm_before) if verdict.arm_approaching else None
