@@ -108,15 +108,22 @@ class SeparationMonitor:
         resume = v_h * (self.cycle + self.full_stop_s) + self.margin + RESUME_HYSTERESIS_M
         return Assessment(s, protective, resume, v_h, t_s)
 
-    def retreat(self, traj: Trajectory, t: float, arm_now: np.ndarray, arm_before: np.ndarray) -> Trajectory | None:
+    def _arm_and_ahead(self, arm_now: np.ndarray, arm_before: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The arm's capsules now and moved on at its measured velocity for :data:`EXTRAPOLATE_S`: ends
+        (4, 2, 3) m, radii (4,) m."""
+        ahead = arm_now + (arm_now - arm_before) * (EXTRAPOLATE_S / self.cycle)
+        ends = np.concatenate([capsules(arm_now, self.radii)[0], capsules(ahead, self.radii)[0]])
+        return ends, np.tile(np.asarray(self.radii, float), 2)
+
+    def retreat(self, traj: Trajectory, t: float, arm_now: np.ndarray, arm_before: np.ndarray,
+                beyond: np.ndarray | None = None) -> Trajectory | None:
         """``traj`` until ``t``, then a jerk-limited move from its state there away from the arm: along the
         gradient of the distance to the arm now and to where its measured velocity takes it in
         :data:`EXTRAPOLATE_S`, the step of :data:`RETREAT_STEPS_RAD` that ends farthest from both, its
-        timed samples free of the obstacles, its end farther from the arm than the robot is. None if
-        there is no such move (a shorter gentler step left more robots in the arm's way)."""
-        ahead = arm_now + (arm_now - arm_before) * (EXTRAPOLATE_S / self.cycle)
-        ends = np.concatenate([capsules(arm_now, self.radii)[0], capsules(ahead, self.radii)[0]])
-        radii = np.tile(np.asarray(self.radii, float), 2)
+        timed samples free of the obstacles, its end farther from the arm than the robot is (and than
+        ``beyond``, the end of a retreat under way, if given). None if there is no such move (a shorter
+        gentler step left more robots in the arm's way)."""
+        ends, radii = self._arm_and_ahead(arm_now, arm_before)
         q, v, a = traj.state(t)
         here, h = self.links.clearance(q, ends, radii), 1e-3
         grad = np.array([self.links.clearance(q + h * e, ends, radii) - here for e in np.eye(len(q))]) / h
@@ -124,7 +131,7 @@ class SeparationMonitor:
             return None
         direction = grad * self.limits.velocity
         direction /= np.max(np.abs(direction))
-        best, best_clear = None, here
+        best, best_clear = None, here if beyond is None else max(here, self.links.clearance(beyond, ends, radii))
         for step in RETREAT_STEPS_RAD:
             target = q + step * direction
             if not self.checker.valid_batch(target[None]).all():
@@ -158,10 +165,12 @@ class SeparationMonitor:
                 return traj, "resume", False
             braking = bool(traj.segments) and traj.segments[-1].target is None  # a stop, not a retreat
             if verdict.arm_approaching and verdict.separation_m < verdict.resume_m:
-                # a retreat under way is re-aimed every cycle: an arm faster than the robot outruns one target
-                back = self.retreat(traj, t, arm_now, arm_before)
+                # a retreat under way is re-aimed every cycle (an arm faster than the robot outruns one
+                # target), to an end farther from the arm than the one it heads for
+                under_way = not (at_rest or braking)
+                back = self.retreat(traj, t, arm_now, arm_before, traj.final if under_way else None)
                 if back is not None:
-                    return back, ("retreat" if at_rest or braking else "reaim"), True
+                    return back, ("reaim" if under_way else "retreat"), True
             return traj, None, True
         if verdict.violated and (verdict.arm_approaching or verdict.stop_time_s > 0):
             back = self.retreat(traj, t, arm_now, arm_before) if verdict.arm_approaching else None
