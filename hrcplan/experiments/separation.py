@@ -156,8 +156,8 @@ class SeparationMonitor:
         at rest and the arm no longer approaches; stopping or at rest with the arm coming within that
         distance (the robot at rest has no stop to make, but a retreat takes as long), it retreats;
         retreating with the arm still coming within it, it re-aims the retreat ("reaim"): a new one from
-        the moving state, along the distance gradient now (an arm faster than the robot outruns a single
-        target)."""
+        the moving state, along the distance gradient now, if one ends farther from the arm than the
+        retreat under way (an arm faster than the robot outruns a single target)."""
         verdict = self.assess(traj, t, arm_now, arm_before)
         if protective:
             at_rest = t >= traj.t_end
