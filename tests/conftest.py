@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -15,6 +16,25 @@ WORKSPACES = ROOT / "workspaces"
 DISASSEMBLY = WORKSPACES / "disassembly.yaml"
 STATIC = sorted((WORKSPACES / "static").glob("*.yaml"))
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
+
+
+def swinging_arms(n: int, seed: int, rest_first: bool = False) -> list[np.ndarray]:
+    """Tiny, learnable arm motions for training tests: the wrist circling a spot (0.3-0.5 Hz, 8-15 cm),
+    8 s per trajectory at 25 Hz; with ``rest_first`` it rests for 1-4 s before it starts circling."""
+    from hrcplan.human import motions
+
+    rng = np.random.default_rng(seed)
+    t = np.arange(200) * motions.DT_S
+    out = []
+    for _ in range(n):
+        centre = np.array([0.35, -0.1, -0.3]) + rng.normal(0, 0.03, 3)
+        f, r, phase = rng.uniform(0.3, 0.5), rng.uniform(0.08, 0.15), rng.uniform(0, 2 * np.pi)
+        tt = np.maximum(t - rng.uniform(1.0, 4.0), 0.0) if rest_first else t
+        wrist = centre + r * np.stack([np.cos(2 * np.pi * f * tt + phase), np.sin(2 * np.pi * f * tt + phase),
+                                       np.zeros_like(t)], -1)
+        shoulder = np.zeros((len(t), 3)) + [0.0, 0.0, 1.4]
+        out.append(motions.arm_ik(shoulder, shoulder + wrist, 0.3, 0.27))
+    return out
 
 
 class Run:

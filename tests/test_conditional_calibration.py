@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import torch
 
+from conftest import swinging_arms
 from hrcplan.errors import InputError
 from hrcplan.human import calibration, evaluation, motions, training
 from hrcplan.human.predictor import (STATES, ArmLSTM, Predictor, PredictorConfig, combined_uncertainty, motion_state,
@@ -112,28 +113,12 @@ def test_oversampling_gives_moving_windows_the_asked_share_and_keeps_their_relat
     np.testing.assert_array_equal(training.oversample_motion(weights, observed, None), weights)
 
 
-def _pauses_and_swings(n, seed):
-    """Tiny data: 8 s of a wrist resting, then circling a spot (0.3-0.5 Hz, 8-15 cm)."""
-    rng = np.random.default_rng(seed)
-    t = np.arange(200) * motions.DT_S
-    out = []
-    for _ in range(n):
-        centre = np.array([0.35, -0.1, -0.3]) + rng.normal(0, 0.03, 3)
-        f, r, phase = rng.uniform(0.3, 0.5), rng.uniform(0.08, 0.15), rng.uniform(0, 2 * np.pi)
-        start = rng.uniform(1.0, 4.0)
-        tt = np.maximum(t - start, 0.0)
-        wrist = centre + r * np.stack([np.cos(2 * np.pi * f * tt + phase), np.sin(2 * np.pi * f * tt + phase),
-                                       np.zeros_like(t)], -1)
-        shoulder = np.zeros((len(t), 3)) + [0.0, 0.0, 1.4]
-        out.append(motions.arm_ik(shoulder, shoulder + wrist, 0.3, 0.27))
-    return out
-
 
 def test_training_with_moving_windows_oversampled_beats_zero_velocity_on_moving_windows():
     settings = training.TrainSettings(epochs=10, hidden=16, windows_per_epoch=256, batch=32, patience=10, seed=1,
                                       lr=5e-3, augment=False, motion_share=0.7)
-    result = training.train(_pauses_and_swings(12, seed=5), settings, progress=False)
-    held_out = training.cut_windows(_pauses_and_swings(4, seed=99), 5)
+    result = training.train(swinging_arms(12, seed=5, rest_first=True), settings, progress=False)
+    held_out = training.cut_windows(swinging_arms(4, seed=99, rest_first=True), 5)
     moving = result.predictor.states(held_out[:, :50]) == "moving"
     assert moving.sum() >= 20
     acc = evaluation.evaluate_windows(result.predictor, held_out[moving], samples=3)["accuracy"]

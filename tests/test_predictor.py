@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 import torch
 
+from conftest import swinging_arms
 from hrcplan.errors import InputError
 from hrcplan.human import arm, calibration, evaluation, motions, training
 from hrcplan.human.generator import varied_motion
@@ -169,27 +170,13 @@ def test_corrupt_checkpoints_give_a_clear_error(tmp_path):
         Predictor.load(tmp_path / "nowhere.pt")
 
 
-def _swings(n, seed):
-    """Tiny, learnable data: the wrist circling a spot (0.3-0.5 Hz, 8-15 cm), 8 s per trajectory."""
-    rng = np.random.default_rng(seed)
-    t = np.arange(200) * motions.DT_S
-    out = []
-    for _ in range(n):
-        centre = np.array([0.35, -0.1, -0.3]) + rng.normal(0, 0.03, 3)
-        f, r, phase = rng.uniform(0.3, 0.5), rng.uniform(0.08, 0.15), rng.uniform(0, 2 * np.pi)
-        wrist = centre + r * np.stack([np.cos(2 * np.pi * f * t + phase), np.sin(2 * np.pi * f * t + phase),
-                                       np.zeros_like(t)], -1)
-        shoulder = np.zeros((len(t), 3)) + [0.0, 0.0, 1.4]
-        out.append(motions.arm_ik(shoulder, shoulder + wrist, 0.3, 0.27))
-    return out
-
 
 def test_training_on_tiny_data_learns_to_beat_zero_velocity():
-    trajs = _swings(12, seed=5)
+    trajs = swinging_arms(12, seed=5)
     settings = training.TrainSettings(epochs=10, hidden=16, windows_per_epoch=256, batch=32, patience=10, seed=1,
                                       lr=5e-3, augment=False)
     result = training.train(trajs, settings, progress=False)
-    held_out = training.cut_windows(_swings(3, seed=99), 10)
+    held_out = training.cut_windows(swinging_arms(3, seed=99), 10)
     acc = evaluation.evaluate_windows(result.predictor, held_out, samples=3)["accuracy"]
     zero = acc["methods"]["zero_velocity"]["wrist"]["ade_m"]
     assert acc["methods"]["model_mc_mean"]["wrist"]["ade_m"] < 0.8 * zero
