@@ -29,8 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hrcplan.io import atomic_save, console
-from hrcplan.parallel import map_tasks
+from hrcplan.io import atomic_save
 
 SCENES_PER_SHARD = 10
 
@@ -116,11 +115,9 @@ def dagger_round(data: list[Path], weights: Path, out: Path, scenes: int, settin
     """One DAgger round (see the module): ``scenes`` training scenes drawn (seeded) from the
     expert-path files ``data``, planned with the weights ``weights`` (folder or model.pt), labelled
     by the oracle into ``out``; returns the ``hrcplan.dataset.dagger/1`` summary."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
     from hrcplan.errors import InputError
     from hrcplan.learning import file_record
-    from hrcplan_gnn.datasets import DatasetSettings, _pack, load_expert_files
+    from hrcplan_gnn.datasets import DatasetSettings, _pack, load_expert_files, run_shards
     from hrcplan_gnn.numpy_net import load as load_net
     from hrcplan_gnn.training import split_by_workspace
 
@@ -141,15 +138,7 @@ def dagger_round(data: list[Path], weights: Path, out: Path, scenes: int, settin
     shards = [parts / f"dagger_{i:04d}.npz" for i in range(len(chunks))]
     jobs = [(i, chunks[i], str(weights_file), settings, expert_settings, shards[i])
             for i in range(len(chunks)) if not shards[i].exists()]
-    columns = [TextColumn("dagger"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[paths]} paths"),
-               TimeRemainingColumn()]
-    with Progress(*columns, console=console) as progress:
-        task = progress.add_task("", total=len(chunks), completed=len(chunks) - len(jobs), paths=0)
-        total = 0
-        for _, (_, count) in map_tasks(_shard_job, jobs, workers):
-            total += count
-            progress.update(task, advance=1, paths=total)
-    merged = load_expert_files(shards)
+    merged = run_shards(_shard_job, jobs, shards, "dagger", workers)
     doc_meta = {"command": command, "dagger": settings.__dict__, "weights": file_record(weights_file),
                 "settings": expert_settings.__dict__, "workspaces": sorted({r["workspace"] for r in records})}
     packed = _pack(merged.scenes, merged.path_scene, merged.paths, doc_meta)

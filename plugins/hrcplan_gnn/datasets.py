@@ -246,12 +246,27 @@ def load_expert_files(paths: list[Path]) -> ExpertData:
                       np.asarray(scene_file, dtype=np.int64))
 
 
+def run_shards(job, jobs: list, shards: list[Path], label: str, workers: int) -> ExpertData:
+    """Run the ``jobs`` of the shards not yet written (``job(args)`` writes one shard and returns
+    (index, paths written)) in ``workers`` processes, with a progress bar ``label`` over all
+    ``shards``; then every shard loaded as one (:func:`load_expert_files`)."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    columns = [TextColumn(label), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[paths]} paths"),
+               TimeRemainingColumn()]
+    with Progress(*columns, console=console) as progress:
+        task = progress.add_task("", total=len(shards), completed=len(shards) - len(jobs), paths=0)
+        total = 0
+        for _, (_, count) in map_tasks(job, jobs, workers):
+            total += count
+            progress.update(task, advance=1, paths=total)
+    return load_expert_files(shards)
+
+
 def make_dataset(workspaces: list[Workspace], out: Path, settings: DatasetSettings, workers: int = 1,
                  meta: dict | None = None) -> dict:
     """Plan expert paths in every workspace (one shard each, in ``workers`` processes), resuming
     from the shards already written, and merge them into ``out``. Returns a summary."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
     parts = out.with_name(out.name + ".parts")
     parts.mkdir(parents=True, exist_ok=True)
     names = [ws.name for ws in workspaces]
@@ -262,15 +277,7 @@ def make_dataset(workspaces: list[Workspace], out: Path, settings: DatasetSettin
     shards = [parts / f"shard_{name}.npz" for name in names]
     jobs = [(i, ws.model_dump_json(), settings, shards[i]) for i, ws in enumerate(workspaces) if not shards[i].exists()]
     done_before = len(workspaces) - len(jobs)
-    columns = [TextColumn("expert paths"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[paths]} paths"),
-               TimeRemainingColumn()]
-    with Progress(*columns, console=console) as progress:
-        task = progress.add_task("", total=len(workspaces), completed=done_before, paths=0)
-        total = 0
-        for _, (_, count) in map_tasks(_shard_job, jobs, workers):
-            total += count
-            progress.update(task, advance=1, paths=total)
-    merged = load_expert_files(shards)
+    merged = run_shards(_shard_job, jobs, shards, "expert paths", workers)
     scenes, paths = merged.scenes, merged.paths
     data = _pack(scenes, merged.path_scene, paths, {**(meta or {}), "settings": settings.__dict__})
     atomic_save(out, lambda tmp: np.savez_compressed(tmp, **data))
