@@ -34,16 +34,12 @@ import numpy as np
 from hrcplan.collision import CollisionChecker
 from hrcplan.experiments.spacetime import LinkCapsuleCheck
 from hrcplan.experiments.trajectory import Limits, Trajectory
+from hrcplan.human.arm import arm_segments
 
 RESUME_HYSTERESIS_M = 0.05  # the separation must exceed the full-speed S_p by this to resume
 APPROACH_M_S = 0.05  # an arm approaching faster than this (m/s) makes the robot retreat, not only stop
 EXTRAPOLATE_S = 0.3  # a retreat keeps away from the arm moved on at its measured velocity this long
 RETREAT_STEPS_RAD = (0.1, 0.25, 0.45)  # the retreat's largest joint step (rad), the one ending farthest taken
-
-
-def capsules(joints: np.ndarray, radii: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
-    """The arm's two capsules at ``joints`` (3, 3) m (shoulder, elbow, wrist): ends (2, 2, 3) m, radii (2,) m."""
-    return np.stack([joints[0:2], joints[1:3]]), np.asarray(radii, float)
 
 
 @dataclass(frozen=True)
@@ -88,7 +84,7 @@ class SeparationMonitor:
         self.full_stop_s = float(np.max(limits.velocity / limits.acceleration + limits.acceleration / limits.jerk))
 
     def _separation(self, q: np.ndarray, joints: np.ndarray) -> float:
-        return self.links.clearance(q, *capsules(joints, self.radii))
+        return self.links.clearance(q, *arm_segments(joints, *self.radii))
 
     def assess(self, traj: Trajectory, t: float, arm_now: np.ndarray, arm_before: np.ndarray) -> Assessment:
         """The monitor at time ``t`` (s) for the robot on ``traj``, the arm measured at ``arm_now`` and one
@@ -112,7 +108,7 @@ class SeparationMonitor:
         """The arm's capsules now and moved on at its measured velocity for :data:`EXTRAPOLATE_S`: ends
         (4, 2, 3) m, radii (4,) m."""
         ahead = arm_now + (arm_now - arm_before) * (EXTRAPOLATE_S / self.cycle)
-        ends = np.concatenate([capsules(arm_now, self.radii)[0], capsules(ahead, self.radii)[0]])
+        ends = np.concatenate([arm_segments(arm_now, *self.radii)[0], arm_segments(ahead, *self.radii)[0]])
         return ends, np.tile(np.asarray(self.radii, float), 2)
 
     def retreat(self, traj: Trajectory, t: float, arm_now: np.ndarray, arm_before: np.ndarray,

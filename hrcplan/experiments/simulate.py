@@ -56,6 +56,7 @@ from hrcplan.errors import InputError
 from hrcplan.experiments.separation import SeparationMonitor
 from hrcplan.experiments.spacetime import ArmForecast, LinkCapsuleCheck, SpaceTimeChecker
 from hrcplan.experiments.trajectory import Limits, Trajectory
+from hrcplan.human.arm import arm_segments
 from hrcplan.human.motions import DT_S, KINDS, OBSERVED_STEPS, load_dataset, load_motion, synthetic_motion
 from hrcplan.paths import shortcut
 from hrcplan.scene import Scene
@@ -257,8 +258,7 @@ class _Arms:
 
     def truth(self, links: LinkCapsuleCheck, q: np.ndarray, frame: int) -> tuple[float, bool]:
         """The robot at ``q`` against the true arm at ``frame`` (real radii, no margin): clearance (m), contact."""
-        j = self.motion[frame]
-        ends, radii = np.stack([j[0:2], j[1:3]]), np.array(self.radii)
+        ends, radii = arm_segments(self.motion[frame], *self.radii)
         clearance = links.clearance(q, ends, radii)
         return clearance, clearance < 0.0 and bool(links.collides(q[None], ends, radii, np.ones((1, 2), bool))[0])
 
