@@ -73,6 +73,23 @@ def _score(predictor: Predictor, sets: dict[str, np.ndarray], seed: int, progres
     return out
 
 
+def _calibrated(predictor: Predictor, calib: np.ndarray, seed: int, progress: bool, by_state: bool) -> dict:
+    """The predictor's split-conformal calibration on the windows ``calib``, with a progress bar."""
+    with _progress(progress) as bar:
+        task = bar.add_task("calibrate", total=len(calib))
+        return evaluation.calibrate(predictor, calib, seed=seed, advance=lambda n: bar.advance(task, n),
+                                    by_state=by_state)
+
+
+def _calibration_summary(cal: dict) -> dict:
+    """What a document reports of a calibration: level, samples, windows, variant and (if per motion
+    state) the states' speed edges, window counts and the states that took the pooled quantile."""
+    out = {k: cal[k] for k in ("level", "samples_k", "n", "variant")}
+    if cal.get("states"):
+        out["states"] = {k: cal["states"][k] for k in ("edges_m_s", "windows", "pooled")}
+    return out
+
+
 def _test_files(paths: list[Path] | None, rate_hz: float | None, columns: list[int] | None, trained: set[str]
                 ) -> tuple[list[np.ndarray], list[dict]]:
     """The trajectories of the ``--test`` capture files and a record of each; InputError naming the
@@ -109,10 +126,7 @@ def train_predictor(data: list[Path], out: Path, settings: training.TrainSetting
     calib = training.cut_windows([trajs[i] for i in parts["calib"]], EVAL_STRIDE)
     if not len(calib):
         raise InputError("no calibration windows: give more trajectories")
-    with _progress(progress) as bar:
-        task = bar.add_task("calibrate", total=len(calib))
-        predictor.calibration = evaluation.calibrate(predictor, calib, seed=settings.seed,
-                                                     advance=lambda n: bar.advance(task, n), by_state=by_state)
+    predictor.calibration = _calibrated(predictor, calib, settings.seed, progress, by_state)
     sets, moving = {}, {}
     for path, source in zip(data, sources):
         members = [i for i in parts["test"] if groups[i] == source["group"]]
@@ -172,10 +186,7 @@ def recalibrate_predictor(model: str, data: Path, out: Path, command: str, test:
     extra, extra_sources = _test_files(test, rate_hz, columns, trained)  # before the (long) calibration
     parts = training.split(len(trajs), int(predictor.meta["split_seed"]))
     calib = training.cut_windows([trajs[i] for i in parts["calib"]], EVAL_STRIDE)
-    with _progress(progress) as bar:
-        task = bar.add_task("calibrate", total=len(calib))
-        predictor.calibration = evaluation.calibrate(predictor, calib, seed=seed, advance=lambda n: bar.advance(task, n),
-                                                     by_state=by_state)
+    predictor.calibration = _calibrated(predictor, calib, seed, progress, by_state)
     name = f"test split of {data.name}"
     sets = {name: training.cut_windows([trajs[i] for i in parts["test"]], EVAL_STRIDE)}
     moves = load_moves(data)
@@ -198,8 +209,7 @@ def recalibrate_predictor(model: str, data: Path, out: Path, command: str, test:
     model_card.write(out, predictor.meta, predictor.calibration)
     return {"schema": "hrcplan.train.calibration/1", "out": str(out), "seed": seed, "windows": predictor.meta["windows"],
             "scores": predictor.meta["scores"], "still_arm": predictor.meta["still_arm"],
-            "calibration": {k: predictor.calibration[k] for k in ("level", "samples_k", "n", "variant")}
-            | {"states": {k: predictor.calibration["states"][k] for k in ("edges_m_s", "windows", "pooled")}}}
+            "calibration": _calibration_summary(predictor.calibration)}
 
 
 def _synthetic_record(path: Path) -> dict | None:
@@ -262,8 +272,7 @@ def evaluate_files(predictor: Predictor, paths: list[Path] | None, rate_hz: floa
     doc = {"schema": "hrcplan.eval.predictor/1", "data": sources, "seed": seed, "windows": len(windows),
            **_plain(scores), "still_arm": evaluation.still_arm(predictor, seed=seed),
            "table_ii": evaluation.sampling_table(predictor, windows[:200], seed=seed),
-           "calibration": None if cal is None else {k: cal[k] for k in ("level", "samples_k", "n", "variant")}
-           | ({"states": {k: cal["states"][k] for k in ("edges_m_s", "windows", "pooled")}} if cal.get("states") else {})}
+           "calibration": None if cal is None else _calibration_summary(cal)}
     if plot is not None:
         from hrcplan.human.plotting import plot_study
 
