@@ -24,7 +24,14 @@ def train_planner(
         out: Path = typer.Option(..., "--out", help="folder for model.pt"),
         epochs: int = typer.Option(40, "--epochs", min=1),
         hidden: int = typer.Option(64, "--hidden", min=8),
-        hypotheses: int = typer.Option(6, "--hypotheses", min=1, help="steps the network proposes per state"),
+        hypotheses: int = typer.Option(6, "--hypotheses", min=1,
+                                       help="steps the network proposes per state (with --init: new step and "
+                                            "score heads if it differs)"),
+        coverage: int = typer.Option(0, "--coverage", min=0,
+                                     help="train the hypotheses to cover this many checked candidate steps per "
+                                          "state (set-coverage loss); 0: imitate the expert step (winner-takes-all)"),
+        coverage_states: int = typer.Option(40000, "--coverage-states", min=1,
+                                            help="training states labelled with --coverage (validation: a tenth)"),
         time_budget: float = typer.Option(None, "--time-budget", min=1.0,
                                           help="stop after the epoch that passes this many seconds"),
         init: str = typer.Option(None, "--init", help="'shipped' or a checkpoint folder to fine-tune"),
@@ -36,7 +43,8 @@ def train_planner(
     from hrcplan_gnn import pipeline, training
 
     settings = training.TrainSettings(epochs=epochs, seed=seed, hidden=hidden, hypotheses=hypotheses,
-                                      time_budget_s=time_budget, balance_files=balance_data)
+                                      time_budget_s=time_budget, balance_files=balance_data, coverage=coverage,
+                                      coverage_states=coverage_states)
     doc = pipeline.train_planner(data, out, settings, command_line(), init, threads)
     console.print(f"saved {doc['out']}")
     emit_json(doc)

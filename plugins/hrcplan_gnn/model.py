@@ -126,6 +126,16 @@ class GraphPlannerNet(nn.Module):
         idx = first[:, None] + torch.arange(dof)
         return self._head(h[idx], h[idx + dof], pooled, q, goal)
 
+    def with_hypotheses(self, hypotheses: int) -> "GraphPlannerNet":
+        """A copy proposing ``hypotheses`` steps: the graph layers and the joint readout kept, the
+        step head and the score head's last layer new (fine-tuning to another number of hypotheses)."""
+        from dataclasses import replace
+
+        out = GraphPlannerNet(replace(self.config, hypotheses=hypotheses))
+        kept = {k: v for k, v in self.state_dict().items() if not k.startswith(("step.", "score.2."))}
+        out.load_state_dict(kept, strict=False)
+        return out
+
     def config_dict(self) -> dict:
         return asdict(self.config)
 

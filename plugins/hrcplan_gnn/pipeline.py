@@ -112,7 +112,8 @@ def train_planner(data: list[Path], out: Path, settings, command: str, init: str
         net, init_meta = training.load(folder)
         init_record = {"init": init, **file_record(folder / training.CHECKPOINT if folder.is_dir() else folder),
                        "made by": init_meta.get("command")}
-    result = training.train(expert, load_robot(), settings, step, init=net)
+    resolution = float(expert.meta.get("settings", {}).get("resolution_rad", 0.02))
+    result = training.train(expert, load_robot(), settings, step, init=net, resolution_rad=resolution)
     meta = {"command": command, "seed": settings.seed, "init": init_record,
             "data": [data_record(d) for d in data], "settings": settings.__dict__, "metrics": result.metrics}
     path = training.save(result.net, out, meta)
@@ -126,8 +127,6 @@ def rank_planner(data: list[Path], out: Path, init: str, settings, command: str,
     states drawn from the expert-path files ``data``, split by workspace as the network's imitation
     training split them; save the network to ``out`` with both training records and the model card;
     return the ``hrcplan.train.planner_ranking/1`` document."""
-    from dataclasses import replace
-
     import torch
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
@@ -152,7 +151,7 @@ def rank_planner(data: list[Path], out: Path, init: str, settings, command: str,
     def drawn(ids, count: int, seed: int):
         s = training.build_samples(expert, robot, ids, imitation.get("later_goals", 1), seed)
         pick = np.sort(rng.permutation(len(s))[:count])
-        return replace(s, scene=s.scene[pick], q=s.q[pick], goal=s.goal[pick], target=s.target[pick])
+        return s.subset(pick)
 
     tr, va = drawn(train_ids, samples, settings.seed), drawn(val_ids, val_samples, settings.seed + 1)
     if len(tr) == 0:

@@ -103,15 +103,18 @@ def label_outcomes(net, samples, checkers: dict[int, CollisionChecker], resoluti
     return OutcomeLabels(scene=samples.scene.copy(), **{k: np.concatenate(v) for k, v in parts.items()})
 
 
-def scene_checkers(robot: Robot, scenes: list[dict], wanted) -> dict[int, CollisionChecker]:
-    """One single-threaded checker per wanted scene index of expert-data scene records."""
+def scene_checker(robot: Robot, scenes: list[dict], k: int) -> CollisionChecker:
+    """A single-threaded checker of scene ``k`` of expert-data scene records."""
     from hrcplan_gnn.datasets import scene_from_record
 
-    out = {}
-    for k in sorted(set(int(s) for s in wanted)):
-        obstacles, arm = scene_from_record(scenes[k])
-        out[k] = CollisionChecker(robot, obstacles, arm, threads=1)
-    return out
+    obstacles, arm = scene_from_record(scenes[k])
+    return CollisionChecker(robot, obstacles, arm, threads=1)
+
+
+def scene_checkers(robot: Robot, scenes: list[dict], wanted) -> dict[int, CollisionChecker]:
+    """One single-threaded checker per wanted scene index of expert-data scene records (each holds
+    its meshes, about 10 MB: for many scenes, build them one at a time with :func:`scene_checker`)."""
+    return {k: scene_checker(robot, scenes, k) for k in sorted(set(int(s) for s in wanted))}
 
 
 def listwise_loss(logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:

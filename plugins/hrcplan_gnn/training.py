@@ -12,6 +12,8 @@ hypothesis the network ranks first (what the planner tries first), beside the st
 
 from __future__ import annotations
 
+import copy
+import functools
 import json
 import math
 from dataclasses import asdict, dataclass
@@ -26,7 +28,9 @@ from hrcplan.errors import InputError
 from hrcplan.io import console
 from hrcplan.learning import FitSettings, fit, load_checkpoint, save_checkpoint, write_model_card
 from hrcplan.robot import Robot
+from hrcplan_gnn import coverage
 from hrcplan_gnn.model import GNNConfig, GraphPlannerNet, wta_loss
+from hrcplan_gnn.ranking import scene_checker, scene_checkers
 
 CHECKPOINT = "model.pt"
 CHECKPOINT_SCHEMA = "hrcplan.gnn/2"
@@ -50,6 +54,8 @@ class TrainSettings:
     balance_files: bool = False  # each epoch's subset draws alike from every data file (e.g. DAgger rounds)
     time_budget_s: float | None = None  # stop after the epoch that passes this
     threads: int = 2  # torch CPU threads
+    coverage: int = 0  # candidate steps per state for the set-coverage loss (hrcplan_gnn.coverage); 0: imitation (WTA)
+    coverage_states: int = 40000  # training states labelled for the coverage loss (validation: a tenth)
 
 
 def normalised_coo(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -64,7 +70,9 @@ def normalised_coo(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 class Samples:
     """Training samples over scenes: each scene's node features ``h_scene`` (S_k, 6) and normalised
     adjacency as COO (of the whole graph, robot and goal nodes first); per sample its scene index
-    (S,), current q, goal and next q (S, dof) rad."""
+    (S,), current q, goal and next q (S, dof) rad, and where it lies on which expert path: the
+    path's index ``path`` (S,) into ``paths`` (each (L, dof), as walked), the state's waypoint ``at``
+    and the goal's ``to`` (S,)."""
 
     robot: Robot
     h_scene: list[np.ndarray]
@@ -73,9 +81,18 @@ class Samples:
     q: np.ndarray
     goal: np.ndarray
     target: np.ndarray
+    paths: list[np.ndarray]
+    path: np.ndarray
+    at: np.ndarray
+    to: np.ndarray
 
     def __len__(self) -> int:
         return len(self.scene)
+
+    def subset(self, pick: np.ndarray) -> "Samples":
+        """The samples ``pick`` (indices), sharing the scenes and paths."""
+        return Samples(self.robot, self.h_scene, self.coo, self.scene[pick], self.q[pick], self.goal[pick],
+                       self.target[pick], self.paths, self.path[pick], self.at[pick], self.to[pick])
 
     def batch(self, idx: np.ndarray) -> tuple[torch.Tensor, ...]:
         """A packed batch: stacked node features H (T, 6), the sparse block-diagonal normalised
@@ -118,12 +135,13 @@ def build_samples(data: ExpertData, robot: Robot, scene_ids: np.ndarray | None =
         sg = scene_graph(robot.dof, obstacles, graph_arm(arm))
         h_scene.append(sg.h_scene)
         coo.append(normalised_coo(sg.a))
-    scene, q, goal, target = [], [], [], []
+    scene, q, goal, target, walked, on, at, to = [], [], [], [], [], [], [], []
     for s, path in zip(data.path_scene, data.paths):
         if int(s) not in wanted or len(path) < 2:
             continue
         for p in (path, path[::-1]):
             n = len(p)
+            walked.append(np.asarray(p, dtype=float))
             for i in range(n - 1):
                 goals = [n - 1] + ([int(j) for j in rng.integers(i + 2, n - 1, later_goals)] if i + 2 < n - 1 else [])
                 for j in goals:
@@ -131,9 +149,14 @@ def build_samples(data: ExpertData, robot: Robot, scene_ids: np.ndarray | None =
                     q.append(p[i])
                     goal.append(p[j])
                     target.append(p[i + 1])
+                    on.append(len(walked) - 1)
+                    at.append(i)
+                    to.append(j)
     dof = robot.dof
     arr = lambda x: np.asarray(x, dtype=float).reshape(-1, dof)  # noqa: E731
-    return Samples(robot, h_scene, coo, np.asarray(scene, dtype=int), arr(q), arr(goal), arr(target))
+    ints = lambda x: np.asarray(x, dtype=int)  # noqa: E731
+    return Samples(robot, h_scene, coo, ints(scene), arr(q), arr(goal), arr(target), walked, ints(on), ints(at),
+                   ints(to))
 
 
 def split_by_workspace(data: ExpertData, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -196,10 +219,57 @@ class TrainResult:
     metrics: dict
 
 
+def _coverage_batch(samples: Samples, labels: coverage.CoverageLabels, rows: np.ndarray) -> tuple:
+    """A packed batch (:meth:`Samples.batch`) of labelled states ``rows`` with their candidates
+    (B, N, dof), usefulness (B, N) and progress (B, N)."""
+    t = lambda x: torch.as_tensor(np.asarray(x))  # noqa: E731
+    return (*samples.batch(labels.index[rows]), t(labels.cands[rows]).float(), t(labels.useful[rows]),
+            t(labels.progress[rows]).float())
+
+
+def _coverage_loss(net: GraphPlannerNet, batch: tuple, training: bool) -> torch.Tensor:
+    """The :func:`hrcplan_gnn.coverage.coverage_loss` of a :func:`_coverage_batch` (the fit loop's ``loss_fn``)."""
+    steps, logits, q, _ = _forward_batch(net, batch[:7])
+    return coverage.coverage_loss(steps, logits, q, *batch[7:])
+
+
+def _labelled(samples: Samples, pick: np.ndarray, checker_of, settings: TrainSettings, resolution_rad: float,
+              rng: np.random.Generator, label: str) -> coverage.CoverageLabels:
+    """:func:`hrcplan_gnn.coverage.label_states` of ``pick`` with a progress bar."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    columns = [TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn()]
+    with Progress(*columns, console=console) as progress:
+        task = progress.add_task("", total=len(pick))
+        return coverage.label_states(samples, pick, checker_of, settings.coverage, resolution_rad, rng,
+                                     lambda n: progress.update(task, advance=n))
+
+
+@torch.no_grad()
+def outcomes(net: GraphPlannerNet, samples: Samples, idx: np.ndarray, checker_of, resolution_rad: float) -> dict:
+    """:func:`hrcplan_gnn.coverage.outcome_metrics` of ``net``'s hypotheses (limited to its step, as
+    the planner limits them) on the states ``idx`` of ``samples``."""
+    from hrcplan_gnn.planner import limit_step
+
+    net.eval()
+    ends, logits = [], []
+    for b in range(0, len(idx), VAL_BATCH):
+        steps, lg, q, _ = _forward(net, samples, idx[b:b + VAL_BATCH])
+        ends.append(q.double().numpy()[:, None] + limit_step(steps.double().numpy(), net.config.max_step_rad))
+        logits.append(lg.numpy())
+    return coverage.outcome_metrics(samples, idx, np.concatenate(ends), np.concatenate(logits), checker_of,
+                                    resolution_rad, net.config.max_step_rad)
+
+
 def train(data: ExpertData, robot: Robot, settings: TrainSettings, step_rad: float,
-          init: GraphPlannerNet | None = None) -> TrainResult:
+          init: GraphPlannerNet | None = None, resolution_rad: float = 0.02) -> TrainResult:
     """Train (or fine-tune ``init``) with :func:`hrcplan.learning.fit`: Adam, early stopping on the
-    held-out workspaces' loss, the best validation epoch's weights kept."""
+    held-out workspaces' loss, the best validation epoch's weights kept.
+
+    With ``settings.coverage`` > 0 the loss is the set-coverage loss (:mod:`hrcplan_gnn.coverage`)
+    on ``settings.coverage_states`` training states (and a tenth as many validation states), each
+    with ``settings.coverage`` candidate steps checked at ``resolution_rad``; the metrics then
+    include the checked outcomes of the hypotheses on the validation states (and of ``init``'s)."""
     torch.manual_seed(settings.seed)
     rng = np.random.default_rng(settings.seed)
     train_ids, val_ids = split_by_workspace(data, settings.val_fraction, settings.seed)
@@ -209,6 +279,9 @@ def train(data: ExpertData, robot: Robot, settings: TrainSettings, step_rad: flo
         raise InputError("the expert-path file holds no training samples")
     net = init or GraphPlannerNet(GNNConfig(dof=robot.dof, hidden=settings.hidden, hypotheses=settings.hypotheses,
                                             max_step_rad=step_rad))
+    before = copy.deepcopy(net) if init is not None else None
+    if net.config.hypotheses != settings.hypotheses:
+        net = net.with_hypotheses(settings.hypotheses)
     held = va if len(va) else tr
 
     draw = None  # each training sample's chance to be drawn: uniform, or alike per data file
@@ -217,12 +290,32 @@ def train(data: ExpertData, robot: Robot, settings: TrainSettings, step_rad: flo
         draw = 1.0 / np.bincount(file_of)[file_of]
         draw /= draw.sum()
 
-    def train_batches(epoch: int):
-        n = min(settings.samples_per_epoch, len(tr))
-        order = rng.permutation(len(tr))[:n] if draw is None else rng.choice(len(tr), n, replace=False, p=draw)
-        return (tr.batch(order[b: b + settings.batch_size]) for b in range(0, len(order), settings.batch_size))
+    if settings.coverage:
+        n_tr, n_va = min(settings.coverage_states, len(tr)), min(max(1, settings.coverage_states // 10), len(held))
+        pick_tr = rng.choice(len(tr), n_tr, replace=False, p=draw)
+        pick_va = np.sort(rng.permutation(len(held))[:n_va])
+        checker_of = functools.partial(scene_checker, robot, data.scenes)  # one at a time: each holds meshes
+        lab_tr = _labelled(tr, pick_tr, checker_of, settings, resolution_rad, rng, "coverage labels (train)")
+        lab_va = _labelled(held, pick_va, checker_of, settings, resolution_rad, rng, "coverage labels (val)")
+        loss_fn = _coverage_loss
 
-    val_batches = [held.batch(np.arange(b, min(b + VAL_BATCH, len(held)))) for b in range(0, len(held), VAL_BATCH)]
+        def train_batches(epoch: int):
+            order = rng.permutation(len(lab_tr))[:settings.samples_per_epoch]
+            return (_coverage_batch(tr, lab_tr, order[b: b + settings.batch_size])
+                    for b in range(0, len(order), settings.batch_size))
+
+        val_batches = [_coverage_batch(held, lab_va, np.arange(b, min(b + VAL_BATCH, len(lab_va))))
+                       for b in range(0, len(lab_va), VAL_BATCH)]
+    else:
+        loss_fn = _loss
+
+        def train_batches(epoch: int):
+            n = min(settings.samples_per_epoch, len(tr))
+            order = rng.permutation(len(tr))[:n] if draw is None else rng.choice(len(tr), n, replace=False, p=draw)
+            return (tr.batch(order[b: b + settings.batch_size]) for b in range(0, len(order), settings.batch_size))
+
+        val_batches = [held.batch(np.arange(b, min(b + VAL_BATCH, len(held))))
+                       for b in range(0, len(held), VAL_BATCH)]
     fit_settings = FitSettings(epochs=settings.epochs, lr=settings.lr, weight_decay=settings.weight_decay,
                                patience=settings.patience, lr_patience=settings.lr_patience, clip_norm=5.0,
                                seed=settings.seed, threads=settings.threads,
@@ -238,13 +331,22 @@ def train(data: ExpertData, robot: Robot, settings: TrainSettings, step_rad: flo
             if row is not None:
                 progress.update(task, advance=1, val=row["val_loss"])
 
-        fitted = fit(net, _loss, train_batches, val_batches, fit_settings, on_step)
+        fitted = fit(net, loss_fn, train_batches, val_batches, fit_settings, on_step)
     final = evaluate(net, held)
     metrics = {"train_samples": len(tr), "val_samples": len(va), "train_scenes": len(train_ids),
                "val_scenes": len(val_ids), "epochs_run": len(fitted.history), "best_epoch": fitted.best_epoch,
                "best_val_loss": fitted.best_val, "val_top1_error": final["top1"],
                "val_best_of_error": final["best_of"], "val_straight_line_loss": straight_line_loss(held, step_rad),
                "train_time_s": fitted.seconds}
+    if settings.coverage:
+        metrics["coverage"] = {"train_states": len(lab_tr), "val_states": len(lab_va),
+                               "candidates": settings.coverage, "resolution_rad": resolution_rad,
+                               "train_useful_per_state": float(lab_tr.useful.sum(1).mean())}
+        checkers = scene_checkers(robot, data.scenes, held.scene[lab_va.index])
+        metrics["outcomes"] = {"network": outcomes(net, held, lab_va.index, checkers.__getitem__, resolution_rad)}
+        if before is not None:
+            metrics["outcomes"]["initial network"] = outcomes(before, held, lab_va.index, checkers.__getitem__,
+                                                              resolution_rad)
     return TrainResult(net.eval(), fitted.history, metrics)
 
 
@@ -284,9 +386,37 @@ def card(net: GraphPlannerNet, meta: dict) -> dict:
                       ["straight step toward the goal (baseline)", m["val_straight_line_loss"]]]}
     out = {"title": "hrcplan graph planner", "summary": SUMMARY, "command": meta["command"], "seed": meta["seed"],
            "data": data, "facts": facts, "tables": [table]}
+    if "outcomes" in m:
+        _coverage_card(out, m, net.config.hypotheses)
     if "ranking" in meta:
         _ranking_card(out, meta["ranking"], net.config.hypotheses)
     return out
+
+
+def _coverage_card(out: dict, m: dict, hypotheses: int) -> None:
+    """Add the set-coverage training (:mod:`hrcplan_gnn.coverage`) and its checked outcomes to a card dict."""
+    c = m["coverage"]
+    out["summary"] = SUMMARY.replace("(winner-takes-all)", "(trained to cover the set of valid steps that make "
+                                     "progress, set-coverage loss)")
+    out["facts"].append(f"set-coverage labels: {c['train_states']} training and {c['val_states']} validation states, "
+                        f"{c['candidates']} candidate steps each checked at {c['resolution_rad']} rad; "
+                        f"{c['train_useful_per_state']:.1f} useful candidates per training state (valid, saving "
+                        f">= {coverage.PROGRESS_MIN} expert steps of cost-to-go along the expert path)")
+    rows = []
+    for name, o in m["outcomes"].items():
+        k = hypotheses if name == "network" else "its"
+        rows.append([f"{'this' if name == 'network' else 'the initial'} network ({k} hypotheses)", o["any_valid"],
+                     o["top1_valid"], o["any_useful"], o["top1_useful"], o["mean_pair_angle_deg"]])
+    o = m["outcomes"]["network"]
+    rows.append(["straight step toward the goal (baseline)", "", o["straight_valid"], "", o["straight_useful"], ""])
+    out["tables"].append({
+        "title": f"Checked outcomes ({o['states']} validation states on held-out workspaces)",
+        "columns": ["proposer", "any hypothesis valid", "first-ranked valid", "any hypothesis useful",
+                    "first-ranked useful", "mean angle between hypotheses (deg)"],
+        "rows": rows,
+        "note": "Valid: the step's state and its straight motion from the current state are free and inside the "
+                "limits (the core's checker). Useful: valid and saving at least "
+                f"{coverage.PROGRESS_MIN} expert steps of cost-to-go along the expert path."})
 
 
 def _ranking_card(out: dict, r: dict, hypotheses: int) -> None:
