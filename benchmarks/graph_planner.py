@@ -2,7 +2,7 @@
 from its training, measured side by side in one run.
 
     python benchmarks/graph_planner.py [--scenarios 20] [--time-limit 5] [--seed 0] [--person]
-                                       [--weights FOLDER]
+                                       [--weights FOLDER] [--baseline-weights FOLDER]
 
 Built on the experiment harness (:mod:`hrcplan.experiments.harness`). For each seeded start/goal
 pair whose straight line is blocked (:func:`hrcplan.scenarios.scenarios` with ``detour``; the easy
@@ -13,6 +13,8 @@ ones say nothing) in each held-out workspace:
   step (same number of candidates, same random sampling, same repair);
 - ``graph_straight_noise``: the same, but only the straight step and the same random candidates
   around it (the network's other hypotheses not replaced by more random ones);
+- ``graph_baseline`` (with --baseline-weights): the same planner with other weights (e.g. the
+  ones shipped before), so new weights are compared with the old on the same queries in one run;
 - BFMT* stopped at +10 % of graph's EE path length (the paper's rule, ``harness.ThresholdRule``),
   RRT and RRT-Connect at their first solution, RRT* given ten times graph's planning time;
 - ``rrtconnect_shortcut``: RRT-Connect's path given the graph planner's shortcutting (the same
@@ -77,6 +79,7 @@ def shortcut_rrtconnect(run: harness.Run, checker, seed: int, graph: GraphPlanne
 
 LABELS = {"graph": "graph (with repair)", "graph_straight": "ablation: straight step, same candidates and sampling",
           "graph_straight_noise": "ablation: straight step and the same random candidates only",
+          "graph_baseline": "graph with the baseline weights (--baseline-weights)",
           "bfmt": "BFMT* (stopped at +10 % of graph's EE length)", "rrt": "RRT", "rrtconnect": "RRT-Connect",
           "rrtstar": "RRT* (10x graph's time)", "rrtconnect_shortcut": "RRT-Connect + graph's shortcutting"}
 
@@ -120,6 +123,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--person", action="store_true", help="a person's arm now and predicted in every scene")
     ap.add_argument("--weights", default=None, help="graph-planner checkpoint folder (default: shipped)")
+    ap.add_argument("--baseline-weights", default=None,
+                    help="also run the graph planner with these weights (e.g. the previously shipped ones)")
     ap.add_argument("--card", default=None, help="model card (Markdown) to write this run's table into")
     ap.add_argument("--only", nargs="*", default=list(HELD_OUT), help="run these held-out workspaces only")
     ap.add_argument("--merge", nargs="*", default=None,
@@ -139,6 +144,10 @@ def run_all(args) -> list[dict]:
     planners = {"graph": graph, "graph_straight": GraphPlanner(args.weights, proposer="straight"),
                 "graph_straight_noise": GraphPlanner(args.weights, proposer="straight", match_candidates=False),
                 **{n: planning.get_planner(n) for n in ("bfmt", "rrt", "rrtconnect", "rrtstar")}}
+    names = PLANNERS
+    if args.baseline_weights:
+        planners["graph_baseline"] = GraphPlanner(args.baseline_weights)
+        names = PLANNERS[:3] + ("graph_baseline",) + PLANNERS[3:]
     rule = harness.ThresholdRule("graph", 1.1, ("bfmt",))
     rows = []
     paths = [p for p in harness.shipped_workspaces("static") if p.stem in HELD_OUT and p.stem in args.only]
@@ -151,7 +160,7 @@ def run_all(args) -> list[dict]:
                           resolution_rad=res)
         for k, (start, goal) in enumerate(pairs):
             seed = harness.scenario_seed(args.seed, ws.name, k)
-            runs = {r.planner: r for r in harness.run_scenario(PLANNERS, planners.__getitem__, checker, start, goal,
+            runs = {r.planner: r for r in harness.run_scenario(names, planners.__getitem__, checker, start, goal,
                                                                 args.time_limit, seed, res, rule)}
             g = runs["graph"].outcome
             (star,) = harness.run_scenario(["rrtstar"], planners.__getitem__, checker, start, goal,
@@ -170,7 +179,8 @@ def run_all(args) -> list[dict]:
 
 def report(args, rows: list[dict]) -> None:
     """The table and ratios (stderr), the card section (with --card) and the JSON document (stdout)."""
-    names = list(PLANNERS) + ["rrtstar", "rrtconnect_shortcut"]
+    names = [n for n in list(PLANNERS[:3]) + ["graph_baseline"] + list(PLANNERS[3:]) + ["rrtstar", "rrtconnect_shortcut"]
+             if any(x["planner"] == n for x in rows)]
     summary = {}
     table = Table("planner", "runs", "success", "neural-only", "with random", "median time (s)", "median EE length (m)",
                   title=f"held-out {', '.join(HELD_OUT)}" + (" with the person's arm (now + 5 predicted)" if args.person
@@ -205,6 +215,11 @@ def report(args, rows: list[dict]) -> None:
             100 * (g["neural_only_with_random_rate"] - summary["graph_straight"]["neural_only_with_random_rate"]),
         "with_random_minus_noise_ablation_points":
             100 * (g["neural_only_with_random_rate"] - summary["graph_straight_noise"]["neural_only_with_random_rate"]),
+        **({"neural_only_minus_baseline_weights_points":
+            100 * (g["neural_only_rate"] - summary["graph_baseline"]["neural_only_rate"]),
+            "with_random_minus_baseline_weights_points":
+            100 * (g["neural_only_with_random_rate"] - summary["graph_baseline"]["neural_only_with_random_rate"])}
+           if "graph_baseline" in summary else {}),
         "time_vs_rrt": g["median_planning_time_s"] / summary["rrt"]["median_planning_time_s"],
         "time_vs_bfmt": g["median_planning_time_s"] / summary["bfmt"]["median_planning_time_s"],
         "ee_vs_rrtstar_10x_time": g["median_ee_path_length_m"] / summary["rrtstar"]["median_ee_path_length_m"],
