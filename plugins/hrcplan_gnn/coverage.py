@@ -37,6 +37,8 @@ PROGRESS_MIN = 0.3  # expert steps of cost-to-go a candidate must save to count 
 WINDOW = 2  # a candidate rejoins the expert path within this many waypoints ahead
 EXPERT_SHARE = 0.5  # the expert step's share of a state's coverage weight
 REVERSE_WEIGHT = 0.5  # weight of "each hypothesis near some useful candidate"
+SPREAD_WEIGHT = 0.5  # weight of the repulsion between hypotheses, exp(-d^2 / SPREAD_SCALE): keeps them apart
+SPREAD_SCALE = 0.05  # rad^2
 SCORE_WEIGHT = 0.1  # weight of the listwise score loss (the score head reads detached features)
 PROGRESS_TAU = 0.25  # expert steps: how fast a candidate's score target falls with less progress
 USEFUL_EPS = 0.05  # score target of a useful candidate with little progress, beside one with the expert's
@@ -173,7 +175,10 @@ def coverage_loss(steps: torch.Tensor, logits: torch.Tensor, q: torch.Tensor, ca
     total = target.sum(1, keepdim=True)
     has = total[:, 0] > 0
     score = listwise_loss(logits[has], target[has] / total[has]) if bool(has.any()) else logits.sum() * 0
-    return (forward + REVERSE_WEIGHT * reverse).mean() + SCORE_WEIGHT * score
+    k = ends.shape[1]
+    pair = ((ends[:, :, None] - ends[:, None]) ** 2).sum(-1)  # (B, K, K)
+    spread = (torch.exp(-pair / SPREAD_SCALE).sum((1, 2)) - k) / max(k * (k - 1), 1)
+    return (forward + REVERSE_WEIGHT * reverse + SPREAD_WEIGHT * spread).mean() + SCORE_WEIGHT * score
 
 
 def outcome_metrics(samples, idx: np.ndarray, ends: np.ndarray, logits: np.ndarray, checker_of: CheckerOf,
