@@ -25,7 +25,7 @@ def tiny(tmp_path_factory):
     robot = load_robot()
     samples = training.build_samples(data, robot)
     checkers = ranking.scene_checkers(robot, data.scenes, samples.scene)
-    return data, robot, samples, checkers
+    return data, robot, samples, checkers, out
 
 
 def _on_path(path: np.ndarray, at: int, to: int) -> SimpleNamespace:
@@ -63,7 +63,7 @@ def test_candidates_have_the_expert_steps_size_and_the_expert_first():
 
 
 def test_labels_match_the_checker(tiny):
-    data, robot, samples, checkers = tiny
+    data, robot, samples, checkers, _ = tiny
     idx = np.random.default_rng(0).permutation(len(samples))[:20]
     labels = coverage.label_states(samples, idx, checkers.__getitem__, 8, 0.02, np.random.default_rng(1))
     assert sorted(labels.index.tolist()) == sorted(idx.tolist()) and labels.cands.shape == (20, 8, 6)
@@ -122,7 +122,7 @@ def test_a_copy_with_more_hypotheses_keeps_the_graph_layers():
 def test_coverage_training_learns_to_cover_the_useful_steps(tiny):
     """Trained on tiny data, the hypotheses cover the checked useful candidates closer than the
     straight step does (the 1-hypothesis baseline), and the checked outcomes are reported."""
-    data, robot, samples, checkers = tiny
+    data, robot, samples, checkers, _ = tiny
     settings = training.TrainSettings(epochs=8, hidden=16, batch_size=32, patience=8, val_fraction=0.0, lr=5e-3,
                                       hypotheses=6, coverage=16, coverage_states=200)
     result = training.train(data, robot, settings, step_rad=0.3)
@@ -145,3 +145,14 @@ def test_coverage_training_learns_to_cover_the_useful_steps(tiny):
 
     print(covered(ends), covered(straight[:, None]))
     assert covered(ends) < 0.75 * covered(straight[:, None])
+
+
+def test_train_planner_coverage_cli_writes_the_checked_outcomes(tiny, cli, tmp_path):
+    torch.manual_seed(0)
+    run = cli("train", "planner", "--data", tiny[4], "--out", tmp_path / "m", "--epochs", "1", "--hidden", "16",
+              "--hypotheses", "4", "--coverage", "6", "--coverage-states", "40")
+    assert run.code == 0, run.stderr
+    doc = run.json()
+    assert doc["coverage"]["train_states"] == 40 and doc["outcomes"]["network"]["hypotheses"] == 4
+    card = (tmp_path / "m" / "model_card.md").read_text()
+    assert "## Checked outcomes" in card and "this network (4 hypotheses)" in card and '"coverage": 6' in card

@@ -203,7 +203,7 @@ def outcome_metrics(samples, idx: np.ndarray, ends: np.ndarray, logits: np.ndarr
     k = ends.shape[1]
     pairs = ~np.eye(k, dtype=bool)
     angle = np.degrees(np.arccos(np.clip(cos[:, pairs], -1, 1))).mean() if k > 1 else 0.0
-    return {"states": int(len(idx)), "any_valid": float(valid[:, :-1].any(1).mean()),
+    return {"states": int(len(idx)), "hypotheses": int(k), "any_valid": float(valid[:, :-1].any(1).mean()),
             "top1_valid": float(valid[rows, top].mean()), "straight_valid": float(valid[:, -1].mean()),
             "any_useful": float(useful[:, :-1].any(1).mean()), "top1_useful": float(useful[rows, top].mean()),
             "straight_useful": float(useful[:, -1].mean()), "mean_pair_angle_deg": float(angle)}

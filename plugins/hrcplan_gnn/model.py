@@ -8,8 +8,10 @@ global sum pooling over the real (masked) nodes, as in the paper. Beyond the pap
   the pooled graph, and the joint's angle, its difference to the goal and its straight step, so
   the network is not wired to six joints (the same weights run any chain);
 * it proposes ``hypotheses`` steps, each a correction of the straight step toward the goal
-  (winner-takes-all training, :func:`wta_loss`): one hypothesis can pass an obstacle on the left
-  while another passes it on the right, instead of one averaged step that goes neither way;
+  (winner-takes-all training, :func:`wta_loss`, or the set-coverage loss of
+  :mod:`hrcplan_gnn.coverage`, which spreads them over the checked steps that work): one hypothesis
+  can pass an obstacle on the left while another passes it on the right, instead of one averaged
+  step that goes neither way;
 * a score per hypothesis (logits) says which one the expert would take: the planner tries the
   hypotheses in that order. The score head reads the features without moving them (detached), so
   learning to rank does not disturb learning the steps.

@@ -5,7 +5,8 @@ from both ends), gives samples: the graph with the robot at c_i, the target c_{i
 goal the path's end and also ``later_goals`` random later waypoints c_j (j > i + 1). At run time a
 branch heads for the other branch's tip, which is rarely the path's end; a later point of an
 (optimised) expert path is such a moving target, and the path from c_i to it is still the expert's.
-The loss is :func:`hrcplan_gnn.model.wta_loss`. Validation holds out whole workspaces (by name),
+The loss is :func:`hrcplan_gnn.model.wta_loss`, or (``coverage`` > 0) the set-coverage loss of
+:mod:`hrcplan_gnn.coverage` over checked candidate steps. Validation holds out whole workspaces (by name),
 so it measures how the planner does on workspaces it never saw; its metric is the error of the
 hypothesis the network ranks first (what the planner tries first), beside the straight step's.
 """
@@ -387,13 +388,13 @@ def card(net: GraphPlannerNet, meta: dict) -> dict:
     out = {"title": "hrcplan graph planner", "summary": SUMMARY, "command": meta["command"], "seed": meta["seed"],
            "data": data, "facts": facts, "tables": [table]}
     if "outcomes" in m:
-        _coverage_card(out, m, net.config.hypotheses)
+        _coverage_card(out, m)
     if "ranking" in meta:
         _ranking_card(out, meta["ranking"], net.config.hypotheses)
     return out
 
 
-def _coverage_card(out: dict, m: dict, hypotheses: int) -> None:
+def _coverage_card(out: dict, m: dict) -> None:
     """Add the set-coverage training (:mod:`hrcplan_gnn.coverage`) and its checked outcomes to a card dict."""
     c = m["coverage"]
     out["summary"] = SUMMARY.replace("(winner-takes-all)", "(trained to cover the set of valid steps that make "
@@ -404,8 +405,8 @@ def _coverage_card(out: dict, m: dict, hypotheses: int) -> None:
                         f">= {coverage.PROGRESS_MIN} expert steps of cost-to-go along the expert path)")
     rows = []
     for name, o in m["outcomes"].items():
-        k = hypotheses if name == "network" else "its"
-        rows.append([f"{'this' if name == 'network' else 'the initial'} network ({k} hypotheses)", o["any_valid"],
+        rows.append([f"{'this' if name == 'network' else 'the initial'} network ({o['hypotheses']} hypotheses)",
+                     o["any_valid"],
                      o["top1_valid"], o["any_useful"], o["top1_useful"], o["mean_pair_angle_deg"]])
     o = m["outcomes"]["network"]
     rows.append(["straight step toward the goal (baseline)", "", o["straight_valid"], "", o["straight_useful"], ""])
