@@ -16,15 +16,16 @@ configurations (uniform sampling: most collide deeply); else the hulls, then wit
 contacts while they settle enough of them, then the meshes (a planner's motions are mostly free,
 and its hull contacts mostly near contacts that witnesses miss), as the checker's last few
 batches show: the order changes the cost, never the answer. Motion checks only ask whether every
-sample is valid (:meth:`CollisionChecker.all_valid`): the meshes stop at the first collision.
+sample is valid (:meth:`CollisionChecker.all_valid`): the meshes stop at the first collision. A
+single configuration (a planner's state check) goes through the same broad phases as a batch of one.
 
 The arm can be one pose or a set of poses (K samples x M predicted steps);
 :meth:`CollisionChecker.at_steps` restricts a checker to some time steps. Geometry fixed to the world (the robot's base link) is never paired with the
 world's obstacles or the arm: nothing the robot does can change such a contact.
 
-Batched checks go through Pinocchio's parallel tree broad phase (one dynamic AABB tree per joint
+Yes/no checks go through Pinocchio's parallel tree broad phase (one dynamic AABB tree per joint
 subtree and thread, so world objects, many arm capsules among them, are never tested against each
-other); single checks run the narrow phase of every pair, which also names the pairs.
+other); :meth:`CollisionChecker.check` runs the narrow phase of every pair, which also names the pairs.
 """
 
 from __future__ import annotations
@@ -376,15 +377,14 @@ class CollisionChecker:
         return CollisionReport(bool(hit), pairs)
 
     def in_collision(self, q: np.ndarray) -> bool:
-        """Whether one configuration collides (stops at the first colliding pair)."""
-        q = np.asarray(q, dtype=float)
-        hit = pin.computeCollisions(self.robot.model, self.data, self.geom, self.gdata, q, True)
+        """Whether one configuration collides (stops at the first colliding pair): the hulls, and where
+        they collide, the witnesses, then the meshes, each through its broad phase (the tree broad phase
+        on one configuration costs a third of every pair's narrow phase)."""
+        q = np.array(q, dtype=float).reshape(-1, 1)  # (dof, 1), contiguous: a batch of one
+        hit = pin.computeCollisionsInParallel(1, self.pool, q, True)[0]
         if hit and self.exact:
-            pin.updateGeometryPlacements(self.robot.model, self.data, self.witness_geom, self.witness_gdata)
-            hit = pin.computeCollisions(self.witness_geom, self.witness_gdata, True)
-            if not hit:
-                pin.updateGeometryPlacements(self.robot.model, self.data, self.mesh_geom, self.mesh_gdata)
-                hit = pin.computeCollisions(self.mesh_geom, self.mesh_gdata, True)
+            hit = (pin.computeCollisionsInParallel(1, self.witness_pool, q, True)[0]
+                   or pin.computeCollisionsInParallel(1, self.mesh_pool, q, True)[0])
         return bool(hit)
 
     def collides_batch(self, qs: np.ndarray) -> np.ndarray:
@@ -436,11 +436,13 @@ class CollisionChecker:
         drifts back to 1 while witnesses are not asked, so that a run of colliding batches tries them)."""
         return self._hull_share * self._proof_share
 
-    def _collides(self, pool, qs: np.ndarray) -> np.ndarray:
+    def _collides(self, pool, qs: np.ndarray, stop_at_first: bool = False) -> np.ndarray:
+        """Flags (N,) of ``qs`` (N, dof) by ``pool``; with ``stop_at_first`` the check stops at the
+        first collision found, and the configurations it did not reach are flagged False."""
         if not len(qs):
             return np.zeros(0, dtype=bool)
         threads = self._threads if len(qs) >= PARALLEL_MIN_BATCH else 1
-        return pin.computeCollisionsInParallel(threads, pool, np.asfortranarray(qs.T), True)  # bool (N,)
+        return pin.computeCollisionsInParallel(threads, pool, np.asfortranarray(qs.T), True, stop_at_first)
 
     def within_limits(self, qs: np.ndarray) -> np.ndarray:
         qs = np.atleast_2d(qs)
@@ -490,19 +492,15 @@ class CollisionChecker:
 
     def all_valid(self, qs: np.ndarray) -> bool:
         """Whether every configuration of ``qs`` (N, dof) is valid: ``valid_batch(qs).all()``, with
-        less work where some collide: the meshes of the hull-colliding ones are asked only until the
-        first collision (Pinocchio's stop at the first collision in the batch)."""
+        less work where some collide: hulls alone stop at the first collision (Pinocchio's stop at the
+        first collision in the batch), and so do the meshes of an exact checker's hull contacts."""
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
         if not self.within_limits(qs).all():
             return False
         if not self.exact:
-            return not self.collides_batch(qs).any()
+            return not self._collides(self.pool, qs, stop_at_first=True).any()
         contacts = qs[self._collides(self.pool, qs)]
-        if not len(contacts):
-            return True
-        threads = self._threads if len(contacts) >= PARALLEL_MIN_BATCH else 1
-        return not pin.computeCollisionsInParallel(threads, self.mesh_pool, np.asfortranarray(contacts.T), True,
-                                                   True).any()
+        return not self._collides(self.mesh_pool, contacts, stop_at_first=True).any()
 
     def path_valid(self, path: np.ndarray, resolution_rad: float) -> bool:
         """Whether every segment of ``path`` (L, dof) is valid at ``resolution_rad``."""

@@ -10,7 +10,8 @@ import pytest
 
 from conftest import DISASSEMBLY, FIXTURES, STATIC
 from hrcplan import workspace
-from hrcplan.collision import WITNESS_FIRST_ABOVE, WITNESS_TRIANGLES, CollisionChecker, HumanArm, witness_model
+from hrcplan.collision import (PARALLEL_MIN_BATCH, WITNESS_FIRST_ABOVE, WITNESS_TRIANGLES, CollisionChecker, HumanArm,
+                               witness_model)
 from hrcplan.robot import load_robot
 from hrcplan.scene import load_scene
 from hrcplan.workspace import Obstacle, Pose, RobotSpec
@@ -272,3 +273,48 @@ def test_exact_checker_answers_as_the_meshes_on_random_configurations():
     np.testing.assert_array_equal([checker.in_collision(q) for q in qs], reference)
     for batch in np.array_split(np.arange(len(qs)), 60):  # motion checks ask whether all are valid
         assert checker.all_valid(qs[batch]) == (not reference[batch].any())
+
+
+def test_single_checks_answer_as_the_meshes_in_every_branch():
+    """``in_collision`` (hulls, then witnesses, then meshes, each through its broad phase) answers as
+    the plain mesh checker on random configurations in every branch: hull-free, proven by a
+    witness, proven by the meshes after the witnesses missed, and colliding only by the hulls; also
+    for a configuration that is a strided view, as a planner may pass."""
+    scene = load_scene(workspace.load(STATIC[0]), check_task=False, threads=1)
+    checker = scene.checker
+    qs = np.random.default_rng(5).uniform(scene.robot.lower, scene.robot.upper, (400, 6))
+    reference = np.array([_meshes_collide(checker, q) for q in qs])
+    hull = checker._collides(checker.pool, qs)
+    witness = checker._collides(checker.witness_pool, qs)
+    branches = {"hull-free": ~hull, "witness": hull & witness, "mesh": hull & ~witness & reference,
+                "hulls only": hull & ~reference}
+    assert all(flags.sum() >= 2 for flags in branches.values()), {k: int(v.sum()) for k, v in branches.items()}
+    np.testing.assert_array_equal([checker.in_collision(q) for q in qs], reference)
+    np.testing.assert_array_equal([checker.in_collision(q) for q in np.asfortranarray(qs)], reference)
+    np.testing.assert_array_equal([checker.is_valid(q) for q in qs], ~reference)
+    hulls = CollisionChecker(scene.robot, scene.workspace.obstacles, threads=1, exact=False)
+    np.testing.assert_array_equal([hulls.in_collision(q) for q in qs], hull)
+
+
+def test_motion_batches_answer_as_the_meshes_whatever_comes_first():
+    """``all_valid`` against the plain mesh checker on batches built to reach each branch: a batch
+    whose first hull contact is free of the meshes and a later one collides, one with only hull
+    contacts (valid), one whose hull contacts all collide; hulls alone stop at the first contact and
+    answer as their full batch does."""
+    scene = load_scene(workspace.load(STATIC[0]), check_task=False, threads=1)
+    checker = scene.checker
+    hulls = CollisionChecker(scene.robot, scene.workspace.obstacles, threads=1, exact=False)
+    qs = np.random.default_rng(6).uniform(scene.robot.lower, scene.robot.upper, (600, 6))
+    reference = np.array([_meshes_collide(checker, q) for q in qs])
+    hull = hulls.collides_batch(qs)
+    free, near, hit = qs[~hull], qs[hull & ~reference], qs[reference]
+    assert len(near) >= 3
+    batches = [np.vstack([free[:2], near[:1], free[2:4], hit[:1]]), np.vstack([free[:3], near[:3]]),
+               np.vstack([near[:2], hit[:2]]), hit[:4], free[:8], near[:1]]
+    expected = [False, True, False, False, True, True]
+    assert [checker.all_valid(b) for b in batches] == expected
+    assert [hulls.all_valid(b) for b in batches] == [not hulls.collides_batch(b).any() for b in batches]
+    big = np.vstack([free, near[:1], free])  # on two threads, where the stop skips some
+    assert len(big) >= PARALLEL_MIN_BATCH
+    two = CollisionChecker(scene.robot, scene.workspace.obstacles, threads=2)
+    assert two.all_valid(big) and not two.all_valid(np.vstack([big, hit[:1]]))
