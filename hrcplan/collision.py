@@ -507,14 +507,20 @@ class CollisionChecker:
         return self.first_invalid(path, resolution_rad) is None
 
     def first_invalid(self, path: np.ndarray, resolution_rad: float) -> int | None:
-        """Index of the first segment of ``path`` (L, dof) with an invalid sample, or None if all are valid."""
+        """Index of the first segment of ``path`` (L, dof) with an invalid sample, or None if all are valid.
+
+        A path to validate is usually valid: one :meth:`all_valid` call proves that (a few large
+        passes); only an invalid path is then checked sample by sample to find the segment."""
         path = np.atleast_2d(np.asarray(path, float))
         samples, seg_of = [], []
         for i in range(max(1, len(path) - 1)):
             pts = self.interpolate(path[i], path[min(i + 1, len(path) - 1)], resolution_rad)
             samples.append(pts)
             seg_of.append(np.full(len(pts), i))
-        ok = self.valid_batch(np.vstack(samples))
+        samples = np.vstack(samples)
+        if self.all_valid(samples):
+            return None
+        ok = self.valid_batch(samples)
         bad = np.flatnonzero(~ok)
         return int(np.concatenate(seg_of)[bad[0]]) if len(bad) else None
 
