@@ -16,8 +16,10 @@ configurations (uniform sampling: most collide deeply); else the hulls, then wit
 contacts while they settle enough of them, then the meshes (a planner's motions are mostly free,
 and its hull contacts mostly near contacts that witnesses miss), as the checker's last few
 batches show: the order changes the cost, never the answer. Motion checks only ask whether every
-sample is valid (:meth:`CollisionChecker.all_valid`): the meshes stop at the first collision. A
-single configuration (a planner's state check) goes through the same broad phases as a batch of one.
+sample is valid (:meth:`CollisionChecker.all_valid`): the hulls stop at the first contact and its
+witnesses usually prove the collision there (while they recently have), else the meshes of the hull
+contacts stop at the first collision. A single configuration (a planner's state check) goes through
+the same broad phases as a batch of one.
 
 The arm can be one pose or a set of poses (K samples x M predicted steps);
 :meth:`CollisionChecker.at_steps` restricts a checker to some time steps. Geometry fixed to the world (the robot's base link) is never paired with the
@@ -492,14 +494,33 @@ class CollisionChecker:
 
     def all_valid(self, qs: np.ndarray) -> bool:
         """Whether every configuration of ``qs`` (N, dof) is valid: ``valid_batch(qs).all()``, with
-        less work where some collide: hulls alone stop at the first collision (Pinocchio's stop at the
-        first collision in the batch), and so do the meshes of an exact checker's hull contacts."""
+        less work where some collide (Pinocchio's stop at the first collision in the batch).
+
+        Hulls alone stop at the first collision. An exact checker, while the witnesses have recently
+        proven most first contacts (``WITNESS_ON_CONTACTS_ABOVE``), does too and asks the witnesses
+        of that first contact: a colliding motion then costs its hulls up to the contact and one
+        witness check. Otherwise (a motion near an obstacle, inside its hulls) all hull contacts go
+        to the meshes, which stop at the first collision."""
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
         if not self.within_limits(qs).all():
             return False
         if not self.exact:
             return not self._collides(self.pool, qs, stop_at_first=True).any()
-        contacts = qs[self._collides(self.pool, qs)]
+        if self._proof_share <= WITNESS_ON_CONTACTS_ABOVE:
+            self._proof_share += RECENT * RECENT * (1.0 - self._proof_share)  # unasked: back toward trying
+            contacts = qs[self._collides(self.pool, qs)]
+        else:
+            hit = self._collides(self.pool, qs, stop_at_first=True)
+            if not hit.any():
+                return True
+            first = int(np.argmax(hit))
+            proven = bool(self._collides(self.witness_pool, qs[first:first + 1])[0])
+            self._proof_share += RECENT * (proven - self._proof_share)
+            if proven:
+                return False
+            # one thread checked every configuration before ``first``; several may have skipped some
+            later = qs[first + 1:] if len(qs) < PARALLEL_MIN_BATCH or self._threads == 1 else np.delete(qs, first, 0)
+            contacts = np.vstack([qs[first:first + 1], later[self._collides(self.pool, later)]])
         return not self._collides(self.mesh_pool, contacts, stop_at_first=True).any()
 
     def path_valid(self, path: np.ndarray, resolution_rad: float) -> bool:

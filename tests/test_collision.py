@@ -297,10 +297,11 @@ def test_single_checks_answer_as_the_meshes_in_every_branch():
 
 
 def test_motion_batches_answer_as_the_meshes_whatever_comes_first():
-    """``all_valid`` against the plain mesh checker on batches built to reach each branch: a batch
-    whose first hull contact is free of the meshes and a later one collides, one with only hull
-    contacts (valid), one whose hull contacts all collide; hulls alone stop at the first contact and
-    answer as their full batch does."""
+    """``all_valid`` against the plain mesh checker on batches built to reach each branch, with the
+    witnesses asked on the first contact and without: a batch whose first hull contact is free of
+    the meshes and a later one collides, one with only hull contacts (valid), one whose hull
+    contacts all collide; hulls alone stop at the first contact and answer as their full batch does;
+    on two threads, where the stop leaves some configurations before the contact unchecked."""
     scene = load_scene(workspace.load(STATIC[0]), check_task=False, threads=1)
     checker = scene.checker
     hulls = CollisionChecker(scene.robot, scene.workspace.obstacles, threads=1, exact=False)
@@ -312,9 +313,18 @@ def test_motion_batches_answer_as_the_meshes_whatever_comes_first():
     batches = [np.vstack([free[:2], near[:1], free[2:4], hit[:1]]), np.vstack([free[:3], near[:3]]),
                np.vstack([near[:2], hit[:2]]), hit[:4], free[:8], near[:1]]
     expected = [False, True, False, False, True, True]
-    assert [checker.all_valid(b) for b in batches] == expected
+    for share in (1.0, 0.0):  # witnesses on the first contact (recently proven), or the meshes of all contacts
+        answers = []
+        for b in batches:
+            checker._proof_share = share
+            answers.append(checker.all_valid(b))
+        assert answers == expected
     assert [hulls.all_valid(b) for b in batches] == [not hulls.collides_batch(b).any() for b in batches]
-    big = np.vstack([free, near[:1], free])  # on two threads, where the stop skips some
+    big = np.vstack([free, near[:1], free])
     assert len(big) >= PARALLEL_MIN_BATCH
     two = CollisionChecker(scene.robot, scene.workspace.obstacles, threads=2)
-    assert two.all_valid(big) and not two.all_valid(np.vstack([big, hit[:1]]))
+    for share in (1.0, 0.0):
+        two._proof_share = share
+        assert two.all_valid(big)
+        two._proof_share = share
+        assert not two.all_valid(np.vstack([big[:200], hit[:1], big[200:]]))
