@@ -5,10 +5,10 @@ cost over hulls alone, side by side in one run.
                                    [--sections throughput,exact,singles,planners] [--singles 1000]
                                    [--planners rrt,rrtconnect,rrtstar,bfmt,graph] [--scenarios 2]
 
-Prints configurations per second for: Pinocchio's narrow phase called per configuration from
-Python (stop at first contact), the batched tree broad phase on 1 thread and on every thread,
+Prints (``throughput``) configurations per second for: ``in_collision`` called per configuration
+from Python (stop at first contact), the batched tree broad phase on 1 thread and on every thread,
 and the arm as K x M predicted capsules (merged per step, the default, and each sample apart);
-then the ratios. Then, on every shipped static workspace (1 thread): the exact checker (hulls,
+then the ratios. Then (``exact``), on every shipped static workspace (1 thread): the exact checker (hulls,
 then the meshes of configurations whose hulls collide) against hulls alone, on random
 configurations (``valid_batch``) and on a planner's work, straight motions of at most 0.3 rad per
 joint from valid configurations (``motion_valid`` at 0.02 rad); the best of five alternating

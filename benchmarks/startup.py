@@ -6,7 +6,8 @@ Runs each command ``--repeats`` times as a fresh process, interleaved (so that a
 the machine hits every command alike), and prints the median and the best wall time (s):
 ``python -c pass`` (the interpreter alone), importing the third-party modules a classical plan
 needs (numpy, Pinocchio, Coal, pydantic, PyYAML, typer, OMPL: the floor no change to hrcplan goes
-below), ``import hrcplan.cli``, ``hrcplan --version`` (the CLI's imports),
+below), the same with the parts of them loaded on first use that the CLI needs (pydantic's models,
+rich's console, the entry-point scan), ``import hrcplan.cli``, ``hrcplan --version`` (the CLI's imports),
 ``hrcplan plan WS --planner rrtconnect`` (a classical plan: no torch) and ``--planner graph``
 (torch and the network), and the batch form: N queries of one JSON Lines file in one process
 (``plan --queries``), per query; then the ratios to the classical plan and the load average
@@ -36,6 +37,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 # the third-party modules a classical plan cannot do without: no change to hrcplan goes below this
 FLOOR = "import numpy, pinocchio, coal, pydantic, yaml, typer, ompl.base, ompl.geometric"
+# ... with the parts they load only on first use that hrcplan.cli uses: pydantic's models, rich's
+# console, the entry-point scan (``import pydantic`` and ``import typer`` alone load little)
+LOADED_FLOOR = (FLOOR + "; from pydantic import BaseModel, Field; import rich.console, importlib.metadata; "
+                "importlib.metadata.entry_points(group='hrcplan.commands')")
 
 
 def wall(cmd: list[str]) -> float:
@@ -63,6 +68,7 @@ def main() -> None:
         commands = {
             "python -c pass": [sys.executable, "-c", "pass"],
             "import plan's dependencies": [sys.executable, "-c", FLOOR],
+            "... with their lazy parts": [sys.executable, "-c", LOADED_FLOOR],
             "import hrcplan.cli": [sys.executable, "-c", "import hrcplan.cli"],
             "hrcplan --version": [hrcplan, "--version"],
             "plan --planner rrtconnect": [hrcplan, "plan", args.workspace, "--planner", "rrtconnect"],
@@ -88,6 +94,10 @@ def main() -> None:
     doc["rrtconnect_over_dependencies"] = classical / floor
     print(f"rrtconnect / importing its dependencies: {doc['rrtconnect_over_dependencies']:.2f} "
           f"({classical - floor:.3f} s above that floor)", file=sys.stderr)
+    loaded = doc["commands"]["... with their lazy parts"]["median_s"]
+    doc["cli_above_loaded_floor_s"] = doc["commands"]["import hrcplan.cli"]["median_s"] - loaded
+    print(f"import hrcplan.cli: {doc['cli_above_loaded_floor_s']:.3f} s above the dependencies with their lazy parts "
+          f"({loaded - floor:.3f} s above the plain imports)", file=sys.stderr)
     doc["load_average_1min"] = {"before": load_before[0], "after": os.getloadavg()[0]}
     print(f"graph / rrtconnect: {doc['graph_over_rrtconnect']:.2f}; load average (1 min) {load_before[0]:.2f} "
           f"before, {doc['load_average_1min']['after']:.2f} after, on {os.cpu_count()} CPUs", file=sys.stderr)

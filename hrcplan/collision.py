@@ -531,7 +531,7 @@ class CollisionChecker:
         """Index of the first segment of ``path`` (L, dof) with an invalid sample, or None if all are valid.
 
         A path to validate is usually valid: one :meth:`all_valid` call proves that (a few large
-        passes); only an invalid path is then checked sample by sample to find the segment."""
+        passes); only an invalid path is then checked in full (``valid_batch``) to find the segment."""
         path = np.atleast_2d(np.asarray(path, float))
         samples, seg_of = [], []
         for i in range(max(1, len(path) - 1)):
