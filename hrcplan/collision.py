@@ -16,15 +16,18 @@ configurations (uniform sampling: most collide deeply); else the hulls, then wit
 contacts while they settle enough of them, then the meshes (a planner's motions are mostly free,
 and its hull contacts mostly near contacts that witnesses miss), as the checker's last few
 batches show: the order changes the cost, never the answer. Motion checks only ask whether every
-sample is valid (:meth:`CollisionChecker.all_valid`): the meshes stop at the first collision.
+sample is valid (:meth:`CollisionChecker.all_valid`): the hulls stop at the first contact and its
+witnesses usually prove the collision there (while they recently have), else the meshes of the hull
+contacts stop at the first collision. A single configuration (a planner's state check) goes through
+the same broad phases as a batch of one.
 
 The arm can be one pose or a set of poses (K samples x M predicted steps);
 :meth:`CollisionChecker.at_steps` restricts a checker to some time steps. Geometry fixed to the world (the robot's base link) is never paired with the
 world's obstacles or the arm: nothing the robot does can change such a contact.
 
-Batched checks go through Pinocchio's parallel tree broad phase (one dynamic AABB tree per joint
+Yes/no checks go through Pinocchio's parallel tree broad phase (one dynamic AABB tree per joint
 subtree and thread, so world objects, many arm capsules among them, are never tested against each
-other); single checks run the narrow phase of every pair, which also names the pairs.
+other); :meth:`CollisionChecker.check` runs the narrow phase of every pair, which also names the pairs.
 """
 
 from __future__ import annotations
@@ -376,15 +379,14 @@ class CollisionChecker:
         return CollisionReport(bool(hit), pairs)
 
     def in_collision(self, q: np.ndarray) -> bool:
-        """Whether one configuration collides (stops at the first colliding pair)."""
-        q = np.asarray(q, dtype=float)
-        hit = pin.computeCollisions(self.robot.model, self.data, self.geom, self.gdata, q, True)
+        """Whether one configuration collides (stops at the first colliding pair): the hulls, and where
+        they collide, the witnesses, then the meshes, each through its broad phase (the tree broad phase
+        on one configuration costs a third of every pair's narrow phase)."""
+        q = np.array(q, dtype=float).reshape(-1, 1)  # (dof, 1), contiguous: a batch of one
+        hit = pin.computeCollisionsInParallel(1, self.pool, q, True)[0]
         if hit and self.exact:
-            pin.updateGeometryPlacements(self.robot.model, self.data, self.witness_geom, self.witness_gdata)
-            hit = pin.computeCollisions(self.witness_geom, self.witness_gdata, True)
-            if not hit:
-                pin.updateGeometryPlacements(self.robot.model, self.data, self.mesh_geom, self.mesh_gdata)
-                hit = pin.computeCollisions(self.mesh_geom, self.mesh_gdata, True)
+            hit = (pin.computeCollisionsInParallel(1, self.witness_pool, q, True)[0]
+                   or pin.computeCollisionsInParallel(1, self.mesh_pool, q, True)[0])
         return bool(hit)
 
     def collides_batch(self, qs: np.ndarray) -> np.ndarray:
@@ -436,11 +438,13 @@ class CollisionChecker:
         drifts back to 1 while witnesses are not asked, so that a run of colliding batches tries them)."""
         return self._hull_share * self._proof_share
 
-    def _collides(self, pool, qs: np.ndarray) -> np.ndarray:
+    def _collides(self, pool, qs: np.ndarray, stop_at_first: bool = False) -> np.ndarray:
+        """Flags (N,) of ``qs`` (N, dof) by ``pool``; with ``stop_at_first`` the check stops at the
+        first collision found, and the configurations it did not reach are flagged False."""
         if not len(qs):
             return np.zeros(0, dtype=bool)
         threads = self._threads if len(qs) >= PARALLEL_MIN_BATCH else 1
-        return pin.computeCollisionsInParallel(threads, pool, np.asfortranarray(qs.T), True)  # bool (N,)
+        return pin.computeCollisionsInParallel(threads, pool, np.asfortranarray(qs.T), True, stop_at_first)
 
     def within_limits(self, qs: np.ndarray) -> np.ndarray:
         qs = np.atleast_2d(qs)
@@ -490,33 +494,54 @@ class CollisionChecker:
 
     def all_valid(self, qs: np.ndarray) -> bool:
         """Whether every configuration of ``qs`` (N, dof) is valid: ``valid_batch(qs).all()``, with
-        less work where some collide: the meshes of the hull-colliding ones are asked only until the
-        first collision (Pinocchio's stop at the first collision in the batch)."""
+        less work where some collide (Pinocchio's stop at the first collision in the batch).
+
+        Hulls alone stop at the first collision. An exact checker, while the witnesses have recently
+        proven most first contacts (``WITNESS_ON_CONTACTS_ABOVE``), does too and asks the witnesses
+        of that first contact: a colliding motion then costs its hulls up to the contact and one
+        witness check. Otherwise (a motion near an obstacle, inside its hulls) all hull contacts go
+        to the meshes, which stop at the first collision."""
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
         if not self.within_limits(qs).all():
             return False
         if not self.exact:
-            return not self.collides_batch(qs).any()
-        contacts = qs[self._collides(self.pool, qs)]
-        if not len(contacts):
-            return True
-        threads = self._threads if len(contacts) >= PARALLEL_MIN_BATCH else 1
-        return not pin.computeCollisionsInParallel(threads, self.mesh_pool, np.asfortranarray(contacts.T), True,
-                                                   True).any()
+            return not self._collides(self.pool, qs, stop_at_first=True).any()
+        if self._proof_share <= WITNESS_ON_CONTACTS_ABOVE:
+            self._proof_share += RECENT * RECENT * (1.0 - self._proof_share)  # unasked: back toward trying
+            contacts = qs[self._collides(self.pool, qs)]
+        else:
+            hit = self._collides(self.pool, qs, stop_at_first=True)
+            if not hit.any():
+                return True
+            first = int(np.argmax(hit))
+            proven = bool(self._collides(self.witness_pool, qs[first:first + 1])[0])
+            self._proof_share += RECENT * (proven - self._proof_share)
+            if proven:
+                return False
+            # one thread checked every configuration before ``first``; several may have skipped some
+            later = qs[first + 1:] if len(qs) < PARALLEL_MIN_BATCH or self._threads == 1 else np.delete(qs, first, 0)
+            contacts = np.vstack([qs[first:first + 1], later[self._collides(self.pool, later)]])
+        return not self._collides(self.mesh_pool, contacts, stop_at_first=True).any()
 
     def path_valid(self, path: np.ndarray, resolution_rad: float) -> bool:
         """Whether every segment of ``path`` (L, dof) is valid at ``resolution_rad``."""
         return self.first_invalid(path, resolution_rad) is None
 
     def first_invalid(self, path: np.ndarray, resolution_rad: float) -> int | None:
-        """Index of the first segment of ``path`` (L, dof) with an invalid sample, or None if all are valid."""
+        """Index of the first segment of ``path`` (L, dof) with an invalid sample, or None if all are valid.
+
+        A path to validate is usually valid: one :meth:`all_valid` call proves that (a few large
+        passes); only an invalid path is then checked in full (``valid_batch``) to find the segment."""
         path = np.atleast_2d(np.asarray(path, float))
         samples, seg_of = [], []
         for i in range(max(1, len(path) - 1)):
             pts = self.interpolate(path[i], path[min(i + 1, len(path) - 1)], resolution_rad)
             samples.append(pts)
             seg_of.append(np.full(len(pts), i))
-        ok = self.valid_batch(np.vstack(samples))
+        samples = np.vstack(samples)
+        if self.all_valid(samples):
+            return None
+        ok = self.valid_batch(samples)
         bad = np.flatnonzero(~ok)
         return int(np.concatenate(seg_of)[bad[0]]) if len(bad) else None
 
