@@ -49,6 +49,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import ruckig
 
 from hrcplan import planning
 from hrcplan.collision import CollisionChecker
@@ -71,8 +72,8 @@ REACH_THRESHOLD_M = 0.05  # the reach starts when the wrist leaves its working s
 START_FRAME = OBSERVED_STEPS  # the robot starts at 2 s, when a full observation exists
 GOAL_TOL_RAD = 1e-6
 RESUME_EVERY = 5  # a slowed robot tries to resume full speed every 5 cycles (0.2 s)
-LOOK_AGAIN_EVERY = 10  # a conflict beyond the hard part is looked at again after 10 cycles (0.4 s)
-OUTCOMES = ("plan", "keep", "wait", "retreat", "stuck", "stop")
+LOOK_AGAIN_EVERY = 5  # a conflict beyond the hard part is looked at again after 5 cycles (0.2 s)
+OUTCOMES = ("plan", "keep", "yield", "wait", "retreat", "stuck", "stop")
 REPLAY_AHEAD_S = (0.0, 0.4, 1.0, 2.0)  # the forecast steps a replay keeps (s ahead; the last one the forecast has)
 METRICS = ("contact_cycles", "contact_time_s", "min_clearance_m", "reaction_lead_s", "first_replan_after_reach_s",
            "replans", "retreats", "completion_time_s", "ee_path_length_m", "mean_abs_acceleration_rad_s2",
@@ -106,6 +107,11 @@ class Settings:
     near_s: float = 0.6
     commit_s: float = 0.5
     slow_speeds: tuple[float, ...] = (0.6,)
+    steer_reaction_s: float = 0.5  # the monitor's reaction and full stop (T_r + T_s, s): see _Replanner.steering
+    steer_spread: float = 0.3  # the share of the arm's predicted travel added to its clearance
+    steer_widened_s: float = 0.5  # and at least the calibrated widening this far ahead (s)
+    yield_scale: float = 0.5  # a yield (an early stop short of the forecast arm) at this share of the acc./jerk limits
+    yield_wait_s: float = 1.5  # a yielding robot waits this long at most for a way free of the forecast arm
     retreat_steps_rad: tuple[float, ...] = (0.1, 0.25, 0.45)
     retreat_directions: int = 8
     placement_m: float = 0.05
@@ -297,6 +303,12 @@ class _Replanner:
         self.links = LinkCapsuleCheck(scene.robot)
 
 
+    def steering(self, fc: ArmForecast) -> ArmForecast:
+        """The forecast that steers: the mean arm at each step with the clearance a speed and separation
+        monitor would ask beside it at its predicted speed, growing with the horizon
+        (:meth:`ArmForecast.speed_clearance`); a held pose is not widened."""
+        return fc.speed_clearance(self.settings.steer_reaction_s, self.settings.steer_spread, self.settings.steer_widened_s)
+
     def hard_part(self, fc: ArmForecast) -> ArmForecast:
         """The part of the forecast the trajectory must be free of: its first ``commit_s``, widened by
         the calibrated radius over the first ``widened_s`` of it, the mean arm (with the margin) after."""
@@ -331,7 +343,8 @@ class _Replanner:
         pad, window = self.settings.planning_padding_m, DT_S
         ends = np.array([q_s, self.scene.goal])
         views, seen = [], []
-        arms = (fc,) if union_only else (fc, fc.until(self.settings.commit_s), fc.unwidened())
+        steer = self.steering(fc)
+        arms = (steer,) if union_only else (steer, fc.until(self.settings.commit_s), fc.unwidened())
         for arm in arms:
             human = arm.arm(arm.steps_between(t_s - window, np.inf), pad)
             if any(np.array_equal(human.joints, h.joints) and np.array_equal(human.extra_radius, h.extra_radius)
@@ -365,7 +378,7 @@ class _Replanner:
         ``thorough`` (a conflict beyond the hard part: a way round it or none), the planner's path in
         the union view only."""
         s = self.settings
-        slowing = thorough and fc is not None and len(fc.times_s) > 1 and len(ahead) and np.allclose(ahead[-1], self.scene.goal)
+        slowing = fc is not None and len(fc.times_s) > 1 and len(ahead) and np.allclose(ahead[-1], self.scene.goal)
         ahead = np.vstack([q_s, ahead]) if len(ahead) else ahead
         if slowing:
             yield ahead, s.slow_speeds[0]
@@ -388,7 +401,7 @@ class _Replanner:
         once, else the one that meets it latest."""
         s = self.settings
         q_s = cont.position(t_s)
-        st = self.spacetime(fc, s.planning_padding_m / 2)
+        st = self.spacetime(self.steering(fc), s.planning_padding_m / 2) if fc is not None else None
         hard = self.spacetime(self.hard_part(fc), s.planning_padding_m / 2) if fc is not None else None
         best = (None, None, 0.0, -np.inf)
         for path, speed in self.candidates(fc, t_s, q_s, seed, ahead, thorough):
@@ -412,7 +425,7 @@ class _Replanner:
         traj = self.timed(path, cont, t_s, hard, speed=speed)
         if traj is None:
             return None, -np.inf
-        return traj, np.inf if fc is None else self.first_conflict_s(traj, t_s, self.spacetime(fc, pad))
+        return traj, np.inf if fc is None else self.first_conflict_s(traj, t_s, self.spacetime(self.steering(fc), pad))
 
     def continuation(self, traj: Trajectory, t: float, st: SpaceTimeChecker | None) -> Trajectory:
         """What the robot does while a plan is computed from ``t``: keep ``traj`` if it is free of ``st``
@@ -424,6 +437,28 @@ class _Replanner:
         if self.free(stop, t, st, static=False):
             return stop
         return max((stop, traj), key=lambda o: self.first_conflict_s(o, t, st))
+
+    def yielding(self, fc: ArmForecast, cont: Trajectory, t_s: float) -> Trajectory | None:
+        """An early stop short of the forecast arm ("yield"): ``cont`` until ``t_s``, then a jerk-limited stop
+        from its state there at ``yield_scale`` of the acceleration and jerk limits (smoother, longer),
+        else at the limits — the first free of the obstacles, of the hard part and, resting where it
+        ends, of the whole steering forecast; None if the robot is at rest or neither stop is free."""
+        s = self.settings
+        if t_s >= cont.t_end:
+            return None
+        pad = s.planning_padding_m / 2
+        hard, steer = self.spacetime(self.hard_part(fc), pad), self.spacetime(self.steering(fc), pad)
+        a = np.abs(cont.state(t_s)[2])  # gentler, but not below the acceleration the robot has
+        gentle = Limits(s.limits.velocity, np.maximum(s.limits.acceleration * s.yield_scale, a),
+                        s.limits.jerk * s.yield_scale)
+        for limits in (gentle, None):
+            try:
+                stop = cont.brake(t_s, limits)
+            except ruckig.RuckigError:  # no phase-synchronised gentle stop from this state
+                continue
+            if self.free(stop, t_s, hard) and self.free(stop, t_s, steer, static=False):
+                return stop
+        return None
 
     def first_conflict_s(self, traj: Trajectory, t_from: float, st: SpaceTimeChecker) -> float:
         """When (s) ``traj`` first meets the forecast arm after ``t_from`` (inf if never): how long it buys."""
@@ -441,7 +476,7 @@ class _Replanner:
         among them."""
         s = self.settings
         stop = cont.brake(t_s)
-        st, hard = self.spacetime(fc), self.spacetime(self.hard_part(fc))
+        st, hard = self.spacetime(self.steering(fc)), self.spacetime(self.hard_part(fc))
         if self.free(stop, t_s, hard, static=False):
             return stop, "wait"
         q, v, a = cont.state(t_s)
@@ -479,6 +514,7 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
     goal = scene.goal
     traj = Trajectory.hold(scene.start, settings.limits, 0.0)
     need_plan, busy_until, slowed, next_try, protective = True, -np.inf, False, 0, False
+    yielded_s = None  # since when (s) the robot has yielded to the forecast arm, waiting for a way free of it
     person = scene.workspace.human
     monitor = None if case == "no-human" else SeparationMonitor(
         replanner.links, scene.checker, settings.limits, (person.upper_arm_radius, person.forearm_radius),
@@ -503,13 +539,15 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
                 run.events.append(Event(t, "separation", action, 0.0, 0.0))
             if action is not None:  # a pending plan is dropped; the planner plans again once the monitor lets go
                 need_plan, busy_until = True, -np.inf
+            if action == "resume" and yielded_s is None:
+                yielded_s = t  # let go beside the arm: wait (a while) for a way free of the forecast arm
             if protective:
                 continue
         if t < busy_until or (case == "no-human" and not need_plan):
             continue
         fc = arms.forecast(case, frame)
         forecasts[-1] = fc
-        st = replanner.spacetime(fc)
+        st = replanner.spacetime(replanner.steering(fc)) if fc is not None else None
         hard = replanner.spacetime(replanner.hard_part(fc)) if fc is not None else None
         soft = False
         if need_plan:
@@ -522,7 +560,8 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
             if slowed and k % RESUME_EVERY == 0:  # back to full speed once that is free again
                 ahead = traj.waypoints_after(t)
                 full = replanner.timed(np.vstack([q, ahead]), traj, t,
-                                       replanner.spacetime(fc, settings.planning_padding_m / 2)) if len(ahead) else None
+                                       replanner.spacetime(replanner.steering(fc), settings.planning_padding_m / 2)
+                                       ) if len(ahead) else None
                 if full is not None:
                     traj, slowed = full, False
                     run.events.append(Event(t, "resume", "plan", 0.0, 0.0))
@@ -536,8 +575,13 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         latency = max(nominal, wall) if settings.latency == "measured" and run.events else nominal
         if new is not None and latency > nominal:  # the plan is late: follow it from where the robot is then
             new, meets = replanner.retimed(path, cont, t + latency, fc, speed)
+        waiting = yielded_s is not None and t - yielded_s < settings.yield_wait_s and cont is traj
         if soft and (new is None or meets < np.inf):
-            traj, outcome = cont, "keep"  # no plan free of the whole forecast: go on
+            # no plan free of the whole forecast: stop short of the arm early and smoothly, else go on
+            stop = replanner.yielding(fc, cont, t + latency)
+            traj, outcome = (stop, "yield") if stop is not None else (cont, "keep")
+        elif waiting and (new is None or meets < np.inf):
+            traj, outcome = cont, "wait"  # yielded, and still no way free of the forecast arm: wait on
         elif new is not None:
             traj, outcome = new, "plan"
             slowed = speed < 1.0
@@ -552,6 +596,10 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         run.events.append(Event(t, reason, outcome, time.perf_counter() - wall0, latency))
         busy_until = t + latency
         need_plan = outcome not in ("plan", "keep")
+        if outcome == "yield":
+            yielded_s = t
+        elif outcome != "wait":
+            yielded_s = None
     run.times_s, run.q = np.array(times), np.array(qs)
     run.clearance_m, run.contact = np.array(clear), np.array(contact, bool)
     if case != "no-human":

@@ -168,6 +168,24 @@ class ArmForecast:
         """The same poses with no widening: the mean arm with its real radii and the margin."""
         return replace(self, widen=np.zeros_like(self.widen))
 
+    def bone_speeds(self) -> np.ndarray:
+        """(S, 2) m/s: how fast each bone (upper arm, forearm) moves at each step — the faster of its two
+        ends, by central differences over the steps (one-sided at the ends); zero for a single pose."""
+        if len(self.times_s) < 2:
+            return np.zeros((len(self.times_s), 2))
+        speed = np.linalg.norm(np.gradient(self.joints, self.times_s, axis=0), axis=-1)  # (S, 3) joints
+        return np.stack([speed[:, :2].max(1), speed[:, 1:].max(1)], axis=1)
+
+    def speed_clearance(self, reaction_s: float, spread: float, widened_s: float = 0.0) -> "ArmForecast":
+        """The mean arm (no calibrated widening), each bone at step tau widened by
+        ``v(tau) * (reaction_s + spread * tau)`` m: what a speed and separation monitor would ask of a
+        robot beside an arm moving at its predicted speed v (m/s) — the distance it covers while the
+        robot reacts and stops (``reaction_s``, s) — plus a share ``spread`` of its predicted travel to
+        tau, the prediction's error growing with speed and horizon — and at least the calibrated widening
+        over the first ``widened_s`` (s). A still arm is not widened beyond that."""
+        widen = self.bone_speeds() * (float(reaction_s) + float(spread) * self.times_s[:, None])
+        return replace(self, widen=np.maximum(widen, self.widened_until(widened_s).widen))
+
     def steps_between(self, t_from: float, t_to: float) -> np.ndarray:
         """Indices of the steps whose time is in [t_from, t_to] (s), and the last step if t_to is past it."""
         t = self.t0 + self.times_s

@@ -209,12 +209,13 @@ class Trajectory:
             kept[-1] = Segment(kept[-1].t0, t, kept[-1].profile, kept[-1].target)
         return Trajectory(kept + other.segments, self.rest, self.limits, self.t_start)
 
-    def brake(self, t: float) -> "Trajectory":
-        """This trajectory up to ``t``, then the time-optimal jerk-limited stop from its state there."""
+    def brake(self, t: float, limits: Limits | None = None) -> "Trajectory":
+        """This trajectory up to ``t``, then the time-optimal jerk-limited stop from its state there (within
+        ``limits``, default its own: gentler limits make a longer, smoother stop)."""
         q, v, a = self.state(t)
         if not np.any(v) and not np.any(a):
             return self.then(Trajectory([], q, self.limits, t))
-        prof = _profile(q, v, a, self.limits)
+        prof = _profile(q, v, a, self.limits if limits is None else limits)
         return self.then(Trajectory([Segment(t, t + prof.duration, prof)], q, self.limits, t))
 
     @classmethod
