@@ -356,16 +356,29 @@ class _Replanner:
                 views.append(checker)
         return views if union_only else views + [self.scene.checker]
 
+    def gentle_limits(self, cont: Trajectory, t_s: float, speed: float = 1.0) -> Limits:
+        """The limits of an early re-plan from ``cont``'s state at ``t_s``: ``speed`` times the velocity
+        limits, ``yield_scale`` times the acceleration (not below the robot's there) and jerk limits."""
+        lim, scale = self.settings.limits, self.settings.yield_scale
+        return Limits(lim.velocity * speed, np.maximum(lim.acceleration * scale, np.abs(cont.state(t_s)[2])),
+                      lim.jerk * scale)
+
     def timed(self, path: np.ndarray, cont: Trajectory, t_s: float, st: SpaceTimeChecker | None,
-              blends: tuple[bool, ...] = (True, False), speed: float = 1.0) -> Trajectory | None:
+              blends: tuple[bool, ...] = (True, False), speed: float = 1.0, gentle: bool = False
+              ) -> Trajectory | None:
         """``cont`` until ``t_s``, then ``path`` (its first waypoint replaced by where the robot is then)
         from the robot's state there, at ``speed`` times the velocity limits, passing the waypoints or
-        else at rest at each; None if neither is free."""
+        else at rest at each; ``gentle`` (an early re-plan, with time to spare): first passing them
+        within :meth:`gentle_limits`. None if none is free."""
         path = np.vstack([cont.position(t_s), np.atleast_2d(path)[1:]])
         lim = self.settings.limits
         limits = lim if speed == 1.0 else Limits(lim.velocity * speed, lim.acceleration, lim.jerk)
-        for blend in blends:
-            traj = cont.then(Trajectory.from_path(path, limits, t_s, cont.state(t_s), blend=blend))
+        tries = ([(self.gentle_limits(cont, t_s, speed), True)] if gentle else []) + [(limits, b) for b in blends]
+        for limits, blend in tries:
+            try:
+                traj = cont.then(Trajectory.from_path(path, limits, t_s, cont.state(t_s), blend=blend))
+            except (ruckig.RuckigError, ValueError):  # no gentle profile from this state
+                continue
             if self.free(traj, t_s, st):
                 return traj
         return None
@@ -393,7 +406,7 @@ class _Replanner:
             yield ahead, speed
 
     def plan(self, fc: ArmForecast | None, cont: Trajectory, t_s: float, seed: int, ahead: np.ndarray,
-             thorough: bool = True) -> tuple[Trajectory | None, np.ndarray | None, float, float]:
+             thorough: bool = True, gentle: bool = False) -> tuple[Trajectory | None, np.ndarray | None, float, float]:
         """A verified trajectory from ``cont``'s state at ``t_s`` to the goal, its path, speed (1: the
         limits) and when it first meets the whole forecast (inf: never) — (None, None, 0, -inf) if none.
         Each candidate (:meth:`candidates`) is accepted if free of the obstacles and of the forecast's
@@ -405,7 +418,7 @@ class _Replanner:
         hard = self.spacetime(self.hard_part(fc), s.planning_padding_m / 2) if fc is not None else None
         best = (None, None, 0.0, -np.inf)
         for path, speed in self.candidates(fc, t_s, q_s, seed, ahead, thorough):
-            traj = self.timed(path, cont, t_s, hard, speed=speed)
+            traj = self.timed(path, cont, t_s, hard, speed=speed, gentle=gentle)
             if traj is None:
                 continue
             meets = np.inf if st is None else self.first_conflict_s(traj, t_s, st)
@@ -415,14 +428,14 @@ class _Replanner:
                 break
         return best
 
-    def retimed(self, path: np.ndarray, cont: Trajectory, t_s: float, fc: ArmForecast | None, speed: float
-                ) -> tuple[Trajectory | None, float]:
+    def retimed(self, path: np.ndarray, cont: Trajectory, t_s: float, fc: ArmForecast | None, speed: float,
+                gentle: bool = False) -> tuple[Trajectory | None, float]:
         """``path`` at ``speed`` timed again from ``cont``'s state at ``t_s`` (a plan ready later than it was
         timed for) and checked as :meth:`plan` checks a candidate: the trajectory if free of the hard part,
         and when it first meets the whole forecast (inf: never) — (None, -inf) if not free."""
         pad = self.settings.planning_padding_m / 2
         hard = self.spacetime(self.hard_part(fc), pad) if fc is not None else None
-        traj = self.timed(path, cont, t_s, hard, speed=speed)
+        traj = self.timed(path, cont, t_s, hard, speed=speed, gentle=gentle)
         if traj is None:
             return None, -np.inf
         return traj, np.inf if fc is None else self.first_conflict_s(traj, t_s, self.spacetime(self.steering(fc), pad))
@@ -515,6 +528,7 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
     traj = Trajectory.hold(scene.start, settings.limits, 0.0)
     need_plan, busy_until, slowed, next_try, protective = True, -np.inf, False, 0, False
     yielded_s = None  # since when (s) the robot has yielded to the forecast arm, waiting for a way free of it
+    early = False  # whether it yielded early, on the forecast (not for the monitor): its next plan may be gentle
     person = scene.workspace.human
     monitor = None if case == "no-human" else SeparationMonitor(
         replanner.links, scene.checker, settings.limits, (person.upper_arm_radius, person.forearm_radius),
@@ -569,12 +583,13 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         nominal = 0.0 if not run.events else settings.planning_latency_s
         cont = replanner.continuation(traj, t, hard)
         wall0 = time.perf_counter()
+        gentle = soft or early  # seen early, or after yielding early: no hurry
         new, path, speed, meets = replanner.plan(fc, cont, t + nominal, _seed(seed, len(run.events)),
-                                                 traj.waypoints_after(t + nominal), thorough=not soft)
+                                                 traj.waypoints_after(t + nominal), thorough=not soft, gentle=gentle)
         wall = time.perf_counter() - wall0
         latency = max(nominal, wall) if settings.latency == "measured" and run.events else nominal
         if new is not None and latency > nominal:  # the plan is late: follow it from where the robot is then
-            new, meets = replanner.retimed(path, cont, t + latency, fc, speed)
+            new, meets = replanner.retimed(path, cont, t + latency, fc, speed, gentle)
         waiting = yielded_s is not None and t - yielded_s < settings.yield_wait_s and cont is traj
         if soft and (new is None or meets < np.inf):
             # no plan free of the whole forecast: stop short of the arm early and smoothly, else go on
@@ -597,9 +612,9 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         busy_until = t + latency
         need_plan = outcome not in ("plan", "keep")
         if outcome == "yield":
-            yielded_s = t
+            yielded_s, early = t, True
         elif outcome != "wait":
-            yielded_s = None
+            yielded_s, early = None, False
     run.times_s, run.q = np.array(times), np.array(qs)
     run.clearance_m, run.contact = np.array(clear), np.array(contact, bool)
     if case != "no-human":
