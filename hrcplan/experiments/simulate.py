@@ -110,7 +110,7 @@ class Settings:
     steer_reaction_s: float = 0.5  # the monitor's reaction and full stop (T_r + T_s, s): see _Replanner.steering
     steer_spread: float = 0.3  # the share of the arm's predicted travel added to its clearance
     steer_widened_s: float = 0.5  # and at least the calibrated widening this far ahead (s)
-    yield_scale: float = 0.5  # a yield (an early stop short of the forecast arm) at this share of the acc./jerk limits
+    yield_scale: float = 0.6  # a yield (an early stop short of the forecast arm) at this share of the acc./jerk limits
     yield_wait_s: float = 1.5  # a yielding robot waits this long at most for a way free of the forecast arm
     retreat_steps_rad: tuple[float, ...] = (0.1, 0.25, 0.45)
     retreat_directions: int = 8
@@ -120,12 +120,6 @@ class Settings:
     @property
     def cycles(self) -> int:
         return int(round(self.horizon_s / DT_S)) + 1
-
-    @property
-    def widened_s(self) -> float:
-        """How far ahead (s) the hard part is widened by the calibrated radius: one plan and one cycle,
-        the time in which a conflict newly seen cannot be answered by a new plan."""
-        return self.planning_latency_s + DT_S
 
     @property
     def period_s(self) -> float:
@@ -310,9 +304,10 @@ class _Replanner:
         return fc.speed_clearance(self.settings.steer_reaction_s, self.settings.steer_spread, self.settings.steer_widened_s)
 
     def hard_part(self, fc: ArmForecast) -> ArmForecast:
-        """The part of the forecast the trajectory must be free of: its first ``commit_s``, widened by
-        the calibrated radius over the first ``widened_s`` of it, the mean arm (with the margin) after."""
-        return fc.until(self.settings.commit_s).widened_until(self.settings.widened_s)
+        """The part of the forecast the trajectory must be free of: the mean arm (with the margin) over its
+        first ``commit_s``. The calibrated widening steers (:meth:`steering`) but does not stop the robot:
+        the separation monitor on the measured arm is the safety layer."""
+        return fc.until(self.settings.commit_s).unwidened()
 
     def spacetime(self, fc: ArmForecast | None, padding: float = 0.0) -> SpaceTimeChecker | None:
         return SpaceTimeChecker(self.links, fc, DT_S, padding) if fc is not None else None
@@ -344,7 +339,7 @@ class _Replanner:
         ends = np.array([q_s, self.scene.goal])
         views, seen = [], []
         steer = self.steering(fc)
-        arms = (steer,) if union_only else (steer, fc.until(self.settings.commit_s), fc.unwidened())
+        arms = (steer,) if union_only else (steer, self.hard_part(fc), fc.unwidened())
         for arm in arms:
             human = arm.arm(arm.steps_between(t_s - window, np.inf), pad)
             if any(np.array_equal(human.joints, h.joints) and np.array_equal(human.extra_radius, h.extra_radius)
@@ -597,6 +592,7 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
             traj, outcome = (stop, "yield") if stop is not None else (cont, "keep")
         elif waiting and (new is None or meets < np.inf):
             traj, outcome = cont, "wait"  # yielded, and still no way free of the forecast arm: wait on
+            early = True  # it waited on the forecast: its next plan is in no hurry
         elif new is not None:
             traj, outcome = new, "plan"
             slowed = speed < 1.0
