@@ -189,14 +189,15 @@ def test_a_held_pose_is_planned_in_once_not_as_its_own_hard_part_and_mean_arm(sc
 
 
 def test_a_late_plan_is_checked_against_the_whole_forecast_again(scene):
-    replanner = sim._Replanner(scene, sim.Settings(LIMITS, "rrtconnect"), None)
+    # no speed clearance: the forecast arm below jumps into place, which would count as a fast arm
+    replanner = sim._Replanner(scene, sim.Settings(LIMITS, "rrtconnect", steer_reaction_s=0.0, steer_spread=0.0), None)
     path, rest = np.array([scene.start, scene.goal]), Trajectory.hold(scene.start, LIMITS, 0.0)
     on_time = replanner.timed(path, rest, 0.0, None)
     far = _arm_on_tool(scene, scene.start) + [0.0, 2.0, 0.0]
     # the arm forecast, 3 s ahead only, where the robot timed from 0 s passed 1 s before: there when 1 s late
     joints = np.stack([far] * 75 + [_arm_on_tool(scene, on_time.position(2.0))] + [far] * 25)
     fc = ArmForecast(0.0, np.arange(101) * DT_S, joints, (0.05, 0.04), 0.05, np.zeros((101, 2)), holds=False)
-    st = replanner.spacetime(fc, replanner.settings.planning_padding_m / 2)
+    st = replanner.spacetime(replanner.steering(fc), replanner.settings.planning_padding_m / 2)  # what steers
     assert replanner.first_conflict_s(on_time, 0.0, st) == np.inf
     late, meets = replanner.retimed(path, rest, 1.0, fc, 1.0)
     assert late is not None and np.allclose(late.position(3.0), on_time.position(2.0))
@@ -458,3 +459,89 @@ def test_the_current_and_predicted_cases_differ_only_in_the_forecast(scene):
     assert np.array_equal(runs[0].q, runs[1].q)
     assert [(e.t_s, e.reason, e.outcome) for e in runs[0].events] == [(e.t_s, e.reason, e.outcome) for e in runs[1].events]
     assert any(e.reason == "separation" for e in runs[0].events)  # the monitor acts in both, the same way
+
+
+def test_the_speed_clearance_grows_with_the_predicted_speed_and_horizon(scene):
+    times = np.arange(26) * DT_S
+    still = np.stack([_arm_on_tool(scene, scene.start)] * 26)
+    moving = still + (0.5 * times)[:, None, None] * np.array([1.0, 0.0, 0.0])  # rigidly at 0.5 m/s
+    calibrated = np.full((26, 2), 0.08)
+    calibrated[0] = 0.0  # the arm now is measured
+    fc = ArmForecast(1.0, times, moving, (0.05, 0.04), 0.05, calibrated, holds=False)
+    steer = fc.speed_clearance(0.5, 0.3, widened_s=0.2)
+    ref = 0.5 * (0.5 + 0.3 * times)  # v (reaction + spread tau), both bones
+    assert np.allclose(steer.bone_speeds(), 0.5) and np.allclose(steer.joints, moving)
+    assert np.allclose(steer.widen, np.maximum(ref, np.where((times > 0) & (times <= 0.2 + 1e-9), 0.08, 0.0))[:, None])
+    calm = ArmForecast(1.0, times, still, (0.05, 0.04), 0.05, calibrated, holds=False).speed_clearance(0.5, 0.3)
+    assert np.allclose(calm.widen, 0.0, atol=1e-12)  # a still arm: the mean arm and the margin
+    held = ArmForecast(1.0, np.zeros(1), still[:1], (0.05, 0.04), 0.05, np.zeros((1, 2)))
+    assert np.all(held.speed_clearance(0.5, 0.3).widen == 0.0)  # the current pose, held: no speed known
+
+
+def test_an_early_re_plan_is_timed_gently(scene):
+    replanner = sim._Replanner(scene, sim.Settings(LIMITS, "rrtconnect"), None)
+    drive = Trajectory.from_path(np.array([scene.start, scene.goal]), LIMITS)
+    t = 0.4 * drive.t_end
+    back = np.array([drive.position(t), scene.start])  # turn back, from the moving state
+    sharp, gentle = (replanner.timed(back, drive, t, None, gentle=g) for g in (False, True))
+    for traj in (sharp, gentle):
+        assert np.allclose(traj.final, scene.start)
+        before, after = traj.state(t - 1e-9), traj.state(t + 1e-9)
+        assert all(np.allclose(x, y, atol=1e-6) for x, y in zip(before, after))  # continuous where it turns
+    _, _, a_sharp = _states(sharp, t, sharp.t_end)
+    _, _, a_gentle = _states(gentle, t, gentle.t_end)
+    scale = replanner.settings.yield_scale
+    assert np.abs(a_gentle).max() <= scale * LIMITS.acceleration.max() * (1 + 1e-6) < np.abs(a_sharp).max()
+    jerk = np.diff(a_gentle, axis=0) / DT
+    assert np.all(np.abs(jerk) <= scale * LIMITS.jerk * (1 + 1e-3))
+
+
+class _ArmOnTheGoalAWhile:
+    """An arm that is never near the robot, forecast (truly: it is the future) to stand on the goal from
+    ``arrive_s`` to ``leave_s`` (s after the start) and far away otherwise."""
+
+    def __init__(self, scene, frames: int, arrive_s: float, leave_s: float):
+        self.far = _arm_on_tool(scene, scene.start) + [0.0, 2.0, 0.0]
+        self.goal = _arm_on_tool(scene, scene.goal)
+        self.motion = np.stack([self.far] * frames)
+        self.arrive_s, self.leave_s = arrive_s, leave_s
+
+    def truth(self, links, q, frame):
+        return 1.0, False
+
+    def forecast(self, case, frame):
+        t0, times = (frame - sim.START_FRAME) * DT_S, np.arange(51) * DT_S
+        joints = np.stack([self.goal if self.arrive_s <= t0 + t <= self.leave_s else self.far for t in times])
+        return ArmForecast(t0, times, joints, (0.05, 0.04), 0.05, np.zeros((51, 2)), holds=False)
+
+
+def test_a_robot_yields_early_and_smoothly_to_an_arm_forecast_in_its_way(scene, links):
+    from hrcplan import planning
+
+    # no speed clearance: the scripted arm jumps into place, which would count as a fast arm
+    settings = sim.Settings(LIMITS, "rrtconnect", horizon_s=9.0, time_limit_s=1.0, steer_reaction_s=0.0,
+                            steer_spread=0.0, yield_wait_s=10.0)
+    arrive, leave = 3.0, 5.5
+    arms = _ArmOnTheGoalAWhile(scene, sim.START_FRAME + settings.cycles, arrive, leave)
+    run = sim.run_case("predicted", scene, arms, settings, planning.get_planner("rrtconnect"), 0)
+    yields = [e for e in run.events if e.outcome == "yield"]
+    assert yields and yields[0].t_s < arrive - 0.5  # it gave way long before the arm got there
+    goal_arm = np.stack([arms.goal[0:2], arms.goal[1:3]])
+    while_there = (run.times_s >= arrive) & (run.times_s <= leave)
+    assert min(links.clearance(q, goal_arm, np.array([0.05, 0.04])) for q in run.q[while_there]) > 0.05
+    assert run.completion_s is not None and run.completion_s > leave  # and went on once the arm had left
+    acc = np.diff(run.q, 2, axis=0) / DT_S**2
+    during = (run.times_s[1:-1] > yields[0].t_s) & (run.times_s[1:-1] < arrive)
+    assert np.abs(acc[during]).max() <= settings.yield_scale * LIMITS.acceleration.max() * 1.05  # a gentle stop
+
+
+def test_the_calibrated_widening_steers_and_the_mean_arm_is_the_hard_part(scene):
+    replanner = sim._Replanner(scene, sim.Settings(LIMITS, "rrtconnect"), None)
+    times = np.arange(51) * DT_S
+    still = np.stack([_arm_on_tool(scene, scene.start) + [0.0, 0.3, 0.0]] * 51)
+    widen = np.linspace(0.0, 0.4, 51)[:, None] * [1, 1]
+    fc = ArmForecast(1.0, times, still, (0.05, 0.04), 0.05, widen, holds=False)
+    hard, steer = replanner.hard_part(fc), replanner.steering(fc)
+    assert hard.t_last == pytest.approx(1.0 + replanner.settings.commit_s) and np.all(hard.widen == 0.0)
+    near = times <= replanner.settings.steer_widened_s + 1e-9
+    assert np.allclose(steer.widen[near], widen[near]) and np.allclose(steer.widen[~near], 0.0, atol=1e-12)
