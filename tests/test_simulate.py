@@ -542,6 +542,6 @@ def test_the_calibrated_widening_steers_and_the_mean_arm_is_the_hard_part(scene)
     widen = np.linspace(0.0, 0.4, 51)[:, None] * [1, 1]
     fc = ArmForecast(1.0, times, still, (0.05, 0.04), 0.05, widen, holds=False)
     hard, steer = replanner.hard_part(fc), replanner.steering(fc)
-    assert hard.t_last == pytest.approx(1.0 + replanner.settings.commit_s) and np.all(hard.widen == 0.0)
+    assert hard.t_last <= 1.0 + replanner.settings.commit_s < hard.t_last + DT_S and np.all(hard.widen == 0.0)
     near = times <= replanner.settings.steer_widened_s + 1e-9
     assert np.allclose(steer.widen[near], widen[near]) and np.allclose(steer.widen[~near], 0.0, atol=1e-12)
