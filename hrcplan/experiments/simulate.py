@@ -12,15 +12,20 @@ approach speed and the robot's speed and stopping: below it the robot stops or, 
 it, retreats, and the planner waits until the monitor lets go. Otherwise, unless a plan is being
 computed, the trajectory still ahead is checked in space and time against the case's
 :class:`ArmForecast` (:mod:`hrcplan.experiments.spacetime`): each timed sample against the arm where
-the forecast puts it then. The forecast has a hard part, its first ``commit_s`` (0.5 s; the
-planning latency and most of a stop), widened by the calibrated radius over the first planning
-latency and cycle (0.24 s; the mean arm with the margin after): the trajectory must be free of it,
-and a conflict there triggers a re-plan at once. The whole forecast, widened, steers: a conflict
-there is looked at (every 0.4 s at most) for a plan free of the whole
-forecast, and the robot keeps going if there is none ("keep") — the calibrated envelope of a 2 s
-prediction is wider than the robot's whole workspace beside the person (0.4-0.5 m around an arm at
-rest), so demanding it be free everywhere would hold the robot at its start. The current-pose case
-runs the same loop with the forecast replaced by the current pose, held.
+the forecast puts it then, in two ways. The hard part, the mean arm with the margin over the first
+``commit_s`` (0.5 s; the planning latency and most of a stop): the trajectory must be free of it,
+and a conflict there triggers a re-plan at once. The steering forecast, over the whole horizon
+(:meth:`_Replanner.steering`): the mean arm at each step with the clearance the monitor would ask
+beside an arm moving at its predicted speed v, v (``steer_reaction_s`` + ``steer_spread`` tau) at tau
+ahead, and at least the calibrated widening over the first ``steer_widened_s`` (0.5 s) — not the
+95 % envelope of the whole 2 s, which is wider than the robot's workspace beside the person. A
+conflict with it is looked at (every 0.2 s at most) for a plan free of it, timed gently (within
+``yield_scale`` of the acceleration and jerk limits: it is seen early); with none, the robot yields
+— a gentle jerk-limited stop short of the arm, if resting there is free of the steering forecast —
+or else keeps going ("keep"). A yielding robot, and one the monitor has let go, waits (at most
+``yield_wait_s``) for a way free of the steering forecast, and its next plan is gentle once it has
+waited. The current-pose case runs the same loop with the forecast replaced by the current pose,
+held (which has no speed: its steering forecast is its hard part).
 
 Re-planning (time counts). A plan costs ``planning_latency_s`` of simulated time (``latency`` "fixed",
 the deterministic default) or its measured wall time, but never less ("measured"). During it the
@@ -30,12 +35,12 @@ starts from the robot's state when the plan is ready; every candidate trajectory
 parameterised by ruckig from that state (velocity and acceleration continuous, jerk-limited,
 passing the waypoints) and accepted only if its timed samples are free of the obstacles and, in
 space-time, of the hard part with half the planning padding (else the same path at rest at each
-waypoint, on its straight segments); the first also free of the whole forecast is taken, else the
+waypoint, on its straight segments); the first also free of the steering forecast is taken, else the
 one that meets it latest. Candidates in order: the path ahead slowed down (only when the forecast
 moves: an arm predicted to pass lets a slower robot through; full speed resumes once that is
 free), then the planner's path (shortcut) in each view the robot and the goal are outside of: the
-arm at every step from the plan's start on, at the steps of the hard part, the mean arm (no
-widening), the obstacles alone. With none acceptable the robot finds a way out: it stops if the
+steering arm at every step from the plan's start on, the hard part, the mean arm at every step, the
+obstacles alone. With none acceptable the robot finds a way out: it stops if the
 stop is free of the hard part; else it retreats to a configuration nearby free of it (along the
 clearance gradient or at random, most clearance first); else, the last resort, it takes whichever
 of going on, stopping and those retreats meets the forecast arm latest. It tries again after the
@@ -87,7 +92,10 @@ class Settings:
     after the start (s), the Monte Carlo samples K, the motion resolution (rad), the shortcut attempts
     per path, the planning padding (m, beyond the margin: a hysteresis), ``near_s`` (the predicted
     steps a way out moves away from), ``commit_s`` (s:
-    the forecast's hard part, see the module docstring), the retreat
+    the forecast's hard part, see the module docstring), the steering forecast's clearance
+    (``steer_reaction_s`` s, ``steer_spread``, ``steer_widened_s`` s), the early re-plans' and yields'
+    share of the acceleration and jerk limits ``yield_scale`` and the longest wait on the forecast
+    ``yield_wait_s`` (s), the retreat
     step sizes (rad) and directions tried, and the trial randomisation: the person's placement
     (uniform within +- ``placement_m`` in x and y, m) and heading (+- ``heading_rad`` about the
     vertical through the shoulder)."""
