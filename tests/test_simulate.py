@@ -526,6 +526,7 @@ def test_a_robot_yields_early_and_smoothly_to_an_arm_forecast_in_its_way(scene, 
     run = sim.run_case("predicted", scene, arms, settings, planning.get_planner("rrtconnect"), 0)
     yields = [e for e in run.events if e.outcome == "yield"]
     assert yields and yields[0].t_s < arrive - 0.5  # it gave way long before the arm got there
+    assert len(yields) == 1 and any(e.outcome == "wait" for e in run.events)  # and waited: no stop-and-go
     goal_arm = np.stack([arms.goal[0:2], arms.goal[1:3]])
     while_there = (run.times_s >= arrive) & (run.times_s <= leave)
     assert min(links.clearance(q, goal_arm, np.array([0.05, 0.04])) for q in run.q[while_there]) > 0.05
