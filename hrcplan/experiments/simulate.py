@@ -772,6 +772,9 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
            "time_limit_s": settings.time_limit_s, "samples": settings.samples,
            "placement_m": settings.placement_m, "heading_rad": settings.heading_rad,
            "velocity_limit_rad_s": settings.limits.velocity, "acceleration_limit_rad_s2": settings.limits.acceleration,
-           "jerk_limit_rad_s3": settings.limits.jerk, "commit_s": settings.commit_s, "summary": summary,
+           "jerk_limit_rad_s3": settings.limits.jerk, "commit_s": settings.commit_s,
+           "steer_reaction_s": settings.steer_reaction_s, "steer_spread": settings.steer_spread,
+           "steer_widened_s": settings.steer_widened_s, "yield_scale": settings.yield_scale,
+           "yield_wait_s": settings.yield_wait_s, "summary": summary,
            "per_trial": docs, "replay": {"trial": 0, **record}}
     return doc, runs, motions
