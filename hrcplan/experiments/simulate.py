@@ -119,6 +119,7 @@ class Settings:
     steer_spread: float = 0.3  # the share of the arm's predicted travel added to its clearance
     steer_widened_s: float = 0.5  # and at least the calibrated widening this far ahead (s)
     yield_scale: float = 0.6  # a yield (an early stop short of the forecast arm) at this share of the acc./jerk limits
+    yield_gain_s: float = 0.5  # or, none free of the forecast arm, one that meets it this much later (s) than going on
     yield_wait_s: float = 1.5  # a yielding robot waits this long at most for a way free of the forecast arm
     retreat_steps_rad: tuple[float, ...] = (0.1, 0.25, 0.45)
     retreat_directions: int = 8
@@ -454,11 +455,12 @@ class _Replanner:
             return stop
         return max((stop, traj), key=lambda o: self.first_conflict_s(o, t, st))
 
-    def yielding(self, fc: ArmForecast, cont: Trajectory, t_s: float) -> Trajectory | None:
-        """An early stop short of the forecast arm ("yield"): ``cont`` until ``t_s``, then a jerk-limited stop
-        from its state there at ``yield_scale`` of the acceleration and jerk limits (smoother, longer),
-        else at the limits — the first free of the obstacles, of the hard part and, resting where it
-        ends, of the whole steering forecast; None if the robot is at rest or neither stop is free."""
+    def yielding(self, fc: ArmForecast, cont: Trajectory, t_s: float, seed: int) -> Trajectory | None:
+        """An early way out of the forecast arm's path ("yield"): ``cont`` until ``t_s``, then a jerk-limited
+        stop from its state there at ``yield_scale`` of the acceleration and jerk limits (smoother,
+        longer), else at the limits, else a move away from the steering arm within those gentle limits
+        (:meth:`retreat_targets`) — the first free of the obstacles, of the hard part and, resting where
+        it ends, of the whole steering forecast; None if the robot is at rest or none is free."""
         s = self.settings
         if t_s >= cont.t_end:
             return None
@@ -467,20 +469,54 @@ class _Replanner:
         a = np.abs(cont.state(t_s)[2])  # gentler, but not below the acceleration the robot has
         gentle = Limits(s.limits.velocity, np.maximum(s.limits.acceleration * s.yield_scale, a),
                         s.limits.jerk * s.yield_scale)
+        options = []
         for limits in (gentle, None):
             try:
-                stop = cont.brake(t_s, limits)
+                options.append(cont.brake(t_s, limits))
             except ruckig.RuckigError:  # no phase-synchronised gentle stop from this state
                 continue
-            if self.free(stop, t_s, hard) and self.free(stop, t_s, steer, static=False):
-                return stop
-        return None
+        q = cont.position(t_s)
+        for target in self.retreat_targets(self.steering(fc), q, t_s, seed)[0]:
+            try:
+                options.append(cont.then(Trajectory.from_path(np.array([q, target]), gentle, t_s, cont.state(t_s),
+                                                              blend=False)))
+            except (ruckig.RuckigError, ValueError):
+                continue
+        best, latest = None, self.first_conflict_s(cont, t_s, steer) + s.yield_gain_s
+        for option in options:
+            if not self.free(option, t_s, hard):
+                continue
+            meets = self.first_conflict_s(option, t_s, steer)
+            if meets == np.inf and self.free(option, t_s, steer, static=False):
+                return option
+            if meets > latest:
+                best, latest = option, meets
+        return best
 
     def first_conflict_s(self, traj: Trajectory, t_from: float, st: SpaceTimeChecker) -> float:
         """When (s) ``traj`` first meets the forecast arm after ``t_from`` (inf if never): how long it buys."""
         times, qs = traj.sample(t_from, self.period, st.forecast.t_last + self.period)
         first = st.first_collision(times, qs)
         return np.inf if first is None else float(times[first])
+
+    def retreat_targets(self, fc: ArmForecast, q: np.ndarray, t_s: float, seed: int, best: int = 6
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Configurations (best, dof) rad near ``q`` to move away to from the arm of ``fc`` over the next
+        ``near_s`` after ``t_s``: along the direction that increases the clearance to it fastest, and
+        random ones, each at the retreat steps, inside the limits and free of the obstacles, the ``best``
+        of them by that clearance, most first; and that arm's capsules (ends (C, 2, 3) m, radii (C,) m)."""
+        s = self.settings
+        ends, radii = fc.capsules(fc.steps_between(t_s - DT_S, t_s + s.near_s))
+        clear0, h = self.links.clearance(q, ends, radii), 1e-3
+        grad = np.array([self.links.clearance(q + h * e, ends, radii) - clear0 for e in np.eye(len(q))]) / h
+        rng = np.random.default_rng(seed)
+        dirs = np.vstack([grad * s.limits.velocity, rng.normal(size=(s.retreat_directions, len(q)))])
+        dirs = dirs[np.abs(dirs).max(axis=1) > 1e-12]
+        dirs /= np.max(np.abs(dirs), axis=1, keepdims=True)
+        targets = np.vstack([q + step * dirs for step in s.retreat_steps_rad])
+        targets = targets[self.scene.checker.valid_batch(targets)]
+        clear = np.array([self.links.clearance(x, ends, radii) for x in targets])
+        return targets[np.argsort(-clear)[:best]], ends, radii
 
     def way_out(self, fc: ArmForecast, cont: Trajectory, t_s: float, seed: int, going: Trajectory
                 ) -> tuple[Trajectory, str]:
@@ -496,21 +532,12 @@ class _Replanner:
         if self.free(stop, t_s, hard, static=False):
             return stop, "wait"
         q, v, a = cont.state(t_s)
-        ends, radii = fc.capsules(fc.steps_between(t_s - DT_S, t_s + s.near_s))
-        clear0, h = self.links.clearance(q, ends, radii), 1e-3
-        grad = np.array([self.links.clearance(q + h * e, ends, radii) - clear0 for e in np.eye(len(q))]) / h
-        rng = np.random.default_rng(seed)
-        dirs = np.vstack([grad * s.limits.velocity, rng.normal(size=(s.retreat_directions, len(q)))])
-        dirs = dirs[np.abs(dirs).max(axis=1) > 1e-12]
-        dirs /= np.max(np.abs(dirs), axis=1, keepdims=True)
-        targets = np.vstack([q + step * dirs for step in s.retreat_steps_rad])
-        targets = targets[self.scene.checker.valid_batch(targets)]
-        clear = np.array([self.links.clearance(x, ends, radii) for x in targets])
+        targets, ends, radii = self.retreat_targets(fc, q, t_s, seed)
         ahead = going.waypoints_after(t_s)
         going_on = self.timed(np.vstack([q, ahead]), cont, t_s, None) if len(ahead) else None  # from the state at t_s
         options = [cont, stop] + ([going_on] if going_on is not None else [])
-        for k in np.argsort(-clear)[:6]:
-            traj = cont.then(Trajectory.from_path(np.array([q, targets[k]]), s.limits, t_s, (q, v, a), blend=False))
+        for target in targets:
+            traj = cont.then(Trajectory.from_path(np.array([q, target]), s.limits, t_s, (q, v, a), blend=False))
             if self.free(traj, t_s, None):
                 if self.free(traj, t_s, hard, static=False):
                     return traj, "retreat"
@@ -596,7 +623,7 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         waiting = yielded_s is not None and t - yielded_s < settings.yield_wait_s and cont is traj
         if soft and (new is None or meets < np.inf):
             # no plan free of the whole forecast: stop short of the arm early and smoothly, else go on
-            stop = replanner.yielding(fc, cont, t + latency)
+            stop = replanner.yielding(fc, cont, t + latency, _seed(seed, len(run.events), 2))
             traj, outcome = (stop, "yield") if stop is not None else (cont, "keep")
         elif waiting and (new is None or meets < np.inf):
             traj, outcome = cont, "wait"  # yielded, and still no way free of the forecast arm: wait on
