@@ -546,3 +546,24 @@ def test_the_calibrated_widening_steers_and_the_mean_arm_is_the_hard_part(scene)
     assert hard.t_last <= 1.0 + replanner.settings.commit_s < hard.t_last + DT_S and np.all(hard.widen == 0.0)
     near = times <= replanner.settings.steer_widened_s + 1e-9
     assert np.allclose(steer.widen[near], widen[near]) and np.allclose(steer.widen[~near], 0.0, atol=1e-12)
+
+
+def test_a_robot_gives_way_by_moving_off_when_the_arm_is_forecast_where_it_would_stop(scene, links):
+    settings = sim.Settings(LIMITS, "rrtconnect", steer_reaction_s=0.0, steer_spread=0.0)  # the arm jumps in
+    replanner = sim._Replanner(scene, settings, None)
+    drive = Trajectory.from_path(np.array([scene.start, scene.goal]), LIMITS)
+    t = 0.4 * drive.t_end
+    gentle = replanner.gentle_limits(drive, t)
+    ends = [drive.brake(t, lim).final for lim in (gentle, None)]
+    there = _arm_on_tool(scene, 0.5 * (ends[0] + ends[1]))  # where either stop would leave the robot
+    far = there + [0.0, 2.0, 0.0]
+    times = np.arange(51) * DT_S
+    fc = ArmForecast(t, times, np.stack([far if s < 1.5 else there for s in times]), (0.05, 0.04), 0.05,
+                     np.zeros((51, 2)), holds=False)
+    steer = replanner.spacetime(replanner.steering(fc), settings.planning_padding_m / 2)
+    assert all(replanner.first_conflict_s(drive.brake(t, lim), t, steer) < np.inf for lim in (gentle, None))
+    away = replanner.yielding(fc, drive, t, 0)
+    assert away is not None and replanner.first_conflict_s(away, t, steer) == np.inf  # off the arm's way in time
+    assert all(np.abs(away.final - e).max() > 0.05 for e in ends)  # not one of the stops
+    _, _, acc = _states(away, t, away.t_end)
+    assert np.abs(acc).max() <= settings.yield_scale * LIMITS.acceleration.max() * (1 + 1e-6)  # gently

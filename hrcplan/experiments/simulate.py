@@ -476,7 +476,7 @@ class _Replanner:
             except ruckig.RuckigError:  # no phase-synchronised gentle stop from this state
                 continue
         q = cont.position(t_s)
-        for target in self.retreat_targets(self.steering(fc), q, t_s, seed)[0]:
+        for target in self.retreat_targets(self.steering(fc), q, t_s, seed, ahead_s=np.inf)[0]:
             try:
                 options.append(cont.then(Trajectory.from_path(np.array([q, target]), gentle, t_s, cont.state(t_s),
                                                               blend=False)))
@@ -499,14 +499,14 @@ class _Replanner:
         first = st.first_collision(times, qs)
         return np.inf if first is None else float(times[first])
 
-    def retreat_targets(self, fc: ArmForecast, q: np.ndarray, t_s: float, seed: int, best: int = 6
-                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def retreat_targets(self, fc: ArmForecast, q: np.ndarray, t_s: float, seed: int, ahead_s: float | None = None,
+                        best: int = 6) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Configurations (best, dof) rad near ``q`` to move away to from the arm of ``fc`` over the next
-        ``near_s`` after ``t_s``: along the direction that increases the clearance to it fastest, and
+        ``ahead_s`` (default ``near_s``) after ``t_s``: along the direction that increases the clearance to it fastest, and
         random ones, each at the retreat steps, inside the limits and free of the obstacles, the ``best``
         of them by that clearance, most first; and that arm's capsules (ends (C, 2, 3) m, radii (C,) m)."""
         s = self.settings
-        ends, radii = fc.capsules(fc.steps_between(t_s - DT_S, t_s + s.near_s))
+        ends, radii = fc.capsules(fc.steps_between(t_s - DT_S, t_s + (s.near_s if ahead_s is None else ahead_s)))
         clear0, h = self.links.clearance(q, ends, radii), 1e-3
         grad = np.array([self.links.clearance(q + h * e, ends, radii) - clear0 for e in np.eye(len(q))]) / h
         rng = np.random.default_rng(seed)
