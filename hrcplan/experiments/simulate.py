@@ -21,8 +21,9 @@ ahead, and at least the calibrated widening over the first ``steer_widened_s`` (
 95 % envelope of the whole 2 s, which is wider than the robot's workspace beside the person. A
 conflict with it is looked at (every 0.2 s at most) for a plan free of it, timed gently (within
 ``yield_scale`` of the acceleration and jerk limits: it is seen early); with none, the robot yields
-— a gentle jerk-limited stop short of the arm, if resting there is free of the steering forecast —
-or else keeps going ("keep"). A yielding robot, and one the monitor has let go, waits (at most
+— a gentle jerk-limited stop short of the arm if resting there is free of the steering forecast,
+else a gentle move off its way, else whichever of those meets it ``yield_gain_s`` later than going
+on — or else keeps going ("keep"). A yielding robot, and one the monitor has let go, waits (at most
 ``yield_wait_s``) for a way free of the steering forecast, and its next plan is gentle once it has
 waited. The current-pose case runs the same loop with the forecast replaced by the current pose,
 held (which has no speed: its steering forecast is its hard part).
@@ -94,8 +95,9 @@ class Settings:
     steps a way out moves away from), ``commit_s`` (s:
     the forecast's hard part, see the module docstring), the steering forecast's clearance
     (``steer_reaction_s`` s, ``steer_spread``, ``steer_widened_s`` s), the early re-plans' and yields'
-    share of the acceleration and jerk limits ``yield_scale`` and the longest wait on the forecast
-    ``yield_wait_s`` (s), the retreat
+    share of the acceleration and jerk limits ``yield_scale``, what a yield must gain when none is
+    free of the forecast (``yield_gain_s``, s) and the longest wait on the forecast ``yield_wait_s``
+    (s), the retreat
     step sizes (rad) and directions tried, and the trial randomisation: the person's placement
     (uniform within +- ``placement_m`` in x and y, m) and heading (+- ``heading_rad`` about the
     vertical through the shoulder)."""
@@ -460,15 +462,15 @@ class _Replanner:
         stop from its state there at ``yield_scale`` of the acceleration and jerk limits (smoother,
         longer), else at the limits, else a move away from the steering arm within those gentle limits
         (:meth:`retreat_targets`) — the first free of the obstacles, of the hard part and, resting where
-        it ends, of the whole steering forecast; None if the robot is at rest or none is free."""
+        it ends, of the whole steering forecast; with none, the one free of the obstacles and the hard
+        part that meets the steering forecast latest, if ``yield_gain_s`` later than ``cont`` does;
+        None if the robot is at rest or there is no such way."""
         s = self.settings
         if t_s >= cont.t_end:
             return None
         pad = s.planning_padding_m / 2
         hard, steer = self.spacetime(self.hard_part(fc), pad), self.spacetime(self.steering(fc), pad)
-        a = np.abs(cont.state(t_s)[2])  # gentler, but not below the acceleration the robot has
-        gentle = Limits(s.limits.velocity, np.maximum(s.limits.acceleration * s.yield_scale, a),
-                        s.limits.jerk * s.yield_scale)
+        gentle = self.gentle_limits(cont, t_s)
         options = []
         for limits in (gentle, None):
             try:
