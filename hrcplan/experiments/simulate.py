@@ -12,15 +12,21 @@ approach speed and the robot's speed and stopping: below it the robot stops or, 
 it, retreats, and the planner waits until the monitor lets go. Otherwise, unless a plan is being
 computed, the trajectory still ahead is checked in space and time against the case's
 :class:`ArmForecast` (:mod:`hrcplan.experiments.spacetime`): each timed sample against the arm where
-the forecast puts it then. The forecast has a hard part, its first ``commit_s`` (0.5 s; the
-planning latency and most of a stop), widened by the calibrated radius over the first planning
-latency and cycle (0.24 s; the mean arm with the margin after): the trajectory must be free of it,
-and a conflict there triggers a re-plan at once. The whole forecast, widened, steers: a conflict
-there is looked at (every 0.4 s at most) for a plan free of the whole
-forecast, and the robot keeps going if there is none ("keep") — the calibrated envelope of a 2 s
-prediction is wider than the robot's whole workspace beside the person (0.4-0.5 m around an arm at
-rest), so demanding it be free everywhere would hold the robot at its start. The current-pose case
-runs the same loop with the forecast replaced by the current pose, held.
+the forecast puts it then, in two ways. The hard part, the mean arm with the margin over the first
+``commit_s`` (0.5 s; the planning latency and most of a stop): the trajectory must be free of it,
+and a conflict there triggers a re-plan at once. The steering forecast, over the whole horizon
+(:meth:`_Replanner.steering`): the mean arm at each step with the clearance the monitor would ask
+beside an arm moving at its predicted speed v, v (``steer_reaction_s`` + ``steer_spread`` tau) at tau
+ahead, and at least the calibrated widening over the first ``steer_widened_s`` (0.5 s) — not the
+95 % envelope of the whole 2 s, which is wider than the robot's workspace beside the person. A
+conflict with it is looked at (every 0.2 s at most) for a plan free of it, timed gently (within
+``yield_scale`` of the acceleration and jerk limits: it is seen early); with none, the robot yields
+— a gentle jerk-limited stop short of the arm if resting there is free of the steering forecast,
+else a gentle move off its way, else whichever of those meets it ``yield_gain_s`` later than going
+on — or else keeps going ("keep"). A yielding robot, and one the monitor has let go, waits (at most
+``yield_wait_s``) for a way free of the steering forecast, and its next plan is gentle once it has
+waited. The current-pose case runs the same loop with the forecast replaced by the current pose,
+held (which has no speed: its steering forecast is its hard part).
 
 Re-planning (time counts). A plan costs ``planning_latency_s`` of simulated time (``latency`` "fixed",
 the deterministic default) or its measured wall time, but never less ("measured"). During it the
@@ -30,12 +36,12 @@ starts from the robot's state when the plan is ready; every candidate trajectory
 parameterised by ruckig from that state (velocity and acceleration continuous, jerk-limited,
 passing the waypoints) and accepted only if its timed samples are free of the obstacles and, in
 space-time, of the hard part with half the planning padding (else the same path at rest at each
-waypoint, on its straight segments); the first also free of the whole forecast is taken, else the
+waypoint, on its straight segments); the first also free of the steering forecast is taken, else the
 one that meets it latest. Candidates in order: the path ahead slowed down (only when the forecast
 moves: an arm predicted to pass lets a slower robot through; full speed resumes once that is
 free), then the planner's path (shortcut) in each view the robot and the goal are outside of: the
-arm at every step from the plan's start on, at the steps of the hard part, the mean arm (no
-widening), the obstacles alone. With none acceptable the robot finds a way out: it stops if the
+steering arm at every step from the plan's start on, the hard part, the mean arm at every step, the
+obstacles alone. With none acceptable the robot finds a way out: it stops if the
 stop is free of the hard part; else it retreats to a configuration nearby free of it (along the
 clearance gradient or at random, most clearance first); else, the last resort, it takes whichever
 of going on, stopping and those retreats meets the forecast arm latest. It tries again after the
@@ -49,6 +55,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import ruckig
 
 from hrcplan import planning
 from hrcplan.collision import CollisionChecker
@@ -71,8 +78,8 @@ REACH_THRESHOLD_M = 0.05  # the reach starts when the wrist leaves its working s
 START_FRAME = OBSERVED_STEPS  # the robot starts at 2 s, when a full observation exists
 GOAL_TOL_RAD = 1e-6
 RESUME_EVERY = 5  # a slowed robot tries to resume full speed every 5 cycles (0.2 s)
-LOOK_AGAIN_EVERY = 10  # a conflict beyond the hard part is looked at again after 10 cycles (0.4 s)
-OUTCOMES = ("plan", "keep", "wait", "retreat", "stuck", "stop")
+LOOK_AGAIN_EVERY = 5  # a conflict beyond the hard part is looked at again after 5 cycles (0.2 s)
+OUTCOMES = ("plan", "keep", "yield", "wait", "retreat", "stuck", "stop")
 REPLAY_AHEAD_S = (0.0, 0.4, 1.0, 2.0)  # the forecast steps a replay keeps (s ahead; the last one the forecast has)
 METRICS = ("contact_cycles", "contact_time_s", "min_clearance_m", "reaction_lead_s", "first_replan_after_reach_s",
            "replans", "retreats", "completion_time_s", "ee_path_length_m", "mean_abs_acceleration_rad_s2",
@@ -86,7 +93,11 @@ class Settings:
     after the start (s), the Monte Carlo samples K, the motion resolution (rad), the shortcut attempts
     per path, the planning padding (m, beyond the margin: a hysteresis), ``near_s`` (the predicted
     steps a way out moves away from), ``commit_s`` (s:
-    the forecast's hard part, see the module docstring), the retreat
+    the forecast's hard part, see the module docstring), the steering forecast's clearance
+    (``steer_reaction_s`` s, ``steer_spread``, ``steer_widened_s`` s), the early re-plans' and yields'
+    share of the acceleration and jerk limits ``yield_scale``, what a yield must gain when none is
+    free of the forecast (``yield_gain_s``, s) and the longest wait on the forecast ``yield_wait_s``
+    (s), the retreat
     step sizes (rad) and directions tried, and the trial randomisation: the person's placement
     (uniform within +- ``placement_m`` in x and y, m) and heading (+- ``heading_rad`` about the
     vertical through the shoulder)."""
@@ -106,6 +117,12 @@ class Settings:
     near_s: float = 0.6
     commit_s: float = 0.5
     slow_speeds: tuple[float, ...] = (0.6,)
+    steer_reaction_s: float = 0.5  # the monitor's reaction and full stop (T_r + T_s, s): see _Replanner.steering
+    steer_spread: float = 0.3  # the share of the arm's predicted travel added to its clearance
+    steer_widened_s: float = 0.5  # and at least the calibrated widening this far ahead (s)
+    yield_scale: float = 0.6  # a yield (an early stop short of the forecast arm) at this share of the acc./jerk limits
+    yield_gain_s: float = 0.5  # or, none free of the forecast arm, one that meets it this much later (s) than going on
+    yield_wait_s: float = 1.5  # a yielding robot waits this long at most for a way free of the forecast arm
     retreat_steps_rad: tuple[float, ...] = (0.1, 0.25, 0.45)
     retreat_directions: int = 8
     placement_m: float = 0.05
@@ -114,12 +131,6 @@ class Settings:
     @property
     def cycles(self) -> int:
         return int(round(self.horizon_s / DT_S)) + 1
-
-    @property
-    def widened_s(self) -> float:
-        """How far ahead (s) the hard part is widened by the calibrated radius: one plan and one cycle,
-        the time in which a conflict newly seen cannot be answered by a new plan."""
-        return self.planning_latency_s + DT_S
 
     @property
     def period_s(self) -> float:
@@ -297,10 +308,17 @@ class _Replanner:
         self.links = LinkCapsuleCheck(scene.robot)
 
 
+    def steering(self, fc: ArmForecast) -> ArmForecast:
+        """The forecast that steers: the mean arm at each step with the clearance a speed and separation
+        monitor would ask beside it at its predicted speed, growing with the horizon
+        (:meth:`ArmForecast.speed_clearance`); a held pose is not widened."""
+        return fc.speed_clearance(self.settings.steer_reaction_s, self.settings.steer_spread, self.settings.steer_widened_s)
+
     def hard_part(self, fc: ArmForecast) -> ArmForecast:
-        """The part of the forecast the trajectory must be free of: its first ``commit_s``, widened by
-        the calibrated radius over the first ``widened_s`` of it, the mean arm (with the margin) after."""
-        return fc.until(self.settings.commit_s).widened_until(self.settings.widened_s)
+        """The part of the forecast the trajectory must be free of: the mean arm (with the margin) over its
+        first ``commit_s``. The calibrated widening steers (:meth:`steering`) but does not stop the robot:
+        the separation monitor on the measured arm is the safety layer."""
+        return fc.until(self.settings.commit_s).unwidened()
 
     def spacetime(self, fc: ArmForecast | None, padding: float = 0.0) -> SpaceTimeChecker | None:
         return SpaceTimeChecker(self.links, fc, DT_S, padding) if fc is not None else None
@@ -331,7 +349,8 @@ class _Replanner:
         pad, window = self.settings.planning_padding_m, DT_S
         ends = np.array([q_s, self.scene.goal])
         views, seen = [], []
-        arms = (fc,) if union_only else (fc, fc.until(self.settings.commit_s), fc.unwidened())
+        steer = self.steering(fc)
+        arms = (steer,) if union_only else (steer, self.hard_part(fc), fc.unwidened())
         for arm in arms:
             human = arm.arm(arm.steps_between(t_s - window, np.inf), pad)
             if any(np.array_equal(human.joints, h.joints) and np.array_equal(human.extra_radius, h.extra_radius)
@@ -343,16 +362,29 @@ class _Replanner:
                 views.append(checker)
         return views if union_only else views + [self.scene.checker]
 
+    def gentle_limits(self, cont: Trajectory, t_s: float, speed: float = 1.0) -> Limits:
+        """The limits of an early re-plan from ``cont``'s state at ``t_s``: ``speed`` times the velocity
+        limits, ``yield_scale`` times the acceleration (not below the robot's there) and jerk limits."""
+        lim, scale = self.settings.limits, self.settings.yield_scale
+        return Limits(lim.velocity * speed, np.maximum(lim.acceleration * scale, np.abs(cont.state(t_s)[2])),
+                      lim.jerk * scale)
+
     def timed(self, path: np.ndarray, cont: Trajectory, t_s: float, st: SpaceTimeChecker | None,
-              blends: tuple[bool, ...] = (True, False), speed: float = 1.0) -> Trajectory | None:
+              blends: tuple[bool, ...] = (True, False), speed: float = 1.0, gentle: bool = False
+              ) -> Trajectory | None:
         """``cont`` until ``t_s``, then ``path`` (its first waypoint replaced by where the robot is then)
         from the robot's state there, at ``speed`` times the velocity limits, passing the waypoints or
-        else at rest at each; None if neither is free."""
+        else at rest at each; ``gentle`` (an early re-plan, with time to spare): first passing them
+        within :meth:`gentle_limits`. None if none is free."""
         path = np.vstack([cont.position(t_s), np.atleast_2d(path)[1:]])
         lim = self.settings.limits
         limits = lim if speed == 1.0 else Limits(lim.velocity * speed, lim.acceleration, lim.jerk)
-        for blend in blends:
-            traj = cont.then(Trajectory.from_path(path, limits, t_s, cont.state(t_s), blend=blend))
+        tries = ([(self.gentle_limits(cont, t_s, speed), True)] if gentle else []) + [(limits, b) for b in blends]
+        for limits, blend in tries:
+            try:
+                traj = cont.then(Trajectory.from_path(path, limits, t_s, cont.state(t_s), blend=blend))
+            except (ruckig.RuckigError, ValueError):  # no gentle profile from this state
+                continue
             if self.free(traj, t_s, st):
                 return traj
         return None
@@ -365,7 +397,7 @@ class _Replanner:
         ``thorough`` (a conflict beyond the hard part: a way round it or none), the planner's path in
         the union view only."""
         s = self.settings
-        slowing = thorough and fc is not None and len(fc.times_s) > 1 and len(ahead) and np.allclose(ahead[-1], self.scene.goal)
+        slowing = fc is not None and len(fc.times_s) > 1 and len(ahead) and np.allclose(ahead[-1], self.scene.goal)
         ahead = np.vstack([q_s, ahead]) if len(ahead) else ahead
         if slowing:
             yield ahead, s.slow_speeds[0]
@@ -380,7 +412,7 @@ class _Replanner:
             yield ahead, speed
 
     def plan(self, fc: ArmForecast | None, cont: Trajectory, t_s: float, seed: int, ahead: np.ndarray,
-             thorough: bool = True) -> tuple[Trajectory | None, np.ndarray | None, float, float]:
+             thorough: bool = True, gentle: bool = False) -> tuple[Trajectory | None, np.ndarray | None, float, float]:
         """A verified trajectory from ``cont``'s state at ``t_s`` to the goal, its path, speed (1: the
         limits) and when it first meets the whole forecast (inf: never) — (None, None, 0, -inf) if none.
         Each candidate (:meth:`candidates`) is accepted if free of the obstacles and of the forecast's
@@ -388,11 +420,11 @@ class _Replanner:
         once, else the one that meets it latest."""
         s = self.settings
         q_s = cont.position(t_s)
-        st = self.spacetime(fc, s.planning_padding_m / 2)
+        st = self.spacetime(self.steering(fc), s.planning_padding_m / 2) if fc is not None else None
         hard = self.spacetime(self.hard_part(fc), s.planning_padding_m / 2) if fc is not None else None
         best = (None, None, 0.0, -np.inf)
         for path, speed in self.candidates(fc, t_s, q_s, seed, ahead, thorough):
-            traj = self.timed(path, cont, t_s, hard, speed=speed)
+            traj = self.timed(path, cont, t_s, hard, speed=speed, gentle=gentle)
             if traj is None:
                 continue
             meets = np.inf if st is None else self.first_conflict_s(traj, t_s, st)
@@ -402,17 +434,17 @@ class _Replanner:
                 break
         return best
 
-    def retimed(self, path: np.ndarray, cont: Trajectory, t_s: float, fc: ArmForecast | None, speed: float
-                ) -> tuple[Trajectory | None, float]:
+    def retimed(self, path: np.ndarray, cont: Trajectory, t_s: float, fc: ArmForecast | None, speed: float,
+                gentle: bool = False) -> tuple[Trajectory | None, float]:
         """``path`` at ``speed`` timed again from ``cont``'s state at ``t_s`` (a plan ready later than it was
         timed for) and checked as :meth:`plan` checks a candidate: the trajectory if free of the hard part,
         and when it first meets the whole forecast (inf: never) — (None, -inf) if not free."""
         pad = self.settings.planning_padding_m / 2
         hard = self.spacetime(self.hard_part(fc), pad) if fc is not None else None
-        traj = self.timed(path, cont, t_s, hard, speed=speed)
+        traj = self.timed(path, cont, t_s, hard, speed=speed, gentle=gentle)
         if traj is None:
             return None, -np.inf
-        return traj, np.inf if fc is None else self.first_conflict_s(traj, t_s, self.spacetime(fc, pad))
+        return traj, np.inf if fc is None else self.first_conflict_s(traj, t_s, self.spacetime(self.steering(fc), pad))
 
     def continuation(self, traj: Trajectory, t: float, st: SpaceTimeChecker | None) -> Trajectory:
         """What the robot does while a plan is computed from ``t``: keep ``traj`` if it is free of ``st``
@@ -425,11 +457,68 @@ class _Replanner:
             return stop
         return max((stop, traj), key=lambda o: self.first_conflict_s(o, t, st))
 
+    def yielding(self, fc: ArmForecast, cont: Trajectory, t_s: float, seed: int) -> Trajectory | None:
+        """An early way out of the forecast arm's path ("yield"): ``cont`` until ``t_s``, then a jerk-limited
+        stop from its state there at ``yield_scale`` of the acceleration and jerk limits (smoother,
+        longer), else at the limits, else a move away from the steering arm within those gentle limits
+        (:meth:`retreat_targets`) — the first free of the obstacles, of the hard part and, resting where
+        it ends, of the whole steering forecast; with none, the one free of the obstacles and the hard
+        part that meets the steering forecast latest, if ``yield_gain_s`` later than ``cont`` does;
+        None if the robot is at rest or there is no such way."""
+        s = self.settings
+        if t_s >= cont.t_end:
+            return None
+        pad = s.planning_padding_m / 2
+        hard, steer = self.spacetime(self.hard_part(fc), pad), self.spacetime(self.steering(fc), pad)
+        gentle = self.gentle_limits(cont, t_s)
+        options = []
+        for limits in (gentle, None):
+            try:
+                options.append(cont.brake(t_s, limits))
+            except ruckig.RuckigError:  # no phase-synchronised gentle stop from this state
+                continue
+        q = cont.position(t_s)
+        for target in self.retreat_targets(self.steering(fc), q, t_s, seed, ahead_s=np.inf)[0]:
+            try:
+                options.append(cont.then(Trajectory.from_path(np.array([q, target]), gentle, t_s, cont.state(t_s),
+                                                              blend=False)))
+            except (ruckig.RuckigError, ValueError):
+                continue
+        best, latest = None, self.first_conflict_s(cont, t_s, steer) + s.yield_gain_s
+        for option in options:
+            if not self.free(option, t_s, hard):
+                continue
+            meets = self.first_conflict_s(option, t_s, steer)
+            if meets == np.inf and self.free(option, t_s, steer, static=False):
+                return option
+            if meets > latest:
+                best, latest = option, meets
+        return best
+
     def first_conflict_s(self, traj: Trajectory, t_from: float, st: SpaceTimeChecker) -> float:
         """When (s) ``traj`` first meets the forecast arm after ``t_from`` (inf if never): how long it buys."""
         times, qs = traj.sample(t_from, self.period, st.forecast.t_last + self.period)
         first = st.first_collision(times, qs)
         return np.inf if first is None else float(times[first])
+
+    def retreat_targets(self, fc: ArmForecast, q: np.ndarray, t_s: float, seed: int, ahead_s: float | None = None,
+                        best: int = 6) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Configurations (best, dof) rad near ``q`` to move away to from the arm of ``fc`` over the next
+        ``ahead_s`` (default ``near_s``) after ``t_s``: along the direction that increases the clearance to it fastest, and
+        random ones, each at the retreat steps, inside the limits and free of the obstacles, the ``best``
+        of them by that clearance, most first; and that arm's capsules (ends (C, 2, 3) m, radii (C,) m)."""
+        s = self.settings
+        ends, radii = fc.capsules(fc.steps_between(t_s - DT_S, t_s + (s.near_s if ahead_s is None else ahead_s)))
+        clear0, h = self.links.clearance(q, ends, radii), 1e-3
+        grad = np.array([self.links.clearance(q + h * e, ends, radii) - clear0 for e in np.eye(len(q))]) / h
+        rng = np.random.default_rng(seed)
+        dirs = np.vstack([grad * s.limits.velocity, rng.normal(size=(s.retreat_directions, len(q)))])
+        dirs = dirs[np.abs(dirs).max(axis=1) > 1e-12]
+        dirs /= np.max(np.abs(dirs), axis=1, keepdims=True)
+        targets = np.vstack([q + step * dirs for step in s.retreat_steps_rad])
+        targets = targets[self.scene.checker.valid_batch(targets)]
+        clear = np.array([self.links.clearance(x, ends, radii) for x in targets])
+        return targets[np.argsort(-clear)[:best]], ends, radii
 
     def way_out(self, fc: ArmForecast, cont: Trajectory, t_s: float, seed: int, going: Trajectory
                 ) -> tuple[Trajectory, str]:
@@ -441,25 +530,16 @@ class _Replanner:
         among them."""
         s = self.settings
         stop = cont.brake(t_s)
-        st, hard = self.spacetime(fc), self.spacetime(self.hard_part(fc))
+        st, hard = self.spacetime(self.steering(fc)), self.spacetime(self.hard_part(fc))
         if self.free(stop, t_s, hard, static=False):
             return stop, "wait"
         q, v, a = cont.state(t_s)
-        ends, radii = fc.capsules(fc.steps_between(t_s - DT_S, t_s + s.near_s))
-        clear0, h = self.links.clearance(q, ends, radii), 1e-3
-        grad = np.array([self.links.clearance(q + h * e, ends, radii) - clear0 for e in np.eye(len(q))]) / h
-        rng = np.random.default_rng(seed)
-        dirs = np.vstack([grad * s.limits.velocity, rng.normal(size=(s.retreat_directions, len(q)))])
-        dirs = dirs[np.abs(dirs).max(axis=1) > 1e-12]
-        dirs /= np.max(np.abs(dirs), axis=1, keepdims=True)
-        targets = np.vstack([q + step * dirs for step in s.retreat_steps_rad])
-        targets = targets[self.scene.checker.valid_batch(targets)]
-        clear = np.array([self.links.clearance(x, ends, radii) for x in targets])
+        targets, ends, radii = self.retreat_targets(fc, q, t_s, seed)
         ahead = going.waypoints_after(t_s)
         going_on = self.timed(np.vstack([q, ahead]), cont, t_s, None) if len(ahead) else None  # from the state at t_s
         options = [cont, stop] + ([going_on] if going_on is not None else [])
-        for k in np.argsort(-clear)[:6]:
-            traj = cont.then(Trajectory.from_path(np.array([q, targets[k]]), s.limits, t_s, (q, v, a), blend=False))
+        for target in targets:
+            traj = cont.then(Trajectory.from_path(np.array([q, target]), s.limits, t_s, (q, v, a), blend=False))
             if self.free(traj, t_s, None):
                 if self.free(traj, t_s, hard, static=False):
                     return traj, "retreat"
@@ -479,6 +559,8 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
     goal = scene.goal
     traj = Trajectory.hold(scene.start, settings.limits, 0.0)
     need_plan, busy_until, slowed, next_try, protective = True, -np.inf, False, 0, False
+    yielded_s = None  # since when (s) the robot has yielded to the forecast arm, waiting for a way free of it
+    early = False  # whether it yielded early, on the forecast (not for the monitor): its next plan may be gentle
     person = scene.workspace.human
     monitor = None if case == "no-human" else SeparationMonitor(
         replanner.links, scene.checker, settings.limits, (person.upper_arm_radius, person.forearm_radius),
@@ -503,13 +585,15 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
                 run.events.append(Event(t, "separation", action, 0.0, 0.0))
             if action is not None:  # a pending plan is dropped; the planner plans again once the monitor lets go
                 need_plan, busy_until = True, -np.inf
+            if action == "resume" and yielded_s is None:
+                yielded_s = t  # let go beside the arm: wait (a while) for a way free of the forecast arm
             if protective:
                 continue
         if t < busy_until or (case == "no-human" and not need_plan):
             continue
         fc = arms.forecast(case, frame)
         forecasts[-1] = fc
-        st = replanner.spacetime(fc)
+        st = replanner.spacetime(replanner.steering(fc)) if fc is not None else None
         hard = replanner.spacetime(replanner.hard_part(fc)) if fc is not None else None
         soft = False
         if need_plan:
@@ -522,7 +606,8 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
             if slowed and k % RESUME_EVERY == 0:  # back to full speed once that is free again
                 ahead = traj.waypoints_after(t)
                 full = replanner.timed(np.vstack([q, ahead]), traj, t,
-                                       replanner.spacetime(fc, settings.planning_padding_m / 2)) if len(ahead) else None
+                                       replanner.spacetime(replanner.steering(fc), settings.planning_padding_m / 2)
+                                       ) if len(ahead) else None
                 if full is not None:
                     traj, slowed = full, False
                     run.events.append(Event(t, "resume", "plan", 0.0, 0.0))
@@ -530,14 +615,21 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         nominal = 0.0 if not run.events else settings.planning_latency_s
         cont = replanner.continuation(traj, t, hard)
         wall0 = time.perf_counter()
+        gentle = soft or early  # seen early, or after yielding early: no hurry
         new, path, speed, meets = replanner.plan(fc, cont, t + nominal, _seed(seed, len(run.events)),
-                                                 traj.waypoints_after(t + nominal), thorough=not soft)
+                                                 traj.waypoints_after(t + nominal), thorough=not soft, gentle=gentle)
         wall = time.perf_counter() - wall0
         latency = max(nominal, wall) if settings.latency == "measured" and run.events else nominal
         if new is not None and latency > nominal:  # the plan is late: follow it from where the robot is then
-            new, meets = replanner.retimed(path, cont, t + latency, fc, speed)
+            new, meets = replanner.retimed(path, cont, t + latency, fc, speed, gentle)
+        waiting = yielded_s is not None and t - yielded_s < settings.yield_wait_s and cont is traj
         if soft and (new is None or meets < np.inf):
-            traj, outcome = cont, "keep"  # no plan free of the whole forecast: go on
+            # no plan free of the whole forecast: stop short of the arm early and smoothly, else go on
+            stop = replanner.yielding(fc, cont, t + latency, _seed(seed, len(run.events), 2))
+            traj, outcome = (stop, "yield") if stop is not None else (cont, "keep")
+        elif waiting and (new is None or meets < np.inf):
+            traj, outcome = cont, "wait"  # yielded, and still no way free of the forecast arm: wait on
+            early = True  # it waited on the forecast: its next plan is in no hurry
         elif new is not None:
             traj, outcome = new, "plan"
             slowed = speed < 1.0
@@ -552,6 +644,10 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         run.events.append(Event(t, reason, outcome, time.perf_counter() - wall0, latency))
         busy_until = t + latency
         need_plan = outcome not in ("plan", "keep")
+        if outcome == "yield":
+            yielded_s, early = t, True
+        elif outcome != "wait":
+            yielded_s, early = None, False
     run.times_s, run.q = np.array(times), np.array(qs)
     run.clearance_m, run.contact = np.array(clear), np.array(contact, bool)
     if case != "no-human":
@@ -705,6 +801,9 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
            "time_limit_s": settings.time_limit_s, "samples": settings.samples,
            "placement_m": settings.placement_m, "heading_rad": settings.heading_rad,
            "velocity_limit_rad_s": settings.limits.velocity, "acceleration_limit_rad_s2": settings.limits.acceleration,
-           "jerk_limit_rad_s3": settings.limits.jerk, "commit_s": settings.commit_s, "summary": summary,
+           "jerk_limit_rad_s3": settings.limits.jerk, "commit_s": settings.commit_s,
+           "steer_reaction_s": settings.steer_reaction_s, "steer_spread": settings.steer_spread,
+           "steer_widened_s": settings.steer_widened_s, "yield_scale": settings.yield_scale,
+           "yield_wait_s": settings.yield_wait_s, "summary": summary,
            "per_trial": docs, "replay": {"trial": 0, **record}}
     return doc, runs, motions
