@@ -171,3 +171,63 @@ def test_reach_labels_mark_where_the_wrist_travels_and_round_trip(tmp_path):
     del data["moving"]
     motions.save_dataset(tmp_path / "old.npz", data)
     assert motions.load_moves(tmp_path / "old.npz") is None
+
+
+def _transport_starts(moving: np.ndarray) -> np.ndarray:
+    return np.flatnonzero(moving[1:] & ~moving[:-1]) + 1
+
+
+def test_reaches_are_announced_by_a_slow_lead_in():
+    from hrcplan.human.generator import varied_motion
+
+    before, peak = [], []
+    trials = [varied_motion(s, with_moves=True) for s in range(10)]
+    trials += [motions.synthetic_motion(k, seed=s, with_moves=True) for k in motions.KINDS for s in range(3)]
+    for x, moving in trials:
+        rel = x[:, 2] - x[:, 0]  # the wrist about the shoulder
+        for k in _transport_starts(moving):
+            if k >= 12 and not moving[k - 12:k].any():  # from a dwell, not straight on from another reach
+                before.append(np.linalg.norm(rel[k] - rel[k - 4]))  # over the 0.16 s before the transport
+                peak.append(np.linalg.norm(rel[k - 11:k + 1] - rel[k - 11], axis=1).max())
+    assert len(before) > 20
+    assert np.median(before) > 0.01  # without a lead-in the hand leaves its spot from rest (tremor only)
+    assert np.percentile(peak, 90) < 0.05  # a small motion, not the reach itself
+
+
+def test_lead_in_starts_at_most_0_4_s_early_and_ends_on_the_target():
+    t = np.arange(100) * motions.DT_S
+    wrist = np.zeros((100, 3))
+    p0, p1 = np.zeros(3), np.array([0.3, 0.0, 0.0])
+    rng = np.random.default_rng(0)
+    out = motions.add_lead_ins(wrist, t, [(2.0, 1.0, p0, p1)], rng, np.array([0.0, 0.0, 1.0]))
+    offset = np.linalg.norm(out, axis=1)
+    np.testing.assert_array_equal(offset[t < 2.0 - motions.LEAD_S[1] - 1e-9], 0.0)
+    np.testing.assert_allclose(offset[t >= 3.0], 0.0, atol=1e-12)
+    at_start = offset[int(round(2.0 / motions.DT_S))]
+    assert motions.LEAD_M[0] - 1e-9 <= at_start <= motions.LEAD_M[1] + 1e-9
+    assert (out[t < 2.0, 2] >= 0).all() and out[int(round(2.0 / motions.DT_S)), 0] > 0  # up and toward p1
+    short = motions.add_lead_ins(wrist, t, [(2.0, 0.5, p0, p1), (2.55, 0.5, p1, p0)], np.random.default_rng(0),
+                                 np.array([0.0, 0.0, 1.0]))
+    np.testing.assert_allclose(short[(t >= 2.5) & (t < 2.55)], 0.0, atol=1e-12)  # no room: no lead-in
+
+
+def test_a_person_dwells_at_the_work_spot_for_a_regular_time():
+    from hrcplan.human.generator import _phases
+
+    spread = []
+    for person in range(20):
+        rng = np.random.default_rng(person)
+        spots = {"work": np.zeros(3), "rest": np.array([0.0, 0.0, -0.5]), "t0": np.array([0.3, 0.3, 0.0])}
+        dwells, current = [], None
+        for phase in _phases(rng, spots, 600.0):
+            if phase[0] == "move":
+                if phase[1] == "work" and current is not None:
+                    dwells.append(current)
+                current = 0.0 if phase[2] == "work" else None
+            elif current is not None:
+                current += phase[-1]
+        dwells = np.array(dwells)
+        assert len(dwells) > 20
+        spread.append(np.median(np.abs(dwells - np.median(dwells))) / np.median(dwells))
+    # regular for a person (a memoryless mix of phases has a relative spread of about half)
+    assert np.median(spread) < 0.2

@@ -7,9 +7,19 @@ person at one bench doing two tasks, :func:`varied_motion` draws a whole scene p
   anywhere within 2 m of the origin facing any heading, working with the right or the left arm;
 * the bench: 0.20-0.45 m below the shoulder, a work spot on it and 1-4 more targets (tool box,
   parts, a shelf) anywhere within reach;
-* a timeline of phases until the trial ends: screwdriving work at a spot, minimum-jerk reaches
-  through a lifted via point at a per-trial pace, grabs (holds with a dip), still pauses, idle
-  fidgeting, the arm resting at the side;
+* a timeline of work cycles until the trial ends: a dwell at a spot — screwdriving work (at times
+  followed by a still pause) at the work spot, a grab (a hold with a dip) elsewhere, the arm
+  resting at the side — then a minimum-jerk reach through a lifted via point at a per-trial pace
+  to the next spot; one dwell in five is instead an irregular break (still or idle fidgeting);
+* cues a person gives before a reach, as real bench work has them (the old generator started
+  reaches at random from a still arm, with nothing observed to announce them):
+  - a work rhythm: each person's dwell at a spot has their own mean (2.0-7.1 s at the work spot,
+    longer for a slower person; 0.2-0.4 of it for a grab) and varies 15-25 % about it
+    (lognormal), so the chance that a reach starts grows with the time spent at the spot;
+  - an anticipatory lead-in (:func:`hrcplan.human.motions.add_lead_ins`): the hand lifts 1-3 cm,
+    partly toward the target, over 0.15-0.4 s before the transport and blends into it;
+  the reach labels (``with_moves``) mark the transport alone, so a window that ends in a lead-in
+  counts as an onset (:func:`hrcplan.human.evaluation.window_types`), now one with a cue;
 * the body: sway, occasional walking sway (a 0.8-1.1 Hz step rhythm), steps of 0.1-0.4 m and
   turns of up to 30 deg that carry the arm along, a lean into reaches, a small tremor, a slowly
   varying elbow swivel.
@@ -23,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 from hrcplan.human.arm import rot_z
-from hrcplan.human.motions import DT_S, DURATION_S, RATE_HZ, _min_jerk, _smooth_noise, arm_ik
+from hrcplan.human.motions import DT_S, DURATION_S, RATE_HZ, _min_jerk, _smooth_noise, add_lead_ins, arm_ik
 
 
 def _within_reach(p: np.ndarray, reach: float) -> np.ndarray:
@@ -40,37 +50,58 @@ def _targets(rng: np.random.Generator, reach: float, drop: float) -> dict[str, n
     return {k: _within_reach(v, 0.93 * reach) for k, v in spots.items()}
 
 
+def _dwell(rng: np.random.Generator, mean_s: float, cv: float) -> float:
+    """A lognormal duration, s, with mean ``mean_s`` and coefficient of variation ``cv``."""
+    sigma = np.sqrt(np.log1p(cv**2))
+    return float(mean_s * np.exp(sigma * rng.standard_normal() - sigma**2 / 2))
+
+
 def _phases(rng: np.random.Generator, spots: dict[str, np.ndarray], duration_s: float) -> list[tuple]:
-    """("work"|"hold"|"still"|"fidget", spot, s) and ("move", from, to, s) until ``duration_s``."""
+    """("work"|"hold"|"still"|"fidget", spot, s) and ("move", from, to, s) until ``duration_s``.
+
+    A work cycle: a dwell at a spot whose length is this person's own (lognormal, mean ``cycle`` at
+    the work spot and at the rest spot, 0.2-0.4 of it for a grab elsewhere, coefficient of variation
+    15-25 %), then a reach to the next spot. One dwell in eight is instead an irregular break (still
+    or fidgeting, 1-4 s) that no rhythm announces. The trial starts part-way through a dwell.
+    """
     pace = rng.uniform(0.6, 1.6)  # this person's speed
+    cycle = rng.uniform(2.5, 5.5) / np.sqrt(pace)  # this person's mean dwell at the work spot, s (2.0-7.1 s)
+    grab = rng.uniform(0.2, 0.4) * cycle
+    cv = rng.uniform(0.15, 0.25)
     others = [k for k in spots if k not in ("work",)]
     here, t, out = "work" if rng.random() < 0.7 else str(rng.choice(list(spots))), 0.0, []
+    elapsed = rng.uniform(0.0, 1.0)  # the share of the first dwell already over when the trial starts
     while t < duration_s:
-        r = rng.random()
-        if here == "work" and r < 0.45:
-            phase = ("work", here, rng.uniform(0.5, 4.0))
-        elif r < 0.62:
-            phase = ("still", here, rng.uniform(0.3, 3.0))
-        elif r < 0.72:
-            phase = ("fidget", here, rng.uniform(0.8, 3.0))
-        elif r < 0.80 and here != "work":
-            phase = ("hold", here, rng.uniform(0.2, 1.0))
+        if rng.random() < 0.2:  # a break
+            dwell = [(str(rng.choice(["still", "fidget"])), here, rng.uniform(1.5, 5.0))]
         else:
+            length = _dwell(rng, grab if here not in ("work", "rest") else cycle, cv) * (1.0 - elapsed)
+            if here == "work":
+                split = rng.uniform(0.5, 0.8) if rng.random() < 0.25 else 1.0  # work, then a still pause
+                dwell = [("work", here, split * length), ("still", here, (1.0 - split) * length)]
+            elif here == "rest":
+                dwell = [("still", here, length)]
+            else:
+                dwell = [("hold", here, length)]
             to = "work" if here != "work" and rng.random() < 0.5 else str(rng.choice([k for k in others if k != here]))
             dist = np.linalg.norm(spots[to] - spots[here])
-            phase = ("move", here, to, (0.45 + 1.6 * dist) / pace * rng.uniform(0.85, 1.15))
+            dwell.append(("move", here, to, (0.45 + 1.6 * dist) / pace * rng.uniform(0.85, 1.15)))
             here = to
-        out.append(phase)
-        t += phase[-1]
+        elapsed = 0.0
+        for phase in dwell:
+            if phase[-1] > 0:
+                out.append(phase)
+                t += phase[-1]
     return out
 
 
 def _wrist_path(rng: np.random.Generator, spots: dict[str, np.ndarray], t: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray]:
-    """The wrist (T, 3) in the body frame (forward, lateral, up) relative to the shoulder, m, and
-    which frames (T,) bool lie in a reach ("move" phase)."""
+    """The wrist (T, 3) in the body frame (forward, lateral, up) relative to the shoulder, m, with the
+    reaches' lead-ins (:func:`hrcplan.human.motions.add_lead_ins`), and which frames (T,) bool lie in
+    a reach's transport ("move" phase)."""
     out, moving = np.empty((len(t), 3)), np.zeros(len(t), bool)
-    start = 0.0
+    start, reaches = 0.0, []
     for phase in _phases(rng, spots, t[-1] + DT_S):
         seconds = phase[-1]
         sel = (t >= start) & (t < start + seconds)
@@ -84,6 +115,7 @@ def _wrist_path(rng: np.random.Generator, spots: dict[str, np.ndarray], t: np.nd
             s = _min_jerk(tau)[:, None]
             out[sel] = (1 - s) ** 2 * p0 + 2 * s * (1 - s) * ctrl + s**2 * p1
             moving[sel] = True
+            reaches.append((start, seconds, p0, p1))
         elif count == 0:
             pass
         elif phase[0] == "hold":
@@ -101,7 +133,7 @@ def _wrist_path(rng: np.random.Generator, spots: dict[str, np.ndarray], t: np.nd
             circle = radius * np.stack([np.cos(phi), np.sin(phi), 0.3 * np.sin(2 * phi)], axis=-1)
             out[sel] = spots[phase[1]] + ramp * circle
         start += seconds
-    return out, moving
+    return add_lead_ins(out, t, reaches, rng, np.array([0.0, 0.0, 1.0])), moving
 
 
 def _body(rng: np.random.Generator, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -7,7 +7,9 @@ Synthetic motions model a person standing across the workstation facing -x (the 
 the world origin) and working with the right arm (the person's right is +y). The wrist follows
 a timeline of phases — work at the table with small screwdriving oscillations, minimum-jerk
 reaches along smooth paths through a lifted via point, holds while grabbing — with seeded
-variability of speed, targets and paths between trials and a small tremor; the elbow comes from
+variability of speed, targets and paths between trials and a small tremor. Every reach starts with
+an anticipatory lead-in (:func:`add_lead_ins`): a slow 1-3 cm lift of the hand, partly toward the
+target, over 0.15-0.4 s before the main transport, as real reaches do; the elbow comes from
 an analytic two-link IK with a natural swivel (elbow below and outward), so the bone lengths
 are exactly the :class:`~hrcplan.workspace.HumanSpec` lengths.
 """
@@ -41,6 +43,8 @@ SPOTS = {
     "desktop": np.array([-0.33, -0.35, -0.10]),  # c
     "put": np.array([-0.28, 0.10, -0.33]),  # where motion B puts the part down, near a
 }
+LEAD_S = (0.15, 0.4)  # s: how long before a reach's transport its lead-in starts
+LEAD_M = (0.01, 0.03)  # m: how far the hand has moved when the transport starts
 _ELBOW_REFERENCE = np.array([0.0, 0.5, -1.0]) / np.sqrt(1.25)  # down and outward (+y, the right)
 
 DEFAULT_HUMAN = HumanSpec(shoulder=(0.80, 0.0, 0.40), motion=MotionSource(synthetic="A"))
@@ -63,6 +67,36 @@ def _smooth_noise(rng: np.random.Generator, n: int, dims: int, std: float, alpha
     return out * (std / max(out.std(), 1e-12))
 
 
+def add_lead_ins(wrist: np.ndarray, t: np.ndarray, reaches: list[tuple], rng: np.random.Generator,
+                 up: np.ndarray) -> np.ndarray:
+    """The wrist path (T, 3), m, with an anticipatory lead-in before each reach.
+
+    Real reaches do not start from rest with the transport: the hand lifts off (unloads) and starts
+    toward the target slowly first. Each reach ``(start_s, seconds, p0, p1)`` (transport from ``p0``
+    to ``p1``, m, in the frame of ``wrist``) gets an offset along a blend of ``up`` (3,) and the
+    reach direction that rises with a minimum-jerk profile over twice a lead time L (``LEAD_S``),
+    centred on the transport's start, and fades out with the transport (so it ends at ``p1``). The
+    hand has moved ``LEAD_M`` when the transport starts, at the profile's peak speed, so lead-in and
+    transport blend without a stop. L is cut to the time since the previous reach ended; a lead-in
+    shorter than 0.1 s is left out. Every reach draws the same numbers from ``rng``.
+    """
+    out = wrist.copy()
+    previous_end = -np.inf
+    for start, seconds, p0, p1 in reaches:
+        lead, moved, lift = rng.uniform(*LEAD_S), rng.uniform(*LEAD_M), rng.uniform(0.3, 0.8)
+        lead = min(lead, start - previous_end)
+        previous_end = start + seconds
+        if lead < 0.1:
+            continue
+        toward = (p1 - p0) / max(float(np.linalg.norm(p1 - p0)), 1e-9)
+        direction = lift * up + (1.0 - lift) * toward
+        direction /= np.linalg.norm(direction)
+        rise = _min_jerk((t - (start - lead)) / (2.0 * lead))
+        fade = 1.0 - _min_jerk((t - start) / seconds)
+        out += (2.0 * moved) * (rise * fade)[:, None] * direction
+    return out
+
+
 def _timeline(kind: str, rng: np.random.Generator) -> list[tuple]:
     """Phases of one trial: ("work"|"hold", spot, seconds) and ("move", from, to, seconds)."""
     speed = rng.uniform(0.8, 1.25)  # a trial's pace
@@ -82,12 +116,13 @@ def _timeline(kind: str, rng: np.random.Generator) -> list[tuple]:
             ("work", "table", np.inf)]
 
 
-def _wrist_offsets(kind: str, rng: np.random.Generator, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _wrist_offsets(kind: str, rng: np.random.Generator, t: np.ndarray, lead_rng: np.random.Generator
+                   ) -> tuple[np.ndarray, np.ndarray]:
     """The wrist's path (T, 3) as offsets from the nominal shoulder, m, at times ``t`` (s), and which
-    frames (T,) bool lie in a reach (a "move" phase)."""
+    frames (T,) bool lie in a reach's transport (a "move" phase); ``lead_rng`` draws the lead-ins."""
     spots = {name: p + rng.normal(0.0, 0.015, 3) for name, p in SPOTS.items()}  # this trial's targets
     out, moving = np.empty((len(t), 3)), np.zeros(len(t), bool)
-    start = 0.0
+    start, reaches = 0.0, []
     for phase in _timeline(kind, rng):
         seconds = phase[-1]
         sel = (t >= start) & (t < start + seconds)
@@ -99,6 +134,7 @@ def _wrist_offsets(kind: str, rng: np.random.Generator, t: np.ndarray) -> tuple[
             s = _min_jerk(tau)[:, None]
             out[sel] = (1 - s) ** 2 * p0 + 2 * s * (1 - s) * ctrl + s**2 * p1
             moving[sel] = True
+            reaches.append((start, seconds, p0, p1))
         elif phase[0] == "hold":  # grab: a small dip and back
             dip = rng.uniform(0.01, 0.025)
             out[sel] = spots[phase[1]] - dip * np.sin(np.pi * tau)[:, None] ** 2 * np.array([0, 0, 1.0])
@@ -114,7 +150,7 @@ def _wrist_offsets(kind: str, rng: np.random.Generator, t: np.ndarray) -> tuple[
             drift = _smooth_noise(rng, int(sel.sum()) or 1, 3, 0.006, 0.02)[: int(sel.sum())]
             out[sel] = spots[phase[1]] + ramp[:, None] * (circle + drift)
         start += seconds
-    return out, moving
+    return add_lead_ins(out, t, reaches, lead_rng, np.array([0.0, 0.0, 1.0])), moving
 
 
 def arm_ik(shoulder: np.ndarray, wrist: np.ndarray, upper_arm_length: float, forearm_length: float,
@@ -152,8 +188,10 @@ def synthetic_motion(kind: str, human: HumanSpec = DEFAULT_HUMAN, seed: int = 0,
     (with ``with_moves`` also which frames (T,) bool lie in a reach).
 
     A: work at the table, reach to the tool box, grab, return, resume work. B: work at the table,
-    grab a part from the desktop, put it down on the table, resume work. The first reach starts
-    2.5-5 s in. The shoulder stays within about 2 cm of ``human.shoulder`` (sway, a slight lean
+    grab a part from the desktop, put it down on the table, resume work. The first reach's transport
+    starts 2.5-5 s in, its lead-in (:func:`add_lead_ins`) 0.15-0.4 s earlier; the lead-ins draw from
+    their own stream (seed, kind, 1), so the timeline, targets and paths are those of the same seed
+    without them. The shoulder stays within about 2 cm of ``human.shoulder`` (sway, a slight lean
     into reaches); the bone lengths are ``human.upper_arm_length`` and ``human.forearm_length``.
     """
     if kind not in KINDS:
@@ -162,7 +200,7 @@ def synthetic_motion(kind: str, human: HumanSpec = DEFAULT_HUMAN, seed: int = 0,
     rng = np.random.default_rng([seed, KINDS.index(kind)])
     t = np.arange(int(round(duration_s * RATE_HZ))) * DT_S
     n = len(t)
-    offsets, moving = _wrist_offsets(kind, rng, t)
+    offsets, moving = _wrist_offsets(kind, rng, t, np.random.default_rng([seed, KINDS.index(kind), 1]))
     nominal = np.asarray(human.shoulder, dtype=float)
     sway_freq = rng.uniform(0.15, 0.35, 2)
     sway = 0.004 * np.stack([np.sin(2 * np.pi * sway_freq[0] * t + rng.uniform(0, 6.3)),
