@@ -1,11 +1,15 @@
-"""Predictors side by side on the test splits of several motion datasets (e.g. two generator versions).
+"""Predictors side by side on the test splits of several motion datasets (e.g. two generator versions)
+and on capture files.
 
-Run: ``python benchmarks/predictor_test_splits.py --model shipped --model DIR --data OLD.npz --data NEW.npz``.
-Each dataset must be drawn with the same trial seeds (``dataset motions`` with the same
-``--per-kind``, ``--varied`` and ``--seed``) as every model's training dataset, so that its test split
-(rebuilt with the model's split seed) holds only trials no model trained on, whatever generator
-drew them. Prints JSON on stdout (per model and dataset: the ADE ratio to the better baseline, per
-window type, Pearson r of each uncertainty variant, coverage) and a table on stderr.
+Run: ``python benchmarks/predictor_test_splits.py --model shipped --model DIR --data OLD.npz --data NEW.npz
+[--files F... --rate HZ]``. Each dataset must be drawn with the same trial seeds (``dataset motions``
+with the same ``--per-kind``, ``--varied`` and ``--seed``) as every model's training dataset, so that
+its test split (rebuilt with the model's split seed) holds only trials no model trained on, whatever
+generator drew them; capture files (``--files``, scored by all their windows together) must be
+none of the models' training files. Prints JSON on stdout (per model and set: the ADE ratio to the
+better baseline, per window type, Pearson r of each uncertainty variant, coverage; for every model
+after the first, the difference of its ADE ratio to the first model's with a paired bootstrap 95 %
+interval over windows) and a line per result on stderr.
 """
 
 from __future__ import annotations
@@ -18,12 +22,14 @@ import numpy as np
 import torch
 
 from hrcplan.errors import InputError
-from hrcplan.human.evaluation import evaluate_windows
-from hrcplan.human.motions import load_dataset, load_moves
+from hrcplan.human.arm import ELBOW, WRIST
+from hrcplan.human.evaluation import baselines, evaluate_windows, predict_windows
+from hrcplan.human.motions import OBSERVED_STEPS, load_dataset, load_moves
 from hrcplan.human.pipeline import EVAL_STRIDE as STRIDE, _synthetic_record  # stride: as in the model card
 from hrcplan.human.predictor import Predictor, load_model
-from hrcplan.human.training import cut_windows, split
+from hrcplan.human.training import cut_windows, load_file, split
 from hrcplan.io import console, emit_json
+from hrcplan.learning import file_record
 
 SAME_TRIALS = ("per_kind", "varied", "seed")  # what fixes a dataset's trial seeds
 
@@ -31,6 +37,8 @@ SAME_TRIALS = ("per_kind", "varied", "seed")  # what fixes a dataset's trial see
 def _test_split(predictor: Predictor, name: str, path: Path) -> tuple[np.ndarray, np.ndarray]:
     """Windows (B, 100, 3, 3) and reach labels (B, 100) of the test split of ``path``; InputError if the
     dataset's trials are not those the model's training dataset was drawn with."""
+    if not path.is_file():
+        raise InputError("motion dataset not found", path)
     record, trained = _synthetic_record(path), [r for r in predictor.meta.get("synthetic", []) if r]
     if record is None or not trained or any(record[k] != trained[0][k] for k in SAME_TRIALS):
         raise InputError(f"not drawn with the trial seeds of model {name}'s training dataset "
@@ -44,39 +52,82 @@ def _test_split(predictor: Predictor, name: str, path: Path) -> tuple[np.ndarray
     return cut_windows([trajs[i] for i in part], STRIDE), cut_windows([moves[i] for i in part], STRIDE)
 
 
+def _capture_windows(models: dict[str, Predictor], paths: list[Path], rate_hz: float | None) -> np.ndarray:
+    """All windows (B, 100, 3, 3) of capture files no model trained on; InputError naming the first
+    that one did."""
+    windows = []
+    for path in paths:
+        sha = file_record(path)["sha256"]
+        for name, predictor in models.items():
+            if any(src.get("sha256") == sha for src in predictor.meta.get("data", [])):
+                raise InputError(f"model {name} was trained on this file", path)
+        windows.append(cut_windows(load_file(path, rate_hz), STRIDE))
+    return np.concatenate(windows)
+
+
+def _paired_difference(a: np.ndarray, b: np.ndarray, base: np.ndarray, seed: int, draws: int = 2000) -> dict:
+    """ADE ratio of ``b`` minus that of ``a`` (per-window ADE (B,), m, over the baseline's ``base``),
+    with a paired bootstrap 95 % interval over windows."""
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, len(a), (draws, len(a)))
+    diff = (b[idx].sum(1) - a[idx].sum(1)) / base[idx].sum(1)
+    return {"difference": float((b.sum() - a.sum()) / base.sum()),
+            "ci95": [float(np.quantile(diff, 0.025)), float(np.quantile(diff, 0.975))]}
+
+
+def _window_ade(mean: np.ndarray, windows: np.ndarray) -> np.ndarray:
+    """Elbow + wrist ADE (B,), m, of predictions (B, M, 3, 3) against the windows' truth."""
+    error = np.linalg.norm(mean - windows[:, -mean.shape[1]:], axis=-1)
+    return error[..., [ELBOW, WRIST]].mean(axis=1).sum(axis=-1)
+
+
 def _summary(scores: dict) -> dict:
     acc, unc = scores["accuracy"], scores["uncertainty"]
     return {"windows": acc["windows"], "ade_ratio_to_best_baseline": acc["ade_ratio_to_best_baseline"],
             "best_baseline": acc["best_baseline"], "per_joint": acc["ade_ratio_to_best_baseline_per_joint"],
-            "by_window_type": acc["by_window_type"],
+            "by_window_type": acc.get("by_window_type"),
             "pearson_r": {v: {"poses": s["pearson_r"], "all_windows": s.get("pearson_r_all_windows")}
                           for v, s in unc["variants"].items()},
             "coverage": {v: s.get("coverage") for v, s in unc["variants"].items()},
-            "pearson_r_of_state_mean_error": unc["pearson_r_of_state_mean_error"]}
+            "pearson_r_of_state_mean_error": unc.get("pearson_r_of_state_mean_error")}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model", action="append", required=True, help="'shipped' or a model folder; repeatable")
     parser.add_argument("--data", action="append", required=True, type=Path, help="motion dataset .npz; repeatable")
+    parser.add_argument("--files", nargs="*", type=Path, default=[], help="capture files never trained on")
+    parser.add_argument("--rate", type=float, default=None, help="sampling rate of the capture files, Hz")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     torch.set_num_threads(1)
     try:
         models = {name: load_model(name) for name in args.model}
         sets = {(m, str(p)): _test_split(models[m], m, p) for m in models for p in args.data}
+        if args.files:
+            files = (_capture_windows(models, args.files, args.rate), None)
+            sets.update({(m, f"{len(args.files)} capture files"): files for m in models})
     except InputError as exc:
         console.print(str(exc))
         sys.exit(2)
-    results = []
+    results, ades = [], {}
     for (name, data), (windows, moving) in sets.items():
-        s = _summary(evaluate_windows(models[name], windows, seed=args.seed, moving=moving))
+        scores = evaluate_windows(models[name], windows, seed=args.seed, moving=moving)
+        s = _summary(scores)
+        mean = predict_windows(models[name], windows[:, :OBSERVED_STEPS], seed=args.seed)[0].mean(axis=1)
+        best = baselines(windows[:, :OBSERVED_STEPS], windows.shape[1] - OBSERVED_STEPS)[s["best_baseline"]]
+        ades[name, data] = (_window_ade(mean, windows), _window_ade(best, windows))
+        first = ades.get((args.model[0], data))
+        if name != args.model[0] and first is not None:
+            s["minus_first_model"] = _paired_difference(first[0], ades[name, data][0], first[1], args.seed)
         results.append({"model": name, "data": data, **s})
         r = s["pearson_r"]["combined"]["poses"]
         console.print(f"{name} on {Path(data).name}: ADE {s['ade_ratio_to_best_baseline']:.3f}x "
-                      f"{s['best_baseline']}, r combined elbow {r['elbow']:.3f} wrist {r['wrist']:.3f}, "
-                      + ", ".join(f"{k} {v['model_ratio_to_zero_velocity']:.3f}x"
-                                  for k, v in s["by_window_type"].items()))
+                      f"{s['best_baseline']}, r combined elbow {r['elbow']:.3f} wrist {r['wrist']:.3f}"
+                      + "".join(f", {k} {v['model_ratio_to_zero_velocity']:.3f}x"
+                                for k, v in (s["by_window_type"] or {}).items())
+                      + (" (minus {}: {difference:+.4f}, 95 % [{ci95[0]:+.4f}, {ci95[1]:+.4f}])".format(
+                          args.model[0], **s["minus_first_model"]) if "minus_first_model" in s else ""))
     emit_json({"schema": "hrcplan.bench.predictor_test_splits/1", "seed": args.seed, "results": results})
 
 

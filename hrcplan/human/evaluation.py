@@ -144,8 +144,9 @@ def radius_table(error: np.ndarray, radius: np.ndarray, groups: np.ndarray, step
 
 def window_types(moving: np.ndarray, observed: int) -> np.ndarray:
     """The type (B,) of each window from its reach labels ``moving`` (B, T) bool: "in_motion" (a reach
-    at the last observed frame), "onset" (still then, but a reach starts within the horizon: nothing
-    observed announces it) or "idle" (no reach at the last observed frame nor in the horizon)."""
+    at the last observed frame), "onset" (not reaching then, but a reach starts within the horizon;
+    only a lead-in, in the generator's data from 0.15-0.4 s before the transport, or the rhythm of
+    the dwell can announce it) or "idle" (no reach at the last observed frame nor in the horizon)."""
     moving = np.asarray(moving, bool)
     now, ahead = moving[:, observed - 1], moving[:, observed:].any(axis=1)
     return np.where(now, "in_motion", np.where(ahead, "onset", "idle"))
@@ -193,7 +194,8 @@ def error_by_state_correlation(error: np.ndarray, observed: np.ndarray, moving: 
     cleaned observation; ``reach_under_way_and_speed``, that decile and whether a reach is under way
     at the last observed frame by the generator's labels ``moving`` (B, T) — optimistic for what an
     observation shows, since the first frames of a reach hardly move; ``plus_unannounced_onset``,
-    those cells split by whether a reach starts inside the horizon, which nothing observed shows."""
+    those cells split by whether a reach starts inside the horizon, which an observation shows at
+    most through a lead-in or the dwell's rhythm."""
     clean = clean_observation(observed)
     speed = np.linalg.norm(clean[:, -1, WRIST] - clean[:, -4, WRIST], axis=-1) / (3 * DT_S)
     decile = np.digitize(speed, np.quantile(speed, np.linspace(0, 1, bins + 1)[1:-1]))

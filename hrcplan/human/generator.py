@@ -10,7 +10,8 @@ person at one bench doing two tasks, :func:`varied_motion` draws a whole scene p
 * a timeline of work cycles until the trial ends: a dwell at a spot — screwdriving work (at times
   followed by a still pause) at the work spot, a grab (a hold with a dip) elsewhere, the arm
   resting at the side — then a minimum-jerk reach through a lifted via point at a per-trial pace
-  to the next spot; one dwell in five is instead an irregular break (still or idle fidgeting);
+  to the next spot; three dwells in ten are instead an irregular break (still or idle
+  fidgeting, 2-6 s);
 * cues a person gives before a reach, as real bench work has them (the old generator started
   reaches at random from a still arm, with nothing observed to announce them):
   - a work rhythm: each person's dwell at a spot has their own mean (2.0-7.1 s at the work spot,
@@ -61,8 +62,9 @@ def _phases(rng: np.random.Generator, spots: dict[str, np.ndarray], duration_s: 
 
     A work cycle: a dwell at a spot whose length is this person's own (lognormal, mean ``cycle`` at
     the work spot and at the rest spot, 0.2-0.4 of it for a grab elsewhere, coefficient of variation
-    15-25 %), then a reach to the next spot. One dwell in eight is instead an irregular break (still
-    or fidgeting, 1-4 s) that no rhythm announces. The trial starts part-way through a dwell.
+    15-25 %), then a reach to the next spot. Three dwells in ten are instead an irregular break
+    (still or fidgeting, 2-6 s) that no rhythm announces, after which the next dwell starts. The
+    trial starts part-way through a dwell.
     """
     pace = rng.uniform(0.6, 1.6)  # this person's speed
     cycle = rng.uniform(2.5, 5.5) / np.sqrt(pace)  # this person's mean dwell at the work spot, s (2.0-7.1 s)
@@ -72,8 +74,8 @@ def _phases(rng: np.random.Generator, spots: dict[str, np.ndarray], duration_s: 
     here, t, out = "work" if rng.random() < 0.7 else str(rng.choice(list(spots))), 0.0, []
     elapsed = rng.uniform(0.0, 1.0)  # the share of the first dwell already over when the trial starts
     while t < duration_s:
-        if rng.random() < 0.2:  # a break
-            dwell = [(str(rng.choice(["still", "fidget"])), here, rng.uniform(1.5, 5.0))]
+        if rng.random() < 0.3:  # a break
+            dwell = [(str(rng.choice(["still", "fidget"])), here, rng.uniform(2.0, 6.0))]
         else:
             length = _dwell(rng, grab if here not in ("work", "rest") else cycle, cv) * (1.0 - elapsed)
             if here == "work":
