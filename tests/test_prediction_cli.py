@@ -7,6 +7,7 @@ from typer.testing import CliRunner
 from conftest import DISASSEMBLY
 from hrcplan.cli import app
 from hrcplan.human import motions
+from hrcplan.human.predictor import Predictor
 from hrcplan.workspace import HumanSpec, MotionSource
 
 runner = CliRunner()
@@ -114,9 +115,12 @@ def test_train_predict_and_eval_a_new_model(tmp_path):
     assert _run("dataset", "motions", "--out", data, "--per-kind", 3, "--varied", 4, "--seed", 2).exit_code == 0
     paths = _captures(tmp_path)
     out = tmp_path / "model"
+    (tmp_path / "notes.txt").write_text("why these weights\n\nand what was tried\n")
     res = _run("train", "predictor", "--data", data, *[a for p in paths[:3] for a in ("--data", p)],
-               "--test", paths[3], "--epochs", 1, "--windows-per-epoch", 64, "--hidden", 8, "--out", out, "--seed", 3)
+               "--test", paths[3], "--epochs", 1, "--windows-per-epoch", 64, "--hidden", 8, "--out", out, "--seed", 3,
+               "--notes", tmp_path / "notes.txt")
     assert res.exit_code == 0, res.output
+    assert Predictor.load(out).meta["notes"] == ["why these weights", "and what was tried"]
     doc = json.loads(res.stdout)
     assert doc["schema"] == "hrcplan.train.predictor/1"
     assert doc["trajectories"] == 13 and (out / "model.pt").exists()
@@ -138,6 +142,14 @@ def test_train_predict_and_eval_a_new_model(tmp_path):
     rebuilt = json.loads(res.stdout)
     assert rebuilt["windows"] == json.loads(_run("eval", "predictor", "--model", out, "--data", data).stdout)["windows"]
     assert {k: pytest.approx(v) for k, v in rebuilt["accuracy"]["by_window_type"].items()} == by_type
+
+
+def test_train_predictor_with_unreadable_notes_exits_2_before_training(tmp_path):
+    data = tmp_path / "m.npz"
+    assert _run("dataset", "motions", "--out", data, "--per-kind", 2, "--seed", 2).exit_code == 0
+    res = _run("train", "predictor", "--data", data, "--out", tmp_path / "model", "--notes", tmp_path / "missing.txt")
+    assert res.exit_code == 2 and "missing.txt" in res.stderr and "--notes" in res.stderr and res.stdout == ""
+    assert not (tmp_path / "model" / "model.pt").exists()
 
 
 def test_fine_tune_shipped_on_capture_files(tmp_path):

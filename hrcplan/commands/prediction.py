@@ -60,6 +60,8 @@ def train_predictor(
     augment: bool = typer.Option(True, "--augment/--no-augment", help="noise, dropout, rate, speed, size, mirror"),
     by_state: bool = typer.Option(False, "--by-state/--pooled", help="the radius uses the calibration quantile of "
                                   "the observed motion state (still, slow, moving) or the one pooled over all windows"),
+    notes: Optional[Path] = typer.Option(None, "--notes", help="a text file of notes for the model card (one per "
+                                         "non-empty line)"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
 ) -> None:
     """Train the arm-motion predictor, calibrate it (split conformal) and write it with its model card."""
@@ -70,8 +72,9 @@ def train_predictor(
                                       windows_per_epoch=windows, max_minutes=minutes or float("inf"), patience=patience,
                                       capture_share=capture_share, motion_share=motion_share,
                                       lr=lr if lr is not None else (5e-4 if init is not None else 2e-3))
+    lines = _notes(notes)  # before the (long) training
     doc = pipeline.train_predictor(data, out, settings, command_line(), load_model(init) if init else None, init,
-                                   rate, columns, test, by_state=by_state)
+                                   rate, columns, test, by_state=by_state, notes=lines)
     for name, score in doc["scores"].items():
         _accuracy_table(name, score["accuracy"])
     emit_json(doc)
@@ -99,17 +102,22 @@ def train_calibration(
     from hrcplan.human import pipeline
 
     torch.set_num_threads(threads)
-    lines = None
-    if notes is not None:
-        try:
-            lines = [line.strip() for line in notes.read_text(encoding="utf-8").splitlines() if line.strip()]
-        except (OSError, UnicodeDecodeError) as exc:
-            raise InputError(f"cannot read the notes: {exc}", notes, "--notes") from None
+    lines = _notes(notes)
     doc = pipeline.recalibrate_predictor(model or "shipped", data, out, command_line(), test, rate, columns, seed,
                                          lines, by_state=by_state)
     for name, score in doc["scores"].items():
         _accuracy_table(name, score["accuracy"])
     emit_json(doc)
+
+
+def _notes(path: Path | None) -> list[str] | None:
+    """The non-empty lines of a ``--notes`` file (None without one); InputError if it cannot be read."""
+    if path is None:
+        return None
+    try:
+        return [line.strip() for line in path.read_text(encoding="utf-8").splitlines() if line.strip()]
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read the notes: {exc}", path, "--notes") from None
 
 
 def _accuracy_table(name: str, acc: dict) -> None:

@@ -108,11 +108,12 @@ def _test_files(paths: list[Path] | None, rate_hz: float | None, columns: list[i
 def train_predictor(data: list[Path], out: Path, settings: training.TrainSettings, command: str,
                     init: Predictor | None = None, init_name: str | None = None, rate_hz: float | None = None,
                     columns: list[int] | None = None, test: list[Path] | None = None,
-                    progress: bool = True, by_state: bool = False) -> dict:
+                    progress: bool = True, by_state: bool = False, notes: list[str] | None = None) -> dict:
     """Train, calibrate, evaluate and save a predictor to ``out`` (model.pt, model_card.md).
 
     ``test``: capture files never trained on (same ``rate_hz`` and ``columns``), scored for the card.
     ``by_state``: the radius uses the quantile of the observation's motion state (else the pooled one).
+    ``notes``: lines for the card's notes.
     """
     import torch
 
@@ -152,6 +153,7 @@ def train_predictor(data: list[Path], out: Path, settings: training.TrainSetting
         "scores": {k: {"accuracy": v["accuracy"], "uncertainty": v["uncertainty"]} for k, v in scores.items()},
         "still_arm": still,
         "table_ii": evaluation.sampling_table(predictor, first[:200], seed=settings.seed) if len(first) else [],
+        **({"notes": list(notes)} if notes else {}),
     })
     out = Path(out)
     predictor.save(out)
