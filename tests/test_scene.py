@@ -33,7 +33,8 @@ def test_a_configuration_inside_the_reported_uncertainty_radius_is_in_collision_
     doc = run.json()
     radius = np.asarray(doc["interval_radius_m"], float)  # (M, 3) per joint, m
     reported = np.stack([radius[:, :2].max(1), radius[:, 1:].max(1)], axis=1)  # (M, 2) upper arm, forearm
-    target = float(reported.min()) / 2
+    # well inside the smallest radius, but not so close to the mean arm that some MC sample is nearer
+    target = 0.8 * float(reported.min())
     assert target > 0
 
     ws = workspace.load(DISASSEMBLY)
