@@ -38,8 +38,8 @@ def check_trajectory(doc: dict, path: np.ndarray, velocity: np.ndarray, accelera
     np.testing.assert_allclose(v[[0, -1]], 0.0, atol=TOL)
     assert max(distance_to_polyline(x, path) for x in q) < 1e-9, "a point leaves the planned path"
     for w in path:  # the robot rests at every waypoint, and that instant is a point
-        hits = np.flatnonzero(np.max(np.abs(q - w), axis=1) < 1e-9)
-        assert len(hits) and np.allclose(v[hits], 0.0, atol=TOL)
+        hits = np.flatnonzero(np.max(np.abs(q - w), axis=1) < 1e-9)  # a grid point may fall a hair after it
+        assert len(hits) and np.abs(v[hits]).max(axis=1).min() <= TOL
     # velocities are the derivative of the positions: the trapezoid rule integrates them back
     dt = np.diff(t)[:, None]
     np.testing.assert_allclose(np.diff(q, axis=0), 0.5 * (v[1:] + v[:-1]) * dt, atol=acceleration.max() * dt.max() ** 2)
