@@ -8,8 +8,10 @@ global sum pooling over the real (masked) nodes, as in the paper. Beyond the pap
   the pooled graph, and the joint's angle, its difference to the goal and its straight step, so
   the network is not wired to six joints (the same weights run any chain);
 * it proposes ``hypotheses`` steps, each a correction of the straight step toward the goal
-  (winner-takes-all training, :func:`wta_loss`): one hypothesis can pass an obstacle on the left
-  while another passes it on the right, instead of one averaged step that goes neither way;
+  (winner-takes-all training, :func:`wta_loss`, or the set-coverage loss of
+  :mod:`hrcplan_gnn.coverage`, which spreads them over the checked steps that work): one hypothesis
+  can pass an obstacle on the left while another passes it on the right, instead of one averaged
+  step that goes neither way;
 * a score per hypothesis (logits) says which one the expert would take: the planner tries the
   hypotheses in that order. The score head reads the features without moving them (detached), so
   learning to rank does not disturb learning the steps.
@@ -125,6 +127,16 @@ class GraphPlannerNet(nn.Module):
         dof = q.shape[1]
         idx = first[:, None] + torch.arange(dof)
         return self._head(h[idx], h[idx + dof], pooled, q, goal)
+
+    def with_hypotheses(self, hypotheses: int) -> "GraphPlannerNet":
+        """A copy proposing ``hypotheses`` steps: the graph layers and the joint readout kept, the
+        step head and the score head's last layer new (fine-tuning to another number of hypotheses)."""
+        from dataclasses import replace
+
+        out = GraphPlannerNet(replace(self.config, hypotheses=hypotheses))
+        kept = {k: v for k, v in self.state_dict().items() if not k.startswith(("step.", "score.2."))}
+        out.load_state_dict(kept, strict=False)
+        return out
 
     def config_dict(self) -> dict:
         return asdict(self.config)
