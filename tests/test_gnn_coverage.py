@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -156,3 +157,20 @@ def test_train_planner_coverage_cli_writes_the_checked_outcomes(tiny, cli, tmp_p
     assert doc["coverage"]["train_states"] == 40 and doc["outcomes"]["network"]["hypotheses"] == 4
     card = (tmp_path / "m" / "model_card.md").read_text()
     assert "## Checked outcomes" in card and "this network (4 hypotheses)" in card and '"coverage": 6' in card
+
+
+def test_fine_tuning_keeps_the_init_networks_hypotheses_unless_asked(tiny):
+    """Without a number of hypotheses, fine-tuning keeps the init network's (the shipped one has 8,
+    not the default 6): its step and score heads are trained on, not replaced by new ones."""
+    data, robot, _, _, _ = tiny
+    torch.manual_seed(0)
+    init = GraphPlannerNet(GNNConfig(hidden=16, hypotheses=4, max_step_rad=0.3))
+    start = {k: v.clone() for k, v in init.state_dict().items()}
+    settings = training.TrainSettings(epochs=1, hidden=16, batch_size=32, val_fraction=0.0, samples_per_epoch=64)
+    tuned = training.train(data, robot, settings, step_rad=0.3, init=init).net
+    assert tuned.config.hypotheses == 4 and tuned.step.out_features == 4
+    moved = (tuned.state_dict()["step.weight"] - start["step.weight"]).abs().max()
+    assert 0 < moved < 0.1  # the init's step head, fine-tuned (a new one would start anywhere)
+    asked = training.train(data, robot, replace(settings, hypotheses=7), step_rad=0.3,
+                           init=GraphPlannerNet(GNNConfig(hidden=16, hypotheses=4, max_step_rad=0.3))).net
+    assert asked.config.hypotheses == 7

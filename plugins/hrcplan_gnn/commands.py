@@ -24,9 +24,9 @@ def train_planner(
         out: Path = typer.Option(..., "--out", help="folder for model.pt"),
         epochs: int = typer.Option(40, "--epochs", min=1),
         hidden: int = typer.Option(64, "--hidden", min=8),
-        hypotheses: int = typer.Option(6, "--hypotheses", min=1,
-                                       help="steps the network proposes per state (with --init: new step and "
-                                            "score heads if it differs)"),
+        hypotheses: int = typer.Option(None, "--hypotheses", min=1,
+                                       help="steps the network proposes per state (default: --init's, else 6; "
+                                            "with --init: new step and score heads if it differs)"),
         coverage: int = typer.Option(0, "--coverage", min=0,
                                      help="train the hypotheses to cover this many checked candidate steps per "
                                           "state (set-coverage loss); 0: imitate the expert step (winner-takes-all)"),

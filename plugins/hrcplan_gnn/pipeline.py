@@ -112,6 +112,8 @@ def train_planner(data: list[Path], out: Path, settings, command: str, init: str
         net, init_meta = training.load(folder)
         init_record = {"init": init, **file_record(folder / training.CHECKPOINT if folder.is_dir() else folder),
                        "made by": init_meta.get("command")}
+    if settings.hypotheses is None:  # recorded as trained: the init network's number, else the default
+        settings = replace(settings, hypotheses=net.config.hypotheses if net is not None else training.DEFAULT_HYPOTHESES)
     resolution = float(expert.meta.get("settings", {}).get("resolution_rad", 0.02))
     result = training.train(expert, load_robot(), settings, step, init=net, resolution_rad=resolution)
     meta = {"command": command, "seed": settings.seed, "init": init_record,

@@ -35,6 +35,7 @@ from hrcplan_gnn.ranking import scene_checker, scene_checkers
 
 CHECKPOINT = "model.pt"
 CHECKPOINT_SCHEMA = "hrcplan.gnn/2"
+DEFAULT_HYPOTHESES = 6  # steps a new network proposes per state
 VAL_BATCH = 512
 
 
@@ -49,7 +50,7 @@ class TrainSettings:
     val_fraction: float = 0.1
     seed: int = 0
     hidden: int = 64
-    hypotheses: int = 6
+    hypotheses: int | None = None  # None: the init network's, else DEFAULT_HYPOTHESES
     later_goals: int = 1  # random later waypoints per waypoint used as goals, beside the path's end
     samples_per_epoch: int = 20000  # a fresh random subset each epoch (all samples if fewer)
     balance_files: bool = False  # each epoch's subset draws alike from every data file (e.g. DAgger rounds)
@@ -278,11 +279,12 @@ def train(data: ExpertData, robot: Robot, settings: TrainSettings, step_rad: flo
     va = build_samples(data, robot, val_ids, settings.later_goals, settings.seed + 1)
     if len(tr) == 0:
         raise InputError("the expert-path file holds no training samples")
-    net = init or GraphPlannerNet(GNNConfig(dof=robot.dof, hidden=settings.hidden, hypotheses=settings.hypotheses,
+    hypotheses = settings.hypotheses or (init.config.hypotheses if init is not None else DEFAULT_HYPOTHESES)
+    net = init or GraphPlannerNet(GNNConfig(dof=robot.dof, hidden=settings.hidden, hypotheses=hypotheses,
                                             max_step_rad=step_rad))
     before = copy.deepcopy(net) if init is not None else None
-    if net.config.hypotheses != settings.hypotheses:
-        net = net.with_hypotheses(settings.hypotheses)
+    if net.config.hypotheses != hypotheses:  # asked for another number: new step and score heads
+        net = net.with_hypotheses(hypotheses)
     held = va if len(va) else tr
 
     draw = None  # each training sample's chance to be drawn: uniform, or alike per data file
