@@ -804,6 +804,6 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
            "jerk_limit_rad_s3": settings.limits.jerk, "commit_s": settings.commit_s,
            "steer_reaction_s": settings.steer_reaction_s, "steer_spread": settings.steer_spread,
            "steer_widened_s": settings.steer_widened_s, "yield_scale": settings.yield_scale,
-           "yield_wait_s": settings.yield_wait_s, "summary": summary,
+           "yield_gain_s": settings.yield_gain_s, "yield_wait_s": settings.yield_wait_s, "summary": summary,
            "per_trial": docs, "replay": {"trial": 0, **record}}
     return doc, runs, motions
