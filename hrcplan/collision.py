@@ -272,7 +272,6 @@ class CollisionChecker:
         self.mesh_geom = self._build_geometry(robot.mesh_model) if self.exact else None
         self.mesh_gdata = self.mesh_geom.createData() if self.exact else None
         self.witness_geom = self._build_geometry(witness_model(robot.mesh_model)) if self.exact else None
-        self.witness_gdata = self.witness_geom.createData() if self.exact else None
         self.data = robot.model.createData()
         self._lower, self._upper = robot.lower - 1e-9, robot.upper + 1e-9  # rad, with a rounding tolerance
         self.pair_names = [(self.geom.geometryObjects[p.first].name, self.geom.geometryObjects[p.second].name)
