@@ -111,4 +111,4 @@ def test_the_commands_print_their_schemas(cli, tiny, tiny_weights, tmp_path):
     doc = run.json()
     assert doc["schema"] == "hrcplan.train.planner-ranking/1" and doc["train_states"] == 200
     card = (tmp_path / "r" / "model_card.md").read_text()
-    assert "Ranking (validation states on held-out workspaces)" in card and "imitation scores (before)" in card
+    assert "Ranking (validation states; their workspaces are held out of training and pick the epoch)" in card and "imitation scores (before)" in card

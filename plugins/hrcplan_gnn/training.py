@@ -382,7 +382,7 @@ def card(net: GraphPlannerNet, meta: dict) -> dict:
     if meta.get("init"):
         i = meta["init"]
         facts.append(f"fine-tuned from `{i['init']}` (model.pt sha256 {i['sha256'][:16]}), made by `{i['made by']}`")
-    table = {"title": "Metrics (one-step error, rad^2, on the held-out workspaces)",
+    table = {"title": "Metrics (one-step error, rad^2, on the validation workspaces: held out of training, they pick the epoch)",
              "columns": ["model", "validation error"],
              "rows": [["this network, the hypothesis it ranks first", m["val_top1_error"]],
                       [f"this network, the best of its {net.config.hypotheses} hypotheses", m["val_best_of_error"]],
@@ -413,7 +413,7 @@ def _coverage_card(out: dict, m: dict) -> None:
     o = m["outcomes"]["network"]
     rows.append(["straight step toward the goal (baseline)", "", o["straight_valid"], "", o["straight_useful"], ""])
     out["tables"].append({
-        "title": f"Checked outcomes ({o['states']} validation states on held-out workspaces)",
+        "title": f"Checked outcomes ({o['states']} validation states; their workspaces are held out of training and pick the epoch)",
         "columns": ["proposer", "any hypothesis valid", "first-ranked valid", "any hypothesis useful",
                     "first-ranked useful", "mean angle between hypotheses (deg)"],
         "rows": rows,
@@ -436,7 +436,7 @@ def _ranking_card(out: dict, r: dict, hypotheses: int) -> None:
                     for d in r["data"] if d["sha256"] not in seen]
     b, a = m["before"], m["after"]
     out["tables"].append({
-        "title": "Ranking (validation states on held-out workspaces)",
+        "title": "Ranking (validation states; their workspaces are held out of training and pick the epoch)",
         "columns": ["ranking", "first-ranked step valid", "its one-step error (rad^2)"],
         "rows": [["imitation scores (before)", b["top1_valid"], b["top1_error"]],
                  ["outcome-trained scores (these weights)", a["top1_valid"], a["top1_error"]],
