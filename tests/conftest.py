@@ -37,6 +37,22 @@ def swinging_arms(n: int, seed: int, rest_first: bool = False) -> list[np.ndarra
     return out
 
 
+def tiny_expert_paths(directory: Path, seed: int):
+    """Tiny graph-planner training data made here: expert paths of 3 random workspaces (3 each, no
+    person) in ``directory``/paths.npz. Returns (file, data, robot, samples, the scenes' checkers)."""
+    from hrcplan.robot import load_robot
+    from hrcplan_gnn import ranking, training
+    from hrcplan_gnn.datasets import DatasetSettings, load_expert_data, make_dataset, random_workspace
+
+    out = directory / "paths.npz"
+    rng = np.random.default_rng(seed)
+    make_dataset([random_workspace(rng, i) for i in range(3)], out,
+                 DatasetSettings(per_workspace=3, human_fraction=0.0, oracle_time_s=1.0, shortcut_attempts=20))
+    data, robot = load_expert_data(out), load_robot()
+    samples = training.build_samples(data, robot)
+    return out, data, robot, samples, ranking.scene_checkers(robot, data.scenes, samples.scene)
+
+
 class Run:
     def __init__(self, result):
         self.result = result

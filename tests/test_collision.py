@@ -252,15 +252,20 @@ def test_witnesses_are_parts_of_the_meshes(ur5):
             assert np.min(np.abs(w[:, None] - v[None]).max(-1), axis=1).max() == 0  # its vertices are the mesh's
 
 
+def _random_configurations(seed: int, n: int):
+    """On the first static workspace, one thread: its exact checker, the same checker with hulls
+    alone, ``n`` uniform random configurations and whether their real meshes collide."""
+    scene = load_scene(workspace.load(STATIC[0]), check_task=False, threads=1)
+    hulls = CollisionChecker(scene.robot, scene.workspace.obstacles, threads=1, exact=False)
+    qs = np.random.default_rng(seed).uniform(scene.robot.lower, scene.robot.upper, (n, 6))
+    return scene.checker, hulls, qs, np.array([_meshes_collide(scene.checker, q) for q in qs])
+
+
 def test_exact_checker_answers_as_the_meshes_on_random_configurations():
     """Whichever test runs first (witnesses, or hulls with or without witnesses on their contacts),
     a configuration collides exactly when its real meshes do; random configurations over the whole
     joint range (most collide, some only by their hulls)."""
-    scene = load_scene(workspace.load(STATIC[0]), check_task=False, threads=1)
-    checker = scene.checker
-    hulls = CollisionChecker(scene.robot, scene.workspace.obstacles, threads=1, exact=False)
-    qs = np.random.default_rng(4).uniform(scene.robot.lower, scene.robot.upper, (600, 6))
-    reference = np.array([_meshes_collide(checker, q) for q in qs])
+    checker, hulls, qs, reference = _random_configurations(seed=4, n=600)
     hull_hit = hulls.collides_batch(qs)
     assert (hull_hit & ~reference).sum() >= 3 and 0.3 < reference.mean() < 0.95  # both kinds of case occur
     assert checker.witnesses_settle() == 0.0  # a new checker starts with the hulls, witnesses on their contacts
@@ -280,10 +285,7 @@ def test_single_checks_answer_as_the_meshes_in_every_branch():
     the plain mesh checker on random configurations in every branch: hull-free, proven by a
     witness, proven by the meshes after the witnesses missed, and colliding only by the hulls; also
     for a configuration that is a strided view, as a planner may pass."""
-    scene = load_scene(workspace.load(STATIC[0]), check_task=False, threads=1)
-    checker = scene.checker
-    qs = np.random.default_rng(5).uniform(scene.robot.lower, scene.robot.upper, (400, 6))
-    reference = np.array([_meshes_collide(checker, q) for q in qs])
+    checker, hulls, qs, reference = _random_configurations(seed=5, n=400)
     hull = checker._collides(checker.pool, qs)
     witness = checker._collides(checker.witness_pool, qs)
     branches = {"hull-free": ~hull, "witness": hull & witness, "mesh": hull & ~witness & reference,
@@ -292,7 +294,6 @@ def test_single_checks_answer_as_the_meshes_in_every_branch():
     np.testing.assert_array_equal([checker.in_collision(q) for q in qs], reference)
     np.testing.assert_array_equal([checker.in_collision(q) for q in np.asfortranarray(qs)], reference)
     np.testing.assert_array_equal([checker.is_valid(q) for q in qs], ~reference)
-    hulls = CollisionChecker(scene.robot, scene.workspace.obstacles, threads=1, exact=False)
     np.testing.assert_array_equal([hulls.in_collision(q) for q in qs], hull)
 
 
@@ -302,11 +303,7 @@ def test_motion_batches_answer_as_the_meshes_whatever_comes_first():
     the meshes and a later one collides, one with only hull contacts (valid), one whose hull
     contacts all collide; hulls alone stop at the first contact and answer as their full batch does;
     on two threads, where the stop leaves some configurations before the contact unchecked."""
-    scene = load_scene(workspace.load(STATIC[0]), check_task=False, threads=1)
-    checker = scene.checker
-    hulls = CollisionChecker(scene.robot, scene.workspace.obstacles, threads=1, exact=False)
-    qs = np.random.default_rng(6).uniform(scene.robot.lower, scene.robot.upper, (600, 6))
-    reference = np.array([_meshes_collide(checker, q) for q in qs])
+    checker, hulls, qs, reference = _random_configurations(seed=6, n=600)
     hull = hulls.collides_batch(qs)
     free, near, hit = qs[~hull], qs[hull & ~reference], qs[reference]
     assert len(near) >= 3
@@ -322,7 +319,7 @@ def test_motion_batches_answer_as_the_meshes_whatever_comes_first():
     assert [hulls.all_valid(b) for b in batches] == [not hulls.collides_batch(b).any() for b in batches]
     big = np.vstack([free, near[:1], free])
     assert len(big) >= PARALLEL_MIN_BATCH
-    two = CollisionChecker(scene.robot, scene.workspace.obstacles, threads=2)
+    two = CollisionChecker(checker.robot, checker.obstacles, threads=2)
     for share in (1.0, 0.0):
         two._proof_share = share
         assert two.all_valid(big)

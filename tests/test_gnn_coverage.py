@@ -9,23 +9,16 @@ import numpy as np
 import pytest
 import torch
 
+from conftest import tiny_expert_paths
 from hrcplan.collision import CollisionChecker
-from hrcplan.robot import load_robot
-from hrcplan_gnn import coverage, ranking, training
-from hrcplan_gnn.datasets import DatasetSettings, load_expert_data, make_dataset, random_workspace, scene_from_record
+from hrcplan_gnn import coverage, training
+from hrcplan_gnn.datasets import scene_from_record
 from hrcplan_gnn.model import GNNConfig, GraphPlannerNet
 
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
-    out = tmp_path_factory.mktemp("expert") / "paths.npz"
-    rng = np.random.default_rng(2)
-    make_dataset([random_workspace(rng, i) for i in range(3)], out,
-                 DatasetSettings(per_workspace=3, human_fraction=0.0, oracle_time_s=1.0, shortcut_attempts=20))
-    data = load_expert_data(out)
-    robot = load_robot()
-    samples = training.build_samples(data, robot)
-    checkers = ranking.scene_checkers(robot, data.scenes, samples.scene)
+    out, data, robot, samples, checkers = tiny_expert_paths(tmp_path_factory.mktemp("expert"), seed=2)
     return data, robot, samples, checkers, out
 
 

@@ -6,27 +6,20 @@ import numpy as np
 import pytest
 import torch
 
+from conftest import tiny_expert_paths
 from hrcplan.collision import CollisionChecker
-from hrcplan.robot import load_robot
 from hrcplan_gnn import ranking, training
-from hrcplan_gnn.datasets import DatasetSettings, load_expert_data, make_dataset, random_workspace, scene_from_record
+from hrcplan_gnn.datasets import load_expert_data, scene_from_record
 from hrcplan_gnn.model import GNNConfig, GraphPlannerNet
 from hrcplan_gnn.planner import limit_step
 
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
-    out = tmp_path_factory.mktemp("expert") / "paths.npz"
-    rng = np.random.default_rng(1)
-    make_dataset([random_workspace(rng, i) for i in range(3)], out,
-                 DatasetSettings(per_workspace=3, human_fraction=0.0, oracle_time_s=1.0, shortcut_attempts=20))
-    data = load_expert_data(out)
-    robot = load_robot()
+    out, data, robot, samples, checkers = tiny_expert_paths(tmp_path_factory.mktemp("expert"), seed=1)
     torch.manual_seed(0)
     net = GraphPlannerNet(GNNConfig(hidden=16, hypotheses=6))
     torch.nn.init.normal_(net.step.weight, std=1.0)  # hypotheses far apart: some valid, some not
-    samples = training.build_samples(data, robot)
-    checkers = ranking.scene_checkers(robot, data.scenes, samples.scene)
     return out, data, robot, net, samples, checkers, ranking.label_outcomes(net, samples, checkers, 0.02)
 
 
