@@ -2,7 +2,7 @@
 from its training, measured side by side in one run.
 
     python benchmarks/graph_planner.py [--scenarios 20] [--time-limit 5] [--seed 0] [--person]
-                                       [--weights FOLDER] [--baseline-weights FOLDER]
+                                       [--weights FOLDER] [--baseline-weights FOLDER] [--previous-planner]
 
 Built on the experiment harness (:mod:`hrcplan.experiments.harness`). For each seeded start/goal
 pair whose straight line is blocked (:func:`hrcplan.scenarios.scenarios` with ``detour``; the easy
@@ -15,6 +15,8 @@ ones say nothing) in each held-out workspace:
   around it (the network's other hypotheses not replaced by more random ones);
 - ``graph_baseline`` (with --baseline-weights): the same planner with other weights (e.g. the
   ones shipped before), so new weights are compared with the old on the same queries in one run;
+- ``graph_previous`` (with --previous-planner): the same weights in the planner as it was before
+  issue 12's retry and fine re-shortcut (``retry=False, fine_shortcut=False``);
 - BFMT* stopped at +10 % of graph's EE path length (the paper's rule, ``harness.ThresholdRule``),
   RRT and RRT-Connect at their first solution, RRT* given ten times graph's planning time;
 - ``rrtconnect_shortcut``: RRT-Connect's path given the graph planner's shortcutting (the same
@@ -25,7 +27,10 @@ B) and the checker the arm now and the shipped predictor's 5 Monte Carlo samples
 Prints success (graph and ablation: neural-only, i.e. every step of the path from the proposer, the
 network or in the ablation the straight step; "with random candidates", the old measure that let
 random steps count; and with repair), median planning time and
-median EE path length per planner, and the ratios the issue asks about (stderr); the JSON document
+median EE path length per planner, and the ratios the issue asks about (stderr). A query is
+*solvable* when some planner of the run found a valid path for it; the rates are over all queries,
+and neural-only is also given over the solvable ones (``neural_only_solvable_rate``), with the count
+of queries no planner solved (none are dropped); the JSON document
 (schema hrcplan.bench.graph_planner/1) goes to stdout. Every path is validated by the core.
 """
 
@@ -77,7 +82,7 @@ def shortcut_rrtconnect(run: harness.Run, checker, seed: int, graph: GraphPlanne
     return {"success": ok, "planning_time_s": elapsed, "ee_path_length_m": length}
 
 
-LABELS = {"graph": "graph (with repair)", "graph_straight": "ablation: straight step, same candidates and sampling",
+LABELS = {"graph": "graph (with repair)", "graph_previous": "graph before the retry and fine re-shortcut (--previous-planner)", "graph_straight": "ablation: straight step, same candidates and sampling",
           "graph_straight_noise": "ablation: straight step and the same random candidates only",
           "graph_baseline": "graph with the baseline weights (--baseline-weights)",
           "bfmt": "BFMT* (stopped at +10 % of graph's EE length)", "rrt": "RRT", "rrtconnect": "RRT-Connect",
@@ -94,17 +99,22 @@ def write_card_section(args, summary: dict, ratios: dict) -> None:
     title = "## Planning benchmark" + (", with the person's arm (now + 5 predicted samples)" if args.person else
                                        ", static")
     lines = [title, "", f"`python benchmarks/graph_planner.py --scenarios {args.scenarios} --time-limit "
-             f"{args.time_limit:g} --seed {args.seed}{' --person' if args.person else ''}`: held-out workspaces "
+             f"{args.time_limit:g} --seed {args.seed}{' --person' if args.person else ''}"
+             f"{' --previous-planner' if args.previous_planner else ''}`: held-out workspaces "
              f"{', '.join(HELD_OUT)} (never in the training data), start/goal pairs whose straight line is "
              "blocked, one run, planners side by side.", "",
-             "| planner | runs | success | neural-only (proposer steps only) | with random candidates (old measure) "
-             "| median time (s) | median EE length (m) |", "|---|---|---|---|---|---|---|"]
+             "| planner | runs | success | neural-only (proposer steps only) | neural-only of solvable queries "
+             "| with random candidates (old measure) | median time (s) | median EE length (m) |",
+             "|---|---|---|---|---|---|---|---|"]
     for name, s in summary.items():
         no = f"{s['neural_only_rate']:.1%}" if "neural_only_rate" in s else ""
+        ns = f"{s['neural_only_solvable_rate']:.1%}" if "neural_only_solvable_rate" in s else ""
         nr = f"{s['neural_only_with_random_rate']:.1%}" if "neural_only_with_random_rate" in s else ""
-        lines.append(f"| {LABELS[name]} | {s['runs']} | {s['success_rate']:.1%} | {no} | {nr} | "
+        lines.append(f"| {LABELS[name]} | {s['runs']} | {s['success_rate']:.1%} | {no} | {ns} | {nr} | "
                      f"{s['median_planning_time_s']:.3f} | {s['median_ee_path_length_m']:.3f} |")
-    lines += ["", "Ratios: " + "; ".join(f"{k} {v:.3f}" for k, v in ratios.items()), ""]
+    lines += ["", f"{ratios['queries']} queries, {ratios['unsolved_by_any_planner']} solved by no planner of the run "
+              "(counted as failures in every rate; solvable = solved by some planner of the run).", "",
+              "Ratios: " + "; ".join(f"{k} {v:.3f}" for k, v in ratios.items()), ""]
     card = Path(args.card)
     text = card.read_text()
     if title in text:
@@ -125,6 +135,8 @@ def main() -> None:
     ap.add_argument("--weights", default=None, help="graph-planner checkpoint folder (default: shipped)")
     ap.add_argument("--baseline-weights", default=None,
                     help="also run the graph planner with these weights (e.g. the previously shipped ones)")
+    ap.add_argument("--previous-planner", action="store_true",
+                    help="also run the planner without issue 12's retry and fine re-shortcut (same weights)")
     ap.add_argument("--card", default=None, help="model card (Markdown) to write this run's table into")
     ap.add_argument("--only", nargs="*", default=list(HELD_OUT), help="run these held-out workspaces only")
     ap.add_argument("--merge", nargs="*", default=None,
@@ -147,7 +159,10 @@ def run_all(args) -> list[dict]:
     names = PLANNERS
     if args.baseline_weights:
         planners["graph_baseline"] = GraphPlanner(args.baseline_weights)
-        names = PLANNERS[:3] + ("graph_baseline",) + PLANNERS[3:]
+        names = names[:3] + ("graph_baseline",) + names[3:]
+    if args.previous_planner:
+        planners["graph_previous"] = GraphPlanner(args.weights, retry=False, fine_shortcut=False)
+        names = names[:3] + ("graph_previous",) + names[3:]
     rule = harness.ThresholdRule("graph", 1.1, ("bfmt",))
     rows = []
     paths = [p for p in harness.shipped_workspaces("static") if p.stem in HELD_OUT and p.stem in args.only]
@@ -179,10 +194,12 @@ def run_all(args) -> list[dict]:
 
 def report(args, rows: list[dict]) -> None:
     """The table and ratios (stderr), the card section (with --card) and the JSON document (stdout)."""
-    names = [n for n in list(PLANNERS[:3]) + ["graph_baseline"] + list(PLANNERS[3:]) + ["rrtstar", "rrtconnect_shortcut"]
-             if any(x["planner"] == n for x in rows)]
+    names = [n for n in list(PLANNERS[:3]) + ["graph_previous", "graph_baseline"] + list(PLANNERS[3:])
+             + ["rrtstar", "rrtconnect_shortcut"] if any(x["planner"] == n for x in rows)]
+    solved = {(x["workspace"], x["scenario"]) for x in rows if x["success"]}
+    queries = {(x["workspace"], x["scenario"]) for x in rows}
     summary = {}
-    table = Table("planner", "runs", "success", "neural-only", "with random", "median time (s)", "median EE length (m)",
+    table = Table("planner", "runs", "success", "neural-only", "of solvable", "with random", "median time (s)", "median EE length (m)",
                   title=f"held-out {', '.join(HELD_OUT)}" + (" with the person's arm (now + 5 predicted)" if args.person
                                                               else ""))
     for name in names:
@@ -193,6 +210,8 @@ def report(args, rows: list[dict]) -> None:
              "median_ee_path_length_m": median([x["ee_path_length_m"] for x in ok])}
         if name.startswith("graph"):
             s["neural_only_rate"] = sum(bool(x["success"] and x["stats"].get("neural_only")) for x in r) / max(1, len(r))
+            s["neural_only_solvable_rate"] = sum(bool(x["success"] and x["stats"].get("neural_only")) for x in r) / max(
+                1, sum((x["workspace"], x["scenario"]) in solved for x in r))
             s["neural_only_with_random_rate"] = sum(bool(x["success"] and x["stats"].get("neural_only_with_random"))
                                                     for x in r) / max(1, len(r))
             s["mean_random_steps"] = float(np.mean([x["stats"].get("random_steps", 0) for x in r])) if r else 0.0
@@ -203,11 +222,14 @@ def report(args, rows: list[dict]) -> None:
         summary[name] = s
         table.add_row(name, str(s["runs"]), f"{s['success_rate']:.1%}",
                       f"{s['neural_only_rate']:.1%}" if "neural_only_rate" in s else "",
+                      f"{s['neural_only_solvable_rate']:.1%}" if "neural_only_rate" in s else "",
                       f"{s['neural_only_with_random_rate']:.1%}" if "neural_only_with_random_rate" in s else "",
                       f"{s['median_planning_time_s']:.3f}", f"{s['median_ee_path_length_m']:.3f}")
     console.print(table)
+    console.print(f"{len(queries)} queries, {len(queries) - len(solved)} solved by no planner of the run", highlight=False)
     g = summary["graph"]
     ratios = {
+        "queries": len(queries), "unsolved_by_any_planner": len(queries) - len(solved),
         "neural_only_minus_ablation_points": 100 * (g["neural_only_rate"] - summary["graph_straight"]["neural_only_rate"]),
         "neural_only_minus_noise_ablation_points":
             100 * (g["neural_only_rate"] - summary["graph_straight_noise"]["neural_only_rate"]),
@@ -215,6 +237,11 @@ def report(args, rows: list[dict]) -> None:
             100 * (g["neural_only_with_random_rate"] - summary["graph_straight"]["neural_only_with_random_rate"]),
         "with_random_minus_noise_ablation_points":
             100 * (g["neural_only_with_random_rate"] - summary["graph_straight_noise"]["neural_only_with_random_rate"]),
+        **({"neural_only_minus_previous_planner_points":
+            100 * (g["neural_only_rate"] - summary["graph_previous"]["neural_only_rate"]),
+            "with_random_minus_previous_planner_points":
+            100 * (g["neural_only_with_random_rate"] - summary["graph_previous"]["neural_only_with_random_rate"])}
+           if "graph_previous" in summary else {}),
         **({"neural_only_minus_baseline_weights_points":
             100 * (g["neural_only_rate"] - summary["graph_baseline"]["neural_only_rate"]),
             "with_random_minus_baseline_weights_points":

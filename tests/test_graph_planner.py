@@ -203,6 +203,67 @@ def test_candidates_checked_lazily_choose_what_checking_all_would():
     assert rejected < invalid  # the states ranked below a chosen candidate were not checked
 
 
+class _HalfSpace:
+    """A stub checker: a configuration is valid iff its first joint is <= 0 (a convex set, so a
+    straight motion is valid iff its ends are)."""
+
+    def valid_batch(self, qs):
+        return np.asarray(qs)[:, 0] <= 0
+
+    def motion_valid(self, a, b, resolution_rad):
+        return bool(a[0] <= 0 and b[0] <= 0)
+
+
+def test_a_stuck_branch_asks_the_proposer_again_before_a_random_step():
+    """_choose: when no proposal toward the other tip is valid, the proposer's step toward another
+    target is taken (stage 1, a proposer step) and the random candidate only without retry."""
+    from types import SimpleNamespace
+
+    from hrcplan_gnn.planner import _choose
+
+    asked = []
+
+    def retry(q, targets):
+        asked.append(len(q))
+        return q[:, None] + np.array([-0.2, 0, 0, 0, 0, 0])  # valid: first joint goes negative
+
+    proposals = SimpleNamespace(rng=np.random.default_rng(0), retry=retry)
+    tips = np.zeros((2, 6))
+    branches = [[tips[0]], [tips[1]]]
+    cands = np.zeros((2, 3, 6))
+    cands[:, :2, 0] = 0.2  # the two proposals: invalid
+    cands[:, 2, 0] = -0.1  # the random candidate: valid
+    for retry_on, stage in ((True, 1), (False, 2)):
+        stats = {"rejected_states": 0, "rejected_motions": 0}
+        chosen = _choose(proposals, _HalfSpace(), branches, tips, cands, 2, 0.02, stats, retry_on)
+        assert [c[0] for c in chosen] == [stage, stage]
+        assert stats["rejected_states"] == 4  # both proposals of both branches were checked first
+    assert asked == [4]  # one call: 2 branches x (the other root, a random node of the other branch)
+
+
+def test_a_shortcut_only_the_finer_check_rejects_is_redone_not_repaired(tiny_planner, monkeypatch):
+    """A shortcut path valid at the planning resolution but not at the core's is shortcut again at
+    the core's resolution (no repair, so it can stay neural-only); without that, repair re-plans."""
+    import hrcplan_gnn.planner as gp
+
+    ws = wsmod.load(STATIC[0])
+    checker = CollisionChecker(load_robot(), ws.obstacles, threads=1)
+    start, goal = np.array(ws.task.start), np.array(ws.task.goal)
+    problem = PlanningProblem(checker, start, goal, 10.0, 0)
+    fine = planning.validation_resolution(problem)
+    real = gp.shortcut
+    # at the planning resolution the "shortcut" is the blocked straight line, at the core's the real one
+    monkeypatch.setattr(gp, "shortcut", lambda path, ch, res, *a, **k: np.array([path[0], path[-1]])
+                        if res > fine else real(path, ch, res, *a, **k))
+    for fine_shortcut in (True, False):
+        planner = GraphPlanner(tiny_planner.weights, fine_shortcut=fine_shortcut, max_iters=200, budget=20.0)
+        outcome = solve(planner, problem)
+        stats = outcome.result.stats
+        assert outcome.success, outcome.validation.reason
+        repaired = stats["replanned_segments"] + stats["fallback_segments"]
+        assert (repaired == 0) if fine_shortcut else (repaired > 0)
+
+
 def test_contraction_and_shortcuts_stop_at_the_deadline():
     """Past its deadline, contraction keeps the waypoints and shortcutting tries nothing; before it
     both shorten a detour whose corner is not needed."""

@@ -6,10 +6,14 @@ complete by repair.
    other branch's tip, ``hypotheses`` steps ranked by the network's scores; ``perturbations``
    random steps around the first are added (their spread grows while a branch is stuck). All
    candidates of both branches are checked in one batched call, then each branch takes its
-   best-ranked candidate whose motion is valid. When the tips connect in a straight valid motion
+   best-ranked proposal whose motion is valid; a branch none of whose proposals is valid first asks
+   the proposer again, toward the other branch's root and a random node of it, and only then
+   takes a random candidate. When the tips connect in a straight valid motion
    the branches are stitched. When the budget runs out first, both branches are kept and the gap
    between their tips goes to repair.
-2. Lazy state contraction and seeded random shortcuts.
+2. Lazy state contraction and seeded random shortcuts; a shortcut path that only the core's finer
+   check rejects is shortcut again at that resolution, so no repair is needed for it (a repair
+   makes the path not neural-only).
 3. Neural re-planning: every infeasible segment (such a gap) is re-planned, again
    bidirectionally, between its ends (invalid waypoints are dropped first).
 4. Classical fallback: what is still infeasible is planned by an OMPL plugin found through the
@@ -79,8 +83,8 @@ class _Proposals:
         self.perturbations = perturbations
         self.match_candidates = match_candidates
         n = len(scene.a)
-        self.mask = np.ones((2, n), dtype=bool)
-        self.a_norm = np.broadcast_to(net.normalised_adjacency(scene.a[None], self.mask[:1]), (2, n, n))
+        self.mask = np.ones((4, n), dtype=bool)  # at most 4 rows a call: 2 branches x 2 retry targets
+        self.a_norm = np.broadcast_to(net.normalised_adjacency(scene.a[None], self.mask[:1]), (4, n, n))
         self.h_scene = np.asarray(scene.h_scene, dtype=np.float32)
         self.calls = 0
         self.candidates = 0
@@ -115,6 +119,13 @@ class _Proposals:
         self.candidates += cands.shape[0] * cands.shape[1]
         return cands, k
 
+    def retry(self, q: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """The proposer's own candidates (B, H', dof), ranked, for tips ``q`` (B, dof) heading to other
+        targets (B, dof): the network's hypotheses, or (ablation) the straight step. No random steps."""
+        first = self._network(q, target) if self.proposer == "network" else limit_step(target - q, self.max_step)[:, None]
+        self.candidates += first.shape[0] * first.shape[1]
+        return q[:, None] + limit_step(first, self.max_step)
+
 
 def _connect(checker: TimedValidity, branches: list[list[np.ndarray]], resolution_rad: float) -> np.ndarray | None:
     """The stitched path (L, dof) if the tips connect in a straight valid motion, or a branch's tip
@@ -134,23 +145,22 @@ def _connect(checker: TimedValidity, branches: list[list[np.ndarray]], resolutio
 
 
 def first_valid(checker: TimedValidity, tips: np.ndarray, cands: np.ndarray, resolution_rad: float, stats: dict,
-                chunk: int = CHECK_CHUNK) -> list[int | None]:
+                chunk: int = CHECK_CHUNK, allowed: np.ndarray | None = None) -> list[int | None]:
     """For each branch, the index of its best-ranked candidate whose state and motion from the tip
-    are valid, or None. ``tips`` (2, dof), ``cands`` (2, C, dof) ranked.
+    are valid, or None. ``tips`` (2, dof), ``cands`` (2, C, dof) ranked; ``allowed`` (2, C) bool,
+    if given, the candidates that may be chosen at all (the others are never checked).
 
     States are checked in rank order, ``chunk`` per branch at a time (both branches in one batched
     call), and motions only from valid states, so the candidates ranked below the chosen one are
     mostly never checked. Counts rejected states and motions in ``stats``."""
+    queue = [[c for c in range(cands.shape[1]) if allowed is None or allowed[b, c]] for b in range(len(tips))]
     chosen: list[int | None] = [None] * len(tips)
-    nxt = [0] * len(tips)
     while True:
-        todo = [(b, c) for b in range(len(tips)) if chosen[b] is None
-                for c in range(nxt[b], min(nxt[b] + chunk, cands.shape[1]))]
+        todo = [(b, c) for b in range(len(tips)) if chosen[b] is None for c in queue[b][:chunk]]
         if not todo:
             return chosen
+        queue = [q[chunk:] for q in queue]
         ok = checker.valid_batch(np.array([cands[b, c] for b, c in todo]))
-        for b in range(len(tips)):
-            nxt[b] += chunk
         for (b, c), valid in zip(todo, ok):
             if chosen[b] is not None:
                 continue
@@ -162,15 +172,51 @@ def first_valid(checker: TimedValidity, tips: np.ndarray, cands: np.ndarray, res
                 stats["rejected_motions"] += 1
 
 
+def _choose(proposals: _Proposals, checker: TimedValidity, branches: list[list[np.ndarray]], tips: np.ndarray,
+            cands: np.ndarray, proposed: int, resolution_rad: float, stats: dict,
+            retry: bool) -> list[tuple[int, np.ndarray] | None]:
+    """Each branch's next node, as (stage, configuration), or None: stage 0 the best-ranked valid
+    proposal toward the other tip; stage 1 (``retry``, for a branch none of whose proposals was valid)
+    the best valid proposal toward the other branch's root or a random node of it (the proposer's
+    own steps: the network's hypotheses, or the straight step); stage 2 the best valid random
+    candidate. ``cands`` (2, C, dof): the first ``proposed`` the proposer's, then the random ones."""
+    first = np.broadcast_to(np.arange(cands.shape[1]) < proposed, cands.shape[:2])
+    picks = first_valid(checker, tips, cands, resolution_rad, stats, allowed=first)
+    chosen = [None if c is None else (0, cands[b, c]) for b, c in enumerate(picks)]
+    stuck = [b for b in range(2) if chosen[b] is None]
+    if retry and stuck:
+        other = [branches[1 - b] for b in stuck]
+        alt = [(b, t) for b, o in zip(stuck, other) for t in (o[0], o[int(proposals.rng.integers(len(o)))])]
+        more = proposals.retry(np.array([tips[b] for b, _ in alt]), np.array([t for _, t in alt]))
+        per = more.reshape(len(stuck), -1, more.shape[-1])
+        both = np.zeros((2,) + per.shape[1:])
+        for i, b in enumerate(stuck):
+            both[b] = per[i]
+        ok = np.zeros(both.shape[:2], bool)
+        ok[stuck] = True
+        for b, c in enumerate(first_valid(checker, tips, both, resolution_rad, stats, allowed=ok)):
+            if c is not None:
+                chosen[b] = (1, both[b, c])
+    if any(c is None for c in chosen):
+        ok = ~first
+        ok[[b for b in range(2) if chosen[b] is not None]] = False
+        for b, c in enumerate(first_valid(checker, tips, cands, resolution_rad, stats, allowed=ok)):
+            if c is not None:
+                chosen[b] = (2, cands[b, c])
+    return chosen
+
+
 def neural_bidirectional(proposals: _Proposals, checker: TimedValidity, start: np.ndarray, goal: np.ndarray,
                          resolution_rad: float, max_iters: int, deadline: Deadline, stats: dict, budget: float = 3.0,
-                         observe: Callable[[np.ndarray, np.ndarray, list], None] | None = None
-                         ) -> tuple[np.ndarray, bool]:
+                         observe: Callable[[np.ndarray, np.ndarray, list], None] | None = None,
+                         retry: bool = False) -> tuple[np.ndarray, bool]:
     """Grow branches from both ends with the proposals until they connect (:func:`_connect`).
 
     Returns the stitched path (L, dof) and whether it is connected; if not, the path is both
-    branches with one infeasible gap between their tips, for repair to close. A branch whose
-    candidates are all rejected waits a turn, and its random candidates spread wider. The budget
+    branches with one infeasible gap between their tips, for repair to close. Each branch takes a
+    step chosen by :func:`_choose` (with ``retry``, the proposer is asked again toward other
+    targets before a random step is taken). A branch whose candidates are all rejected waits a
+    turn, and its random candidates spread wider. The budget
     is ``max_iters`` or, if fewer, ``budget`` times the steps a straight line would take plus 10.
     Counts the steps taken from the proposer's candidates (``stats["proposer_steps"]``) and from the
     random ones (``stats["random_steps"]``). ``observe(tips, targets, taken)``, if given, sees every
@@ -188,12 +234,12 @@ def neural_bidirectional(proposals: _Proposals, checker: TimedValidity, start: n
             break
         tips = np.array([branches[0][-1], branches[1][-1]])
         cands, proposed = proposals(tips, tips[::-1], 1.0 + stuck)  # (2, C, dof); the first `proposed` the proposer's
-        taken = []
-        for b, c in enumerate(first_valid(checker, tips, cands, resolution_rad, stats)):
-            taken.append(None if c is None else "proposer" if c < proposed else "random")
+        chosen = _choose(proposals, checker, branches, tips, cands, proposed, resolution_rad, stats, retry)
+        taken = [None if c is None else "proposer" if c[0] < 2 else "random" for c in chosen]
+        for b, c in enumerate(chosen):
             if c is not None:
-                branches[b].append(cands[b, c])
-                stats[f"{taken[-1]}_steps"] += 1
+                branches[b].append(c[1])
+                stats[f"{taken[b]}_steps"] += 1
             stuck[b] = 0 if c is not None else stuck[b] + 1
         if observe is not None:
             observe(tips, tips[::-1], taken)
@@ -208,6 +254,8 @@ class GraphPlanner:
     ``perturbations``: random candidates per branch and step beside the proposals;
     ``match_candidates``: the ablation checks as many candidates as the network (see the module);
     ``budget``: neural iterations per straight-line step (see :func:`neural_bidirectional`);
+    ``retry``: a stuck branch asks the proposer toward other targets before taking a random step;
+    ``fine_shortcut``: shortcut again at the core's resolution when a shortcut fails its check;
     ``clock``: the clock (s) the time limit and ``planning_time_s`` are measured on (the fallback,
     given the time left, keeps its own).
     """
@@ -218,7 +266,7 @@ class GraphPlanner:
     def __init__(self, weights: str | Path | None = None, max_iters: int = 60, replan_depth: int = 1,
                  shortcut_attempts: int = 40, perturbations: int = 4, proposer: str = "network",
                  match_candidates: bool = True, budget: float = 3.0,
-                 clock: Callable[[], float] = time.perf_counter):
+                 fine_shortcut: bool = True, retry: bool = True, clock: Callable[[], float] = time.perf_counter):
         if proposer not in PROPOSERS:
             raise ValueError(f"proposer must be one of {PROPOSERS}, got {proposer!r}")
         self.weights = weights
@@ -229,6 +277,8 @@ class GraphPlanner:
         self.proposer = proposer
         self.match_candidates = match_candidates
         self.budget = budget
+        self.fine_shortcut = fine_shortcut
+        self.retry = retry
         self.clock = clock
         self._net = None
 
@@ -264,14 +314,21 @@ class GraphPlanner:
         proposals = _Proposals(self.net, scene, problem.robot, self.proposer, self.perturbations, rng,
                                self.match_candidates)
         path, connected = neural_bidirectional(proposals, checker, problem.start, problem.goal, resolution_rad,
-                                               self.max_iters, deadline, stats, self.budget)
+                                               self.max_iters, deadline, stats, self.budget,
+                                               retry=self.retry)
         stats["neural_path"] = connected
         stats["neural_waypoints"] = len(path) - 2
         path = self._repair(path, proposals, checker, resolution_rad, deadline, stats, problem)
         if path is not None:
             deadline.enter("shortcut")
-            path = shortcut(path, checker, resolution_rad, rng, self.shortcut_attempts)
+            short = shortcut(path, checker, resolution_rad, rng, self.shortcut_attempts)
             deadline.enter("final check")
+            if checker.first_invalid(short, fine) is not None and self.fine_shortcut:
+                # a shortcut only the core's finer check rejects: shortcut again at that resolution
+                deadline.enter("shortcut")
+                short = shortcut(path, checker, fine, rng, self.shortcut_attempts)
+                deadline.enter("final check")
+            path = short
             if checker.first_invalid(path, fine) is not None:  # close what only the core's check would see
                 path = self._repair(path, proposals, checker, fine, deadline, stats, problem)
         stats["network_calls"] = proposals.calls
@@ -313,7 +370,8 @@ class GraphPlanner:
                 elif depth < self.replan_depth:
                     deadline.enter("neural re-planning")
                     seg, _ = neural_bidirectional(proposals, checker, path[i], path[i + 1], resolution_rad,
-                                                  self.max_iters, deadline, stats, self.budget)
+                                                  self.max_iters, deadline, stats, self.budget,
+                                                  retry=self.retry)
                     stats["replanned_segments"] += 1
                 else:
                     deadline.enter("fallback")
