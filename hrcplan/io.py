@@ -97,6 +97,21 @@ def _publish(tmp: str | Path, path: Path) -> None:
     os.replace(tmp, path)
 
 
+def progress_bar(label: str, *fields: str, count: bool = True, elapsed: bool = False, remaining: bool = True,
+                 enabled: bool = True, redirect_stdout: bool = True):
+    """A rich progress bar on the stderr console, for ``with progress_bar(...) as bar``: ``label`` in
+    bold, the bar, done/total (``count``), the text columns ``fields`` (rich templates such as
+    ``"{task.fields[ok]} ok"``), the time elapsed and the time remaining; nothing shown unless
+    ``enabled``. ``redirect_stdout=False`` keeps stdout a JSON stream on a terminal."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, \
+        TimeRemainingColumn
+
+    columns = [TextColumn(f"[bold]{label}"), BarColumn(), *([MofNCompleteColumn()] if count else []),
+               *map(TextColumn, fields), *([TimeElapsedColumn()] if elapsed else []),
+               *([TimeRemainingColumn()] if remaining else [])]
+    return Progress(*columns, console=console, disable=not enabled, redirect_stdout=redirect_stdout)
+
+
 def command_line() -> str:
     """The command this process runs, as a shell would take it (for model cards and data records)."""
     return shlex.join(["hrcplan", *sys.argv[1:]])

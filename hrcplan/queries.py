@@ -124,14 +124,11 @@ def run_queries(path: Path, progress: bool = True) -> Iterator[dict]:
     """Plan every query of the file at ``path`` in this process; yield one ``hrcplan.plan/1``
     document per query (with its ``line``), in file order. Workspaces, robots and planners load
     once. A progress bar on stderr unless ``progress`` is False."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-    from hrcplan.io import console
+    from hrcplan.io import progress_bar
 
     prepared = _prepare(Path(path), read_queries(Path(path)))
-    columns = [TextColumn("plan"), BarColumn(), MofNCompleteColumn(), TextColumn("queries"), TimeRemainingColumn()]
     # stdout stays the JSON stream: rich would otherwise send it through the (stderr) console on a terminal
-    with Progress(*columns, console=console, disable=not progress, redirect_stdout=False) as bar:
+    with progress_bar("plan", "queries", enabled=progress, redirect_stdout=False) as bar:
         task = bar.add_task("", total=len(prepared))
         for doc in _plan_each(prepared):
             yield doc

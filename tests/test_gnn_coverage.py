@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import replace
 from types import SimpleNamespace
 
@@ -11,7 +12,7 @@ import torch
 
 from conftest import tiny_expert_paths
 from hrcplan.collision import CollisionChecker
-from hrcplan_gnn import coverage, training
+from hrcplan_gnn import coverage, ranking, training
 from hrcplan_gnn.datasets import scene_from_record
 from hrcplan_gnn.model import GNNConfig, GraphPlannerNet
 
@@ -113,13 +114,25 @@ def test_a_copy_with_more_hypotheses_keeps_the_graph_layers():
             assert torch.equal(value, more.state_dict()[name]), name
 
 
-def test_coverage_training_learns_to_cover_the_useful_steps(tiny):
+def test_coverage_training_learns_to_cover_the_useful_steps(tiny, monkeypatch):
     """Trained on tiny data, the hypotheses cover the checked useful candidates closer than the
-    straight step does (the 1-hypothesis baseline), and the checked outcomes are reported."""
+    straight step does (the 1-hypothesis baseline), and the checked outcomes are reported; the
+    scenes' checkers (each holds its meshes) are built one at a time, never all at once."""
     data, robot, samples, checkers, _ = tiny
+    live, most, build = weakref.WeakSet(), [0], training.scene_checker
+
+    def tracked(*args):
+        checker = build(*args)
+        live.add(checker)
+        most[0] = max(most[0], len(live))
+        return checker
+
+    monkeypatch.setattr(training, "scene_checker", tracked)
+    monkeypatch.setattr(ranking, "scene_checker", tracked)  # what ranking.scene_checkers builds with
     settings = training.TrainSettings(epochs=8, hidden=16, batch_size=32, patience=8, val_fraction=0.0, lr=5e-3,
                                       hypotheses=6, coverage=16, coverage_states=200)
     result = training.train(data, robot, settings, step_rad=0.3)
+    assert most[0] <= 2 < len(np.unique(samples.scene))  # the labels' loop holds the last one while it builds the next
     losses = [h["train_loss"] for h in result.history]
     print(losses)
     assert losses[-1] < losses[0]

@@ -10,7 +10,7 @@ from conftest import DISASSEMBLY
 from hrcplan.collision import CollisionChecker, HumanArm
 from hrcplan.experiments import simulate as sim
 from hrcplan.experiments.spacetime import ArmForecast, LinkCapsuleCheck, SpaceTimeChecker
-from hrcplan.experiments.trajectory import Limits, Trajectory
+from hrcplan.experiments.trajectory import Limits, NoProfile, Trajectory
 from hrcplan.human.motions import DT_S
 
 LIMITS = Limits(np.array([0.4, 0.3, 0.5, 0.6, 0.6, 0.6]), np.array([1.0, 0.8, 1.2, 1.5, 1.5, 1.5]))
@@ -497,6 +497,21 @@ def test_an_early_re_plan_is_timed_gently(scene):
     assert np.abs(a_gentle).max() <= scale * LIMITS.acceleration.max() * (1 + 1e-6) < np.abs(a_sharp).max()
     jerk = np.diff(a_gentle, axis=0) / DT
     assert np.all(np.abs(jerk) <= scale * LIMITS.jerk * (1 + 1e-3))
+
+
+def test_timing_skips_a_try_without_a_profile_but_never_hides_a_bug(scene, monkeypatch):
+    replanner = sim._Replanner(scene, sim.Settings(LIMITS, "rrtconnect"), None)
+    path, rest = np.array([scene.start, scene.goal]), Trajectory.hold(scene.start, LIMITS, 0.0)
+    for error, raised in ((NoProfile("no profile"), False), (ValueError("a bug"), True)):
+        def fails(cls, *args, error=error, **kwargs):
+            raise error
+
+        monkeypatch.setattr(Trajectory, "from_path", classmethod(fails))
+        if raised:
+            with pytest.raises(ValueError, match="a bug"):
+                replanner.timed(path, rest, 0.0, None, gentle=True)
+        else:
+            assert replanner.timed(path, rest, 0.0, None, gentle=True) is None  # every try skipped: none
 
 
 class _ArmOnTheGoalAWhile:

@@ -7,7 +7,6 @@ from typing import Optional
 
 import numpy as np
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
 from hrcplan import planning
@@ -17,7 +16,7 @@ from hrcplan.errors import InputError
 from hrcplan.experiments import simulate as sim
 from hrcplan.experiments.trajectory import (DEFAULT_ACCELERATION_RAD_S2, DEFAULT_JERK_RAD_S3, DEFAULT_VELOCITY_RAD_S,
                                             Limits)
-from hrcplan.io import console, emit_json
+from hrcplan.io import console, emit_json, progress_bar
 from hrcplan.scene import load_scene
 
 ROWS = (("contact_cycles", "contact cycles", "{:.1f}"), ("contact_time_s", "contact time (s)", "{:.2f}"),
@@ -126,9 +125,7 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
                             heading_rad=float(np.radians(heading)), commit_s=commit,
                             planner_weights=None if planner_weights is None else str(planner_weights),
                             predictor=predictor)
-    columns = (TextColumn("[bold]simulate"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.description}"),
-               TimeElapsedColumn(), TimeRemainingColumn())
-    with Progress(*columns, console=console) as progress:
+    with progress_bar("simulate", "{task.description}", elapsed=True) as progress:
         bar = progress.add_task("", total=trials * len(case_list))
         doc, runs, motions = sim.simulate(scene, motion, case_list, trials, seed, settings,
                                           lambda i, c: progress.update(bar, advance=1,

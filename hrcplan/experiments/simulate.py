@@ -62,7 +62,7 @@ from hrcplan.collision import CollisionChecker
 from hrcplan.errors import InputError
 from hrcplan.experiments.separation import SeparationMonitor
 from hrcplan.experiments.spacetime import ArmForecast, LinkCapsuleCheck, SpaceTimeChecker
-from hrcplan.experiments.trajectory import Limits, Trajectory
+from hrcplan.experiments.trajectory import Limits, NoProfile, Trajectory
 from hrcplan.human.arm import arm_segments
 from hrcplan.human.motions import DT_S, KINDS, OBSERVED_STEPS, load_dataset, load_motion, synthetic_motion
 from hrcplan.paths import shortcut
@@ -383,7 +383,7 @@ class _Replanner:
         for limits, blend in tries:
             try:
                 traj = cont.then(Trajectory.from_path(path, limits, t_s, cont.state(t_s), blend=blend))
-            except (ruckig.RuckigError, ValueError):  # no gentle profile from this state
+            except (ruckig.RuckigError, NoProfile):  # no (gentle) profile from this state; a bug still raises
                 continue
             if self.free(traj, t_s, st):
                 return traj
@@ -482,7 +482,7 @@ class _Replanner:
             try:
                 options.append(cont.then(Trajectory.from_path(np.array([q, target]), gentle, t_s, cont.state(t_s),
                                                               blend=False)))
-            except (ruckig.RuckigError, ValueError):
+            except (ruckig.RuckigError, NoProfile):
                 continue
         best, latest = None, self.first_conflict_s(cont, t_s, steer) + s.yield_gain_s
         for option in options:

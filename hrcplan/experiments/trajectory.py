@@ -33,6 +33,10 @@ BLEND_SPEED = 0.8  # passing speed at a straight-through waypoint, as a fraction
 _SOLVED = (ruckig.Result.Working, ruckig.Result.Finished)
 
 
+class NoProfile(ValueError):
+    """Ruckig found no profile between two states within the limits."""
+
+
 @dataclass(frozen=True)
 class Limits:
     """Per-joint limits: ``velocity`` (dof,) rad/s, ``acceleration`` (dof,) rad/s^2 and ``jerk`` (dof,)
@@ -96,7 +100,7 @@ def _profile(q: np.ndarray, v: np.ndarray, a: np.ndarray, limits: Limits, target
     if ruckig.Ruckig(dof).calculate(inp, out) not in _SOLVED:
         if target_q is not None and target_v is not None and np.any(target_v):
             return _profile(q, v, a, limits, target_q, None)  # a passing velocity it cannot reach: stop there
-        raise ValueError(f"ruckig found no profile from {q} to {target_q}")
+        raise NoProfile(f"ruckig found no profile from {q} to {target_q}")
     return out
 
 

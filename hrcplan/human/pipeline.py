@@ -37,13 +37,9 @@ EVAL_STRIDE = 10  # frames between evaluated windows (0.4 s)
 
 
 def _progress(enabled: bool, unit: str = "windows"):
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, \
-        TimeRemainingColumn
+    from hrcplan.io import progress_bar
 
-    from hrcplan.io import console
-
-    return Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn(unit),
-                    TimeElapsedColumn(), TimeRemainingColumn(), console=console, disable=not enabled)
+    return progress_bar("{task.description}", unit, elapsed=True, enabled=enabled)
 
 
 def _plain(doc):

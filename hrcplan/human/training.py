@@ -259,9 +259,7 @@ def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | No
     epoch's windows (the other groups share the rest equally). ``init``: fine-tune from this
     predictor (its shape and normalisation are kept).
     """
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-    from hrcplan.io import console
+    from hrcplan.io import progress_bar
 
     rng = np.random.default_rng(settings.seed)
     groups = np.zeros(len(trajs), int) if groups is None else np.asarray(groups)
@@ -307,8 +305,8 @@ def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | No
 
     fit_settings = FitSettings(epochs=settings.epochs, lr=settings.lr, patience=settings.patience,
                                seed=settings.seed, threads=settings.threads, max_seconds=settings.max_minutes * 60)
-    with Progress(TextColumn("[bold]train predictor"), BarColumn(), TextColumn("{task.description}"),
-                  TimeElapsedColumn(), console=console, disable=not progress) as bar:
+    with progress_bar("train predictor", "{task.description}", count=False, elapsed=True, remaining=False,
+                      enabled=progress) as bar:
         task = bar.add_task("", total=settings.epochs * batches)
 
         def on_step(epoch, row):

@@ -29,7 +29,7 @@ import numpy as np
 
 from hrcplan.collision import CollisionChecker, HumanArm
 from hrcplan.scenarios import random_pair
-from hrcplan.io import atomic_save, console
+from hrcplan.io import atomic_save, progress_bar
 from hrcplan.parallel import map_tasks
 from hrcplan.paths import resample, shortcut
 from hrcplan.planning import PlanningProblem, get_planner, joint_path_length, solve
@@ -250,11 +250,7 @@ def run_shards(job, jobs: list, shards: list[Path], label: str, workers: int) ->
     """Run the ``jobs`` of the shards not yet written (``job(args)`` writes one shard and returns
     (index, paths written)) in ``workers`` processes, with a progress bar ``label`` over all
     ``shards``; then every shard loaded as one (:func:`load_expert_files`)."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-    columns = [TextColumn(label), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[paths]} paths"),
-               TimeRemainingColumn()]
-    with Progress(*columns, console=console) as progress:
+    with progress_bar(label, "{task.fields[paths]} paths") as progress:
         task = progress.add_task("", total=len(shards), completed=len(shards) - len(jobs), paths=0)
         total = 0
         for _, (_, count) in map_tasks(job, jobs, workers):

@@ -130,9 +130,7 @@ def rank_planner(data: list[Path], out: Path, init: str, settings, command: str,
     training split them; save the network to ``out`` with both training records and the model card;
     return the ``hrcplan.train.planner_ranking/1`` document."""
     import torch
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-    from hrcplan.io import console
+    from hrcplan.io import progress_bar
     from hrcplan.robot import load_robot
     from hrcplan_gnn import ranking, training
     from hrcplan_gnn.datasets import load_expert_files
@@ -160,8 +158,7 @@ def rank_planner(data: list[Path], out: Path, init: str, settings, command: str,
         raise InputError("the expert-path files hold no training samples", key="--data")
     checkers = ranking.scene_checkers(robot, expert.scenes, np.concatenate([tr.scene, va.scene]))
     torch.set_num_threads(settings.threads)  # the labels' network calls; the fit sets it again
-    columns = [TextColumn("outcome labels"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn()]
-    with Progress(*columns, console=console) as progress:
+    with progress_bar("outcome labels") as progress:
         task = progress.add_task("", total=len(tr) + len(va))
         step = lambda n: progress.update(task, advance=n)  # noqa: E731
         labels_tr = ranking.label_outcomes(net, tr, checkers, resolution, step)

@@ -26,12 +26,12 @@ import torch
 from hrcplan_gnn.datasets import ExpertData, scene_from_record
 from hrcplan_gnn.graph import graph_arm, scene_graph, state_features
 from hrcplan.errors import InputError
-from hrcplan.io import console
+from hrcplan.io import progress_bar
 from hrcplan.learning import FitSettings, fit, load_checkpoint, save_checkpoint, write_model_card
 from hrcplan.robot import Robot
 from hrcplan_gnn import coverage
 from hrcplan_gnn.model import GNNConfig, GraphPlannerNet, wta_loss
-from hrcplan_gnn.ranking import scene_checker, scene_checkers
+from hrcplan_gnn.ranking import scene_checker
 
 CHECKPOINT = "model.pt"
 CHECKPOINT_SCHEMA = "hrcplan.gnn/2"
@@ -238,10 +238,7 @@ def _coverage_loss(net: GraphPlannerNet, batch: tuple, training: bool) -> torch.
 def _labelled(samples: Samples, pick: np.ndarray, checker_of, settings: TrainSettings, resolution_rad: float,
               rng: np.random.Generator, label: str) -> coverage.CoverageLabels:
     """:func:`hrcplan_gnn.coverage.label_states` of ``pick`` with a progress bar."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-    columns = [TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn()]
-    with Progress(*columns, console=console) as progress:
+    with progress_bar(label) as progress:
         task = progress.add_task("", total=len(pick))
         return coverage.label_states(samples, pick, checker_of, settings.coverage, resolution_rad, rng,
                                      lambda n: progress.update(task, advance=n))
@@ -250,7 +247,8 @@ def _labelled(samples: Samples, pick: np.ndarray, checker_of, settings: TrainSet
 @torch.no_grad()
 def outcomes(net: GraphPlannerNet, samples: Samples, idx: np.ndarray, checker_of, resolution_rad: float) -> dict:
     """:func:`hrcplan_gnn.coverage.outcome_metrics` of ``net``'s hypotheses (limited to its step, as
-    the planner limits them) on the states ``idx`` of ``samples``."""
+    the planner limits them) on the states ``idx`` of ``samples`` (``checker_of`` is asked once per
+    scene, so it may build each checker and let it go)."""
     from hrcplan_gnn.planner import limit_step
 
     net.eval()
@@ -323,11 +321,7 @@ def train(data: ExpertData, robot: Robot, settings: TrainSettings, step_rad: flo
                                patience=settings.patience, lr_patience=settings.lr_patience, clip_norm=5.0,
                                seed=settings.seed, threads=settings.threads,
                                max_seconds=settings.time_budget_s if settings.time_budget_s is not None else math.inf)
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    columns = [TextColumn("train planner"), BarColumn(), MofNCompleteColumn(),
-               TextColumn("val {task.fields[val]:.4f}"), TimeElapsedColumn()]
-    with Progress(*columns, console=console) as progress:
+    with progress_bar("train planner", "val {task.fields[val]:.4f}", elapsed=True, remaining=False) as progress:
         task = progress.add_task("", total=settings.epochs, val=float("nan"))
 
         def on_step(epoch: int, row: dict | None) -> None:
@@ -345,11 +339,9 @@ def train(data: ExpertData, robot: Robot, settings: TrainSettings, step_rad: flo
         metrics["coverage"] = {"train_states": len(lab_tr), "val_states": len(lab_va),
                                "candidates": settings.coverage, "resolution_rad": resolution_rad,
                                "train_useful_per_state": float(lab_tr.useful.sum(1).mean())}
-        checkers = scene_checkers(robot, data.scenes, held.scene[lab_va.index])
-        metrics["outcomes"] = {"network": outcomes(net, held, lab_va.index, checkers.__getitem__, resolution_rad)}
+        metrics["outcomes"] = {"network": outcomes(net, held, lab_va.index, checker_of, resolution_rad)}
         if before is not None:
-            metrics["outcomes"]["initial network"] = outcomes(before, held, lab_va.index, checkers.__getitem__,
-                                                              resolution_rad)
+            metrics["outcomes"]["initial network"] = outcomes(before, held, lab_va.index, checker_of, resolution_rad)
     return TrainResult(net.eval(), fitted.history, metrics)
 
 
