@@ -145,6 +145,27 @@ def test_a_path_the_fallback_closed_is_not_neural_only(tiny_data, tmp_path):
     assert stats["fallback_segments"] >= 1 and stats["fallback_time_s"] > 0
 
 
+def test_a_gap_the_fallback_cannot_close_leaves_the_whole_query_to_it(tiny_planner, monkeypatch):
+    """When the fallback fails on the gap between the branches (its ends may be trapped), it gets
+    the whole query, start to goal, in the time left, and the plan succeeds."""
+    ws = wsmod.load(STATIC[0])
+    checker = CollisionChecker(load_robot(), ws.obstacles, threads=1)
+    start, goal = np.array(ws.task.start), np.array(ws.task.goal)
+    real, asked = GraphPlanner._fallback, []
+
+    def fallback(problem, q0, q1, deadline, resolution_rad, share=1.0):
+        whole = np.array_equal(q0, start) and np.array_equal(q1, goal)
+        asked.append((whole, share))
+        return real(problem, q0, q1, deadline, resolution_rad, share) if whole else None
+
+    monkeypatch.setattr(GraphPlanner, "_fallback", staticmethod(fallback))
+    planner = GraphPlanner(tiny_planner.weights, max_iters=3, replan_depth=0)
+    outcome = solve(planner, PlanningProblem(checker, start, goal, 20.0, 0))
+    assert outcome.success, outcome.validation.reason
+    assert asked[0] == (False, 0.5) and asked[-1] == (True, 1.0)
+    assert outcome.result.stats["fallback_segments"] == len(asked)
+
+
 def test_the_ablation_runs_the_same_planner_without_the_network(tiny_planner):
     ws = wsmod.load(STATIC[0])
     checker = CollisionChecker(load_robot(), ws.obstacles, threads=1)

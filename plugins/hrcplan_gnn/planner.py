@@ -17,7 +17,9 @@ complete by repair.
 3. Neural re-planning: every infeasible segment (such a gap) is re-planned, again
    bidirectionally, between its ends (invalid waypoints are dropped first).
 4. Classical fallback: what is still infeasible is planned by an OMPL plugin found through the
-   registry (RRT-Connect), so the planner is complete as far as its fallback is.
+   registry (RRT-Connect), a gap inside the path in half the time left; if that fails (a gap's end
+   can lie where the fallback cannot get out), the whole query in the rest, so the planner is
+   complete as far as its fallback is.
 
 Every phase respects ``problem.time_limit_s`` (:mod:`hrcplan_gnn.deadline`): all checks go through a
 :class:`~hrcplan_gnn.deadline.TimedValidity` that answers "not proven valid" once the time is up, the
@@ -376,7 +378,10 @@ class GraphPlanner:
                 else:
                     deadline.enter("fallback")
                     t = self.clock()
-                    seg = self._fallback(problem, path[i], path[i + 1], deadline, resolution_rad)
+                    # half the time left for a gap inside the path: its ends may lie where the
+                    # fallback cannot get out, and the whole query gets the rest (below)
+                    share = 1.0 if len(path) == 2 else 0.5
+                    seg = self._fallback(problem, path[i], path[i + 1], deadline, resolution_rad, share)
                     stats["fallback_segments"] += 1
                     stats["fallback_time_s"] += self.clock() - t
                 pieces.append((seg if seg is not None else path[i:i + 2])[1:-1])  # may keep a gap to close
@@ -385,15 +390,24 @@ class GraphPlanner:
             deadline.enter("repair")
             path = contract(np.vstack([p for p in pieces if len(p)]), checker, resolution_rad)
         bad = any(not checker.motion_valid(path[i], path[i + 1], resolution_rad) for i in range(len(path) - 1))
+        if bad and len(path) > 2 and not deadline.passed():  # the fallback on the whole query, in the time left
+            deadline.enter("fallback")
+            t = self.clock()
+            whole = self._fallback(problem, path[0], path[-1], deadline, resolution_rad)
+            stats["fallback_segments"] += 1
+            stats["fallback_time_s"] += self.clock() - t
+            deadline.enter("repair")
+            path = whole if whole is not None else path
+            bad = whole is None or checker.first_invalid(path, resolution_rad) is not None
         return None if bad else path
 
     @staticmethod
     def _fallback(problem: PlanningProblem, q0: np.ndarray, q1: np.ndarray, deadline: Deadline,
-                  resolution_rad: float) -> np.ndarray | None:
-        """The fallback's path q0 -> q1 (L, dof), planned in the time left, or None."""
+                  resolution_rad: float, share: float = 1.0) -> np.ndarray | None:
+        """The fallback's path q0 -> q1 (L, dof), planned in ``share`` of the time left, or None."""
         if deadline.passed(within=MIN_FALLBACK_S):
             return None
-        sub = problem.replace(start=q0, goal=q1, time_limit_s=deadline.remaining(), cost_threshold_m=None,
+        sub = problem.replace(start=q0, goal=q1, time_limit_s=share * deadline.remaining(), cost_threshold_m=None,
                               resolution_rad=resolution_rad)
         result = get_planner(FALLBACK).plan(sub)
         return result.path if result.success and len(result.path) >= 2 else None
