@@ -10,6 +10,15 @@ none of the models' training files. Prints JSON on stdout (per model and set: th
 better baseline, per window type, Pearson r of each uncertainty variant, coverage; for every model
 after the first, the difference of its ADE ratio to the first model's with a paired bootstrap 95 %
 interval over windows) and a line per result on stderr.
+
+``--split selection`` scores the held-out parts of the TRAINING data instead, to choose between
+candidate weights without touching a test set: the validation and calibration trajectories of each
+``--data`` dataset and, for ``--files``, the validation and calibration pieces of the training
+capture files (e.g. CMU subjects 1 and 2, never 5 and 6), split as ``train predictor`` splits them
+(the files in the order the models were trained on them, all models with one split seed). A
+model that trained on capture files must have trained on exactly these, in this order; one that
+trained on none of them sees all of them for the first time. Coverage there is not a test: the
+calibration trajectories set the radius.
 """
 
 from __future__ import annotations
@@ -28,15 +37,18 @@ from hrcplan.human.motions import OBSERVED_STEPS, load_dataset, load_moves
 from hrcplan.human.pipeline import EVAL_STRIDE as STRIDE, _synthetic_record  # stride: as in the model card
 from hrcplan.human.predictor import Predictor, load_model
 from hrcplan.human.training import cut_windows, load_file, split
+
+HELD_OUT = ("val", "calib")  # the parts of a training dataset the selection split scores
 from hrcplan.io import console, emit_json
 from hrcplan.learning import file_record
 
 SAME_TRIALS = ("per_kind", "varied", "seed")  # what fixes a dataset's trial seeds
 
 
-def _test_split(predictor: Predictor, name: str, path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Windows (B, 100, 3, 3) and reach labels (B, 100) of the test split of ``path``; InputError if the
-    dataset's trials are not those the model's training dataset was drawn with."""
+def _test_split(predictor: Predictor, name: str, path: Path, parts: tuple[str, ...] = ("test",)
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Windows (B, 100, 3, 3) and reach labels (B, 100) of the ``parts`` (default the test split) of
+    ``path``; InputError if the dataset's trials are not those the model's training dataset was drawn with."""
     if not path.is_file():
         raise InputError("motion dataset not found", path)
     record, trained = _synthetic_record(path), [r for r in predictor.meta.get("synthetic", []) if r]
@@ -48,7 +60,8 @@ def _test_split(predictor: Predictor, name: str, path: Path) -> tuple[np.ndarray
     moves = load_moves(path)
     if moves is None:
         raise InputError("no reach labels ('moving')", path)
-    part = split(len(trajs), int(predictor.meta["split_seed"]))["test"]
+    split_parts = split(len(trajs), int(predictor.meta["split_seed"]))
+    part = np.sort(np.concatenate([split_parts[p] for p in parts]))
     return cut_windows([trajs[i] for i in part], STRIDE), cut_windows([moves[i] for i in part], STRIDE)
 
 
@@ -63,6 +76,24 @@ def _capture_windows(models: dict[str, Predictor], paths: list[Path], rate_hz: f
                 raise InputError(f"model {name} was trained on this file", path)
         windows.append(cut_windows(load_file(path, rate_hz), STRIDE))
     return np.concatenate(windows)
+
+
+def _selection_captures(models: dict[str, Predictor], paths: list[Path], rate_hz: float | None) -> np.ndarray:
+    """Windows (B, 100, 3, 3) of the validation and calibration pieces of the training capture files
+    ``paths``, split as training splits them; InputError if a model trained on other capture files,
+    on these in another order or with another split seed."""
+    shas = [file_record(path)["sha256"] for path in paths]
+    seeds = {int(p.meta["split_seed"]) for p in models.values()}
+    if len(seeds) != 1:
+        raise InputError(f"the models were split with different seeds {sorted(seeds)}: no common selection split")
+    for name, predictor in models.items():
+        trained = [src["sha256"] for src in predictor.meta.get("data", []) if not src["file"].endswith(".npz")]
+        if trained and trained != shas:
+            raise InputError(f"model {name} was trained on other capture files (or in another order) than --files")
+    pieces = [piece for path in paths for piece in load_file(path, rate_hz)]
+    part = split(len(pieces), seeds.pop())
+    held = np.sort(np.concatenate([part[p] for p in HELD_OUT]))
+    return cut_windows([pieces[i] for i in held], STRIDE)
 
 
 def _paired_difference(a: np.ndarray, b: np.ndarray, base: np.ndarray, seed: int, draws: int = 2000) -> dict:
@@ -98,14 +129,19 @@ def main() -> None:
     parser.add_argument("--data", action="append", required=True, type=Path, help="motion dataset .npz; repeatable")
     parser.add_argument("--files", nargs="*", type=Path, default=[], help="capture files never trained on")
     parser.add_argument("--rate", type=float, default=None, help="sampling rate of the capture files, Hz")
+    parser.add_argument("--split", choices=("test", "selection"), default="test",
+                        help="the test splits, or the held-out parts of the training data (to choose weights)")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     torch.set_num_threads(1)
+    selection = args.split == "selection"
     try:
         models = {name: load_model(name) for name in args.model}
-        sets = {(m, str(p)): _test_split(models[m], m, p) for m in models for p in args.data}
+        parts = HELD_OUT if selection else ("test",)
+        sets = {(m, str(p)): _test_split(models[m], m, p, parts) for m in models for p in args.data}
         if args.files:
-            files = (_capture_windows(models, args.files, args.rate), None)
+            files = (_selection_captures(models, args.files, args.rate) if selection
+                     else _capture_windows(models, args.files, args.rate), None)
             sets.update({(m, f"{len(args.files)} capture files"): files for m in models})
     except InputError as exc:
         console.print(str(exc))
@@ -122,13 +158,14 @@ def main() -> None:
             s["minus_first_model"] = _paired_difference(first[0], ades[name, data][0], first[1], args.seed)
         results.append({"model": name, "data": data, **s})
         r = s["pearson_r"]["combined"]["poses"]
-        console.print(f"{name} on {Path(data).name}: ADE {s['ade_ratio_to_best_baseline']:.3f}x "
+        console.print(f"{name} on {Path(data).name} ({args.split}): ADE {s['ade_ratio_to_best_baseline']:.3f}x "
                       f"{s['best_baseline']}, r combined elbow {r['elbow']:.3f} wrist {r['wrist']:.3f}"
                       + "".join(f", {k} {v['model_ratio_to_zero_velocity']:.3f}x"
                                 for k, v in (s["by_window_type"] or {}).items())
                       + (" (minus {}: {difference:+.4f}, 95 % [{ci95[0]:+.4f}, {ci95[1]:+.4f}])".format(
                           args.model[0], **s["minus_first_model"]) if "minus_first_model" in s else ""))
-    emit_json({"schema": "hrcplan.bench.predictor_test_splits/1", "seed": args.seed, "results": results})
+    emit_json({"schema": "hrcplan.bench.predictor_test_splits/1", "split": args.split, "seed": args.seed,
+               "results": results})
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@ from conftest import swinging_arms
 from hrcplan.errors import InputError
 from hrcplan.human import arm, calibration, evaluation, motions, training
 from hrcplan.human.generator import varied_motion
-from hrcplan.human.predictor import ArmLSTM, Predictor, PredictorConfig, load_shipped, mc_statistics
+from hrcplan.human.predictor import CUES, ArmLSTM, Predictor, PredictorConfig, load_shipped, mc_statistics, motion_cues
 
 torch.set_num_threads(1)  # a shared 2-core machine: one thread is faster than two fighting
 
@@ -174,13 +174,46 @@ def test_corrupt_checkpoints_give_a_clear_error(tmp_path):
 def test_training_on_tiny_data_learns_to_beat_zero_velocity():
     trajs = swinging_arms(12, seed=5)
     settings = training.TrainSettings(epochs=10, hidden=16, windows_per_epoch=256, batch=32, patience=10, seed=1,
-                                      lr=5e-3, augment=False)
+                                      lr=5e-3, augment=False, cue_head=False)
     result = training.train(trajs, settings, progress=False)
     held_out = training.cut_windows(swinging_arms(3, seed=99), 10)
     acc = evaluation.evaluate_windows(result.predictor, held_out, samples=3)["accuracy"]
     zero = acc["methods"]["zero_velocity"]["wrist"]["ade_m"]
     assert acc["methods"]["model_mc_mean"]["wrist"]["ade_m"] < 0.8 * zero
     assert result.fit.best_epoch >= 1
+
+
+def _swinging_and_still(n: int, seed: int) -> list[np.ndarray]:
+    """``n`` circling arms and ``n`` still ones (each resting at a circling arm's first pose)."""
+    swings = swinging_arms(2 * n, seed)
+    return swings[:n] + [np.repeat(x[:1], len(x), axis=0) for x in swings[n:]]
+
+
+def test_the_cue_head_alone_learns_where_zero_velocity_errs_and_keeps_the_mean():
+    init = Predictor(ArmLSTM(PredictorConfig(hidden=8)))  # a zero mean head: the zero-velocity prediction
+    settings = training.TrainSettings(head_only=True, head_windows=1024, head_epochs=15, seed=2, augment=False)
+    result = training.train(_swinging_and_still(8, seed=5), settings, init=init, progress=False)
+    pred = result.predictor
+    assert pred.config.cues == CUES and result.head["best_epoch"] >= 1
+    windows = training.cut_windows(_swinging_and_still(3, seed=99), 10)
+    before, after = init.sample(windows[:, :50], 3, seed=4), pred.sample(windows[:, :50], 3, seed=4)
+    np.testing.assert_array_equal(before[0], after[0])  # the LSTMs and the mean head are untouched
+    r = {name: evaluation.evaluate_windows(p, windows, samples=3)["uncertainty"]["variants"]["heteroscedastic"]
+         ["pearson_r_all_windows"]["wrist"] for name, p in (("init", init), ("trained", pred))}
+    assert r["trained"] > 0.6 and r["trained"] > r["init"] + 0.3, r
+
+
+def test_motion_cues_time_the_dwell_and_see_the_lift():
+    still = np.repeat(np.array([[0.0, 0, 0], [0.3, 0, -0.1], [0.5, 0, -0.2]])[None], 50, axis=0)
+    cues = motion_cues(still[None])[0]
+    assert cues.shape == (CUES,) and np.allclose(cues[:14], 0.0) and np.allclose(cues[14:16], 50 * motions.DT_S)
+    moved = still.copy()
+    moved[:25, 2, 2] -= np.linspace(0.3, 0.0, 25)  # the wrist rises 0.3 m over the first second, then rests
+    lifting = still.copy()
+    lifting[-3:, 2, 2] += [0.004, 0.01, 0.02]  # the lift that leads into a reach
+    late, lift = motion_cues(moved[None])[0], motion_cues(lifting[None])[0]
+    assert late[14] == pytest.approx(25 * motions.DT_S) and late[15] == pytest.approx(25 * motions.DT_S)
+    assert lift[12] > 0.2 and lift[14] == 0.0
 
 
 def test_split_is_70_15_15_with_the_validation_halved_seeded_and_disjoint():

@@ -62,6 +62,10 @@ def train_predictor(
                                   "the observed motion state (still, slow, moving) or the one pooled over all windows"),
     notes: Optional[Path] = typer.Option(None, "--notes", help="a text file of notes for the model card (one per "
                                          "non-empty line)"),
+    cue_head: bool = typer.Option(True, "--cue-head/--linear-head", help="the sigma head is an MLP fed by motion cues "
+                                  "(trained after the mean; replaces an --init's linear head) or linear on the LSTM state"),
+    head_only: bool = typer.Option(False, "--head-only", help="with --init: keep its LSTMs and mean head, train the "
+                                   "cue-fed sigma head alone"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
 ) -> None:
     """Train the arm-motion predictor, calibrate it (split conformal) and write it with its model card."""
@@ -71,6 +75,7 @@ def train_predictor(
     settings = training.TrainSettings(epochs=epochs, seed=seed, hidden=hidden, augment=augment, threads=threads,
                                       windows_per_epoch=windows, max_minutes=minutes or float("inf"), patience=patience,
                                       capture_share=capture_share, motion_share=motion_share,
+                                      cue_head=cue_head, head_only=head_only,
                                       lr=lr if lr is not None else (5e-4 if init is not None else 2e-3))
     lines = _notes(notes)  # before the (long) training
     doc = pipeline.train_predictor(data, out, settings, command_line(), load_model(init) if init else None, init,

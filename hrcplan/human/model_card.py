@@ -21,7 +21,9 @@ SUMMARY = (
     "vectors, their increments and the shoulder's displacement, in a frame computed from the observation itself "
     "(origin at the mean shoulder, heading of the mean horizontal arm direction): 50 observed steps (2 s at "
     "25 Hz) -> 50 predicted steps of residual increments (zero output = the zero-velocity prediction, gated to "
-    "zero for a still arm), plus a heteroscedastic head (Gaussian NLL). The calibrated radius (finite-sample "
+    "zero for a still arm), plus a heteroscedastic head (Gaussian NLL; with motion cues, an MLP on the LSTM state "
+    "and the observed speeds, lift, dwell time and hand position, trained after the mean so that the MC spread "
+    "plus its variance fit the MC mean's error). The calibrated radius (finite-sample "
     "split-conformal per step and joint, on a calibration split; with variant combined_by_state per motion state "
     "of the observation: still, slow or moving) is what `predict` reports and what the planner's collision checker "
     "widens the arm capsules by.")
@@ -101,10 +103,16 @@ def card(meta: dict, calibration: dict | None) -> dict:
     facts = [f"torch {meta['torch']}; {meta['training_time_s']:.0f} s of training on {settings['threads']} CPU thread(s); "
              f"best validation epoch {meta['best_epoch']} of {len(meta['history'])}",
              f"network: hidden {cfg['hidden']}, layers {cfg['layers']}, dropout {cfg['dropout']}, "
-             f"{meta['parameters']} parameters; still-arm gate speed {cfg['still_speed_m_s']} m/s",
+             f"{meta['parameters']} parameters; still-arm gate speed {cfg['still_speed_m_s']} m/s; sigma head "
+             + (f"an MLP on the LSTM state and {cfg['cues']} motion cues" if cfg.get("cues") else "linear on the LSTM state"),
              f"training settings: {settings}", f"initialised from: {meta.get('init') or 'random'}",
              f"split: per dataset, 70 % train / 7.5 % validation (early stopping) / 7.5 % calibration / 15 % test, "
              f"by trajectory, seed {meta['split_seed']}; windows {meta['windows']}"]
+    head = meta.get("uncertainty_head")
+    if head:
+        facts.append(f"uncertainty head: trained alone after the mean on {head['windows']} augmented training windows "
+                     f"(K = {head['samples_k']}), best validation epoch {head['best_epoch']} of {head['epochs_run']} "
+                     f"(validation NLL {head['best_val_nll']:.3f}), {head['seconds']:.0f} s")
     for syn in meta.get("synthetic", []):
         if syn:
             facts.append(f"`{syn['file']}` made by: `hrcplan dataset motions --out {syn['file']} --per-kind "

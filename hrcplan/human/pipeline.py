@@ -149,6 +149,7 @@ def train_predictor(data: list[Path], out: Path, settings: training.TrainSetting
         "init": init_name, "settings": asdict(settings), "config": asdict(predictor.config),
         "parameters": sum(p.numel() for p in predictor.model.parameters()), "torch": str(torch.__version__),
         "best_epoch": result.fit.best_epoch, "history": result.fit.history, "training_time_s": seconds,
+        "uncertainty_head": result.head,
         "windows": {"calib": len(calib), **{k: len(v) for k, v in sets.items()}},
         "scores": {k: {"accuracy": v["accuracy"], "uncertainty": v["uncertainty"]} for k, v in scores.items()},
         "still_arm": still,

@@ -19,7 +19,10 @@ says is tied to the motion, not to where the person stands:
   sampled with explicit Bernoulli masks at prediction time (K Monte Carlo passes in one batched
   pass: epistemic spread), and a second dense head giving, per step and joint, the standard
   deviation per axis of an isotropic Gaussian position error (aleatoric, trained with a Gaussian
-  negative log-likelihood). The combined uncertainty of a joint at a step is
+  negative log-likelihood). With ``cues`` > 0 that head is a small MLP fed by the LSTM state and
+  :func:`motion_cues` (joint speeds, the wrist's lift, the time since the wrist last moved, where
+  the hand is): trained after the mean (:func:`hrcplan.human.training.train_uncertainty_head`) so
+  that the combined variance fits the MC mean's error. The combined uncertainty of a joint at a step is
   u = sqrt(trace of the sample covariance + 3 * mean over samples of sigma^2), in m.
 * **Calibrated radius**: per step and joint, radius = q * u, with q the finite-sample
   split-conformal quantile of |error| / u on a calibration split (stored with the weights, see
@@ -59,6 +62,9 @@ STATE_FRAMES = 3  # the motion state looks at the last 3 frame steps (0.12 s)
 STATE_EDGES_M_S = (0.05, 0.3)  # fastest-joint speed edges between the motion states, m/s
 STATES = ("still", "slow", "moving")
 MOVING = STATES[-1]
+CUES = 24  # motion cues the sigma head sees (see motion_cues)
+CUE_HIDDEN = 64
+CUE_SPEEDS_M_S = (0.1, 0.3)  # the wrist speeds whose last crossing the cues time
 BY_STATE = "combined_by_state"  # the calibration variant whose radius uses the motion state's quantile
 
 
@@ -72,6 +78,7 @@ class PredictorConfig:
     observed: int = OBSERVED_STEPS
     predicted: int = 50
     still_speed_m_s: float = 0.02
+    cues: int = 0  # 0: a linear sigma head on the LSTM state; CUES: an MLP on the state and motion_cues
 
     @classmethod
     def from_dict(cls, d: dict) -> "PredictorConfig":
@@ -87,6 +94,8 @@ class PredictorConfig:
         if isinstance(config.dropout, bool) or not isinstance(config.dropout, (int, float)) \
                 or not 0.0 <= config.dropout < 1.0:
             raise ValueError(f"dropout must be a probability in [0, 1), got {config.dropout!r}")
+        if config.cues not in (0, CUES):
+            raise ValueError(f"cues must be 0 or {CUES}, got {config.cues!r}")
         if isinstance(config.still_speed_m_s, bool) or not isinstance(config.still_speed_m_s, (int, float)) \
                 or not 0.0 < config.still_speed_m_s < 10.0:
             raise ValueError(f"still_speed_m_s must be in (0, 10) m/s, got {config.still_speed_m_s!r}")
@@ -96,9 +105,10 @@ class PredictorConfig:
 class ArmLSTM(nn.Module):
     """Stacked LSTMs with dropout after every layer, a mean head and a sigma head.
 
-    Shapes: features (B, N, 15) -> increments (B, M, 9) (bone-vector units and m) and sigma
-    (B, M, 3) m. The input normalisation (``in_mean``, ``in_std``) and the output scale
-    (``out_std``) are buffers, so they travel in the state_dict.
+    Shapes: features (B, N, 15) and, with ``config.cues``, motion cues (B, CUES) -> increments
+    (B, M, 9) (bone-vector units and m) and sigma (B, M, 3) m. The input normalisation
+    (``in_mean``, ``in_std``, ``cue_mean``, ``cue_std``) and the output scale (``out_std``) are
+    buffers, so they travel in the state_dict.
     """
 
     def __init__(self, config: PredictorConfig):
@@ -107,7 +117,14 @@ class ArmLSTM(nn.Module):
         sizes = [INPUTS] + [config.hidden] * config.layers
         self.lstms = nn.ModuleList(nn.LSTM(i, o, batch_first=True) for i, o in zip(sizes, sizes[1:]))
         self.head = nn.Linear(config.hidden, config.predicted * OUTPUTS)
-        self.sigma_head = nn.Linear(config.hidden, config.predicted * JOINTS)
+        if config.cues:
+            self.sigma_head = nn.Sequential(nn.Linear(config.hidden + config.cues, CUE_HIDDEN), nn.ReLU(),
+                                            nn.Linear(CUE_HIDDEN, CUE_HIDDEN), nn.ReLU(),
+                                            nn.Linear(CUE_HIDDEN, config.predicted * JOINTS))
+            self.register_buffer("cue_mean", torch.zeros(config.cues))
+            self.register_buffer("cue_std", torch.ones(config.cues))
+        else:
+            self.sigma_head = nn.Linear(config.hidden, config.predicted * JOINTS)
         nn.init.zeros_(self.head.weight)  # start at the zero-velocity prediction
         nn.init.zeros_(self.head.bias)
         self.register_buffer("in_mean", torch.zeros(INPUTS))
@@ -118,6 +135,10 @@ class ArmLSTM(nn.Module):
         for name, value in (("in_mean", in_mean), ("in_std", in_std), ("out_std", out_std)):
             getattr(self, name).copy_(torch.as_tensor(np.asarray(value), dtype=torch.float32))
 
+    def set_cue_normalisation(self, cue_mean, cue_std) -> None:
+        for name, value in (("cue_mean", cue_mean), ("cue_std", cue_std)):
+            getattr(self, name).copy_(torch.as_tensor(np.asarray(value), dtype=torch.float32))
+
     def sample_masks(self, batch: int, generator: torch.Generator | None = None) -> list[torch.Tensor]:
         """Inverted-dropout masks, one per layer: (B, N, H) after the inner layers, (B, H) after the last."""
         keep = 1.0 - self.config.dropout
@@ -125,11 +146,9 @@ class ArmLSTM(nn.Module):
         shapes = [(batch, n, h)] * (self.config.layers - 1) + [(batch, h)]
         return [torch.bernoulli(torch.full(s, keep), generator=generator) / keep for s in shapes]
 
-    def forward(self, x: torch.Tensor, masks: list[torch.Tensor] | None = None) -> tuple[torch.Tensor, torch.Tensor]:
-        """``x`` (B, N, 15) features -> (increments (B, M, 9), sigma (B, M, 3) m).
-
-        ``masks`` (from :meth:`sample_masks`) apply dropout; ``None`` is the deterministic network.
-        """
+    def state(self, x: torch.Tensor, masks: list[torch.Tensor] | None = None) -> torch.Tensor:
+        """The last LSTM's (dropped-out) output at the last step (B, H) of features ``x`` (B, N, 15);
+        ``masks`` (from :meth:`sample_masks`) apply dropout, ``None`` is the deterministic network."""
         h = (x - self.in_mean) / self.in_std
         for i, lstm in enumerate(self.lstms):
             h, _ = lstm(h)
@@ -137,18 +156,37 @@ class ArmLSTM(nn.Module):
                 h = h[:, -1]
             if masks is not None:
                 h = h * masks[i]
-        m = self.config.predicted
-        increments = self.head(h).view(len(x), m, OUTPUTS) * self.out_std
-        sigma = SIGMA_FLOOR_M + 0.05 * nn.functional.softplus(self.sigma_head(h).view(len(x), m, JOINTS))
-        return increments, sigma
+        return h
+
+    def increments(self, h: torch.Tensor) -> torch.Tensor:
+        """The mean head: increments (B, M, 9) of states ``h`` (B, H)."""
+        return self.head(h).view(len(h), self.config.predicted, OUTPUTS) * self.out_std
+
+    def sigma(self, h: torch.Tensor, cues: torch.Tensor | None = None) -> torch.Tensor:
+        """The sigma head: per-axis std (B, M, 3) m of states ``h`` (B, H) and motion cues (B, CUES)."""
+        if self.config.cues:
+            if cues is None:
+                raise ValueError("this sigma head needs the motion cues")
+            h = torch.cat([h, (cues - self.cue_mean) / self.cue_std], dim=-1)
+        raw = self.sigma_head(h).view(len(h), self.config.predicted, JOINTS)
+        return SIGMA_FLOOR_M + 0.05 * nn.functional.softplus(raw)
+
+    def forward(self, x: torch.Tensor, masks: list[torch.Tensor] | None = None, cues: torch.Tensor | None = None
+                ) -> tuple[torch.Tensor, torch.Tensor]:
+        """``x`` (B, N, 15) features (and ``cues`` (B, CUES) with ``config.cues``) -> (increments
+        (B, M, 9), sigma (B, M, 3) m); ``masks`` as in :meth:`state`."""
+        h = self.state(x, masks)
+        return self.increments(h), self.sigma(h, cues)
 
 
 @dataclass
 class Encoded:
-    """An observation batch in its own frame: network ``x`` (B, N, 15), the motion ``gate`` (B,),
-    the last cleaned frame-joints ``last`` (B, 3, 3) m, and the frame (``origin`` (B, 3), ``heading`` (B,))."""
+    """An observation batch in its own frame: network ``x`` (B, N, 15), the motion ``cues``
+    (B, CUES), the motion ``gate`` (B,), the last cleaned frame-joints ``last`` (B, 3, 3) m, and
+    the frame (``origin`` (B, 3), ``heading`` (B,))."""
 
     x: torch.Tensor
+    cues: torch.Tensor
     gate: torch.Tensor
     last: np.ndarray
     origin: np.ndarray
@@ -161,6 +199,33 @@ def features(frame_joints: np.ndarray) -> np.ndarray:
     d_bones = np.diff(bones, axis=1, prepend=bones[:, :1])
     d_shoulder = np.diff(frame_joints[:, :, 0], axis=1, prepend=frame_joints[:, :1, 0])
     return np.concatenate([bones, d_bones, d_shoulder], axis=-1)
+
+
+def motion_cues(frame_joints: np.ndarray) -> np.ndarray:
+    """What tells how far the arm is about to go, (B, CUES), of cleaned joints (B, N, 3, 3) in the
+    observation's frame: each joint's speed (m/s) over the last step, the last 3 and 12 steps and its
+    fastest step; the wrist's vertical speed and its change over 3 steps (the lift that leads into a
+    reach); the time (s) since the wrist last moved faster than each of :data:`CUE_SPEEDS_M_S` (the
+    observation's length plus one step if it never did: a dwell's age); elbow and wrist relative to
+    the shoulder (m); the wrist's distance from its mean position and its range over the window (m)."""
+    b = len(frame_joints)
+    velocity = np.diff(frame_joints, axis=1) / DT_S  # (B, N - 1, 3, 3)
+    speed = np.linalg.norm(velocity, axis=-1)  # (B, N - 1, 3)
+    wrist = frame_joints[:, :, 2]
+    steps = speed.shape[1]
+    since = []
+    for edge in CUE_SPEEDS_M_S:
+        above = speed[:, :, 2] > edge
+        last = steps - 1 - np.argmax(above[:, ::-1], axis=1)  # the last fast step
+        since.append(np.where(above.any(axis=1), (steps - 1 - last) * DT_S, (steps + 1) * DT_S))
+    lift = velocity[:, :, 2, 2]
+    span = min(3, steps - 1)
+    return np.concatenate([
+        speed[:, -1], speed[:, -3:].mean(axis=1), speed[:, -12:].mean(axis=1), speed.max(axis=1),
+        lift[:, -1:], (lift[:, -1:] - lift[:, -1 - span:-span]) / (span * DT_S), np.stack(since, axis=1),
+        (frame_joints[:, -1, 1:] - frame_joints[:, -1, :1]).reshape(b, 6),
+        np.linalg.norm(wrist[:, -1] - wrist.mean(axis=1), axis=-1)[:, None],
+        np.linalg.norm(wrist.max(axis=1) - wrist.min(axis=1), axis=-1)[:, None]], axis=1)
 
 
 def motion_gate(frame_joints: np.ndarray, still_speed_m_s: float) -> np.ndarray:
@@ -301,6 +366,7 @@ class Predictor:
         if clean:
             local = clean_observation(local)
         return Encoded(torch.as_tensor(features(local), dtype=torch.float32),
+                       torch.as_tensor(motion_cues(local), dtype=torch.float32),
                        torch.as_tensor(motion_gate(local, self.config.still_speed_m_s), dtype=torch.float32),
                        local[:, -1], origin, heading)
 
@@ -318,7 +384,8 @@ class Predictor:
         enc = self.encode(obs, clean)
         generator = torch.Generator().manual_seed(int(seed))
         masks = self.model.sample_masks(b * samples, generator)
-        increments, sigma = self.model(enc.x.repeat_interleave(samples, dim=0), masks)
+        increments, sigma = self.model(enc.x.repeat_interleave(samples, dim=0), masks,
+                                       enc.cues.repeat_interleave(samples, dim=0))
         rep = lambda a: torch.as_tensor(np.array(a) if isinstance(a, np.ndarray) else a,  # noqa: E731
                                       dtype=torch.float32).repeat_interleave(samples, dim=0)
         local = decode(increments, rep(enc.gate), rep(enc.last), rep(lengths)).numpy().astype(float)

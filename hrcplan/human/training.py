@@ -27,7 +27,7 @@ numbers of windows of each split group.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +37,7 @@ from hrcplan.errors import InputError
 from hrcplan.human.arm import bone_vectors, to_frame
 from hrcplan.human.filtering import clean_observation
 from hrcplan.human.motions import OBSERVED_STEPS, RATE_HZ, load_dataset, load_motion, resample
-from hrcplan.human.predictor import MOVING, ArmLSTM, Predictor, PredictorConfig, decode, motion_state
+from hrcplan.human.predictor import CUES, MOVING, ArmLSTM, Predictor, PredictorConfig, decode, motion_state
 from hrcplan.learning import FitResult, FitSettings, file_record, fit
 
 WINDOW = 100  # observed + predicted frames
@@ -49,6 +49,10 @@ DIST_EPS_M2 = 1e-8  # m^2: keeps the distance's gradient finite at zero error
 CLEAN_SHARE = 0.5  # of the observations given no jitter (a marker-based capture)
 VAL_WINDOWS = 512  # per split group
 VAL_BATCH = 128
+HEAD_SAMPLES = 5  # MC samples per window the sigma head learns the spread and mean error of
+HEAD_BATCH = 256
+HEAD_LR = 1e-3
+HEAD_PATIENCE = 20
 
 
 @dataclass(frozen=True)
@@ -63,6 +67,10 @@ class TrainSettings:
     hidden: int = 48
     augment: bool = True
     threads: int = 1
+    cue_head: bool = True  # the sigma head is fed by the motion cues (trained after the mean)
+    head_only: bool = False  # with an init: train the sigma head alone
+    head_windows: int = 16000  # augmented training windows the sigma head learns from
+    head_epochs: int = 200
     max_minutes: float = math.inf
     capture_share: float = 0.2  # of each epoch's windows drawn from capture files, when there are both kinds
     motion_share: float | None = None  # of each epoch's windows whose observed arm is "moving"; None: as drawn
@@ -73,6 +81,7 @@ class TrainResult:
     predictor: Predictor
     fit: FitResult
     parts: dict[str, np.ndarray] = field(default_factory=dict)
+    head: dict | None = None  # the record of train_uncertainty_head, if it ran
 
 
 # ---- data -------------------------------------------------------------------------------------
@@ -194,14 +203,14 @@ def reshape_body(windows: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 # ---- batches and the loss ---------------------------------------------------------------------
 
 def make_batch(predictor: Predictor, windows: np.ndarray, observed: np.ndarray | None = None) -> tuple:
-    """Tensors (x, gate, last, lengths, target) of windows (B, 100, 3, 3); ``observed`` (B, N, 3, 3)
+    """Tensors (x, cues, gate, last, lengths, target) of windows (B, 100, 3, 3); ``observed`` (B, N, 3, 3)
     replaces the clean observed part (a corrupted copy). The target is in the observation's frame."""
     n = predictor.config.observed
     enc = predictor.encode(windows[:, :n] if observed is None else observed)
     lengths = np.median(np.linalg.norm(np.diff(windows, axis=-2), axis=-1), axis=1)
     target = to_frame(windows[:, n:], enc.origin, enc.heading)
     as_t = lambda a: torch.as_tensor(np.asarray(a), dtype=torch.float32)  # noqa: E731
-    return enc.x, enc.gate, as_t(enc.last), as_t(lengths), as_t(target)
+    return enc.x, enc.cues, enc.gate, as_t(enc.last), as_t(lengths), as_t(target)
 
 
 def loss(model: ArmLSTM, batch: tuple, training: bool) -> torch.Tensor:
@@ -211,8 +220,8 @@ def loss(model: ArmLSTM, batch: tuple, training: bool) -> torch.Tensor:
     REFERENCE_M (m), so windows of fast whole-body motion do not drown the rest. Validation
     (``training`` False) scores the relative error alone: the early-stopping criterion.
     """
-    x, gate, last, lengths, target = batch
-    increments, sigma = model(x, model.sample_masks(len(x)) if training else None)
+    x, cues, gate, last, lengths, target = batch
+    increments, sigma = model(x, model.sample_masks(len(x)) if training else None, cues)
     err = decode(increments, gate, last, lengths) - target  # (B, M, 3, 3)
     sq = err.square().sum(-1)  # (B, M, 3)
     dist = (sq + DIST_EPS_M2).sqrt()  # (B, M, 3) m
@@ -226,7 +235,7 @@ def loss(model: ArmLSTM, batch: tuple, training: bool) -> torch.Tensor:
 
 def normalisation(predictor: Predictor, windows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Input mean and std (15,) and output-increment std (9,) of clean windows (B, 100, 3, 3)."""
-    x, _, _, _, target = make_batch(predictor, windows)
+    x, _, _, _, _, target = make_batch(predictor, windows)
     feats = x.numpy().reshape(-1, x.shape[-1])
     target = target.numpy()
     bones = bone_vectors(target)
@@ -249,20 +258,30 @@ def oversample_motion(weights: np.ndarray, observed: np.ndarray, share: float | 
     return out / out.sum()
 
 
+def _upgraded(init: Predictor, cues: bool) -> Predictor:
+    """A copy of ``init``; with ``cues`` and a linear sigma head, its LSTMs and mean head under a new
+    (untrained) sigma head fed by the motion cues."""
+    config = replace(init.config, cues=CUES) if cues else init.config
+    model = ArmLSTM(config)
+    state = init.model.state_dict()
+    if config.cues != init.config.cues:
+        state = {k: v for k, v in state.items() if not k.startswith("sigma_head.")}
+    model.load_state_dict(state, strict=config.cues == init.config.cues)
+    return Predictor(model, dict(init.meta))
+
+
 def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | None = None,
           progress: bool = True, groups: np.ndarray | None = None, capture_group: int | None = None
           ) -> TrainResult:
-    """Train on the train part of ``trajs`` (each (T, 3, 3)); keeps the best validation epoch.
+    """Train on the train part of ``trajs`` (each (T, 3, 3)); keeps the best validation epoch; then,
+    for a sigma head fed by the motion cues, :func:`train_uncertainty_head`.
 
     ``groups``: the split group of each trajectory (:func:`load_training_data`; default one group);
     ``capture_group``: the group of capture files, which draws ``settings.capture_share`` of each
     epoch's windows (the other groups share the rest equally). ``init``: fine-tune from this
-    predictor (its shape and normalisation are kept).
+    predictor (its shape and normalisation are kept; a linear sigma head is replaced by the cue
+    head unless ``settings.cue_head`` is False); ``settings.head_only``: train the sigma head alone.
     """
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-    from hrcplan.io import console
-
     rng = np.random.default_rng(settings.seed)
     groups = np.zeros(len(trajs), int) if groups is None else np.asarray(groups)
     parts = grouped_split(groups, settings.seed)
@@ -282,22 +301,26 @@ def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | No
     val_sets = [v[np.sort(rng.permutation(len(v))[:VAL_WINDOWS])] for v in val_sets if len(v)]
     if not len(windows) or not val_sets:
         raise InputError("no training or validation windows: trajectories must be >= 4 s")
+    if settings.head_only and (init is None or not settings.cue_head):
+        raise InputError("training the sigma head alone needs --init and the cue head", key="--head-only")
     torch.manual_seed(settings.seed)
     if init is not None:
-        model = ArmLSTM(init.config)
-        model.load_state_dict(init.model.state_dict())
-        predictor = Predictor(model, dict(init.meta))
+        predictor = _upgraded(init, settings.cue_head)
+        fresh_cues = predictor.config.cues and not init.config.cues
     else:
-        predictor = Predictor(ArmLSTM(PredictorConfig(hidden=settings.hidden)))
-        sample = windows[rng.permutation(len(windows))[:2000]]
+        predictor = Predictor(ArmLSTM(PredictorConfig(hidden=settings.hidden, cues=CUES if settings.cue_head else 0)))
+        fresh_cues = predictor.config.cues
+    sample = windows[rng.permutation(len(windows))[:2000]]
+    if init is None:
         predictor.model.set_normalisation(*normalisation(predictor, sample))
+    if fresh_cues:
+        cues = make_batch(predictor, sample)[1].numpy()
+        predictor.model.set_cue_normalisation(cues.mean(0), cues.std(0) + 1e-3)
     val_batches = [make_batch(predictor, v[i:i + VAL_BATCH]) for v in val_sets for i in range(0, len(v), VAL_BATCH)]
-    per_epoch = min(len(windows), settings.windows_per_epoch)
-    batches = math.ceil(per_epoch / settings.batch)
 
-    def train_batches(epoch):
-        order = rng.choice(len(windows), size=per_epoch, replace=True, p=weights)
-        for start in range(0, per_epoch, settings.batch):
+    def draw(count):
+        order = rng.choice(len(windows), size=count, replace=True, p=weights)
+        for start in range(0, count, settings.batch):
             batch = windows[order[start:start + settings.batch]]
             if settings.augment:
                 batch = reshape_body(batch, rng)
@@ -307,17 +330,99 @@ def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | No
 
     fit_settings = FitSettings(epochs=settings.epochs, lr=settings.lr, patience=settings.patience,
                                seed=settings.seed, threads=settings.threads, max_seconds=settings.max_minutes * 60)
-    with Progress(TextColumn("[bold]train predictor"), BarColumn(), TextColumn("{task.description}"),
-                  TimeElapsedColumn(), console=console, disable=not progress) as bar:
-        task = bar.add_task("", total=settings.epochs * batches)
+    if settings.head_only:
+        result = FitResult()
+    else:
+        per_epoch = min(len(windows), settings.windows_per_epoch)
+        with _bar("train predictor", settings.epochs, math.ceil(per_epoch / settings.batch), progress) as advance:
+            result = fit(predictor.model, loss, lambda epoch: draw(per_epoch), val_batches, fit_settings, advance)
+    head = None
+    if predictor.config.cues:
+        head = train_uncertainty_head(predictor, draw(settings.head_windows), val_batches, settings, progress)
+    predictor.model.eval()
+    return TrainResult(predictor, result, parts, head)
+
+
+class _bar:
+    """A rich progress bar for :func:`hrcplan.learning.fit`: ``with _bar(title, epochs, per_epoch, on) as on_step``."""
+
+    def __init__(self, title: str, epochs: int, per_epoch: int, enabled: bool):
+        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+        from hrcplan.io import console
+
+        self.epochs, self.per_epoch = epochs, per_epoch
+        self.progress = Progress(TextColumn(f"[bold]{title}"), BarColumn(), TextColumn("{task.description}"),
+                                 TimeElapsedColumn(), console=console, disable=not enabled)
+
+    def __enter__(self):
+        self.progress.__enter__()
+        task = self.progress.add_task("", total=self.epochs * self.per_epoch)
 
         def on_step(epoch, row):
             if row is None:
-                bar.advance(task)
+                self.progress.advance(task)
             else:
-                bar.update(task, completed=epoch * batches,
-                           description=f"epoch {epoch} train {row['train_loss']:.2e} val {row['val_loss']:.2e}")
+                self.progress.update(task, completed=epoch * self.per_epoch, description=f"epoch {epoch} train "
+                                     f"{row['train_loss']:.2e} val {row['val_loss']:.2e}")
+        return on_step
 
-        result = fit(predictor.model, loss, train_batches, val_batches, fit_settings, on_step)
-    predictor.model.eval()
-    return TrainResult(predictor, result, parts)
+    def __exit__(self, *exc):
+        return self.progress.__exit__(*exc)
+
+
+# ---- the uncertainty head ---------------------------------------------------------------------
+
+@torch.no_grad()
+def head_data(model: ArmLSTM, batches, samples: int = HEAD_SAMPLES) -> tuple[torch.Tensor, ...]:
+    """What the sigma head learns from, for batches of :func:`make_batch`: K dropout-masked LSTM
+    states (B, K, H), the cues (B, CUES), the trace of the K samples' position covariance (B, M, 3)
+    m^2 and the squared error of their mean (B, M, 3) m^2 — the MC mean and spread of prediction."""
+    out = []
+    for x, cues, gate, last, lengths, target in batches:
+        b = len(x)
+        rep = lambda a: a.repeat_interleave(samples, dim=0)  # noqa: E731
+        h = model.state(rep(x), model.sample_masks(b * samples))
+        joints = decode(model.increments(h), rep(gate), rep(last), rep(lengths))
+        joints = joints.view(b, samples, *joints.shape[1:])
+        spread = joints.var(dim=1, unbiased=True).sum(-1)
+        out.append((h.view(b, samples, -1), cues, spread, (joints.mean(dim=1) - target).square().sum(-1)))
+    return tuple(torch.cat(parts) for parts in zip(*out))
+
+
+def head_loss(model: ArmLSTM, batch: tuple, training: bool) -> torch.Tensor:
+    """Gaussian NLL of the MC mean's error under the combined per-axis variance: the samples'
+    covariance trace / 3 plus the mean over samples of sigma^2 (what the radius scales)."""
+    h, cues, spread, sq = batch
+    b, k = h.shape[:2]
+    sigma = model.sigma(h.reshape(b * k, -1), cues.repeat_interleave(k, dim=0)).view(b, k, *sq.shape[1:])
+    var = spread / 3.0 + sigma.square().mean(dim=1)
+    return (1.5 * torch.log(var) + sq / (2.0 * var)).mean()
+
+
+def train_uncertainty_head(predictor: Predictor, batches, val_batches: list, settings: TrainSettings,
+                           progress: bool = True) -> dict:
+    """Train the cue-fed sigma head alone (the LSTMs and the mean head fixed) by :func:`head_loss` on
+    the MC statistics (:func:`head_data`) of the training windows ``batches`` (augmented, drawn once)
+    and keep its best epoch on the validation batches. Returns its record (windows, epochs, best
+    epoch and validation NLL, seconds)."""
+    model = predictor.model.eval()
+    torch.manual_seed(settings.seed)
+    pool = head_data(model, batches)
+    val = head_data(model, [tuple(b) for b in val_batches])
+    order = torch.Generator().manual_seed(settings.seed)
+
+    def epoch_batches(epoch):
+        perm = torch.randperm(len(pool[0]), generator=order)
+        for start in range(0, len(perm), HEAD_BATCH):
+            yield tuple(a[perm[start:start + HEAD_BATCH]] for a in pool)
+
+    val_split = [tuple(a[i:i + HEAD_BATCH * 4] for a in val) for i in range(0, len(val[0]), HEAD_BATCH * 4)]
+    fit_settings = FitSettings(epochs=settings.head_epochs, lr=HEAD_LR, patience=HEAD_PATIENCE, seed=settings.seed,
+                               threads=settings.threads)
+    with _bar("train uncertainty head", settings.head_epochs, math.ceil(len(pool[0]) / HEAD_BATCH), progress) as advance:
+        result = fit(model.sigma_head, lambda _, batch, training: head_loss(model, batch, training),
+                     epoch_batches, val_split, fit_settings, advance)
+    model.eval()
+    return {"windows": len(pool[0]), "samples_k": HEAD_SAMPLES, "epochs_run": len(result.history),
+            "best_epoch": result.best_epoch, "best_val_nll": result.best_val, "seconds": result.seconds}
