@@ -266,6 +266,7 @@ def test_window_types_and_the_reach_oracle_on_a_known_reach():
     assert study["in_motion"]["reach_oracle_ratio_to_zero_velocity"] == pytest.approx(0.0, abs=1e-9)
     assert study["onset"]["reach_oracle_ratio_to_zero_velocity"] == pytest.approx(1.0)
     assert sum(study[k]["share_of_zero_velocity_error"] for k in ("in_motion", "onset")) == pytest.approx(1.0)
+    assert study["onset_0.4_1s"]["windows"] == 1 and "onset_0_0.4s" not in study  # its reach starts 0.64 s ahead
 
 
 def test_state_mean_error_correlation_knows_what_the_onset_label_adds():

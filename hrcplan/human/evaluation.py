@@ -36,6 +36,8 @@ VARIANTS = ("mc_dropout", "heteroscedastic", "combined", "combined_by_state")
 LEVEL = 0.95
 SAMPLES_K = 5
 TABLE_STEPS = (4, 12, 24, 49)  # 0.2, 0.52, 1.0 and 2.0 s ahead
+ONSET_BINS_S = ((0.0, 0.4), (0.4, 1.0), (1.0, 2.0))  # onset windows by how far ahead the reach starts: within
+# 0.4 s the lead-in (0.15-0.4 s before the transport) is under way at the last observed frame
 
 
 def predict_windows(predictor: Predictor, observed: np.ndarray, samples: int = SAMPLES_K, seed: int = 0,
@@ -169,14 +171,18 @@ def reach_oracle(observed: np.ndarray, truth: np.ndarray, moving: np.ndarray) ->
 def by_window_type(mean: np.ndarray, observed: np.ndarray, truth: np.ndarray, moving: np.ndarray) -> dict:
     """ADE (elbow + wrist) of the MC ``mean`` (B, M, 3, 3) and of :func:`reach_oracle` over the zero-velocity
     ADE, over all windows and per :func:`window_types`, with each type's share of windows and of the
-    zero-velocity error: how much of the error any predictor of this data can remove."""
+    zero-velocity error: how much of the error any predictor of this data can remove; the onset windows
+    also by how far ahead the reach starts (:data:`ONSET_BINS_S`)."""
     zero = baselines(observed, truth.shape[1])["zero_velocity"]
     ade = lambda p: np.linalg.norm(p - truth, axis=-1)[..., [ELBOW, WRIST]].mean(axis=(1, 2))  # noqa: E731
     e_model, e_zero, e_oracle = ade(mean), ade(zero), ade(reach_oracle(observed, truth, moving))
     types = window_types(moving, observed.shape[1])
+    lead_s = (np.argmax(np.asarray(moving, bool)[:, observed.shape[1]:], axis=1) + 1) * DT_S  # onset's time ahead
+    subsets = {"all": np.ones(len(types), bool), "in_motion": types == "in_motion", "onset": types == "onset",
+               **{f"onset_{lo:g}_{hi:g}s": (types == "onset") & (lead_s > lo) & (lead_s <= hi) for lo, hi in ONSET_BINS_S},
+               "idle": types == "idle"}
     out = {}
-    for name in ("all", "in_motion", "onset", "idle"):
-        m = np.ones(len(types), bool) if name == "all" else types == name
+    for name, m in subsets.items():
         if not m.any():
             continue
         out[name] = {"windows": int(m.sum()), "share_of_windows": float(m.mean()),

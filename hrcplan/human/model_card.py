@@ -49,7 +49,8 @@ def _window_type_table(name: str, by_type: dict) -> dict:
             "columns": ["windows", "count", "share of zero-velocity error", "zero-velocity ADE m",
                         "model / zero velocity", "reach oracle / zero velocity"], "rows": rows,
             "note": "ADE of elbow and wrist. in_motion: a reach is under way at the last observed frame; onset: the "
-                    "arm is not reaching then but a reach starts within the 2 s horizon; idle: neither. The reach "
+                    "arm is not reaching then but a reach starts within the 2 s horizon (onset_A_Bs: it starts A-B s "
+                    "ahead; within 0.4 s the lead-in is under way); idle: neither. The reach "
                     "oracle knows the truth until the reach under way ends and holds it there (zero velocity "
                     "otherwise): no predictor that extrapolates motion in progress can do better than it."}
 
@@ -100,8 +101,10 @@ def _state_note(bound: dict | None) -> str | None:
 def card(meta: dict, calibration: dict | None) -> dict:
     """The :func:`hrcplan.learning.model_card` dict of a trained predictor's ``meta``."""
     cfg, settings = meta["config"], meta["settings"]
+    fit = ("the LSTMs and mean head kept from the init (--head-only)" if settings.get("head_only")
+           else f"best validation epoch {meta['best_epoch']} of {len(meta['history'])}")
     facts = [f"torch {meta['torch']}; {meta['training_time_s']:.0f} s of training on {settings['threads']} CPU thread(s); "
-             f"best validation epoch {meta['best_epoch']} of {len(meta['history'])}",
+             + fit,
              f"network: hidden {cfg['hidden']}, layers {cfg['layers']}, dropout {cfg['dropout']}, "
              f"{meta['parameters']} parameters; still-arm gate speed {cfg['still_speed_m_s']} m/s; sigma head "
              + (f"an MLP on the LSTM state and {cfg['cues']} motion cues" if cfg.get("cues") else "linear on the LSTM state"),
