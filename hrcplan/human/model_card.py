@@ -115,7 +115,7 @@ def card(meta: dict, calibration: dict | None) -> dict:
     if head:
         facts.append(f"uncertainty head: trained alone after the mean on {head['windows']} augmented training windows "
                      f"(K = {head['samples_k']}), best validation epoch {head['best_epoch']} of {head['epochs_run']} "
-                     f"(validation NLL {head['best_val_nll']:.3f}), {head['seconds']:.0f} s")
+                     f"(validation loss {head['best_val_loss']:.4f}), {head['seconds']:.0f} s")
     for syn in meta.get("synthetic", []):
         if syn:
             facts.append(f"`{syn['file']}` made by: `hrcplan dataset motions --out {syn['file']} --per-kind "

@@ -391,13 +391,20 @@ def head_data(model: ArmLSTM, batches, samples: int = HEAD_SAMPLES) -> tuple[tor
 
 
 def head_loss(model: ArmLSTM, batch: tuple, training: bool) -> torch.Tensor:
-    """Gaussian NLL of the MC mean's error under the combined per-axis variance: the samples'
-    covariance trace / 3 plus the mean over samples of sigma^2 (what the radius scales)."""
+    """Squared error between the combined uncertainty u = sqrt(trace of the samples' covariance + 3 *
+    mean over samples of sigma^2) (what the radius scales) and the MC mean's error distance, m^2:
+    u learns the expected error given the observation, which is what ranks the errors best (a
+    Gaussian NLL learns their root mean square, which the tails pull: r 0.53 / 0.49 against 0.57 /
+    0.55 for elbow / wrist on validation windows of the synthetic data; dividing each window's error
+    by its zero-velocity ADE + 0.1 m, as :func:`loss` does, lowered r there too). On validation
+    (``training`` False) it is over the batch's mean squared error (a validation batch holds one split
+    group), so that fast whole-body captures do not decide the early stop alone."""
     h, cues, spread, sq = batch
     b, k = h.shape[:2]
     sigma = model.sigma(h.reshape(b * k, -1), cues.repeat_interleave(k, dim=0)).view(b, k, *sq.shape[1:])
-    var = spread / 3.0 + sigma.square().mean(dim=1)
-    return (1.5 * torch.log(var) + sq / (2.0 * var)).mean()
+    u = (spread + 3.0 * sigma.square().mean(dim=1)).sqrt()
+    mse = (u - sq.sqrt()).square().mean()
+    return mse if training else mse / sq.mean()
 
 
 def train_uncertainty_head(predictor: Predictor, batches, val_batches: list, settings: TrainSettings,
@@ -405,11 +412,10 @@ def train_uncertainty_head(predictor: Predictor, batches, val_batches: list, set
     """Train the cue-fed sigma head alone (the LSTMs and the mean head fixed) by :func:`head_loss` on
     the MC statistics (:func:`head_data`) of the training windows ``batches`` (augmented, drawn once)
     and keep its best epoch on the validation batches. Returns its record (windows, epochs, best
-    epoch and validation NLL, seconds)."""
+    epoch and validation loss, seconds)."""
     model = predictor.model.eval()
     torch.manual_seed(settings.seed)
     pool = head_data(model, batches)
-    val = head_data(model, [tuple(b) for b in val_batches])
     order = torch.Generator().manual_seed(settings.seed)
 
     def epoch_batches(epoch):
@@ -417,7 +423,7 @@ def train_uncertainty_head(predictor: Predictor, batches, val_batches: list, set
         for start in range(0, len(perm), HEAD_BATCH):
             yield tuple(a[perm[start:start + HEAD_BATCH]] for a in pool)
 
-    val_split = [tuple(a[i:i + HEAD_BATCH * 4] for a in val) for i in range(0, len(val[0]), HEAD_BATCH * 4)]
+    val_split = [head_data(model, [tuple(b)]) for b in val_batches]  # one split group each
     fit_settings = FitSettings(epochs=settings.head_epochs, lr=HEAD_LR, patience=HEAD_PATIENCE, seed=settings.seed,
                                threads=settings.threads)
     with _bar("train uncertainty head", settings.head_epochs, math.ceil(len(pool[0]) / HEAD_BATCH), progress) as advance:
@@ -425,4 +431,4 @@ def train_uncertainty_head(predictor: Predictor, batches, val_batches: list, set
                      epoch_batches, val_split, fit_settings, advance)
     model.eval()
     return {"windows": len(pool[0]), "samples_k": HEAD_SAMPLES, "epochs_run": len(result.history),
-            "best_epoch": result.best_epoch, "best_val_nll": result.best_val, "seconds": result.seconds}
+            "best_epoch": result.best_epoch, "best_val_loss": result.best_val, "seconds": result.seconds}
