@@ -318,8 +318,11 @@ def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | No
         predictor.model.set_cue_normalisation(cues.mean(0), cues.std(0) + 1e-3)
     val_batches = [make_batch(predictor, v[i:i + VAL_BATCH]) for v in val_sets for i in range(0, len(v), VAL_BATCH)]
 
-    def draw(count):
-        order = rng.choice(len(windows), size=count, replace=True, p=weights)
+    window_group = np.concatenate([np.full(len(w), g) for w, g in zip(per_group, names)])
+
+    def draw(count, group=None):
+        p = weights if group is None else np.where(window_group == group, weights, 0.0)
+        order = rng.choice(len(windows), size=count, replace=True, p=p / p.sum())
         for start in range(0, count, settings.batch):
             batch = windows[order[start:start + settings.batch]]
             if settings.augment:
@@ -338,7 +341,9 @@ def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | No
             result = fit(predictor.model, loss, lambda epoch: draw(per_epoch), val_batches, fit_settings, advance)
     head = None
     if predictor.config.cues:
-        head = train_uncertainty_head(predictor, draw(settings.head_windows), val_batches, settings, progress)
+        shares = [(g, weights[window_group == g].sum()) for g in names]
+        draws = [draw(max(1, round(settings.head_windows * share)), g) for g, share in shares if share > 0]
+        head = train_uncertainty_head(predictor, draws, val_batches, settings, progress)
     predictor.model.eval()
     return TrainResult(predictor, result, parts, head)
 
@@ -391,31 +396,36 @@ def head_data(model: ArmLSTM, batches, samples: int = HEAD_SAMPLES) -> tuple[tor
 
 
 def head_loss(model: ArmLSTM, batch: tuple, training: bool) -> torch.Tensor:
-    """Squared error between the combined uncertainty u = sqrt(trace of the samples' covariance + 3 *
-    mean over samples of sigma^2) (what the radius scales) and the MC mean's error distance, m^2:
-    u learns the expected error given the observation, which is what ranks the errors best (a
-    Gaussian NLL learns their root mean square, which the tails pull: r 0.53 / 0.49 against 0.57 /
-    0.55 for elbow / wrist on validation windows of the synthetic data; dividing each window's error
-    by its zero-velocity ADE + 0.1 m, as :func:`loss` does, lowered r there too). On validation
-    (``training`` False) it is over the batch's mean squared error (a validation batch holds one split
-    group), so that fast whole-body captures do not decide the early stop alone."""
-    h, cues, spread, sq = batch
+    """Weighted squared error between the combined uncertainty u = sqrt(trace of the samples'
+    covariance + 3 * mean over samples of sigma^2) (what the radius scales) and the MC mean's error
+    distance: u learns the expected error given the observation, which is what ranks the errors
+    best (a Gaussian NLL learns their root mean square, which the tails pull: r 0.53 / 0.49 against
+    0.57 / 0.55 for elbow / wrist on validation windows of the synthetic data). Each window weighs
+    one over its split group's mean squared error, so that fast whole-body captures (errors ~6x a
+    bench reach's) do not drown bench work, while within a group the large errors lead (dividing
+    each window's error by its own zero-velocity ADE + 0.1 m, as :func:`loss` does, lowered r)."""
+    h, cues, spread, sq, weight = batch
     b, k = h.shape[:2]
     sigma = model.sigma(h.reshape(b * k, -1), cues.repeat_interleave(k, dim=0)).view(b, k, *sq.shape[1:])
     u = (spread + 3.0 * sigma.square().mean(dim=1)).sqrt()
-    mse = (u - sq.sqrt()).square().mean()
-    return mse if training else mse / sq.mean()
+    return ((u - sq.sqrt()).square() * weight[:, None, None]).mean()
 
 
-def train_uncertainty_head(predictor: Predictor, batches, val_batches: list, settings: TrainSettings,
+def _weighted(data: tuple[torch.Tensor, ...]) -> tuple[torch.Tensor, ...]:
+    """:func:`head_data` of one split group with each window's weight (B,): one over the group's
+    mean squared error."""
+    return (*data, torch.full((len(data[0]),), 1.0 / max(float(data[3].mean()), 1e-12)))
+
+
+def train_uncertainty_head(predictor: Predictor, draws: list, val_batches: list, settings: TrainSettings,
                            progress: bool = True) -> dict:
     """Train the cue-fed sigma head alone (the LSTMs and the mean head fixed) by :func:`head_loss` on
-    the MC statistics (:func:`head_data`) of the training windows ``batches`` (augmented, drawn once)
-    and keep its best epoch on the validation batches. Returns its record (windows, epochs, best
-    epoch and validation loss, seconds)."""
+    the MC statistics (:func:`head_data`) of training windows, ``draws`` an iterable of batches per
+    split group (augmented, drawn once), and keep its best epoch on the validation batches (each of
+    one group). Returns its record (windows, epochs, best epoch and validation loss, seconds)."""
     model = predictor.model.eval()
     torch.manual_seed(settings.seed)
-    pool = head_data(model, batches)
+    pool = tuple(torch.cat(parts) for parts in zip(*(_weighted(head_data(model, d)) for d in draws)))
     order = torch.Generator().manual_seed(settings.seed)
 
     def epoch_batches(epoch):
@@ -423,7 +433,7 @@ def train_uncertainty_head(predictor: Predictor, batches, val_batches: list, set
         for start in range(0, len(perm), HEAD_BATCH):
             yield tuple(a[perm[start:start + HEAD_BATCH]] for a in pool)
 
-    val_split = [head_data(model, [tuple(b)]) for b in val_batches]  # one split group each
+    val_split = [_weighted(head_data(model, [tuple(b)])) for b in val_batches]
     fit_settings = FitSettings(epochs=settings.head_epochs, lr=HEAD_LR, patience=HEAD_PATIENCE, seed=settings.seed,
                                threads=settings.threads)
     with _bar("train uncertainty head", settings.head_epochs, math.ceil(len(pool[0]) / HEAD_BATCH), progress) as advance:
