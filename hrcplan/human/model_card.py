@@ -113,7 +113,8 @@ def card(meta: dict, calibration: dict | None) -> dict:
              f"by trajectory, seed {meta['split_seed']}; windows {meta['windows']}"]
     head = meta.get("uncertainty_head")
     if head:
-        facts.append(f"uncertainty head: trained alone after the mean on {head['windows']} augmented training windows "
+        drawn = "augmented" if settings.get("augment", True) else "clean (not augmented)"
+        facts.append(f"uncertainty head: trained alone after the mean on {head['windows']} {drawn} training windows "
                      f"(K = {head['samples_k']}), best validation epoch {head['best_epoch']} of {head['epochs_run']} "
                      f"(validation loss {head['best_val_loss']:.4f}), {head['seconds']:.0f} s")
     for syn in meta.get("synthetic", []):
