@@ -349,16 +349,14 @@ def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | No
 
 
 class _bar:
-    """A rich progress bar for :func:`hrcplan.learning.fit`: ``with _bar(title, epochs, per_epoch, on) as on_step``."""
+    """A rich progress bar for :func:`hrcplan.learning.fit`: ``with _bar(title, epochs, batches per epoch, enabled) as on_step``."""
 
     def __init__(self, title: str, epochs: int, per_epoch: int, enabled: bool):
-        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-        from hrcplan.io import console
+        from hrcplan.io import progress_bar
 
         self.epochs, self.per_epoch = epochs, per_epoch
-        self.progress = Progress(TextColumn(f"[bold]{title}"), BarColumn(), TextColumn("{task.description}"),
-                                 TimeElapsedColumn(), console=console, disable=not enabled)
+        self.progress = progress_bar(title, "{task.description}", count=False, elapsed=True, remaining=False,
+                                     enabled=enabled)
 
     def __enter__(self):
         self.progress.__enter__()
