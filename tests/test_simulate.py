@@ -570,3 +570,24 @@ def test_a_robot_gives_way_by_moving_off_when_the_arm_is_forecast_where_it_would
     assert all(np.abs(away.final - e).max() > 0.05 for e in ends)  # not one of the stops
     _, _, acc = _states(away, t, away.t_end)
     assert np.abs(acc).max() <= settings.yield_scale * LIMITS.acceleration.max() * (1 + 1e-6)  # gently
+
+
+def test_a_robot_the_monitor_lets_go_plans_its_next_move_gently_in_every_case(scene):
+    from hrcplan import planning
+
+    human = scene.workspace.human
+    settings = sim.Settings(LIMITS, "rrtconnect", horizon_s=9.0, time_limit_s=1.0)
+    frames, k_in, k_out = sim.START_FRAME + settings.cycles, 40, 65
+    far = _arm_on_tool(scene, scene.start) + [0.0, 2.0, 0.0]
+    planner = planning.get_planner("rrtconnect")
+    alone = sim.run_case("current", scene, sim._Arms(np.stack([far] * frames), human, settings, None, 0), settings,
+                         planner, 0)
+    near = _arm_on_tool(scene, alone.q[k_in + 3]) + [0.0, 0.0, 0.12]  # it comes down just ahead of the tool, then leaves
+    motion = np.stack([far] * (sim.START_FRAME + k_in) + [near] * (k_out - k_in) + [far] * (frames - sim.START_FRAME - k_out))
+    run = sim.run_case("current", scene, sim._Arms(motion, human, settings, None, 0), settings, planner, 0)
+    released = next(i for i, e in enumerate(run.events) if i and run.events[i - 1].reason == "separation"
+                    and e.outcome == "plan")
+    assert run.events[released].t_s >= k_out * DT_S and run.completion_s is not None  # let go once the arm left
+    after = run.times_s >= run.events[released].t_s
+    acc = np.diff(run.q[after], 2, axis=0) / DT_S**2
+    assert np.abs(acc).max() <= settings.yield_scale * LIMITS.acceleration.max() * 1.05  # within the gentle limits

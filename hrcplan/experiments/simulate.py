@@ -585,8 +585,10 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
                 run.events.append(Event(t, "separation", action, 0.0, 0.0))
             if action is not None:  # a pending plan is dropped; the planner plans again once the monitor lets go
                 need_plan, busy_until = True, -np.inf
-            if action == "resume" and yielded_s is None:
-                yielded_s = t  # let go beside the arm: wait (a while) for a way free of the forecast arm
+            if action == "resume":  # let go beside the arm: its next plan is gentle, in every case
+                early = True
+                if yielded_s is None:
+                    yielded_s = t  # let go beside the arm: wait (a while) for a way free of the forecast arm
             if protective:
                 continue
         if t < busy_until or (case == "no-human" and not need_plan):
@@ -606,8 +608,8 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
             if slowed and k % RESUME_EVERY == 0:  # back to full speed once that is free again
                 ahead = traj.waypoints_after(t)
                 full = replanner.timed(np.vstack([q, ahead]), traj, t,
-                                       replanner.spacetime(replanner.steering(fc), settings.planning_padding_m / 2)
-                                       ) if len(ahead) else None
+                                       replanner.spacetime(replanner.steering(fc), settings.planning_padding_m / 2),
+                                       gentle=True) if len(ahead) else None  # no hurry: timed gently
                 if full is not None:
                     traj, slowed = full, False
                     run.events.append(Event(t, "resume", "plan", 0.0, 0.0))
@@ -681,8 +683,17 @@ def arrival_s(traj: Trajectory, links: LinkCapsuleCheck, motion: np.ndarray, hum
     return None if first is None else float(times[first])
 
 
+def task_plan(scene: Scene, settings: Settings, planner, seed: int) -> Trajectory | None:
+    """The robot's plan with no person: from rest at the start to the goal among the obstacles alone, as
+    the trial's first plan (``seed``) times it — the no-human case's initial trajectory. Every case's
+    reaction lead is measured against it, so that the cases share one arrival (their own first plans
+    differ with the arm each plans around, and with them when, or whether, the arm would arrive)."""
+    hold = Trajectory.hold(scene.start, settings.limits, 0.0)
+    return _Replanner(scene, settings, planner).plan(None, hold, 0.0, _seed(seed, 0), hold.waypoints_after(0.0))[0]
+
+
 def reaction_lead_s(run: CaseRun, arrival: float | None) -> float | None:
-    """``arrival`` (s, see :func:`arrival_s` of the run's initial trajectory) minus the time of the first
+    """``arrival`` (s, see :func:`arrival_s` of the trial's :func:`task_plan`) minus the time of the first
     re-plan the arm caused; positive: the robot reacted before the arm arrived. None if either is missing."""
     first = next((e.t_s for e in run.events if e.reason in REACTIONS and e.outcome != "keep"), None)
     return None if first is None or arrival is None else arrival - first
@@ -774,10 +785,11 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
         trial_seed = _seed(seed, i)
         arms = _Arms(m, human, settings, predictor, trial_seed)
         reach = reach_start_s(m)
+        reference = task_plan(scene, settings, planner, trial_seed)  # the same clock for every case's lead
+        arrival = arrival_s(reference, links, m, human, settings.cycles) if reference is not None else None
         by_case, metrics = {}, {}
         for c in cases:
             r = by_case[c] = run_case(c, scene, arms, settings, planner, trial_seed)
-            arrival = arrival_s(r.initial, links, m, human, settings.cycles) if r.initial is not None else None
             metrics[c] = case_metrics(r, scene, reach, arrival, settings.resolution_rad)
             if progress is not None:
                 progress(i, c)
