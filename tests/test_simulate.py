@@ -591,3 +591,28 @@ def test_a_robot_the_monitor_lets_go_plans_its_next_move_gently_in_every_case(sc
     after = run.times_s >= run.events[released].t_s
     acc = np.diff(run.q[after], 2, axis=0) / DT_S**2
     assert np.abs(acc).max() <= settings.yield_scale * LIMITS.acceleration.max() * 1.05  # within the gentle limits
+
+
+class _ArmAcrossTheCarryAWhile(_ArmOnTheGoalAWhile):
+    """:class:`_ArmOnTheGoalAWhile`, the arm forecast on the robot's tool at ``q`` instead of the goal."""
+
+    def __init__(self, scene, frames: int, arrive_s: float, leave_s: float, q: np.ndarray):
+        super().__init__(scene, frames, arrive_s, leave_s)
+        self.goal = _arm_on_tool(scene, q)
+
+
+def test_a_robot_slowed_for_an_arm_forecast_to_pass_resumes_full_speed_gently(scene):
+    from hrcplan import planning
+
+    settings = sim.Settings(LIMITS, "rrtconnect", horizon_s=9.0, time_limit_s=1.0, steer_reaction_s=0.0,
+                            steer_spread=0.0)  # the scripted arm jumps into place: no speed clearance
+    planner = planning.get_planner("rrtconnect")
+    carry = sim.task_plan(scene, settings, planner, 0)
+    arms = _ArmAcrossTheCarryAWhile(scene, sim.START_FRAME + settings.cycles, 2.7, 3.3, carry.position(0.7 * carry.t_end))
+    run = sim.run_case("predicted", scene, arms, settings, planner, 0)
+    resumed = [e.t_s for e in run.events if e.reason == "resume"]
+    assert resumed and any(e.reason == "arm" and e.t_s < resumed[0] for e in run.events)  # slowed, then resumed
+    acc = np.diff(run.q, 2, axis=0) / DT_S**2
+    after = run.times_s[1:-1] > resumed[0]
+    assert run.completion_s is not None
+    assert np.abs(acc[after]).max() <= settings.yield_scale * LIMITS.acceleration.max() * 1.05  # gently

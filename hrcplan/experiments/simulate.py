@@ -25,8 +25,9 @@ conflict with it is looked at (every 0.2 s at most) for a plan free of it, timed
 else a gentle move off its way, else whichever of those meets it ``yield_gain_s`` later than going
 on — or else keeps going ("keep"). A yielding robot, and one the monitor has let go, waits (at most
 ``yield_wait_s``) for a way free of the steering forecast, and its next plan is gentle once it has
-waited. The current-pose case runs the same loop with the forecast replaced by the current pose,
-held (which has no speed: its steering forecast is its hard part).
+waited; a robot the monitor has let go plans gently in every case (it has just been stopped beside
+the arm: no hurry). The current-pose case runs the same loop with the forecast replaced by the
+current pose, held (which has no speed: its steering forecast is its hard part, and it never waits).
 
 Re-planning (time counts). A plan costs ``planning_latency_s`` of simulated time (``latency`` "fixed",
 the deterministic default) or its measured wall time, but never less ("measured"). During it the
@@ -38,8 +39,8 @@ passing the waypoints) and accepted only if its timed samples are free of the ob
 space-time, of the hard part with half the planning padding (else the same path at rest at each
 waypoint, on its straight segments); the first also free of the steering forecast is taken, else the
 one that meets it latest. Candidates in order: the path ahead slowed down (only when the forecast
-moves: an arm predicted to pass lets a slower robot through; full speed resumes once that is
-free), then the planner's path (shortcut) in each view the robot and the goal are outside of: the
+moves: an arm predicted to pass lets a slower robot through; full speed resumes, gently, once that
+is free), then the planner's path (shortcut) in each view the robot and the goal are outside of: the
 steering arm at every step from the plan's start on, the hard part, the mean arm at every step, the
 obstacles alone. With none acceptable the robot finds a way out: it stops if the
 stop is free of the hard part; else it retreats to a configuration nearby free of it (along the
@@ -560,7 +561,7 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
     traj = Trajectory.hold(scene.start, settings.limits, 0.0)
     need_plan, busy_until, slowed, next_try, protective = True, -np.inf, False, 0, False
     yielded_s = None  # since when (s) the robot has yielded to the forecast arm, waiting for a way free of it
-    early = False  # whether it yielded early, on the forecast (not for the monitor): its next plan may be gentle
+    early = False  # whether it yielded early on the forecast, or the monitor let it go: its next plan is gentle
     person = scene.workspace.human
     monitor = None if case == "no-human" else SeparationMonitor(
         replanner.links, scene.checker, settings.limits, (person.upper_arm_radius, person.forearm_radius),
@@ -585,10 +586,10 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
                 run.events.append(Event(t, "separation", action, 0.0, 0.0))
             if action is not None:  # a pending plan is dropped; the planner plans again once the monitor lets go
                 need_plan, busy_until = True, -np.inf
-            if action == "resume":  # let go beside the arm: its next plan is gentle, in every case
+            if action == "resume":  # let go beside the arm: its next plan is gentle, in every case,
                 early = True
-                if yielded_s is None:
-                    yielded_s = t  # let go beside the arm: wait (a while) for a way free of the forecast arm
+                if yielded_s is None:  # and waits (a while) for a way free of the forecast arm
+                    yielded_s = t
             if protective:
                 continue
         if t < busy_until or (case == "no-human" and not need_plan):
