@@ -191,7 +191,7 @@ def _swinging_and_still(n: int, seed: int) -> list[np.ndarray]:
 
 def test_the_cue_head_alone_learns_where_zero_velocity_errs_and_keeps_the_mean():
     init = Predictor(ArmLSTM(PredictorConfig(hidden=8)))  # a zero mean head: the zero-velocity prediction
-    settings = training.TrainSettings(head_only=True, head_windows=1024, head_epochs=15, seed=2, augment=False)
+    settings = training.TrainSettings(head_only=True, cue_head=True, head_windows=1024, head_epochs=15, seed=2, augment=False)
     result = training.train(_swinging_and_still(8, seed=5), settings, init=init, progress=False)
     pred = result.predictor
     assert pred.config.cues == CUES and result.head["best_epoch"] >= 1

@@ -62,10 +62,11 @@ def train_predictor(
                                   "the observed motion state (still, slow, moving) or the one pooled over all windows"),
     notes: Optional[Path] = typer.Option(None, "--notes", help="a text file of notes for the model card (one per "
                                          "non-empty line)"),
-    cue_head: bool = typer.Option(True, "--cue-head/--linear-head", help="the sigma head is an MLP fed by motion cues "
-                                  "(trained after the mean; replaces an --init's linear head) or linear on the LSTM state"),
-    head_only: bool = typer.Option(False, "--head-only", help="with --init: keep its LSTMs and mean head, train the "
-                                   "cue-fed sigma head alone"),
+    cue_head: bool = typer.Option(False, "--cue-head/--linear-head", help="the sigma head is an MLP fed by motion cues "
+                                  "(trained after the mean; replaces an --init's linear head; measured, not shipped: "
+                                  "see the README) or linear on the LSTM state (as shipped)"),
+    head_only: bool = typer.Option(False, "--head-only", help="with --init and --cue-head: keep its LSTMs and mean "
+                                   "head, train the cue-fed sigma head alone"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
 ) -> None:
     """Train the arm-motion predictor, calibrate it (split conformal) and write it with its model card."""

@@ -67,7 +67,7 @@ class TrainSettings:
     hidden: int = 48
     augment: bool = True
     threads: int = 1
-    cue_head: bool = True  # the sigma head is fed by the motion cues (trained after the mean)
+    cue_head: bool = False  # the sigma head is fed by the motion cues (trained after the mean); not shipped
     head_only: bool = False  # with an init: train the sigma head alone
     head_windows: int = 16000  # augmented training windows the sigma head learns from
     head_epochs: int = 200
@@ -280,7 +280,7 @@ def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | No
     ``capture_group``: the group of capture files, which draws ``settings.capture_share`` of each
     epoch's windows (the other groups share the rest equally). ``init``: fine-tune from this
     predictor (its shape and normalisation are kept; a linear sigma head is replaced by the cue
-    head unless ``settings.cue_head`` is False); ``settings.head_only``: train the sigma head alone.
+    head when ``settings.cue_head``); ``settings.head_only``: train the sigma head alone.
     """
     rng = np.random.default_rng(settings.seed)
     groups = np.zeros(len(trajs), int) if groups is None else np.asarray(groups)
@@ -302,7 +302,7 @@ def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | No
     if not len(windows) or not val_sets:
         raise InputError("no training or validation windows: trajectories must be >= 4 s")
     if settings.head_only and (init is None or not settings.cue_head):
-        raise InputError("training the sigma head alone needs --init and the cue head", key="--head-only")
+        raise InputError("training the sigma head alone needs --init and --cue-head", key="--head-only")
     torch.manual_seed(settings.seed)
     if init is not None:
         predictor = _upgraded(init, settings.cue_head)
