@@ -37,11 +37,10 @@ from hrcplan.human.motions import OBSERVED_STEPS, load_dataset, load_moves
 from hrcplan.human.pipeline import EVAL_STRIDE as STRIDE, _synthetic_record  # stride: as in the model card
 from hrcplan.human.predictor import Predictor, load_model
 from hrcplan.human.training import cut_windows, load_file, split
-
-HELD_OUT = ("val", "calib")  # the parts of a training dataset the selection split scores
 from hrcplan.io import console, emit_json
 from hrcplan.learning import file_record
 
+HELD_OUT = ("val", "calib")  # the parts of a training dataset the selection split scores
 SAME_TRIALS = ("per_kind", "varied", "seed")  # what fixes a dataset's trial seeds
 
 
@@ -81,16 +80,25 @@ def _capture_windows(models: dict[str, Predictor], paths: list[Path], rate_hz: f
 def _selection_captures(models: dict[str, Predictor], paths: list[Path], rate_hz: float | None) -> np.ndarray:
     """Windows (B, 100, 3, 3) of the validation and calibration pieces of the training capture files
     ``paths``, split as training splits them; InputError if a model trained on other capture files,
-    on these in another order or with another split seed."""
+    on these in another order or with another split seed, if no model trained on them (their pieces
+    are then no training data's held-out part: files never trained on, such as CMU 5/6, are a test
+    set) or if there are too few pieces for training to have held any out."""
     shas = [file_record(path)["sha256"] for path in paths]
     seeds = {int(p.meta["split_seed"]) for p in models.values()}
     if len(seeds) != 1:
         raise InputError(f"the models were split with different seeds {sorted(seeds)}: no common selection split")
+    trained_on = []
     for name, predictor in models.items():
         trained = [src["sha256"] for src in predictor.meta.get("data", []) if not src["file"].endswith(".npz")]
         if trained and trained != shas:
             raise InputError(f"model {name} was trained on other capture files (or in another order) than --files")
+        trained_on += [name] if trained else []
+    if not trained_on:
+        raise InputError("no model was trained on the --files: with --split selection they must be training capture "
+                         "files (files never trained on are a test set)", key="--files")
     pieces = [piece for path in paths for piece in load_file(path, rate_hz)]
+    if len(pieces) < 4:  # training kept a group this small whole (grouped_split): nothing was held out
+        raise InputError(f"{len(pieces)} capture pieces: training held none out, no selection split", key="--files")
     part = split(len(pieces), seeds.pop())
     held = np.sort(np.concatenate([part[p] for p in HELD_OUT]))
     return cut_windows([pieces[i] for i in held], STRIDE)
