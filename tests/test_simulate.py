@@ -631,3 +631,17 @@ def test_a_robot_slowed_for_an_arm_forecast_to_pass_resumes_full_speed_gently(sc
     after = run.times_s[1:-1] > resumed[0]
     assert run.completion_s is not None
     assert np.abs(acc[after]).max() <= settings.yield_scale * LIMITS.acceleration.max() * 1.05  # gently
+
+
+def test_the_task_plan_every_lead_is_measured_against_is_the_no_human_case_s_first_plan(scene):
+    from hrcplan import planning
+
+    settings = sim.Settings(LIMITS, "rrtconnect", horizon_s=9.0, time_limit_s=1.0)
+    planner = planning.get_planner("rrtconnect")
+    far = _arm_on_tool(scene, scene.start) + [0.0, 2.0, 0.0]
+    arms = sim._Arms(np.stack([far] * (sim.START_FRAME + settings.cycles)), scene.workspace.human, settings, None, 3)
+    alone = sim.run_case("no-human", scene, arms, settings, planner, 3).initial
+    reference = sim.task_plan(scene, settings, planner, 3)
+    t = np.linspace(0.0, max(alone.t_end, reference.t_end), 50)
+    assert reference.t_end == pytest.approx(alone.t_end)
+    np.testing.assert_allclose([reference.position(s) for s in t], [alone.position(s) for s in t], atol=1e-9)

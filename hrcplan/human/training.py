@@ -420,7 +420,8 @@ def train_uncertainty_head(predictor: Predictor, draws: list, val_batches: list,
     """Train the cue-fed sigma head alone (the LSTMs and the mean head fixed) by :func:`head_loss` on
     the MC statistics (:func:`head_data`) of training windows, ``draws`` an iterable of batches per
     split group (augmented, drawn once), and keep its best epoch on the validation batches (each of
-    one group). Returns its record (windows, epochs, best epoch and validation loss, seconds)."""
+    one group, its windows weighted by one over that batch's own mean squared error, not its
+    group's). Returns its record (windows, epochs, best epoch and validation loss, seconds)."""
     model = predictor.model.eval()
     torch.manual_seed(settings.seed)
     pool = tuple(torch.cat(parts) for parts in zip(*(_weighted(head_data(model, d)) for d in draws)))
