@@ -281,3 +281,12 @@ def test_state_mean_error_correlation_knows_what_the_onset_label_adds():
     r = evaluation.error_by_state_correlation(error, obs, labels)
     assert r["plus_unannounced_onset"]["wrist"] > 0.95
     assert r["reach_under_way_and_speed"]["wrist"] < r["plus_unannounced_onset"]["wrist"] - 0.2
+
+
+def test_a_linear_head_is_not_asked_of_a_cue_head_init_in_vain():
+    """--linear-head with an --init whose sigma head is cue-fed: one clear error (it used to train the
+    cue head anyway)."""
+    init = Predictor(ArmLSTM(PredictorConfig(hidden=8, cues=CUES)))
+    settings = training.TrainSettings(epochs=1, windows_per_epoch=32, batch=32, cue_head=False, augment=False)
+    with pytest.raises(InputError, match="not made linear"):
+        training.train(swinging_arms(6, seed=1), settings, init=init, progress=False)

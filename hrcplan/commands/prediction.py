@@ -63,7 +63,8 @@ def train_predictor(
     notes: Optional[Path] = typer.Option(None, "--notes", help="a text file of notes for the model card (one per "
                                          "non-empty line)"),
     cue_head: bool = typer.Option(True, "--cue-head/--linear-head", help="the sigma head is an MLP fed by motion cues "
-                                  "(trained after the mean; replaces an --init's linear head) or linear on the LSTM state"),
+                                  "(trained after the mean; replaces an --init's linear head) or linear on the LSTM state "
+                                  "(not with an --init whose head is cue-fed)"),
     head_only: bool = typer.Option(False, "--head-only", help="with --init: keep its LSTMs and mean head, train the "
                                    "cue-fed sigma head alone"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
