@@ -410,3 +410,24 @@ def test_the_benchmark_workspaces_cannot_enter_training():
     assert len(held) == len(HELD_OUT)
     with pytest.raises(InputError, match="held out"):
         expert_workspaces(held[:1])
+
+
+def test_the_planner_without_the_fine_re_shortcut_checks_its_path_at_the_core_s_resolution_once(tiny_planner,
+                                                                                               monkeypatch):
+    """--previous-planner's arm (fine_shortcut=False) pays for no check it does not use, so the
+    benchmark's times compare the two planners fairly."""
+    from hrcplan_gnn.deadline import TimedValidity
+
+    ws = wsmod.load(STATIC[0])
+    checker = CollisionChecker(load_robot(), ws.obstacles, threads=1)
+    problem = PlanningProblem(checker, np.array(ws.task.start), np.array(ws.task.goal), 10.0, 0)
+    fine, real, calls = planning.validation_resolution(problem), TimedValidity.first_invalid, []
+
+    def counted(self, path, resolution_rad):
+        calls.append(resolution_rad)
+        return real(self, path, resolution_rad)
+
+    monkeypatch.setattr(TimedValidity, "first_invalid", counted)
+    outcome = solve(GraphPlanner(tiny_planner.weights, fine_shortcut=False, max_iters=200, budget=20.0), problem)
+    assert outcome.success, outcome.validation.reason
+    assert calls.count(fine) == 1

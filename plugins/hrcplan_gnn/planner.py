@@ -325,7 +325,7 @@ class GraphPlanner:
             deadline.enter("shortcut")
             short = shortcut(path, checker, resolution_rad, rng, self.shortcut_attempts)
             deadline.enter("final check")
-            if checker.first_invalid(short, fine) is not None and self.fine_shortcut:
+            if self.fine_shortcut and checker.first_invalid(short, fine) is not None:
                 # a shortcut only the core's finer check rejects: shortcut again at that resolution
                 deadline.enter("shortcut")
                 short = shortcut(path, checker, fine, rng, self.shortcut_attempts)
