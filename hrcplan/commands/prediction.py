@@ -64,7 +64,8 @@ def train_predictor(
                                          "non-empty line)"),
     cue_head: bool = typer.Option(False, "--cue-head/--linear-head", help="the sigma head is an MLP fed by motion cues "
                                   "(trained after the mean; replaces an --init's linear head; measured, not shipped: "
-                                  "see the README) or linear on the LSTM state (as shipped)"),
+                                  "see the README) or linear on the LSTM state (as shipped; not with an --init whose "
+                                  "head is cue-fed)"),
     head_only: bool = typer.Option(False, "--head-only", help="with --init and --cue-head: keep its LSTMs and mean "
                                    "head, train the cue-fed sigma head alone"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),

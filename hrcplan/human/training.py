@@ -303,6 +303,8 @@ def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | No
         raise InputError("no training or validation windows: trajectories must be >= 4 s")
     if settings.head_only and (init is None or not settings.cue_head):
         raise InputError("training the sigma head alone needs --init and --cue-head", key="--head-only")
+    if init is not None and init.config.cues and not settings.cue_head:
+        raise InputError("the --init's sigma head is fed by motion cues; it is not made linear (add --cue-head)", key="--cue-head")
     torch.manual_seed(settings.seed)
     if init is not None:
         predictor = _upgraded(init, settings.cue_head)
@@ -420,7 +422,8 @@ def train_uncertainty_head(predictor: Predictor, draws: list, val_batches: list,
     """Train the cue-fed sigma head alone (the LSTMs and the mean head fixed) by :func:`head_loss` on
     the MC statistics (:func:`head_data`) of training windows, ``draws`` an iterable of batches per
     split group (augmented, drawn once), and keep its best epoch on the validation batches (each of
-    one group). Returns its record (windows, epochs, best epoch and validation loss, seconds)."""
+    one group, its windows weighted by one over that batch's own mean squared error, not its
+    group's). Returns its record (windows, epochs, best epoch and validation loss, seconds)."""
     model = predictor.model.eval()
     torch.manual_seed(settings.seed)
     pool = tuple(torch.cat(parts) for parts in zip(*(_weighted(head_data(model, d)) for d in draws)))
