@@ -412,10 +412,11 @@ def test_the_benchmark_workspaces_cannot_enter_training():
         expert_workspaces(held[:1])
 
 
-def test_the_planner_without_the_fine_re_shortcut_checks_its_path_at_the_core_s_resolution_once(tiny_planner,
-                                                                                               monkeypatch):
-    """--previous-planner's arm (fine_shortcut=False) pays for no check it does not use, so the
-    benchmark's times compare the two planners fairly."""
+@pytest.mark.parametrize("fine_shortcut", [False, True])
+def test_the_planner_checks_a_valid_shortcut_path_at_the_core_s_resolution_once(tiny_planner, monkeypatch,
+                                                                                fine_shortcut):
+    """Neither the shipped planner nor --previous-planner's arm (fine_shortcut=False) checks a path
+    the core's resolution accepts twice, so the benchmark's times compare the two fairly."""
     from hrcplan_gnn.deadline import TimedValidity
 
     ws = wsmod.load(STATIC[0])
@@ -428,6 +429,7 @@ def test_the_planner_without_the_fine_re_shortcut_checks_its_path_at_the_core_s_
         return real(self, path, resolution_rad)
 
     monkeypatch.setattr(TimedValidity, "first_invalid", counted)
-    outcome = solve(GraphPlanner(tiny_planner.weights, fine_shortcut=False, max_iters=200, budget=20.0), problem)
+    outcome = solve(GraphPlanner(tiny_planner.weights, fine_shortcut=fine_shortcut, max_iters=200, budget=20.0),
+                    problem)
     assert outcome.success, outcome.validation.reason
     assert calls.count(fine) == 1

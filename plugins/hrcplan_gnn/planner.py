@@ -325,13 +325,15 @@ class GraphPlanner:
             deadline.enter("shortcut")
             short = shortcut(path, checker, resolution_rad, rng, self.shortcut_attempts)
             deadline.enter("final check")
-            if self.fine_shortcut and checker.first_invalid(short, fine) is not None:
+            bad = checker.first_invalid(short, fine) is not None
+            if bad and self.fine_shortcut:
                 # a shortcut only the core's finer check rejects: shortcut again at that resolution
                 deadline.enter("shortcut")
                 short = shortcut(path, checker, fine, rng, self.shortcut_attempts)
                 deadline.enter("final check")
+                bad = checker.first_invalid(short, fine) is not None
             path = short
-            if checker.first_invalid(path, fine) is not None:  # close what only the core's check would see
+            if bad:  # close what only the core's check would see
                 path = self._repair(path, proposals, checker, fine, deadline, stats, problem)
         stats["network_calls"] = proposals.calls
         stats["candidates"] = proposals.candidates
