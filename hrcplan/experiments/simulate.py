@@ -27,7 +27,8 @@ on — or else keeps going ("keep"). A yielding robot, and one the monitor has l
 ``yield_wait_s``) for a way free of the steering forecast, and its next plan is gentle once it has
 waited; a robot the monitor has let go plans gently in every case (it has just been stopped beside
 the arm: no hurry). The current-pose case runs the same loop with the forecast replaced by the
-current pose, held (which has no speed: its steering forecast is its hard part, and it never waits).
+current pose, held (which has no speed: its steering forecast is its hard part, and it waits only
+after the monitor has let it go).
 
 Re-planning (time counts). A plan costs ``planning_latency_s`` of simulated time (``latency`` "fixed",
 the deterministic default) or its measured wall time, but never less ("measured"). During it the
