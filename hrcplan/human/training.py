@@ -304,7 +304,8 @@ def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | No
     if settings.head_only and (init is None or not settings.cue_head):
         raise InputError("training the sigma head alone needs --init and --cue-head", key="--head-only")
     if init is not None and init.config.cues and not settings.cue_head:
-        raise InputError("the --init's sigma head is fed by motion cues; it is not made linear (add --cue-head)", key="--cue-head")
+        raise InputError("the --init's sigma head is fed by motion cues; it is not made linear (add --cue-head)",
+                         key="--cue-head")
     torch.manual_seed(settings.seed)
     if init is not None:
         predictor = _upgraded(init, settings.cue_head)
