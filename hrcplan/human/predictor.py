@@ -182,11 +182,11 @@ class ArmLSTM(nn.Module):
 @dataclass
 class Encoded:
     """An observation batch in its own frame: network ``x`` (B, N, 15), the motion ``cues``
-    (B, CUES), the motion ``gate`` (B,), the last cleaned frame-joints ``last`` (B, 3, 3) m, and
+    (B, CUES; None for a model whose sigma head does not take them), the motion ``gate`` (B,), the last cleaned frame-joints ``last`` (B, 3, 3) m, and
     the frame (``origin`` (B, 3), ``heading`` (B,))."""
 
     x: torch.Tensor
-    cues: torch.Tensor
+    cues: torch.Tensor | None
     gate: torch.Tensor
     last: np.ndarray
     origin: np.ndarray
@@ -366,7 +366,7 @@ class Predictor:
         if clean:
             local = clean_observation(local)
         return Encoded(torch.as_tensor(features(local), dtype=torch.float32),
-                       torch.as_tensor(motion_cues(local), dtype=torch.float32),
+                       torch.as_tensor(motion_cues(local), dtype=torch.float32) if self.config.cues else None,
                        torch.as_tensor(motion_gate(local, self.config.still_speed_m_s), dtype=torch.float32),
                        local[:, -1], origin, heading)
 
@@ -384,8 +384,8 @@ class Predictor:
         enc = self.encode(obs, clean)
         generator = torch.Generator().manual_seed(int(seed))
         masks = self.model.sample_masks(b * samples, generator)
-        increments, sigma = self.model(enc.x.repeat_interleave(samples, dim=0), masks,
-                                       enc.cues.repeat_interleave(samples, dim=0))
+        cues = None if enc.cues is None else enc.cues.repeat_interleave(samples, dim=0)
+        increments, sigma = self.model(enc.x.repeat_interleave(samples, dim=0), masks, cues)
         rep = lambda a: torch.as_tensor(np.array(a) if isinstance(a, np.ndarray) else a,  # noqa: E731
                                       dtype=torch.float32).repeat_interleave(samples, dim=0)
         local = decode(increments, rep(enc.gate), rep(enc.last), rep(lengths)).numpy().astype(float)

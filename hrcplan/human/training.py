@@ -203,8 +203,9 @@ def reshape_body(windows: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 # ---- batches and the loss ---------------------------------------------------------------------
 
 def make_batch(predictor: Predictor, windows: np.ndarray, observed: np.ndarray | None = None) -> tuple:
-    """Tensors (x, cues, gate, last, lengths, target) of windows (B, 100, 3, 3); ``observed`` (B, N, 3, 3)
-    replaces the clean observed part (a corrupted copy). The target is in the observation's frame."""
+    """Tensors (x, cues, gate, last, lengths, target) of windows (B, 100, 3, 3), cues None without a
+    cue-fed sigma head; ``observed`` (B, N, 3, 3) replaces the clean observed part (a corrupted copy).
+    The target is in the observation's frame."""
     n = predictor.config.observed
     enc = predictor.encode(windows[:, :n] if observed is None else observed)
     lengths = np.median(np.linalg.norm(np.diff(windows, axis=-2), axis=-1), axis=1)
