@@ -82,7 +82,9 @@ def shortcut_rrtconnect(run: harness.Run, checker, seed: int, graph: GraphPlanne
     return {"success": ok, "planning_time_s": elapsed, "ee_path_length_m": length}
 
 
-LABELS = {"graph": "graph (with repair)", "graph_previous": "graph before the retry and fine re-shortcut (--previous-planner)", "graph_straight": "ablation: straight step, same candidates and sampling",
+LABELS = {"graph": "graph (with repair)",
+          "graph_previous": "graph before the retry and fine re-shortcut (--previous-planner)",
+          "graph_straight": "ablation: straight step, same candidates and sampling",
           "graph_straight_noise": "ablation: straight step and the same random candidates only",
           "graph_baseline": "graph with the baseline weights (--baseline-weights)",
           "bfmt": "BFMT* (stopped at +10 % of graph's EE length)", "rrt": "RRT", "rrtconnect": "RRT-Connect",
@@ -209,9 +211,9 @@ def report(args, rows: list[dict]) -> None:
              "median_planning_time_s": median([x["planning_time_s"] for x in ok]),
              "median_ee_path_length_m": median([x["ee_path_length_m"] for x in ok])}
         if name.startswith("graph"):
-            s["neural_only_rate"] = sum(bool(x["success"] and x["stats"].get("neural_only")) for x in r) / max(1, len(r))
-            s["neural_only_solvable_rate"] = sum(bool(x["success"] and x["stats"].get("neural_only")) for x in r) / max(
-                1, sum((x["workspace"], x["scenario"]) in solved for x in r))
+            neural = sum(bool(x["success"] and x["stats"].get("neural_only")) for x in r)
+            s["neural_only_rate"] = neural / max(1, len(r))
+            s["neural_only_solvable_rate"] = neural / max(1, sum((x["workspace"], x["scenario"]) in solved for x in r))
             s["neural_only_with_random_rate"] = sum(bool(x["success"] and x["stats"].get("neural_only_with_random"))
                                                     for x in r) / max(1, len(r))
             s["mean_random_steps"] = float(np.mean([x["stats"].get("random_steps", 0) for x in r])) if r else 0.0
