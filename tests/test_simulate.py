@@ -3,6 +3,8 @@ metric on a scripted arm, metrics on hand-made data, the closed loop through the
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from conftest import DISASSEMBLY
@@ -645,3 +647,44 @@ def test_the_task_plan_every_lead_is_measured_against_is_the_no_human_case_s_fir
     t = np.linspace(0.0, max(alone.t_end, reference.t_end), 50)
     assert reference.t_end == pytest.approx(alone.t_end)
     np.testing.assert_allclose([reference.position(s) for s in t], [alone.position(s) for s in t], atol=1e-9)
+
+
+class _StillArmBesideTheCarry:
+    """A still arm (truly never near the robot) forecast beside the robot's tool at ``q``, ``lift_m`` above
+    it, its calibrated widening growing at ``widen_m_s`` with the horizon: it may reach the carry, but
+    not soon."""
+
+    def __init__(self, scene, frames: int, q: np.ndarray, lift_m: float, widen_m_s: float):
+        self.pose = _arm_on_tool(scene, q) + [0.0, 0.0, lift_m]
+        self.motion = np.stack([_arm_on_tool(scene, scene.start) + [0.0, 2.0, 0.0]] * frames)
+        self.widen_m_s = widen_m_s
+
+    def truth(self, links, q, frame):
+        return 1.0, False
+
+    def forecast(self, case, frame):
+        t0, times = (frame - sim.START_FRAME) * DT_S, np.arange(51) * DT_S
+        if case == "current":
+            return ArmForecast(t0, np.zeros(1), self.pose[None], (0.05, 0.04), 0.05, np.zeros((1, 2)), True)
+        widen = self.widen_m_s * times[:, None] * np.ones((51, 2))
+        return ArmForecast(t0, times, np.stack([self.pose] * 51), (0.05, 0.04), 0.05, widen, holds=False)
+
+
+def test_a_robot_whose_way_crosses_the_arm_s_envelope_changes_its_motion_early_only_with_the_forecast(scene):
+    from hrcplan import planning
+
+    planner = planning.get_planner("rrtconnect")
+    settings = sim.Settings(LIMITS, "rrtconnect", horizon_s=14.0, time_limit_s=1.0)
+    carry = sim.task_plan(scene, settings, planner, 0)
+    passing = 0.6 * carry.t_end
+    arms = _StillArmBesideTheCarry(scene, sim.START_FRAME + settings.cycles, carry.position(passing), 0.25, 0.15)
+
+    def first_arm_event(case, envelope_s):
+        run = sim.run_case(case, scene, arms, replace(settings, envelope_s=envelope_s), planner, 0)
+        assert run.completion_s is not None
+        return next((e.t_s for e in run.events if e.reason == "arm" and e.outcome != "keep"), None)
+
+    early = first_arm_event("predicted", 1.0)
+    assert early is not None and early < passing - 0.5  # it slowed or went round before it got there
+    assert first_arm_event("predicted", settings.steer_widened_s) is None  # the envelope did it: not the mean arm
+    assert first_arm_event("current", 1.0) is None  # the pose now has no envelope: nothing to react to

@@ -122,6 +122,7 @@ class Settings:
     steer_reaction_s: float = 0.5  # the monitor's reaction and full stop (T_r + T_s, s): see _Replanner.steering
     steer_spread: float = 0.3  # the share of the arm's predicted travel added to its clearance
     steer_widened_s: float = 0.5  # and at least the calibrated widening this far ahead (s)
+    envelope_s: float = 1.0  # the envelope, a way round which is taken if there is one: the widening this far (s)
     yield_scale: float = 0.6  # a yield (an early stop short of the forecast arm) at this share of the acc./jerk limits
     yield_gain_s: float = 0.5  # or, none free of the forecast arm, one that meets it this much later (s) than going on
     yield_wait_s: float = 1.5  # a yielding robot waits this long at most for a way free of the forecast arm
@@ -310,11 +311,13 @@ class _Replanner:
         self.links = LinkCapsuleCheck(scene.robot)
 
 
-    def steering(self, fc: ArmForecast) -> ArmForecast:
+    def steering(self, fc: ArmForecast, wide: bool = False) -> ArmForecast:
         """The forecast that steers: the mean arm at each step with the clearance a speed and separation
         monitor would ask beside it at its predicted speed, growing with the horizon
-        (:meth:`ArmForecast.speed_clearance`); a held pose is not widened."""
-        return fc.speed_clearance(self.settings.steer_reaction_s, self.settings.steer_spread, self.settings.steer_widened_s)
+        (:meth:`ArmForecast.speed_clearance`); a held pose is not widened. ``wide``: the envelope, the
+        same with the calibrated widening over the first ``envelope_s`` (where the arm may be by then)."""
+        s = self.settings
+        return fc.speed_clearance(s.steer_reaction_s, s.steer_spread, s.envelope_s if wide else s.steer_widened_s)
 
     def hard_part(self, fc: ArmForecast) -> ArmForecast:
         """The part of the forecast the trajectory must be free of: the mean arm (with the margin) over its
@@ -339,8 +342,8 @@ class _Replanner:
             return False
         return t_to is not None or not st.rest_collides(traj.final, max(traj.t_end, t_from))
 
-    def planning_views(self, fc: ArmForecast | None, t_s: float, q_s: np.ndarray, union_only: bool = False
-                       ) -> list[CollisionChecker]:
+    def planning_views(self, fc: ArmForecast | None, t_s: float, q_s: np.ndarray, union_only: bool = False,
+                       wide: bool = False) -> list[CollisionChecker]:
         """The checkers to plan in, in order, each only if the robot and the goal are outside it: the
         arm at every step from ``t_s`` on, then (unless ``union_only``) at the steps of the hard part
         (``commit_s``), the mean arm (no widening) at every step, and the obstacles alone (the timed
@@ -351,7 +354,7 @@ class _Replanner:
         pad, window = self.settings.planning_padding_m, DT_S
         ends = np.array([q_s, self.scene.goal])
         views, seen = [], []
-        steer = self.steering(fc)
+        steer = self.steering(fc, wide)
         arms = (steer,) if union_only else (steer, self.hard_part(fc), fc.unwidened())
         for arm in arms:
             human = arm.arm(arm.steps_between(t_s - window, np.inf), pad)
@@ -392,7 +395,7 @@ class _Replanner:
         return None
 
     def candidates(self, fc: ArmForecast | None, t_s: float, q_s: np.ndarray, seed: int, ahead: np.ndarray,
-                   thorough: bool = True):
+                   thorough: bool = True, wide: bool = False):
         """Paths (L, dof) rad to the goal and their speeds, lazily, in order: the path ``ahead`` slowed
         down (only when the forecast moves: an arm predicted to pass lets a slower robot through), the
         planner's path (shortcut) in each of :meth:`planning_views`, ``ahead`` slower still; not
@@ -403,7 +406,7 @@ class _Replanner:
         ahead = np.vstack([q_s, ahead]) if len(ahead) else ahead
         if slowing:
             yield ahead, s.slow_speeds[0]
-        for i, checker in enumerate(self.planning_views(fc, t_s, q_s, union_only=not thorough)):
+        for i, checker in enumerate(self.planning_views(fc, t_s, q_s, union_only=not thorough, wide=wide)):
             problem = planning.PlanningProblem(checker, q_s, self.scene.goal, s.time_limit_s, _seed(seed, i),
                                                resolution_rad=s.resolution_rad)
             outcome = planning.solve(self.planner, problem)
@@ -414,7 +417,8 @@ class _Replanner:
             yield ahead, speed
 
     def plan(self, fc: ArmForecast | None, cont: Trajectory, t_s: float, seed: int, ahead: np.ndarray,
-             thorough: bool = True, gentle: bool = False) -> tuple[Trajectory | None, np.ndarray | None, float, float]:
+             thorough: bool = True, gentle: bool = False, wide: bool = False
+             ) -> tuple[Trajectory | None, np.ndarray | None, float, float]:
         """A verified trajectory from ``cont``'s state at ``t_s`` to the goal, its path, speed (1: the
         limits) and when it first meets the whole forecast (inf: never) — (None, None, 0, -inf) if none.
         Each candidate (:meth:`candidates`) is accepted if free of the obstacles and of the forecast's
@@ -422,10 +426,10 @@ class _Replanner:
         once, else the one that meets it latest."""
         s = self.settings
         q_s = cont.position(t_s)
-        st = self.spacetime(self.steering(fc), s.planning_padding_m / 2) if fc is not None else None
+        st = self.spacetime(self.steering(fc, wide), s.planning_padding_m / 2) if fc is not None else None
         hard = self.spacetime(self.hard_part(fc), s.planning_padding_m / 2) if fc is not None else None
         best = (None, None, 0.0, -np.inf)
-        for path, speed in self.candidates(fc, t_s, q_s, seed, ahead, thorough):
+        for path, speed in self.candidates(fc, t_s, q_s, seed, ahead, thorough, wide):
             traj = self.timed(path, cont, t_s, hard, speed=speed, gentle=gentle)
             if traj is None:
                 continue
@@ -437,7 +441,7 @@ class _Replanner:
         return best
 
     def retimed(self, path: np.ndarray, cont: Trajectory, t_s: float, fc: ArmForecast | None, speed: float,
-                gentle: bool = False) -> tuple[Trajectory | None, float]:
+                gentle: bool = False, wide: bool = False) -> tuple[Trajectory | None, float]:
         """``path`` at ``speed`` timed again from ``cont``'s state at ``t_s`` (a plan ready later than it was
         timed for) and checked as :meth:`plan` checks a candidate: the trajectory if free of the hard part,
         and when it first meets the whole forecast (inf: never) — (None, -inf) if not free."""
@@ -446,7 +450,7 @@ class _Replanner:
         traj = self.timed(path, cont, t_s, hard, speed=speed, gentle=gentle)
         if traj is None:
             return None, -np.inf
-        return traj, np.inf if fc is None else self.first_conflict_s(traj, t_s, self.spacetime(self.steering(fc), pad))
+        return traj, np.inf if fc is None else self.first_conflict_s(traj, t_s, self.spacetime(self.steering(fc, wide), pad))
 
     def continuation(self, traj: Trajectory, t: float, st: SpaceTimeChecker | None) -> Trajectory:
         """What the robot does while a plan is computed from ``t``: keep ``traj`` if it is free of ``st``
@@ -599,18 +603,21 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         forecasts[-1] = fc
         st = replanner.spacetime(replanner.steering(fc)) if fc is not None else None
         hard = replanner.spacetime(replanner.hard_part(fc)) if fc is not None else None
-        soft = False
+        env = replanner.spacetime(replanner.steering(fc, wide=True)) if fc is not None else None
+        soft = wide = False
         if need_plan:
             reason = "initial" if not run.events else "retry"
         elif hard is not None and not replanner.free(traj, t, hard, static=False):
             reason = "arm"
         elif st is not None and k >= next_try and not replanner.free(traj, t, st, static=False):
             reason, soft = "arm", True  # met beyond the hard part: look for a way round, keep going if none
+        elif env is not None and k >= next_try and not replanner.free(traj, t, env, static=False):
+            reason, soft, wide = "arm", True, True  # in the arm's envelope: a way round it if there is one, else on
         else:
             if slowed and k % RESUME_EVERY == 0:  # back to full speed once that is free again
                 ahead = traj.waypoints_after(t)
                 full = replanner.timed(np.vstack([q, ahead]), traj, t,
-                                       replanner.spacetime(replanner.steering(fc), settings.planning_padding_m / 2),
+                                       replanner.spacetime(replanner.steering(fc, wide=True), settings.planning_padding_m / 2),
                                        gentle=True) if len(ahead) else None  # no hurry: timed gently
                 if full is not None:
                     traj, slowed = full, False
@@ -621,13 +628,16 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         wall0 = time.perf_counter()
         gentle = soft or early  # seen early, or after yielding early: no hurry
         new, path, speed, meets = replanner.plan(fc, cont, t + nominal, _seed(seed, len(run.events)),
-                                                 traj.waypoints_after(t + nominal), thorough=not soft, gentle=gentle)
+                                                 traj.waypoints_after(t + nominal), thorough=not soft, gentle=gentle,
+                                                 wide=wide)
         wall = time.perf_counter() - wall0
         latency = max(nominal, wall) if settings.latency == "measured" and run.events else nominal
         if new is not None and latency > nominal:  # the plan is late: follow it from where the robot is then
-            new, meets = replanner.retimed(path, cont, t + latency, fc, speed, gentle)
+            new, meets = replanner.retimed(path, cont, t + latency, fc, speed, gentle, wide)
         waiting = yielded_s is not None and t - yielded_s < settings.yield_wait_s and cont is traj
-        if soft and (new is None or meets < np.inf):
+        if wide and (new is None or meets < np.inf):
+            traj, outcome = cont, "keep"  # no way round where the arm may be: on, the steering forecast watching
+        elif soft and (new is None or meets < np.inf):
             # no plan free of the whole forecast: stop short of the arm early and smoothly, else go on
             stop = replanner.yielding(fc, cont, t + latency, _seed(seed, len(run.events), 2))
             traj, outcome = (stop, "yield") if stop is not None else (cont, "keep")
