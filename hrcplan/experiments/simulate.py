@@ -23,12 +23,17 @@ conflict with it is looked at (every 0.2 s at most) for a plan free of it, timed
 ``yield_scale`` of the acceleration and jerk limits: it is seen early); with none, the robot yields
 — a gentle jerk-limited stop short of the arm if resting there is free of the steering forecast,
 else a gentle move off its way, else whichever of those meets it ``yield_gain_s`` later than going
-on — or else keeps going ("keep"). A yielding robot, and one the monitor has let go, waits (at most
+on — or else keeps going ("keep"). Past both, a trajectory that meets the arm's envelope (the steering
+forecast with the calibrated widening over the first ``envelope_s``, 1 s: where the arm may be by
+then, which covers a reach the mean arm does not yet show) is looked at the same way for a plan
+free of it (the path ahead slowed down, or the planner's way round it), gently; with none the
+robot keeps going — it never yields or waits on the envelope (a still arm's envelope stays where it
+is: waiting on it would hold the robot there). A yielding robot, and one the monitor has let go, waits (at most
 ``yield_wait_s``) for a way free of the steering forecast, and its next plan is gentle once it has
 waited; a robot the monitor has let go plans gently in every case (it has just been stopped beside
 the arm: no hurry). The current-pose case runs the same loop with the forecast replaced by the
-current pose, held (which has no speed: its steering forecast is its hard part, and it waits only
-after the monitor has let it go).
+current pose, held (which has no speed and no widening: its steering forecast and its envelope are
+its hard part, and it waits only after the monitor has let it go).
 
 Re-planning (time counts). A plan costs ``planning_latency_s`` of simulated time (``latency`` "fixed",
 the deterministic default) or its measured wall time, but never less ("measured"). During it the
@@ -41,7 +46,7 @@ space-time, of the hard part with half the planning padding (else the same path 
 waypoint, on its straight segments); the first also free of the steering forecast is taken, else the
 one that meets it latest. Candidates in order: the path ahead slowed down (only when the forecast
 moves: an arm predicted to pass lets a slower robot through; full speed resumes, gently, once that
-is free), then the planner's path (shortcut) in each view the robot and the goal are outside of: the
+is free of the envelope), then the planner's path (shortcut) in each view the robot and the goal are outside of: the
 steering arm at every step from the plan's start on, the hard part, the mean arm at every step, the
 obstacles alone. With none acceptable the robot finds a way out: it stops if the
 stop is free of the hard part; else it retreats to a configuration nearby free of it (along the
@@ -96,7 +101,8 @@ class Settings:
     per path, the planning padding (m, beyond the margin: a hysteresis), ``near_s`` (the predicted
     steps a way out moves away from), ``commit_s`` (s:
     the forecast's hard part, see the module docstring), the steering forecast's clearance
-    (``steer_reaction_s`` s, ``steer_spread``, ``steer_widened_s`` s), the early re-plans' and yields'
+    (``steer_reaction_s`` s, ``steer_spread``, ``steer_widened_s`` s) and the envelope's widening
+    (``envelope_s`` s), the early re-plans' and yields'
     share of the acceleration and jerk limits ``yield_scale``, what a yield must gain when none is
     free of the forecast (``yield_gain_s``, s) and the longest wait on the forecast ``yield_wait_s``
     (s), the retreat
@@ -827,7 +833,7 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
            "velocity_limit_rad_s": settings.limits.velocity, "acceleration_limit_rad_s2": settings.limits.acceleration,
            "jerk_limit_rad_s3": settings.limits.jerk, "commit_s": settings.commit_s,
            "steer_reaction_s": settings.steer_reaction_s, "steer_spread": settings.steer_spread,
-           "steer_widened_s": settings.steer_widened_s, "yield_scale": settings.yield_scale,
+           "steer_widened_s": settings.steer_widened_s, "envelope_s": settings.envelope_s, "yield_scale": settings.yield_scale,
            "yield_gain_s": settings.yield_gain_s, "yield_wait_s": settings.yield_wait_s, "summary": summary,
            "per_trial": docs, "replay": {"trial": 0, **record}}
     return doc, runs, motions
