@@ -324,8 +324,8 @@ def test_the_three_cases_collide_replan_and_repeat_with_a_seed(cli):
     doc = first.json()
     assert doc["schema"] == sim.SCHEMA == "hrcplan.simulate/2" and doc["cases"] == list(sim.CASES) and doc["latency"] == "fixed"
     defaults = sim.Settings(LIMITS, "rrtconnect")  # the steering and yield settings are recorded, every one
-    steering = [f for f in vars(defaults) if f.startswith(("steer_", "yield_", "commit_"))]
-    assert len(steering) == 7 and {f: doc.get(f) for f in steering} == {f: getattr(defaults, f) for f in steering}
+    steering = [f for f in vars(defaults) if f.startswith(("steer_", "yield_", "commit_", "envelope_"))]
+    assert len(steering) == 8 and {f: doc.get(f) for f in steering} == {f: getattr(defaults, f) for f in steering}
     cases = doc["per_trial"][0]["cases"]
     margin = 0.05  # the workspace's safety margin
     assert cases["no-human"]["min_clearance_m"] < margin and cases["no-human"]["replans"] == 0  # the arm is ignored
@@ -345,6 +345,7 @@ def test_the_three_cases_collide_replan_and_repeat_with_a_seed(cli):
     (("--trials", "0"), ("--trials", ">= 1")),
     (("--latency", "sometimes"), ("--latency", "fixed or measured")),
     (("--placement", "-1"), ("--placement", ">= 0")),
+    (("--envelope", "0"), ("--envelope", "> 0")),
     (("--predictor", "no-such-predictor"), ("no-such-predictor", "checkpoint not found")),
 ])
 def test_bad_input_exits_2_with_one_line(cli, args, words):

@@ -84,6 +84,10 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
              commit: float = typer.Option(sim.Settings.commit_s, "--commit", help="the forecast's hard part: the "
                                           "robot's trajectory must be free of the arm forecast this far ahead; "
                                           "beyond, the forecast steers re-plans but does not stop the robot, s"),
+             envelope: float = typer.Option(sim.Settings.envelope_s, "--envelope", help="the arm's envelope: a "
+                                            "trajectory meeting the calibrated widening this far ahead is slowed "
+                                            "or planned round if that is free of it (never stopped for it); 0.5, "
+                                            "the steering forecast's, turns it off, s"),
              horizon: float = typer.Option(14.0, "--horizon", callback=options.bounded(0.0, 3_600.0, " s", low_open=True),
                                            help="simulated time after the robot starts, s"),
              jsonl: Optional[Path] = typer.Option(None, "--jsonl", callback=options.output_file, help="also write each trial's document here "
@@ -105,7 +109,8 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
         raise InputError(f"must be <= {MAX_TRIALS}, got {trials}", key="--trials")
     for value, option, unit in ((latency, "--planning-latency", "s"), (max_velocity, "--max-velocity", "rad/s"),
                                 (max_acceleration, "--max-acceleration", "rad/s^2"), (max_jerk, "--max-jerk", "rad/s^3"),
-                                (horizon, "--horizon", "s"), (commit, "--commit", "s")):
+                                (horizon, "--horizon", "s"), (commit, "--commit", "s"),
+                                (envelope, "--envelope", "s")):
         _positive(value, option, unit)
     for value, option, unit in ((placement, "--placement", "m"), (heading, "--heading", "deg")):
         if not value >= 0:
@@ -122,7 +127,7 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
     settings = sim.Settings(Limits.uniform(scene.robot.dof, max_velocity, max_acceleration, max_jerk),
                             planner or planning.DEFAULT_PLANNER, latency, latency_mode, ws.planning.time_limit_s,
                             horizon, resolution_rad=ws.planning.resolution_rad, placement_m=placement,
-                            heading_rad=float(np.radians(heading)), commit_s=commit,
+                            heading_rad=float(np.radians(heading)), commit_s=commit, envelope_s=envelope,
                             planner_weights=None if planner_weights is None else str(planner_weights),
                             predictor=predictor)
     with progress_bar("simulate", "{task.description}", elapsed=True) as progress:
