@@ -24,11 +24,12 @@ conflict with it is looked at (every 0.2 s at most) for a plan free of it, timed
 — a gentle jerk-limited stop short of the arm if resting there is free of the steering forecast,
 else a gentle move off its way, else whichever of those meets it ``yield_gain_s`` later than going
 on — or else keeps going ("keep"). Past both, a trajectory that meets the arm's envelope (the steering
-forecast with the calibrated widening over the first ``envelope_s``, 1 s: where the arm may be by
-then, which covers a reach the mean arm does not yet show) is looked at the same way for a plan
-free of it (the path ahead slowed down, or the planner's way round it), gently; with none the
-robot keeps going — it never yields or waits on the envelope (a still arm's envelope stays where it
-is: waiting on it would hold the robot there). A yielding robot, and one the monitor has let go, waits (at most
+forecast with the calibrated widening over the first ``envelope_s``: where the arm may be by then,
+which over 1 s covers a reach the mean arm does not yet show; by default ``envelope_s`` is the
+steering forecast's own 0.5 s, and the envelope is the steering forecast: off) is looked at the
+same way for a plan free of it (the path ahead slowed down, or the planner's way round it), gently;
+with none the robot keeps going — it never yields or waits on the envelope (a still arm's envelope
+stays where it is: waiting on it would hold the robot there). A yielding robot, and one the monitor has let go, waits (at most
 ``yield_wait_s``) for a way free of the steering forecast, and its next plan is gentle once it has
 waited; a robot the monitor has let go plans gently in every case (it has just been stopped beside
 the arm: no hurry). The current-pose case runs the same loop with the forecast replaced by the
@@ -128,7 +129,8 @@ class Settings:
     steer_reaction_s: float = 0.5  # the monitor's reaction and full stop (T_r + T_s, s): see _Replanner.steering
     steer_spread: float = 0.3  # the share of the arm's predicted travel added to its clearance
     steer_widened_s: float = 0.5  # and at least the calibrated widening this far ahead (s)
-    envelope_s: float = 1.0  # the envelope, a way round which is taken if there is one: the widening this far (s)
+    envelope_s: float = 0.5  # the envelope, a way round which is taken if there is one: the widening this far (s);
+    # at steer_widened_s (the default) it is the steering forecast: off. 1.0 s: measured in the README, not the default
     yield_scale: float = 0.6  # a yield (an early stop short of the forecast arm) at this share of the acc./jerk limits
     yield_gain_s: float = 0.5  # or, none free of the forecast arm, one that meets it this much later (s) than going on
     yield_wait_s: float = 1.5  # a yielding robot waits this long at most for a way free of the forecast arm
