@@ -78,6 +78,11 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
              max_acceleration: float = typer.Option(DEFAULT_ACCELERATION_RAD_S2, "--max-acceleration",
                                                     help="joint acceleration limit, rad/s^2"),
              max_jerk: float = typer.Option(DEFAULT_JERK_RAD_S3, "--max-jerk", help="joint jerk limit, rad/s^3"),
+             safety_acceleration: float = typer.Option(sim.Settings.safety_acceleration_rad_s2, "--safety-acceleration",
+                                                       help="the speed and separation monitor's protective stop and "
+                                                       "retreats (the robot's braking, every case alike), rad/s^2"),
+             safety_jerk: float = typer.Option(sim.Settings.safety_jerk_rad_s3, "--safety-jerk",
+                                               help="and their jerk limit, rad/s^3"),
              placement: float = typer.Option(0.05, "--placement", help="the person stands within +- this of the "
                                              "workspace's place in x and y, per trial, m"),
              heading: float = typer.Option(8.6, "--heading", help="and turned within +- this about the vertical, deg"),
@@ -109,6 +114,8 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
         raise InputError(f"must be <= {MAX_TRIALS}, got {trials}", key="--trials")
     for value, option, unit in ((latency, "--planning-latency", "s"), (max_velocity, "--max-velocity", "rad/s"),
                                 (max_acceleration, "--max-acceleration", "rad/s^2"), (max_jerk, "--max-jerk", "rad/s^3"),
+                                (safety_acceleration, "--safety-acceleration", "rad/s^2"),
+                                (safety_jerk, "--safety-jerk", "rad/s^3"),
                                 (horizon, "--horizon", "s"), (commit, "--commit", "s"),
                                 (envelope, "--envelope", "s")):
         _positive(value, option, unit)
@@ -128,6 +135,7 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
                             planner or planning.DEFAULT_PLANNER, latency, latency_mode, ws.planning.time_limit_s,
                             horizon, resolution_rad=ws.planning.resolution_rad, placement_m=placement,
                             heading_rad=float(np.radians(heading)), commit_s=commit, envelope_s=envelope,
+                            safety_acceleration_rad_s2=safety_acceleration, safety_jerk_rad_s3=safety_jerk,
                             planner_weights=None if planner_weights is None else str(planner_weights),
                             predictor=predictor)
     with progress_bar("simulate", "{task.description}", elapsed=True) as progress:

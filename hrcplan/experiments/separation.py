@@ -10,12 +10,14 @@ arm's capsules, real radii, m) is compared with the protective separation distan
 - ``v_r``: the robot's approach speed toward the arm (the separation's rate of shrinking from the
   robot's velocity, m/s, >= 0);
 - ``T_r``: the reaction time, one control cycle (s); ``T_s``: the robot's jerk-limited stopping time
-  from its state (s, ruckig); when the answer is a retreat (the robot at rest, or the arm
+  from its state (s, ruckig) within the safety limits (the robot's braking capability, not the comfort
+  limits of its planned motion: :data:`hrcplan.experiments.trajectory.SAFETY_ACCELERATION_RAD_S2`); when the answer is a retreat (the robot at rest, or the arm
   approaching), at least the stopping time from full speed (a move away takes as long to get going);
 - ``S_s``: how much closer to the arm the robot's stop takes it (m, >= 0);
 - ``Z``: the position uncertainty of the measurement and the robot: the workspace's safety margin (m).
 
-Below ``S_p`` the robot stops (protective stop) or, if the arm is coming at it, retreats: a jerk-limited
+Below ``S_p`` the robot stops (protective stop) or, if the arm is coming at it, retreats: both within
+the same safety limits, so ``T_s`` is the stop it makes. The retreat is a jerk-limited
 move from its state away from the arm now and from where the arm's measured velocity takes it
 (:data:`EXTRAPOLATE_S` ahead), free of the obstacles. It resumes
 (re-plans) only once the separation exceeds ``S_p`` at full speed by :data:`RESUME_HYSTERESIS_M`; while
@@ -69,7 +71,7 @@ class SeparationMonitor:
     ----------
     links : the robot's link checks (distances to capsules)
     checker : the scene's checker (obstacles, self-collision, limits) a retreat must keep free of
-    limits : the robot's joint limits (its stop and retreats are jerk-limited within them)
+    limits : the robot's safety limits (its protective stop and retreats are jerk-limited within them)
     radii : the arm's real capsule radii (upper arm, forearm), m
     margin_m : Z, the position uncertainty, m
     cycle_s : T_r, the control cycle, s
@@ -94,7 +96,7 @@ class SeparationMonitor:
         v_h = max(0.0, (self._separation(q, arm_before) - s) / self.cycle)
         moving = bool(np.any(np.abs(v) > 1e-9))
         v_r = max(0.0, (s - self._separation(q + v * self.cycle, arm_now)) / self.cycle) if moving else 0.0
-        stop = traj.brake(t)
+        stop = traj.brake(t, self.limits)
         t_s = stop.t_end - t if moving else 0.0
         s_s = max(0.0, s - self._separation(stop.final, arm_now)) if moving else 0.0
         # an arm coming at the robot is answered by a retreat, which takes a full stop's time to get going
@@ -170,6 +172,6 @@ class SeparationMonitor:
             return traj, None, True
         if verdict.violated and (verdict.arm_approaching or verdict.stop_time_s > 0):
             back = self.retreat(traj, t, arm_now, arm_before) if verdict.arm_approaching else None
-            return (back, "retreat", True) if back is not None else (traj.brake(t), "stop", True)
+            return (back, "retreat", True) if back is not None else (traj.brake(t, self.limits), "stop", True)
         return traj, None, False
 

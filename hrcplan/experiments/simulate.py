@@ -70,7 +70,7 @@ from hrcplan.collision import CollisionChecker
 from hrcplan.errors import InputError
 from hrcplan.experiments.separation import SeparationMonitor
 from hrcplan.experiments.spacetime import ArmForecast, LinkCapsuleCheck, SpaceTimeChecker
-from hrcplan.experiments.trajectory import Limits, NoProfile, Trajectory
+from hrcplan.experiments.trajectory import SAFETY_ACCELERATION_RAD_S2, SAFETY_JERK_RAD_S3, Limits, NoProfile, Trajectory
 from hrcplan.human.arm import arm_segments
 from hrcplan.human.motions import DT_S, KINDS, OBSERVED_STEPS, load_dataset, load_motion, synthetic_motion
 from hrcplan.paths import shortcut
@@ -107,9 +107,10 @@ class Settings:
     share of the acceleration and jerk limits ``yield_scale``, what a yield must gain when none is
     free of the forecast (``yield_gain_s``, s) and the longest wait on the forecast ``yield_wait_s``
     (s), the retreat
-    step sizes (rad) and directions tried, and the trial randomisation: the person's placement
+    step sizes (rad) and directions tried, the trial randomisation: the person's placement
     (uniform within +- ``placement_m`` in x and y, m) and heading (+- ``heading_rad`` about the
-    vertical through the shoulder)."""
+    vertical through the shoulder), and the safety limits of the monitor's stop and retreats
+    (``safety_acceleration_rad_s2``, ``safety_jerk_rad_s3``; planned motion keeps ``limits``)."""
 
     limits: Limits
     planner: str
@@ -138,6 +139,15 @@ class Settings:
     retreat_directions: int = 8
     placement_m: float = 0.05
     heading_rad: float = 0.15
+    safety_acceleration_rad_s2: float = SAFETY_ACCELERATION_RAD_S2  # the monitor's stop and retreats (the UR5's
+    safety_jerk_rad_s3: float = SAFETY_JERK_RAD_S3  # braking, see trajectory.py), in every case alike
+
+    @property
+    def safety_limits(self) -> Limits:
+        """The monitor's protective stop and retreats: the velocity limits, the safety acceleration and jerk."""
+        dof = len(self.limits.velocity)
+        return Limits(self.limits.velocity, np.full(dof, self.safety_acceleration_rad_s2),
+                      np.full(dof, self.safety_jerk_rad_s3))
 
     @property
     def cycles(self) -> int:
@@ -577,7 +587,7 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
     early = False  # whether it yielded early on the forecast, or the monitor let it go: its next plan is gentle
     person = scene.workspace.human
     monitor = None if case == "no-human" else SeparationMonitor(
-        replanner.links, scene.checker, settings.limits, (person.upper_arm_radius, person.forearm_radius),
+        replanner.links, scene.checker, settings.safety_limits, (person.upper_arm_radius, person.forearm_radius),
         person.safety_margin, dt, settings.period_s)
     times, qs, clear, contact, forecasts = [], [], [], [], []
     run = CaseRun(case, np.zeros(0), np.zeros((0, scene.robot.dof)), np.zeros(0), np.zeros(0, bool))
@@ -833,7 +843,9 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
            "time_limit_s": settings.time_limit_s, "samples": settings.samples,
            "placement_m": settings.placement_m, "heading_rad": settings.heading_rad,
            "velocity_limit_rad_s": settings.limits.velocity, "acceleration_limit_rad_s2": settings.limits.acceleration,
-           "jerk_limit_rad_s3": settings.limits.jerk, "commit_s": settings.commit_s,
+           "jerk_limit_rad_s3": settings.limits.jerk,
+           "safety_acceleration_rad_s2": settings.safety_acceleration_rad_s2,
+           "safety_jerk_rad_s3": settings.safety_jerk_rad_s3, "commit_s": settings.commit_s,
            "steer_reaction_s": settings.steer_reaction_s, "steer_spread": settings.steer_spread,
            "steer_widened_s": settings.steer_widened_s, "envelope_s": settings.envelope_s, "yield_scale": settings.yield_scale,
            "yield_gain_s": settings.yield_gain_s, "yield_wait_s": settings.yield_wait_s, "summary": summary,
