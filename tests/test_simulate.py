@@ -324,8 +324,8 @@ def test_the_three_cases_collide_replan_and_repeat_with_a_seed(cli):
     doc = first.json()
     assert doc["schema"] == sim.SCHEMA == "hrcplan.simulate/2" and doc["cases"] == list(sim.CASES) and doc["latency"] == "fixed"
     defaults = sim.Settings(LIMITS, "rrtconnect")  # the steering and yield settings are recorded, every one
-    steering = [f for f in vars(defaults) if f.startswith(("steer_", "yield_", "commit_", "envelope_"))]
-    assert len(steering) == 8 and {f: doc.get(f) for f in steering} == {f: getattr(defaults, f) for f in steering}
+    steering = [f for f in vars(defaults) if f.startswith(("steer_", "yield_", "commit_", "envelope_", "safety_"))]
+    assert len(steering) == 10 and {f: doc.get(f) for f in steering} == {f: getattr(defaults, f) for f in steering}
     cases = doc["per_trial"][0]["cases"]
     margin = 0.05  # the workspace's safety margin
     assert cases["no-human"]["min_clearance_m"] < margin and cases["no-human"]["replans"] == 0  # the arm is ignored
@@ -346,6 +346,7 @@ def test_the_three_cases_collide_replan_and_repeat_with_a_seed(cli):
     (("--latency", "sometimes"), ("--latency", "fixed or measured")),
     (("--placement", "-1"), ("--placement", ">= 0")),
     (("--envelope", "0"), ("--envelope", "> 0")),
+    (("--safety-acceleration", "-5"), ("--safety-acceleration", "> 0")),
     (("--predictor", "no-such-predictor"), ("no-such-predictor", "checkpoint not found")),
 ])
 def test_bad_input_exits_2_with_one_line(cli, args, words):
@@ -689,3 +690,33 @@ def test_a_robot_whose_way_crosses_the_arm_s_envelope_changes_its_motion_early_o
     assert early is not None and early < passing - 0.5  # it slowed or went round before it got there
     assert first_arm_event("predicted", settings.steer_widened_s) is None  # the envelope did it: not the mean arm
     assert first_arm_event("current", 1.0) is None  # the pose now has no envelope: nothing to react to
+
+
+def test_the_monitor_brakes_within_the_safety_limits_not_the_comfort_ones(scene, links):
+    """A hand reaching (1 m/s) at where a robot driving at full speed is headed: the comfort limits' stop
+    (0.65 s from 0.4 rad/s) and retreat cannot turn it in time, the safety limits' can; S_p uses that stop."""
+    from hrcplan.experiments.separation import SeparationMonitor
+
+    human = scene.workspace.human
+    radii = (human.upper_arm_radius, human.forearm_radius)
+    comfort = Limits.uniform(scene.robot.dof)
+    safety = sim.Settings(comfort, "graph").safety_limits
+    assert np.array_equal(safety.velocity, comfort.velocity) and np.all(safety.acceleration > comfort.acceleration)
+    drive = Trajectory.from_path(np.array([scene.start, scene.goal]), comfort)
+    on, t0 = _arm_on_tool(scene, drive.position(0.4 * drive.t_end)), 0.4 * drive.t_end - 0.2
+    arm_at = lambda t: on + max(0.0, 0.3 - 1.0 * max(0.0, t - t0)) * np.array([1.0, 0.0, 0.0])  # noqa: E731
+
+    def closest(limits):
+        monitor = SeparationMonitor(links, scene.checker, limits, radii, human.safety_margin, DT_S, 0.01)
+        traj, protective, clear = drive, False, []
+        for k in range(1, int(drive.t_end / DT_S)):
+            t, arm = k * DT_S, arm_at(k * DT_S)
+            traj, _, protective = monitor.respond(traj, t, arm, arm_at(t - DT_S), protective)
+            clear.append(links.clearance(traj.position(t), np.stack([arm[0:2], arm[1:3]]), np.array(radii)))
+        t = t0 + 0.1  # the hand on its way, the robot at full speed
+        return min(clear), monitor.assess(drive, t, arm_at(t), arm_at(t - DT_S))
+
+    (touch, gentle), (clear, braking) = closest(comfort), closest(safety)
+    assert touch < 0.0 < clear  # the comfort braking touches the hand, the robot's own does not
+    assert gentle.stop_time_s == pytest.approx(0.65, abs=0.01) and braking.stop_time_s < 0.2  # T_s at full speed
+    assert braking.protective_m < gentle.protective_m  # S_p from the stop the monitor makes
