@@ -151,7 +151,8 @@ class SeparationMonitor:
         Not holding: below ``S_p`` while the robot moves toward the arm or the arm toward the robot, it
         retreats if the arm approaches (stops if no retreat is free), else stops, and holds. Holding:
         it resumes once the separation reaches the full-speed ``S_p`` plus the hysteresis, or the robot is
-        at rest and the arm no longer approaches; stopping or at rest with the arm coming within that
+        at rest and the arm no longer approaches — a robot still moving first stops (within the safety
+        limits: a plan from its state within the comfort limits could overshoot), and resumes at rest; stopping or at rest with the arm coming within that
         distance (the robot at rest has no stop to make, but a retreat takes as long), it retreats;
         retreating with the arm still coming within it, it re-aims the retreat ("reaim"): a new one from
         the moving state, along the distance gradient now, if one ends farther from the arm than the
@@ -159,9 +160,12 @@ class SeparationMonitor:
         verdict = self.assess(traj, t, arm_now, arm_before)
         if protective:
             at_rest = t >= traj.t_end
-            if verdict.separation_m >= verdict.resume_m or (at_rest and not verdict.arm_approaching):
-                return traj, "resume", False
             braking = bool(traj.segments) and traj.segments[-1].target is None  # a stop, not a retreat
+            if verdict.separation_m >= verdict.resume_m or (at_rest and not verdict.arm_approaching):
+                if at_rest:
+                    return traj, "resume", False
+                # it hands the robot back at rest: its moves brake harder than the planner's limits may
+                return (traj if braking else traj.brake(t, self.limits)), None, True
             if verdict.arm_approaching and verdict.separation_m < verdict.resume_m:
                 # a retreat under way is re-aimed every cycle (an arm faster than the robot outruns one
                 # target), to an end farther from the arm than the one it heads for
