@@ -76,11 +76,16 @@ class SeparationMonitor:
     margin_m : Z, the position uncertainty, m
     cycle_s : T_r, the control cycle, s
     period_s : spacing of the checked samples of a retreat, s
+    planned : the limits the planner plans within (default: ``limits``)
     """
 
     def __init__(self, links: LinkCapsuleCheck, checker: CollisionChecker, limits: Limits,
-                 radii: tuple[float, float], margin_m: float, cycle_s: float, period_s: float):
+                 radii: tuple[float, float], margin_m: float, cycle_s: float, period_s: float,
+                 planned: Limits | None = None):
         self.links, self.checker, self.limits = links, checker, limits
+        # braking harder than the planner's limits (``planned``), it hands the robot back only at rest
+        self.at_rest_only = planned is not None and bool(
+            np.any(limits.acceleration > planned.acceleration) or np.any(limits.jerk > planned.jerk))
         self.radii, self.margin, self.cycle, self.period = radii, float(margin_m), float(cycle_s), float(period_s)
         # the longest jerk-limited stop from full speed at rest acceleration (s): v/a + a/j per joint
         self.full_stop_s = float(np.max(limits.velocity / limits.acceleration + limits.acceleration / limits.jerk))
@@ -151,9 +156,9 @@ class SeparationMonitor:
         Not holding: below ``S_p`` while the robot moves toward the arm or the arm toward the robot, it
         retreats if the arm approaches (stops if no retreat is free), else stops, and holds. Holding:
         it resumes once the separation reaches the full-speed ``S_p`` plus the hysteresis, or the robot is
-        at rest and the arm no longer approaches — a robot still moving first stops (within the safety
-        limits: a plan from its state within the comfort limits could overshoot), and resumes at rest; stopping or at rest with the arm coming within that
-        distance (the robot at rest has no stop to make, but a retreat takes as long), it retreats;
+        at rest and the arm no longer approaches — if it brakes harder than the planner may, a robot still
+        moving first stops (a plan from its state within the planner's limits could overshoot); stopping
+        or at rest with the arm coming within that distance (the robot at rest has no stop to make, but a retreat takes as long), it retreats;
         retreating with the arm still coming within it, it re-aims the retreat ("reaim"): a new one from
         the moving state, along the distance gradient now, if one ends farther from the arm than the
         retreat under way (an arm faster than the robot outruns a single target)."""
@@ -162,7 +167,7 @@ class SeparationMonitor:
             at_rest = t >= traj.t_end
             braking = bool(traj.segments) and traj.segments[-1].target is None  # a stop, not a retreat
             if verdict.separation_m >= verdict.resume_m or (at_rest and not verdict.arm_approaching):
-                if at_rest:
+                if at_rest or not self.at_rest_only:
                     return traj, "resume", False
                 # it hands the robot back at rest: its moves brake harder than the planner's limits may
                 return (traj if braking else traj.brake(t, self.limits)), None, True

@@ -588,7 +588,7 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
     person = scene.workspace.human
     monitor = None if case == "no-human" else SeparationMonitor(
         replanner.links, scene.checker, settings.safety_limits, (person.upper_arm_radius, person.forearm_radius),
-        person.safety_margin, dt, settings.period_s)
+        person.safety_margin, dt, settings.period_s, settings.limits)
     times, qs, clear, contact, forecasts = [], [], [], [], []
     run = CaseRun(case, np.zeros(0), np.zeros((0, scene.robot.dof)), np.zeros(0), np.zeros(0, bool))
     for k in range(n):
