@@ -12,7 +12,8 @@ from conftest import DISASSEMBLY
 from hrcplan.collision import CollisionChecker, HumanArm
 from hrcplan.experiments import simulate as sim
 from hrcplan.experiments.spacetime import ArmForecast, LinkCapsuleCheck, SpaceTimeChecker
-from hrcplan.experiments.trajectory import Limits, NoProfile, Trajectory
+from hrcplan.experiments.trajectory import (UR5_BRAKING_ACCELERATION_RAD_S2, UR5_BRAKING_JERK_RAD_S3, Limits, NoProfile,
+                                            Trajectory)
 from hrcplan.human.motions import DT_S
 
 LIMITS = Limits(np.array([0.4, 0.3, 0.5, 0.6, 0.6, 0.6]), np.array([1.0, 0.8, 1.2, 1.5, 1.5, 1.5]))
@@ -324,8 +325,10 @@ def test_the_three_cases_collide_replan_and_repeat_with_a_seed(cli):
     doc = first.json()
     assert doc["schema"] == sim.SCHEMA == "hrcplan.simulate/2" and doc["cases"] == list(sim.CASES) and doc["latency"] == "fixed"
     defaults = sim.Settings(LIMITS, "rrtconnect")  # the steering and yield settings are recorded, every one
-    steering = [f for f in vars(defaults) if f.startswith(("steer_", "yield_", "commit_", "envelope_", "safety_"))]
-    assert len(steering) == 10 and {f: doc.get(f) for f in steering} == {f: getattr(defaults, f) for f in steering}
+    steering = [f for f in vars(defaults) if f.startswith(("steer_", "yield_", "commit_", "envelope_"))]
+    assert len(steering) == 8 and {f: doc.get(f) for f in steering} == {f: getattr(defaults, f) for f in steering}
+    assert doc["safety_acceleration_limit_rad_s2"] == doc["acceleration_limit_rad_s2"]  # by default, the monitor's
+    assert doc["safety_jerk_limit_rad_s3"] == doc["jerk_limit_rad_s3"]  # braking is planned motion's
     cases = doc["per_trial"][0]["cases"]
     margin = 0.05  # the workspace's safety margin
     assert cases["no-human"]["min_clearance_m"] < margin and cases["no-human"]["replans"] == 0  # the arm is ignored
@@ -700,7 +703,8 @@ def test_the_monitor_brakes_within_the_safety_limits_not_the_comfort_ones(scene,
     human = scene.workspace.human
     radii = (human.upper_arm_radius, human.forearm_radius)
     comfort = Limits.uniform(scene.robot.dof)
-    safety = sim.Settings(comfort, "graph").safety_limits
+    safety = sim.Settings(comfort, "graph", safety_acceleration_rad_s2=UR5_BRAKING_ACCELERATION_RAD_S2,
+                          safety_jerk_rad_s3=UR5_BRAKING_JERK_RAD_S3).safety_limits
     assert np.array_equal(safety.velocity, comfort.velocity) and np.all(safety.acceleration > comfort.acceleration)
     drive = Trajectory.from_path(np.array([scene.start, scene.goal]), comfort)
     on, t0 = _arm_on_tool(scene, drive.position(0.4 * drive.t_end)), 0.4 * drive.t_end - 0.2

@@ -78,11 +78,12 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
              max_acceleration: float = typer.Option(DEFAULT_ACCELERATION_RAD_S2, "--max-acceleration",
                                                     help="joint acceleration limit, rad/s^2"),
              max_jerk: float = typer.Option(DEFAULT_JERK_RAD_S3, "--max-jerk", help="joint jerk limit, rad/s^3"),
-             safety_acceleration: float = typer.Option(sim.Settings.safety_acceleration_rad_s2, "--safety-acceleration",
+             safety_acceleration: Optional[float] = typer.Option(None, "--safety-acceleration",
                                                        help="the speed and separation monitor's protective stop and "
-                                                       "retreats (the robot's braking, every case alike), rad/s^2"),
-             safety_jerk: float = typer.Option(sim.Settings.safety_jerk_rad_s3, "--safety-jerk",
-                                               help="and their jerk limit, rad/s^3"),
+                                                       "retreats, every case alike (the UR5's braking: 5; measured "
+                                                       "in the README; default: --max-acceleration), rad/s^2"),
+             safety_jerk: Optional[float] = typer.Option(None, "--safety-jerk",
+                                               help="and their jerk limit (the UR5's: 50; default: --max-jerk), rad/s^3"),
              placement: float = typer.Option(0.05, "--placement", help="the person stands within +- this of the "
                                              "workspace's place in x and y, per trial, m"),
              heading: float = typer.Option(8.6, "--heading", help="and turned within +- this about the vertical, deg"),
@@ -114,11 +115,13 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
         raise InputError(f"must be <= {MAX_TRIALS}, got {trials}", key="--trials")
     for value, option, unit in ((latency, "--planning-latency", "s"), (max_velocity, "--max-velocity", "rad/s"),
                                 (max_acceleration, "--max-acceleration", "rad/s^2"), (max_jerk, "--max-jerk", "rad/s^3"),
-                                (safety_acceleration, "--safety-acceleration", "rad/s^2"),
-                                (safety_jerk, "--safety-jerk", "rad/s^3"),
                                 (horizon, "--horizon", "s"), (commit, "--commit", "s"),
                                 (envelope, "--envelope", "s")):
         _positive(value, option, unit)
+    for value, option, unit in ((safety_acceleration, "--safety-acceleration", "rad/s^2"),
+                                (safety_jerk, "--safety-jerk", "rad/s^3")):
+        if value is not None:
+            _positive(value, option, unit)
     for value, option, unit in ((placement, "--placement", "m"), (heading, "--heading", "deg")):
         if not value >= 0:
             raise InputError(f"must be >= 0 {unit}, got {value:g}", key=option)

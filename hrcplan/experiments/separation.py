@@ -10,8 +10,8 @@ arm's capsules, real radii, m) is compared with the protective separation distan
 - ``v_r``: the robot's approach speed toward the arm (the separation's rate of shrinking from the
   robot's velocity, m/s, >= 0);
 - ``T_r``: the reaction time, one control cycle (s); ``T_s``: the robot's jerk-limited stopping time
-  from its state (s, ruckig) within the safety limits (the robot's braking capability, not the comfort
-  limits of its planned motion: :data:`hrcplan.experiments.trajectory.SAFETY_ACCELERATION_RAD_S2`); when the answer is a retreat (the robot at rest, or the arm
+  from its state (s, ruckig) within the safety limits (the robot's braking, e.g.
+  :data:`hrcplan.experiments.trajectory.UR5_BRAKING_ACCELERATION_RAD_S2`; by default the comfort limits); when the answer is a retreat (the robot at rest, or the arm
   approaching), at least the stopping time from full speed (a move away takes as long to get going);
 - ``S_s``: how much closer to the arm the robot's stop takes it (m, >= 0);
 - ``Z``: the position uncertainty of the measurement and the robot: the workspace's safety margin (m).

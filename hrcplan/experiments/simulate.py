@@ -70,7 +70,7 @@ from hrcplan.collision import CollisionChecker
 from hrcplan.errors import InputError
 from hrcplan.experiments.separation import SeparationMonitor
 from hrcplan.experiments.spacetime import ArmForecast, LinkCapsuleCheck, SpaceTimeChecker
-from hrcplan.experiments.trajectory import SAFETY_ACCELERATION_RAD_S2, SAFETY_JERK_RAD_S3, Limits, NoProfile, Trajectory
+from hrcplan.experiments.trajectory import Limits, NoProfile, Trajectory
 from hrcplan.human.arm import arm_segments
 from hrcplan.human.motions import DT_S, KINDS, OBSERVED_STEPS, load_dataset, load_motion, synthetic_motion
 from hrcplan.paths import shortcut
@@ -139,15 +139,17 @@ class Settings:
     retreat_directions: int = 8
     placement_m: float = 0.05
     heading_rad: float = 0.15
-    safety_acceleration_rad_s2: float = SAFETY_ACCELERATION_RAD_S2  # the monitor's stop and retreats (the UR5's
-    safety_jerk_rad_s3: float = SAFETY_JERK_RAD_S3  # braking, see trajectory.py), in every case alike
+    # the monitor's stop and retreats, in every case alike; None: those of planned motion (``limits``). The UR5's
+    # braking (trajectory.UR5_BRAKING_*: 5 rad/s^2, 50 rad/s^3) is measured in the README, not the default
+    safety_acceleration_rad_s2: float | None = None
+    safety_jerk_rad_s3: float | None = None
 
     @property
     def safety_limits(self) -> Limits:
         """The monitor's protective stop and retreats: the velocity limits, the safety acceleration and jerk."""
-        dof = len(self.limits.velocity)
-        return Limits(self.limits.velocity, np.full(dof, self.safety_acceleration_rad_s2),
-                      np.full(dof, self.safety_jerk_rad_s3))
+        lim, acc, jerk = self.limits, self.safety_acceleration_rad_s2, self.safety_jerk_rad_s3
+        return Limits(lim.velocity, lim.acceleration if acc is None else np.full(len(lim.velocity), acc),
+                      lim.jerk if jerk is None else np.full(len(lim.velocity), jerk))
 
     @property
     def cycles(self) -> int:
@@ -844,8 +846,8 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
            "placement_m": settings.placement_m, "heading_rad": settings.heading_rad,
            "velocity_limit_rad_s": settings.limits.velocity, "acceleration_limit_rad_s2": settings.limits.acceleration,
            "jerk_limit_rad_s3": settings.limits.jerk,
-           "safety_acceleration_rad_s2": settings.safety_acceleration_rad_s2,
-           "safety_jerk_rad_s3": settings.safety_jerk_rad_s3, "commit_s": settings.commit_s,
+           "safety_acceleration_limit_rad_s2": settings.safety_limits.acceleration,
+           "safety_jerk_limit_rad_s3": settings.safety_limits.jerk, "commit_s": settings.commit_s,
            "steer_reaction_s": settings.steer_reaction_s, "steer_spread": settings.steer_spread,
            "steer_widened_s": settings.steer_widened_s, "envelope_s": settings.envelope_s, "yield_scale": settings.yield_scale,
            "yield_gain_s": settings.yield_gain_s, "yield_wait_s": settings.yield_wait_s, "summary": summary,

@@ -29,14 +29,14 @@ UR5_MAX_VELOCITY_RAD_S = np.pi  # every UR5 joint: 180 deg/s
 DEFAULT_VELOCITY_RAD_S = 0.4
 DEFAULT_ACCELERATION_RAD_S2 = 1.0
 DEFAULT_JERK_RAD_S3 = 4.0
-# The safety controller's braking (the monitor's protective stop and retreats, ISO/TS 15066's T_s), not
-# the comfort limits above. The UR5/CB3 user manual (v3.4.5, appendix A.1, Stop Category 0 from 183 deg/s,
+# The UR5's braking, for the safety controller's protective stop and retreats (ISO/TS 15066's T_s;
+# `simulate --safety-acceleration/--safety-jerk`, not the default: see the README). The UR5/CB3 user manual (v3.4.5, appendix A.1, Stop Category 0 from 183 deg/s,
 # arm fully extended, 5 kg payload) gives the base 0.31 rad in 244 ms, the shoulder 0.70 rad in 530 ms,
 # the elbow 0.22 rad in 164 ms: mean decelerations 13, 6.0 and 19.5 rad/s^2. We take 5 rad/s^2 on every
 # joint, below the slowest (shoulder, worst case), for a controlled stop; the jerk (reaching it in 0.1 s)
 # is an assumption: the manual gives no jerk. From 0.4 rad/s the stop takes 0.18 s (comfort: 0.65 s).
-SAFETY_ACCELERATION_RAD_S2 = 5.0
-SAFETY_JERK_RAD_S3 = 50.0
+UR5_BRAKING_ACCELERATION_RAD_S2 = 5.0
+UR5_BRAKING_JERK_RAD_S3 = 50.0
 BLEND_SPEED = 0.8  # passing speed at a straight-through waypoint, as a fraction of the velocity limit
 _SOLVED = (ruckig.Result.Working, ruckig.Result.Finished)
 
