@@ -83,6 +83,31 @@ def test_a_dagger_round_labels_stuck_states(tiny, tiny_weights, tmp_path):
     assert again["resumed_shards"] == 1 and again["paths"] == doc["paths"]
 
 
+def test_a_step_back_near_an_earlier_node_circles():
+    from hrcplan_gnn.dagger import CIRCLE_RAD, circles
+
+    z = np.zeros(6)
+    out = [z, z + 0.3, z + 0.6]
+    assert not circles(out) and not circles([z, z + 0.3])  # steps away from the branch
+    assert circles(out + [z + 0.5 * CIRCLE_RAD])  # back to the root, two nodes before
+    assert not circles([z, z + 0.3, z + 0.3 + 0.5 * CIRCLE_RAD])  # near only the node it grew from
+
+
+def test_circling_records_the_networks_own_steps_too(tiny, tiny_weights, monkeypatch):
+    from hrcplan.scenarios import scenarios
+    from hrcplan_gnn import dagger
+    from hrcplan_gnn.numpy_net import load as load_net
+
+    _, data, robot, *_ = tiny
+    net, _ = load_net(tiny_weights)
+    checker = ranking.scene_checker(robot, data.scenes, 0)
+    pair = scenarios(checker, 1, 0, detour=True)[0]
+    monkeypatch.setattr(dagger, "circles", lambda branch: True)  # every network step counts as circling
+    counts = [len(dagger.stuck_states(net, robot, checker, data.scenes[0], *pair, 10.0, 0, 0.02, circling=c))
+              for c in (False, True)]
+    assert counts[1] > counts[0]  # with circling, also the states the network stepped from
+
+
 def test_several_files_remember_where_each_scene_came_from(tiny):
     from hrcplan_gnn.datasets import load_expert_files
 

@@ -116,6 +116,8 @@ def dataset_dagger(
         scenes: int = typer.Option(300, "--scenes", min=1, help="training scenes drawn from the data"),
         queries: int = typer.Option(2, "--queries", min=1, help="blocked start/goal pairs per scene"),
         per_query: int = typer.Option(3, "--per-query", min=1, help="stuck states labelled by the oracle per query"),
+        circling: bool = typer.Option(False, "--circling",
+                                      help="also record states whose network step lands near an earlier node of its branch"),
         out: Path = typer.Option(..., "--out", help="output .npz; shards in OUT.parts/ make reruns resume"),
         workers: int = typer.Option(1, "--workers", min=1, help="processes"),
         seed: int = typer.Option(0, "--seed", **options.SEED)) -> None:
@@ -124,5 +126,5 @@ def dataset_dagger(
     from hrcplan_gnn.dagger import DaggerSettings, dagger_round
     from hrcplan_gnn.planner import shipped_dir
 
-    settings = DaggerSettings(queries=queries, per_query=per_query, seed=seed)
+    settings = DaggerSettings(queries=queries, per_query=per_query, seed=seed, circling=circling)
     emit_json(dagger_round(data, weights or shipped_dir(), out, scenes, settings, workers, command_line()))

@@ -7,9 +7,12 @@ own states, and where it gets stuck the network has never seen an answer. A roun
    by name as :func:`hrcplan_gnn.training.split_by_workspace` does; the benchmark's held-out
    workspaces are refused by ``dataset paths`` and so are in no such file), random start/goal pairs
    whose straight line is blocked are planned by the graph planner's neural phase with the weights
-   of this round (:func:`hrcplan_gnn.planner.neural_bidirectional`, the candidates of planning);
+   of this round (:func:`hrcplan_gnn.planner.neural_bidirectional`, the candidates and retry of
+   planning);
 2. every state where a branch could not take a network step (it took a random one, or none) is
-   recorded with its target, the other branch's tip;
+   recorded with its target, the other branch's tip; with ``circling``, also every state from which
+   the network's step landed within ``CIRCLE_RAD`` of an earlier node of its own branch (the tips
+   circling in a local minimum: valid steps that go nowhere, so no random step is ever taken there);
 3. up to ``per_query`` of them per query are labelled by the oracle as expert paths are
    (:func:`hrcplan_gnn.datasets.best_expert_path`: the shortest of several shortcut RRT-Connect
    paths from the state to its target), resampled to the network's step.
@@ -32,6 +35,7 @@ import numpy as np
 from hrcplan.io import atomic_save
 
 SCENES_PER_SHARD = 10
+CIRCLE_RAD = 0.15  # a step landing this close (largest joint difference) to an earlier node of its branch circles
 
 
 @dataclass(frozen=True)
@@ -40,13 +44,14 @@ class DaggerSettings:
     per_query: int = 3  # stuck states labelled per query
     planner_time_s: float = 2.0  # the neural phase's time limit per query
     seed: int = 0
+    circling: bool = False  # also record the states whose network step circles (see the module)
 
 
 def stuck_states(net, robot, checker, record: dict, start: np.ndarray, goal: np.ndarray, time_s: float,
-                 seed: int, resolution_rad: float) -> list[tuple[np.ndarray, np.ndarray]]:
+                 seed: int, resolution_rad: float, circling: bool = False) -> list[tuple[np.ndarray, np.ndarray]]:
     """The (state, target) pairs (dof,) rad where the graph planner's neural phase, planning
     ``start`` -> ``goal`` in the scene ``record`` with ``net`` (motions checked at ``resolution_rad``),
-    could not take a network step."""
+    could not take a network step, or (``circling``) took one that circles (:func:`circles`)."""
     from hrcplan.planning import PlanningProblem
     from hrcplan_gnn.datasets import scene_from_record
     from hrcplan_gnn.deadline import Deadline, TimedValidity
@@ -61,13 +66,20 @@ def stuck_states(net, robot, checker, record: dict, start: np.ndarray, goal: np.
                            defaults.perturbations, np.random.default_rng(seed))
     found = []
 
-    def observe(tips, targets, taken):
-        found.extend((tips[b].copy(), targets[b].copy()) for b, t in enumerate(taken) if t != "proposer")
+    def observe(tips, targets, taken, branches):
+        found.extend((tips[b].copy(), targets[b].copy()) for b, t in enumerate(taken)
+                     if t != "proposer" or (circling and circles(branches[b])))
 
     stats = {"rejected_states": 0, "rejected_motions": 0, "proposer_steps": 0, "random_steps": 0}
     neural_bidirectional(proposals, TimedValidity(problem.validity, deadline), start, goal, problem.resolution_rad,
-                         defaults.max_iters, deadline, stats, defaults.budget, observe)
+                         defaults.max_iters, deadline, stats, defaults.budget, observe, retry=defaults.retry)
     return found
+
+
+def circles(branch: list[np.ndarray]) -> bool:
+    """Whether the branch's newest node lies within ``CIRCLE_RAD`` (largest joint difference) of one of
+    its nodes before the one it grew from."""
+    return len(branch) > 2 and bool((np.abs(np.asarray(branch[:-2]) - branch[-1]).max(1) < CIRCLE_RAD).any())
 
 
 def _shard_job(args) -> tuple[int, int]:
@@ -98,7 +110,7 @@ def _shard_job(args) -> tuple[int, int]:
             if pair is None:
                 continue
             found = stuck_states(net, robot, checker, record, *pair, settings.planner_time_s,
-                                 int(rng.integers(1 << 30)), expert_settings.resolution_rad)
+                                 int(rng.integers(1 << 30)), expert_settings.resolution_rad, settings.circling)
             for k in rng.permutation(len(found))[:settings.per_query]:
                 q, target = found[k]
                 path = best_expert_path(oracle, checker, (q, target), expert_settings, rng)

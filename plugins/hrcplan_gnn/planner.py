@@ -210,7 +210,7 @@ def _choose(proposals: _Proposals, checker: TimedValidity, branches: list[list[n
 
 def neural_bidirectional(proposals: _Proposals, checker: TimedValidity, start: np.ndarray, goal: np.ndarray,
                          resolution_rad: float, max_iters: int, deadline: Deadline, stats: dict, budget: float = 3.0,
-                         observe: Callable[[np.ndarray, np.ndarray, list], None] | None = None,
+                         observe: Callable[[np.ndarray, np.ndarray, list, list], None] | None = None,
                          retry: bool = False) -> tuple[np.ndarray, bool]:
     """Grow branches from both ends with the proposals until they connect (:func:`_connect`).
 
@@ -221,8 +221,9 @@ def neural_bidirectional(proposals: _Proposals, checker: TimedValidity, start: n
     turn, and its random candidates spread wider. The budget
     is ``max_iters`` or, if fewer, ``budget`` times the steps a straight line would take plus 10.
     Counts the steps taken from the proposer's candidates (``stats["proposer_steps"]``) and from the
-    random ones (``stats["random_steps"]``). ``observe(tips, targets, taken)``, if given, sees every
-    iteration: the tips and their targets (2, dof) and per branch "proposer", "random" or None (stuck)."""
+    random ones (``stats["random_steps"]``). ``observe(tips, targets, taken, branches)``, if given, sees
+    every iteration: the tips and their targets (2, dof), per branch "proposer", "random" or None
+    (stuck), and the branches after the step (each a list of (dof,) nodes, root first)."""
     branches = [[start], [goal]]  # from the start, from the goal
     stuck = np.zeros(2)
     straight_steps = int(np.ceil(np.abs(goal - start).max() / proposals.max_step))
@@ -244,7 +245,7 @@ def neural_bidirectional(proposals: _Proposals, checker: TimedValidity, start: n
                 stats[f"{taken[b]}_steps"] += 1
             stuck[b] = 0 if c is not None else stuck[b] + 1
         if observe is not None:
-            observe(tips, tips[::-1], taken)
+            observe(tips, tips[::-1], taken, branches)
     return np.array(branches[0] + branches[1][::-1]), False
 
 
