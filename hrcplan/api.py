@@ -61,8 +61,12 @@ class Plan:
     with_prediction : bool
         Whether the predicted arm was avoided too.
     prediction : dict or None
-        With prediction: ``samples_k``, ``steps`` (predicted steps kept), ``horizon_s`` and ``cut``
-        (the scene's :attr:`~hrcplan.scene.Scene.prediction_cut`: why the horizon was shortened, or None).
+        With prediction: ``samples_k``, ``steps`` (predicted steps kept), ``horizon_s``, ``cut``
+        (the scene's :attr:`~hrcplan.scene.Scene.prediction_cut`: why the horizon was shortened, or None),
+        ``interval_variant`` (the calibration whose radius is used: "combined" pooled or
+        "combined_by_state") and ``capsule_radius_m`` (steps, 2): how far the checker widens the
+        upper-arm and forearm capsules about the mean pose at each kept step, the
+        ``capsule_radius_m`` that ``hrcplan predict`` reports.
     planner_weights : str or path or None
         The trained weights the planner was made with, if any.
     trajectory_file : dict or None
@@ -179,7 +183,12 @@ def plan(ws: "Workspace | str | Path", planner: "str | Planner | None" = None, s
         raise InputError("not a planner: it needs name, description and plan(problem)", key="planner")
     ws = ws if not isinstance(ws, (str, Path)) else load_workspace(ws)
     seed = ws.planning.seed if seed is None else int(seed)
-    arm = predicted_arm(ws, samples, seed) if with_prediction else ("current" if human else "none")
+    predictor, arm = None, ("current" if human else "none")
+    if with_prediction:
+        from hrcplan.human.predictor import load_shipped
+
+        predictor = load_shipped()
+        arm = predicted_arm(ws, samples, seed, predictor)
     scene = load_scene(ws, human=arm)
     limits = None if trajectory is None else timing.robot_limits(
         scene.robot, timing.DEFAULT_ACCELERATION_RAD_S2 if acceleration_rad_s2 is None else acceleration_rad_s2,
@@ -192,8 +201,11 @@ def plan(ws: "Workspace | str | Path", planner: "str | Planner | None" = None, s
                "joint_path_length_rad": outcome.joint_path_length_rad, "waypoints": outcome.waypoints}
     prediction = None
     if with_prediction:
+        envelope = scene.checker.human.envelope()  # what the checker widens each predicted step's capsules by
         prediction = {"samples_k": samples, "steps": scene.checker.human.steps - 1,
-                      "horizon_s": float(scene.checker.human.times_s[-1]), "cut": scene.prediction_cut}
+                      "horizon_s": float(scene.checker.human.times_s[-1]), "cut": scene.prediction_cut,
+                      "interval_variant": (predictor.calibration or {}).get("variant"),
+                      "capsule_radius_m": envelope.extra_radius[1:].tolist()}
         if outcome.success:
             metrics["min_clearance_to_predicted_samples_m"] = planning.sample_clearance(scene.checker, problem,
                                                                                         outcome.result.path)

@@ -188,6 +188,15 @@ def test_shipped_graph_with_prediction_keeps_the_margin(cli):
     doc = run.json()
     assert doc["success"] and doc["validated"] and doc["with_prediction"]
     assert doc["min_clearance_to_predicted_samples_m"] >= 0.0
+    # the plan reports the radius it widened the arm by: predict's capsule radius, same samples and seed
+    from hrcplan.human.motions import observation
+    from hrcplan.human.predictor import load_shipped
+
+    ws, shipped = wsmod.load(DISASSEMBLY), load_shipped()
+    pred = shipped.predict(observation(ws.human), 5, ws.planning.seed, (ws.human.upper_arm_length, ws.human.forearm_length))
+    reported = doc["prediction"]
+    assert reported["interval_variant"] == shipped.calibration["variant"]
+    assert np.allclose(reported["capsule_radius_m"], pred.capsule_radius_m[:reported["steps"]], atol=1e-9)
 
 
 def test_train_planner_cli(tiny_data, cli, tmp_path):
