@@ -152,10 +152,17 @@ def test_train_calibration_recalibrates_by_state_and_keeps_the_weights(tmp_path)
     card = (again / "model_card.md").read_text()
     assert b.meta["notes"] == ["recalibrated", "by state"]
     assert "calibrated by: `" in card and "Calibrated radius by state" in card and "recalibrated" in card
-    res = run("train", "calibration", "--model", again, "--data", data, "--out", tmp_path / "pooled")  # the default
+    res = run("train", "calibration", "--model", again, "--data", data, "--out", tmp_path / "kept")  # the default
+    assert res.exit_code == 0, res.output
+    assert Predictor.load(tmp_path / "kept").by_state is True  # keeps the model's choice
+    res = run("train", "calibration", "--model", again, "--data", data, "--out", tmp_path / "pooled", "--pooled")
     assert res.exit_code == 0, res.output
     assert Predictor.load(tmp_path / "pooled").by_state is False and b.by_state is True
     assert Predictor.load(first).by_state is False
+    res = run("train", "predictor", "--data", data, "--epochs", 1, "--windows-per-epoch", 64, "--init", again,
+              "--out", tmp_path / "tuned", "--seed", 3)  # fine-tuning keeps the init's calibration variant
+    assert res.exit_code == 0, res.output
+    assert Predictor.load(tmp_path / "tuned").by_state is True
     other = tmp_path / "other.npz"
     assert run("dataset", "motions", "--out", other, "--per-kind", 2, "--seed", 9).exit_code == 0
     res = run("train", "calibration", "--model", first, "--data", other, "--out", tmp_path / "bad")

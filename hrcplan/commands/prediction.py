@@ -58,14 +58,16 @@ def train_predictor(
     rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of capture files, Hz (default 25)"),
     columns: Optional[str] = typer.Option(None, "--columns", callback=options.columns, help="9 column indices of capture files"),
     augment: bool = typer.Option(True, "--augment/--no-augment", help="noise, dropout, rate, speed, size, mirror"),
-    by_state: bool = typer.Option(False, "--by-state/--pooled", help="the radius uses the calibration quantile of "
-                                  "the observed motion state (still, slow, moving) or the one pooled over all windows"),
+    by_state: Optional[bool] = typer.Option(None, "--by-state/--pooled", help="the radius uses the calibration "
+                                            "quantile of the observed motion state (still, slow, moving; as shipped) "
+                                            "or the one pooled over all windows (default: as the --init; pooled "
+                                            "without one)"),
     notes: Optional[Path] = typer.Option(None, "--notes", help="a text file of notes for the model card (one per "
                                          "non-empty line)"),
-    cue_head: bool = typer.Option(False, "--cue-head/--linear-head", help="the sigma head is an MLP fed by motion cues "
-                                  "(trained after the mean; replaces an --init's linear head; measured, not shipped: "
-                                  "see the README) or linear on the LSTM state (as shipped; not with an --init whose "
-                                  "head is cue-fed)"),
+    cue_head: Optional[bool] = typer.Option(None, "--cue-head/--linear-head", help="the sigma head is an MLP fed by "
+                                            "motion cues (as shipped; trained after the mean; replaces an --init's "
+                                            "linear head) or linear on the LSTM state (not with an --init whose head "
+                                            "is cue-fed) (default: as the --init; linear without one)"),
     head_only: bool = typer.Option(False, "--head-only", help="with --init and --cue-head: keep its LSTMs and mean "
                                    "head, train the cue-fed sigma head alone"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
@@ -74,13 +76,16 @@ def train_predictor(
     from hrcplan.human import pipeline, training
     from hrcplan.human.predictor import load_model
 
+    start = load_model(init) if init else None
+    cue_head = bool(start is not None and start.config.cues) if cue_head is None else cue_head
+    by_state = bool(start is not None and start.by_state) if by_state is None else by_state
     settings = training.TrainSettings(epochs=epochs, seed=seed, hidden=hidden, augment=augment, threads=threads,
                                       windows_per_epoch=windows, max_minutes=minutes or float("inf"), patience=patience,
                                       capture_share=capture_share, motion_share=motion_share,
                                       cue_head=cue_head, head_only=head_only,
                                       lr=lr if lr is not None else (5e-4 if init is not None else 2e-3))
     lines = _notes(notes)  # before the (long) training
-    doc = pipeline.train_predictor(data, out, settings, command_line(), load_model(init) if init else None, init,
+    doc = pipeline.train_predictor(data, out, settings, command_line(), start, init,
                                    rate, columns, test, by_state=by_state, notes=lines)
     for name, score in doc["scores"].items():
         _accuracy_table(name, score["accuracy"])
@@ -98,8 +103,9 @@ def train_calibration(
     seed: int = typer.Option(0, "--seed", **options.SEED, help="seeds the dropout masks and the 200-pose selection"),
     notes: Optional[Path] = typer.Option(None, "--notes", help="a text file of notes for the model card (one per "
                                          "non-empty line), replacing the record's notes"),
-    by_state: bool = typer.Option(False, "--by-state/--pooled", help="the radius uses the calibration quantile of "
-                                  "the observed motion state (still, slow, moving) or the one pooled over all windows"),
+    by_state: Optional[bool] = typer.Option(None, "--by-state/--pooled", help="the radius uses the calibration "
+                                            "quantile of the observed motion state (still, slow, moving) or the one "
+                                            "pooled over all windows (default: as the --model's calibration)"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
 ) -> None:
     """Re-calibrate trained weights (split conformal per motion state) on their calibration split, re-score them and

@@ -163,17 +163,18 @@ def train_predictor(data: list[Path], out: Path, settings: training.TrainSetting
 
 def recalibrate_predictor(model: str, data: Path, out: Path, command: str, test: list[Path] | None = None,
                           rate_hz: float | None = None, columns: list[int] | None = None, seed: int = 0,
-                          notes: list[str] | None = None, progress: bool = True, by_state: bool = False) -> dict:
+                          notes: list[str] | None = None, progress: bool = True, by_state: bool | None = None) -> dict:
     """Re-calibrate the weights of ``model`` on the calibration split of ``data``, the motion dataset
     (.npz) they were trained on, score its test split and the ``test`` capture files, and save the
     weights unchanged with the new calibration and card to ``out``.
 
     ``notes`` replace the record's notes (their numbers may describe the old calibration);
-    ``by_state`` as in :func:`train_predictor`.
+    ``by_state`` as in :func:`train_predictor`; None keeps the model's choice.
     """
     from hrcplan.human.predictor import load_model
 
     predictor = load_model(model)
+    by_state = predictor.by_state if by_state is None else by_state
     data = Path(data)
     trajs, sources, _ = training.load_training_data([data])
     trained = {s.get("sha256") for s in predictor.meta.get("data", [])}
