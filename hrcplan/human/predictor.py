@@ -66,6 +66,8 @@ CUES = 24  # motion cues the sigma head sees (see motion_cues)
 CUE_HIDDEN = 64
 CUE_SPEEDS_M_S = (0.1, 0.3)  # the wrist speeds whose last crossing the cues time
 BY_STATE = "combined_by_state"  # the calibration variant whose radius uses the motion state's quantile
+STATE_AND_POOLED = "combined_state_and_pooled"  # ... the larger of the state's and the pooled quantile
+RADIUS_VARIANTS = ("combined", BY_STATE, STATE_AND_POOLED)
 
 
 @dataclass(frozen=True)
@@ -439,19 +441,32 @@ class Predictor:
         return tuple(states["edges_m_s"]) if states else STATE_EDGES_M_S
 
     @property
-    def by_state(self) -> bool:
-        """Whether the radius uses the quantile of the observation's motion state (calibration
-        variant "combined_by_state") rather than the one pooled over all windows ("combined")."""
-        cal = self.calibration
-        return cal is not None and cal.get("variant") == BY_STATE and bool(cal.get("states"))
+    def variant(self) -> str | None:
+        """The calibration variant the radius uses (one of :data:`RADIUS_VARIANTS`), None uncalibrated."""
+        return None if self.calibration is None else self.calibration.get("variant", "combined")
 
-    def quantile(self, state: str | None = None) -> np.ndarray:
-        """The calibrated quantile (M, 3) that scales the combined uncertainty: that of motion
-        ``state`` when the calibration has per-state quantiles, else the pooled one."""
+    @property
+    def by_state(self) -> bool:
+        """Whether the radius depends on the observation's motion state (variant "combined_by_state":
+        the state's quantile; "combined_state_and_pooled": the larger of it and the pooled one)
+        rather than only on the quantile pooled over all windows ("combined")."""
         cal = self.calibration
-        if state is not None and cal.get("states"):
-            return np.asarray(cal["states"]["quantile"][state], dtype=float)
-        return np.asarray(cal["quantile"], dtype=float)
+        return cal is not None and self.variant in (BY_STATE, STATE_AND_POOLED) and bool(cal.get("states"))
+
+    def quantile(self, state: str | None = None, variant: str | None = None) -> np.ndarray:
+        """The calibrated quantile (M, 3) that scales the combined uncertainty of an observation in
+        motion ``state`` under ``variant`` (default the calibration's): the pooled one for
+        "combined" or without a state, the state's own for "combined_by_state", the larger of the
+        two per step and joint for "combined_state_and_pooled" (so the radius is valid both within
+        the state and over all windows: each of the two alone holds the truth with probability >=
+        level, the larger ball at least as often)."""
+        cal = self.calibration
+        pooled = np.asarray(cal["quantile"], dtype=float)
+        variant = self.variant if variant is None else variant
+        if state is None or not cal.get("states") or variant == "combined":
+            return pooled
+        own = np.asarray(cal["states"]["quantile"][state], dtype=float)
+        return np.maximum(own, pooled) if variant == STATE_AND_POOLED else own
 
     # -- files -------------------------------------------------------------------------------
     def save(self, folder: str | Path) -> Path:
@@ -479,9 +494,9 @@ class Predictor:
                                  f"got shape {q.shape}", path, "meta.calibration")
             _check_states(calibration.get("states"), model.config.predicted, path)
             variant = calibration.get("variant", "combined")
-            if variant not in ("combined", BY_STATE) or (variant == BY_STATE and not calibration.get("states")):
-                raise InputError(f"calibration variant must be 'combined' or '{BY_STATE}' (with states), got "
-                                 f"{variant!r}", path, "meta.calibration.variant")
+            if variant not in RADIUS_VARIANTS or (variant != "combined" and not calibration.get("states")):
+                raise InputError(f"calibration variant must be 'combined', '{BY_STATE}' or '{STATE_AND_POOLED}' (these "
+                                 f"two with states), got {variant!r}", path, "meta.calibration.variant")
         return cls(model, meta.get("record", {}), calibration)
 
 
