@@ -84,6 +84,12 @@ def test_the_radius_predict_reports_is_the_quantile_of_the_observations_state(tm
     p = back.predict(_line(0.8)[0], samples=3, seed=1)
     np.testing.assert_allclose(p.radius_m, 9.0 * combined_uncertainty(p.joints, p.sigma_m), rtol=1e-12)
     assert p.state == "moving"
+    back.calibration.update(variant="combined_state_and_pooled", quantile=np.full((50, 3), 2.5).tolist())
+    back.save(tmp_path / "larger")
+    back = Predictor.load(tmp_path / "larger")
+    for speed, factor in ((0.0, 2.5), (0.1, 2.5), (0.8, 3.0)):  # the larger of the state's and the pooled quantile
+        p = back.predict(_line(speed)[0], samples=3, seed=1)
+        np.testing.assert_allclose(p.radius_m, factor * combined_uncertainty(p.joints, p.sigma_m), rtol=1e-12)
 
 
 @pytest.mark.parametrize("edit, message", [
@@ -141,7 +147,7 @@ def test_train_calibration_recalibrates_by_state_and_keeps_the_weights(tmp_path)
     again = tmp_path / "again"
     (tmp_path / "notes.txt").write_text("recalibrated\n\nby state\n")
     res = run("train", "calibration", "--model", first, "--data", data, "--out", again, "--notes", tmp_path / "notes.txt",
-              "--by-state")
+              "--radius", "state")
     assert res.exit_code == 0, res.output
     doc = json.loads(res.stdout)
     assert doc["schema"] == "hrcplan.train.calibration/1" and doc["calibration"]["variant"] == "combined_by_state"
@@ -155,9 +161,11 @@ def test_train_calibration_recalibrates_by_state_and_keeps_the_weights(tmp_path)
     res = run("train", "calibration", "--model", again, "--data", data, "--out", tmp_path / "kept")  # the default
     assert res.exit_code == 0, res.output
     assert Predictor.load(tmp_path / "kept").by_state is True  # keeps the model's choice
-    res = run("train", "calibration", "--model", again, "--data", data, "--out", tmp_path / "pooled", "--pooled")
+    res = run("train", "calibration", "--model", again, "--data", data, "--out", tmp_path / "pooled", "--radius", "pooled")
     assert res.exit_code == 0, res.output
     assert Predictor.load(tmp_path / "pooled").by_state is False and b.by_state is True
+    res = run("train", "calibration", "--model", again, "--data", data, "--out", tmp_path / "wide", "--radius", "wide")
+    assert res.exit_code == 2 and "--radius" in res.stderr and not (tmp_path / "wide" / "model.pt").exists()
     assert Predictor.load(first).by_state is False
     res = run("train", "predictor", "--data", data, "--epochs", 1, "--windows-per-epoch", 64, "--init", again,
               "--out", tmp_path / "tuned", "--seed", 3)  # fine-tuning keeps the init's calibration variant
@@ -170,13 +178,14 @@ def test_train_calibration_recalibrates_by_state_and_keeps_the_weights(tmp_path)
 
 
 def test_shipped_radius_covers_held_out_trials_in_every_motion_state():
-    """Trials of another generator seed, never trained on: both the pooled radius (shipped) and the
-    per-state one cover 90-100 % of each state's windows (about 95 % expected; 56-217 windows a state)."""
+    """Trials of another generator seed, never trained on: the pooled radius, the per-state one and
+    their larger (shipped) cover 90-100 % of each state's windows (about 95 % expected; 56-217
+    windows a state)."""
     from hrcplan.human.predictor import load_shipped
 
     trajs = list(motions.motion_dataset(4, seed=12345, varied=24)["trajectories"])
     doc = evaluation.evaluate_windows(load_shipped(), training.cut_windows(trajs, 20), samples=5)
-    for variant in ("combined", "combined_by_state"):
+    for variant in ("combined", "combined_by_state", "combined_state_and_pooled"):
         by_state = doc["uncertainty"]["radius_by_group"][variant]["state"]
         assert set(by_state) == set(STATES)
         for row in by_state.values():

@@ -93,7 +93,8 @@ def test_dataset_and_eval_on_a_capture_file(tmp_path, capture):
     assert doc["schema"] == "hrcplan.eval.predictor/1" and doc["windows"] > 0
     assert doc["data"][0]["scored"].startswith("all windows") and len(doc["data"][0]["sha256"]) == 64
     assert set(doc["accuracy"]["methods"]) == {"model_mc_mean", "constant_velocity", "zero_velocity"}
-    assert set(doc["uncertainty"]["variants"]) == {"mc_dropout", "heteroscedastic", "combined", "combined_by_state"}
+    assert set(doc["uncertainty"]["variants"]) == {"mc_dropout", "heteroscedastic", "combined", "combined_by_state",
+                                                   "combined_state_and_pooled"}
     assert 0.0 <= doc["uncertainty"]["variants"]["combined"]["coverage"]["wrist"] <= 1.0
     by_state = doc["uncertainty"]["radius_by_group"]["combined"]["state"]
     assert sum(v["windows"] for v in by_state.values()) == doc["windows"] and set(by_state) <= {"still", "slow", "moving"}

@@ -1,5 +1,5 @@
 """Checks shared by the commands' options: bounded numbers, seeds, sample counts, output paths, joint vectors,
-capture-file columns.
+capture-file columns, the predictor's radius variant.
 
 Each is a typer ``callback`` (or the ``min``/``max`` of an int option), so a bad value is refused as
 one line naming the option before the command starts its work.
@@ -73,6 +73,22 @@ def columns(ctx, param, value: str | None) -> list[int] | None:
         raise InputError(f"--columns must list 9 indices (shoulder, elbow, wrist xyz), got {len(cols)}",
                          key="--columns")
     return cols
+
+
+# --radius of the predictor's training and calibration commands -> the calibration variant it stores
+RADIUS_VARIANTS = {"pooled": "combined", "state": "combined_by_state", "state-and-pooled": "combined_state_and_pooled"}
+RADIUS_HELP = ("the calibrated radius scales the uncertainty by the conformal quantile pooled over all windows "
+               "('pooled'), that of the observed motion state: still, slow or moving ('state'), or the larger of "
+               "the two ('state-and-pooled', as shipped)")
+
+
+def radius_variant(ctx, param, value: str | None) -> str | None:
+    """Callback of ``--radius``: one of :data:`RADIUS_VARIANTS` -> the calibration variant's name."""
+    if value is None:
+        return None
+    if value not in RADIUS_VARIANTS:
+        raise InputError(f"must be one of {', '.join(RADIUS_VARIANTS)}, got {value!r}", key=_name(param))
+    return RADIUS_VARIANTS[value]
 
 
 time_limit = bounded(0.0, MAX_TIME_LIMIT_S, " s", low_open=True)

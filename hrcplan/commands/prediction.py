@@ -58,10 +58,8 @@ def train_predictor(
     rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of capture files, Hz (default 25)"),
     columns: Optional[str] = typer.Option(None, "--columns", callback=options.columns, help="9 column indices of capture files"),
     augment: bool = typer.Option(True, "--augment/--no-augment", help="noise, dropout, rate, speed, size, mirror"),
-    by_state: Optional[bool] = typer.Option(None, "--by-state/--pooled", help="the radius uses the calibration "
-                                            "quantile of the observed motion state (still, slow, moving; as shipped) "
-                                            "or the one pooled over all windows (default: as the --init; pooled "
-                                            "without one)"),
+    radius: Optional[str] = typer.Option(None, "--radius", callback=options.radius_variant,
+                                         help=options.RADIUS_HELP + " (default: as the --init; pooled without one)"),
     notes: Optional[Path] = typer.Option(None, "--notes", help="a text file of notes for the model card (one per "
                                          "non-empty line)"),
     cue_head: Optional[bool] = typer.Option(None, "--cue-head/--linear-head", help="the sigma head is an MLP fed by "
@@ -78,7 +76,7 @@ def train_predictor(
 
     start = load_model(init) if init else None
     cue_head = bool(start is not None and start.config.cues) if cue_head is None else cue_head
-    by_state = bool(start is not None and start.by_state) if by_state is None else by_state
+    variant = radius or (start.variant if start is not None and start.variant else "combined")
     settings = training.TrainSettings(epochs=epochs, seed=seed, hidden=hidden, augment=augment, threads=threads,
                                       windows_per_epoch=windows, max_minutes=minutes or float("inf"), patience=patience,
                                       capture_share=capture_share, motion_share=motion_share,
@@ -86,7 +84,7 @@ def train_predictor(
                                       lr=lr if lr is not None else (5e-4 if init is not None else 2e-3))
     lines = _notes(notes)  # before the (long) training
     doc = pipeline.train_predictor(data, out, settings, command_line(), start, init,
-                                   rate, columns, test, by_state=by_state, notes=lines)
+                                   rate, columns, test, variant=variant, notes=lines)
     for name, score in doc["scores"].items():
         _accuracy_table(name, score["accuracy"])
     emit_json(doc)
@@ -103,9 +101,8 @@ def train_calibration(
     seed: int = typer.Option(0, "--seed", **options.SEED, help="seeds the dropout masks and the 200-pose selection"),
     notes: Optional[Path] = typer.Option(None, "--notes", help="a text file of notes for the model card (one per "
                                          "non-empty line), replacing the record's notes"),
-    by_state: Optional[bool] = typer.Option(None, "--by-state/--pooled", help="the radius uses the calibration "
-                                            "quantile of the observed motion state (still, slow, moving) or the one "
-                                            "pooled over all windows (default: as the --model's calibration)"),
+    radius: Optional[str] = typer.Option(None, "--radius", callback=options.radius_variant,
+                                         help=options.RADIUS_HELP + " (default: as the --model's)"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
 ) -> None:
     """Re-calibrate trained weights (split conformal per motion state) on their calibration split, re-score them and
@@ -117,7 +114,7 @@ def train_calibration(
     torch.set_num_threads(threads)
     lines = _notes(notes)
     doc = pipeline.recalibrate_predictor(model or "shipped", data, out, command_line(), test, rate, columns, seed,
-                                         lines, by_state=by_state)
+                                         lines, variant=radius)
     for name, score in doc["scores"].items():
         _accuracy_table(name, score["accuracy"])
     emit_json(doc)

@@ -4,7 +4,8 @@
   constant-velocity extrapolations of the same cleaned observation;
 * uncertainty: for each variant — ``mc_dropout`` (the sample spread, paper Eq. 4),
   ``heteroscedastic`` (the sigma head alone), ``combined`` (both, what the radius scales) and
-  ``combined_by_state`` (the radius itself with each motion state's own quantile) — Pearson r
+  ``combined_by_state`` (the radius itself with each motion state's own quantile) and
+  ``combined_state_and_pooled`` (the radius with the larger of the state's and the pooled quantile) — Pearson r
   between uncertainty and error across >= 200 poses (horizon means), across (pose, step) pairs
   and across all windows (horizon means), and the coverage and mean radius of its split-conformal
   95 % interval; and for the pooled and the per-state radius, per motion state and window type,
@@ -29,10 +30,11 @@ from hrcplan.human import calibration as conformal
 from hrcplan.human.arm import ELBOW, SHOULDER, WRIST, rot_z
 from hrcplan.human.filtering import clean_observation
 from hrcplan.human.motions import DT_S, arm_ik
-from hrcplan.human.predictor import BY_STATE, STATE_EDGES_M_S, STATES, Predictor, combined_uncertainty
+from hrcplan.human.predictor import (BY_STATE, RADIUS_VARIANTS, STATE_AND_POOLED, STATE_EDGES_M_S, STATES, Predictor,
+                                     combined_uncertainty)
 
 JOINTS = {"shoulder": SHOULDER, "elbow": ELBOW, "wrist": WRIST}
-VARIANTS = ("mc_dropout", "heteroscedastic", "combined", "combined_by_state")
+VARIANTS = ("mc_dropout", "heteroscedastic", "combined", BY_STATE, STATE_AND_POOLED)
 LEVEL = 0.95
 SAMPLES_K = 5
 TABLE_STEPS = (4, 12, 24, 49)  # 0.2, 0.52, 1.0 and 2.0 s ahead
@@ -239,9 +241,10 @@ def evaluate_windows(predictor: Predictor, windows: np.ndarray, samples: int = S
         quantiles = {k: np.asarray(v, float) for k, v in cal["variants"].items()}
     states = predictor.states(obs)
     if quantiles is not None and cal is not None and cal.get("states"):
-        # the radius itself is this variant's uncertainty (quantile 1): q of the window's state times u
-        unc["combined_by_state"] = np.stack([predictor.quantile(str(g)) for g in states]) * unc["combined"]
-        quantiles = {**quantiles, "combined_by_state": np.ones_like(quantiles["combined"])}
+        # the radius itself is these variants' uncertainty (quantile 1): q of the window's state times u
+        for variant in (BY_STATE, STATE_AND_POOLED):
+            unc[variant] = np.stack([predictor.quantile(str(g), variant) for g in states]) * unc["combined"]
+            quantiles = {**quantiles, variant: np.ones_like(quantiles["combined"])}
     study = _uncertainty(error, unc, poses, seed, quantiles)
     pick = study.pop("pose_indices")
     if quantiles is not None:
@@ -249,7 +252,7 @@ def evaluate_windows(predictor: Predictor, windows: np.ndarray, samples: int = S
         if moving is not None:
             groups["window_type"] = window_types(moving, n)
         study["radius_by_group"] = {v: {by: radius_table(error, quantiles[v][None] * unc[v], g) for by, g in groups.items()}
-                                    for v in ("combined", "combined_by_state") if v in quantiles}
+                                    for v in RADIUS_VARIANTS if v in quantiles}
     accuracy = _accuracy(mean, obs, truth, samples)
     if moving is not None:
         accuracy["by_window_type"] = by_window_type(mean, obs, truth, moving)
@@ -262,15 +265,18 @@ def evaluate_windows(predictor: Predictor, windows: np.ndarray, samples: int = S
 
 
 def calibrate(predictor: Predictor, windows: np.ndarray, level: float = LEVEL, samples: int = SAMPLES_K,
-              seed: int = 0, advance: Callable[[int], None] | None = None, by_state: bool = False) -> dict:
+              seed: int = 0, advance: Callable[[int], None] | None = None, variant: str = "combined") -> dict:
     """Split-conformal quantiles per step and joint for every variant on calibration ``windows``.
 
     Returns the calibration a :class:`Predictor` stores: ``level``, ``samples_k``, ``n`` (windows),
     ``quantile`` (M, 3) of the combined variant pooled over all windows, ``variants``, and
     ``states``: the group-conditional quantiles of the combined variant per motion state
     (``edges_m_s``, ``quantile`` per state, calibration ``windows`` per state and the states
-    ``pooled`` for want of windows). ``variant`` names the one the radius uses: "combined_by_state"
-    (``by_state``) or "combined" (pooled)."""
+    ``pooled`` for want of windows). ``variant`` names the one the radius uses, one of
+    :data:`~hrcplan.human.predictor.RADIUS_VARIANTS`: "combined" (pooled), "combined_by_state" or
+    "combined_state_and_pooled" (see :meth:`~hrcplan.human.predictor.Predictor.quantile`)."""
+    if variant not in RADIUS_VARIANTS:
+        raise ValueError(f"variant must be one of {RADIUS_VARIANTS}, got {variant!r}")
     n = predictor.config.observed
     joints, sigma = predict_windows(predictor, windows[:, :n], samples, seed, advance=advance)
     error = np.linalg.norm(joints.mean(axis=1) - windows[:, n:], axis=-1)
@@ -278,7 +284,7 @@ def calibrate(predictor: Predictor, windows: np.ndarray, level: float = LEVEL, s
     variants = {k: conformal.calibrate(error, u, level) for k, u in unc.items()}
     states = predictor.states(windows[:, :n], STATE_EDGES_M_S)
     per_state, pooled = conformal.calibrate_by_group(error, unc["combined"], states, STATES, level)
-    return {"level": level, "samples_k": samples, "n": len(windows), "variant": BY_STATE if by_state else "combined",
+    return {"level": level, "samples_k": samples, "n": len(windows), "variant": variant,
             "quantile": variants["combined"].tolist(), "variants": {k: v.tolist() for k, v in variants.items()},
             "states": {"edges_m_s": list(STATE_EDGES_M_S), "quantile": {k: v.tolist() for k, v in per_state.items()},
                        "windows": {k: int((states == k).sum()) for k in STATES}, "pooled": pooled}}

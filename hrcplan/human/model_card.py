@@ -25,8 +25,9 @@ SUMMARY = (
     "and the observed speeds, lift, dwell time and hand position, trained after the mean so that the MC spread "
     "plus its variance fit the MC mean's error). The calibrated radius (finite-sample "
     "split-conformal per step and joint, on a calibration split; with variant combined_by_state per motion state "
-    "of the observation: still, slow or moving) is what `predict` reports and what the planner's collision checker "
-    "widens the arm capsules by.")
+    "of the observation: still, slow or moving; with combined_state_and_pooled the larger of the state's and the "
+    "pooled quantile) is what `predict` reports and what the planner's collision checker widens the arm capsules "
+    "by.")
 
 
 def _accuracy_table(name: str, acc: dict) -> dict:

@@ -69,12 +69,12 @@ def _score(predictor: Predictor, sets: dict[str, np.ndarray], seed: int, progres
     return out
 
 
-def _calibrated(predictor: Predictor, calib: np.ndarray, seed: int, progress: bool, by_state: bool) -> dict:
+def _calibrated(predictor: Predictor, calib: np.ndarray, seed: int, progress: bool, variant: str) -> dict:
     """The predictor's split-conformal calibration on the windows ``calib``, with a progress bar."""
     with _progress(progress) as bar:
         task = bar.add_task("calibrate", total=len(calib))
         return evaluation.calibrate(predictor, calib, seed=seed, advance=lambda n: bar.advance(task, n),
-                                    by_state=by_state)
+                                    variant=variant)
 
 
 def _calibration_summary(cal: dict) -> dict:
@@ -104,11 +104,12 @@ def _test_files(paths: list[Path] | None, rate_hz: float | None, columns: list[i
 def train_predictor(data: list[Path], out: Path, settings: training.TrainSettings, command: str,
                     init: Predictor | None = None, init_name: str | None = None, rate_hz: float | None = None,
                     columns: list[int] | None = None, test: list[Path] | None = None,
-                    progress: bool = True, by_state: bool = False, notes: list[str] | None = None) -> dict:
+                    progress: bool = True, variant: str = "combined", notes: list[str] | None = None) -> dict:
     """Train, calibrate, evaluate and save a predictor to ``out`` (model.pt, model_card.md).
 
     ``test``: capture files never trained on (same ``rate_hz`` and ``columns``), scored for the card.
-    ``by_state``: the radius uses the quantile of the observation's motion state (else the pooled one).
+    ``variant``: the calibration variant the radius uses (:data:`~hrcplan.human.predictor.RADIUS_VARIANTS`:
+    the pooled quantile, the observation's motion state's, or the larger of the two).
     ``notes``: lines for the card's notes.
     """
     import torch
@@ -123,7 +124,7 @@ def train_predictor(data: list[Path], out: Path, settings: training.TrainSetting
     calib = training.cut_windows([trajs[i] for i in parts["calib"]], EVAL_STRIDE)
     if not len(calib):
         raise InputError("no calibration windows: give more trajectories")
-    predictor.calibration = _calibrated(predictor, calib, settings.seed, progress, by_state)
+    predictor.calibration = _calibrated(predictor, calib, settings.seed, progress, variant)
     sets, moving = {}, {}
     for path, source in zip(data, sources):
         members = [i for i in parts["test"] if groups[i] == source["group"]]
@@ -163,18 +164,18 @@ def train_predictor(data: list[Path], out: Path, settings: training.TrainSetting
 
 def recalibrate_predictor(model: str, data: Path, out: Path, command: str, test: list[Path] | None = None,
                           rate_hz: float | None = None, columns: list[int] | None = None, seed: int = 0,
-                          notes: list[str] | None = None, progress: bool = True, by_state: bool | None = None) -> dict:
+                          notes: list[str] | None = None, progress: bool = True, variant: str | None = None) -> dict:
     """Re-calibrate the weights of ``model`` on the calibration split of ``data``, the motion dataset
     (.npz) they were trained on, score its test split and the ``test`` capture files, and save the
     weights unchanged with the new calibration and card to ``out``.
 
     ``notes`` replace the record's notes (their numbers may describe the old calibration);
-    ``by_state`` as in :func:`train_predictor`; None keeps the model's choice.
+    ``variant`` as in :func:`train_predictor`; None keeps the model's.
     """
     from hrcplan.human.predictor import load_model
 
     predictor = load_model(model)
-    by_state = predictor.by_state if by_state is None else by_state
+    variant = (predictor.variant or "combined") if variant is None else variant
     data = Path(data)
     trajs, sources, _ = training.load_training_data([data])
     trained = {s.get("sha256") for s in predictor.meta.get("data", [])}
@@ -186,7 +187,7 @@ def recalibrate_predictor(model: str, data: Path, out: Path, command: str, test:
     extra, extra_sources = _test_files(test, rate_hz, columns, trained)  # before the (long) calibration
     parts = training.split(len(trajs), int(predictor.meta["split_seed"]))
     calib = training.cut_windows([trajs[i] for i in parts["calib"]], EVAL_STRIDE)
-    predictor.calibration = _calibrated(predictor, calib, seed, progress, by_state)
+    predictor.calibration = _calibrated(predictor, calib, seed, progress, variant)
     name = f"test split of {data.name}"
     sets = {name: training.cut_windows([trajs[i] for i in parts["test"]], EVAL_STRIDE)}
     moves = load_moves(data)
