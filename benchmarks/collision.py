@@ -2,7 +2,7 @@
 cost over hulls alone, side by side in one run.
 
     python benchmarks/collision.py [--n 20000] [--workspace workspaces/disassembly.yaml] [--motions 2000]
-                                   [--sections throughput,exact,singles,planners] [--singles 1000]
+                                   [--sections throughput,exact,singles,planners,person] [--singles 1000]
                                    [--planners rrt,rrtconnect,rrtstar,bfmt,graph] [--scenarios 2]
 
 Prints (``throughput``) configurations per second for: ``in_collision`` called per configuration
@@ -26,6 +26,11 @@ iterations done in that time), and, since the two checkers' answers differ on a 
 configurations and a planner's search then goes elsewhere, the checks the planner made with the
 exact checker (the core's validation of its path included) replayed on both: that ratio is the
 checker's cost on that planner's own work, free of the search's divergence.
+Then (``person``), on every static workspace with a seeded person and the arm now and predicted
+(K = 5, 2 s ahead, as ``benchmarks/graph_planner.py --person`` sets it), 1 thread: the checker's
+yes/no checks, which skip the arm capsules inside other ones, against the same checks with every
+capsule (random configurations and planner-like motions, best of three alternating rounds), and
+that both answer the same.
 The goal (issue 15) is an exact / hull ratio >= 0.8 on the static workspaces. Tables go to
 stderr, a JSON document (schema hrcplan.bench.collision/1) to stdout.
 """
@@ -41,14 +46,14 @@ from pathlib import Path
 import numpy as np
 
 from hrcplan import planning, workspace
-from hrcplan.collision import CollisionChecker, HumanArm
+from hrcplan.collision import HUMAN_PREFIX, CollisionChecker, HumanArm, witness_model
 from hrcplan.experiments.harness import scenario_seed, shipped_workspaces
 from hrcplan.io import emit_json
 from hrcplan.scenarios import scenarios
 from hrcplan.scene import load_scene
 
 ROOT = Path(__file__).resolve().parents[1]
-SECTIONS = ("throughput", "exact", "singles", "planners")
+SECTIONS = ("throughput", "exact", "singles", "planners", "person")
 CHECKS = ("is_valid", "valid_batch", "all_valid", "motion_valid", "first_invalid")  # what a planner may ask
 
 
@@ -93,6 +98,8 @@ def main() -> None:
     if "planners" in sections:
         doc["planners"] = planners(args.planners.split(","), args.scenarios, args.time_limit, args.rrtstar_time,
                                    args.seed)
+    if "person" in sections:
+        doc["person"] = person(args.n // 4, args.motions // 4, args.seed)
     doc["load_average_1min_after"] = load_average()
     say(f"load average (1 min) {doc['load_average_1min_before']:.2f} before, {doc['load_average_1min_after']:.2f} "
         f"after, on {os.cpu_count()} CPUs")
@@ -187,6 +194,59 @@ def exact_cost(n: int, motions: int) -> dict:
             "unsure_share", "meshes_of_unsure")
     return {"configurations": n, "motions": motions, "rows": rows, "ratios": ratios,
             "profile_us": dict(zip(keys, map(float, p)))}
+
+
+def every_capsule(checker: CollisionChecker) -> CollisionChecker:
+    """``checker`` whose yes/no checks test every arm capsule, covered ones too (the reference)."""
+    full = CollisionChecker(checker.robot, checker.obstacles, checker.human, threads=checker.threads)
+    full.checked_geom, full.checked_mesh_geom = full.geom, full.mesh_geom
+    full.witness_geom = full._build_geometry(witness_model(full.robot.mesh_model))
+    return full
+
+
+def person(n: int, motions: int, seed: int) -> dict:
+    """Yes/no checks with the covered arm capsules skipped against every capsule, with the person's
+    arm now and predicted on every static workspace, 1 thread."""
+    from hrcplan_gnn.datasets import person_arm, random_person
+
+    say(f"\nthe person's arm now and predicted (K = 5, 2 s), 1 thread: covered capsules skipped vs every capsule, "
+        f"{n} random configurations and {motions} motions per workspace",
+        f"{'workspace':>22} {'capsules':>9} {'checked':>8} {'all cfg/s':>10} {'skip cfg/s':>11} {'ratio':>6} "
+        f"{'all mot/s':>10} {'skip mot/s':>11} {'ratio':>6} {'differ':>7}")
+    rows, totals = [], np.zeros(4)
+    for path in shipped_workspaces("static"):
+        ws = workspace.load(path)
+        rng = np.random.default_rng(scenario_seed(seed, ws.name))
+        arm = person_arm(random_person(rng), predicted=True, seed=int(rng.integers(1 << 30)))
+        skip = load_scene(ws, human=arm, check_task=False, threads=1).checker
+        full = every_capsule(skip)
+        qs = rng.uniform(skip.robot.lower, skip.robot.upper, (n, skip.robot.dof))
+        flags = full.valid_batch(qs)
+        differ = int((flags != skip.valid_batch(qs)).sum())
+        starts = qs[flags][:motions]
+        pairs = list(zip(starts, starts + rng.uniform(-0.3, 0.3, starts.shape)))
+        answers = [[c.motion_valid(a, b, 0.02) for a, b in pairs] for c in (full, skip)]
+        differ += sum(x != y for x, y in zip(*answers))
+        cfg, mot = [0.0, 0.0], [0.0, 0.0] if pairs else [float("nan")] * 2  # no free start: no motions
+        for _ in range(3):  # alternate, so that a busy moment of the machine hits both
+            for i, c in enumerate((full, skip)):
+                cfg[i] = max(cfg[i], rate(c.valid_batch, qs))
+                if pairs:
+                    mot[i] = max(mot[i], rate(lambda ps: [c.motion_valid(a, b, 0.02) for a, b in ps], pairs))
+        capsules, checked = (sum(go.name.startswith(HUMAN_PREFIX) for go in c.checked_geom.geometryObjects)
+                             for c in (full, skip))
+        rows.append({"workspace": ws.name, "arm_capsules": capsules, "arm_capsules_checked": checked,
+                     "every_capsule_configurations_per_s": cfg[0], "configurations_per_s": cfg[1],
+                     "every_capsule_motions_per_s": mot[0], "motions_per_s": mot[1], "motions": len(pairs),
+                     "answers_differ": differ})
+        totals += [n / cfg[0], n / cfg[1]] + ([len(pairs) / mot[0], len(pairs) / mot[1]] if pairs else [0, 0])
+        say(f"{ws.name:>22} {capsules:>9} {checked:>8} {cfg[0]:>10.0f} {cfg[1]:>11.0f} {cfg[1] / cfg[0]:>6.2f} "
+            f"{mot[0]:>10.0f} {mot[1]:>11.0f} {mot[1] / mot[0]:>6.2f} {differ:>7}")
+    ratios = {"configurations": totals[0] / totals[1], "motions": totals[2] / totals[3]}
+    say(f"all static workspaces: throughput skipping covered capsules / with every capsule = "
+        f"{ratios['configurations']:.2f} (configurations), {ratios['motions']:.2f} (motions); "
+        f"answers that differ: {sum(r['answers_differ'] for r in rows)}")
+    return {"configurations": n, "rows": rows, "ratios": ratios}
 
 
 def singles(n: int) -> dict:
@@ -330,7 +390,7 @@ def profile(checker: CollisionChecker, qs: np.ndarray) -> list[float]:
         return lambda q: pin.computeCollisionsInParallel(1, pool, np.asfortranarray(q.T), True)
 
     model = checker.robot.model
-    no_pairs = checker.geom.clone()
+    no_pairs = checker.checked_geom.clone()
     no_pairs.removeAllCollisionPairs()
     kinematics_only = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(model, pin.GeometryModel(), 1)
     broad_only = pin.TreeBroadPhaseManagerPool_DynamicAABBTreeCollisionManager(model, no_pairs, 1)

@@ -22,7 +22,11 @@ contacts stop at the first collision. A single configuration (a planner's state 
 the same broad phases as a batch of one.
 
 The arm can be one pose or a set of poses (K samples x M predicted steps);
-:meth:`CollisionChecker.at_steps` restricts a checker to some time steps. Geometry fixed to the world (the robot's base link) is never paired with the
+:meth:`CollisionChecker.at_steps` restricts a checker to some time steps. Yes/no checks skip the
+arm capsules that lie inside another one (:func:`covered_capsules`): the union, hence every answer,
+is the same, and a predicted arm's capsules, widening with the horizon, mostly cover the earlier
+steps' (the shipped predictor's 2 s ahead: 2 to 15 of the 102 capsules left on the static
+workspaces). Geometry fixed to the world (the robot's base link) is never paired with the
 world's obstacles or the arm: nothing the robot does can change such a contact.
 
 Yes/no checks go through Pinocchio's parallel tree broad phase (one dynamic AABB tree per joint
@@ -180,18 +184,41 @@ class HumanArm:
         extra = self.extra_radius + np.stack([dev[:, :2].max(1), dev[:, 1:].max(1)], axis=1)
         return HumanArm(mean, self.radii, self.margin, self.times_s, extra)
 
+    def segments(self) -> tuple[list[str], np.ndarray, np.ndarray]:
+        """Every arm segment of every sample and step, in :meth:`capsules` order: names, ends (N, 2, 3)
+        (m) and radii (N,) (m, margin and widening included)."""
+        names = [f"{HUMAN_PREFIX}/k{k}/m{m}/{seg}" for k in range(self.samples) for m in range(self.steps)
+                 for seg in ("upper_arm", "forearm")]
+        ends = np.stack([self.joints[..., :2, :], self.joints[..., 1:, :]], axis=-2).reshape(-1, 2, 3)
+        radii = (np.asarray(self.radii) + self.margin + self.extra_radius)[None].repeat(self.samples, 0).reshape(-1)
+        return names, ends, radii
+
     def capsules(self):
         """Yield (name, coal.Capsule, SE3) for every arm segment of every sample and step."""
-        names = ("upper_arm", "forearm")
-        for k in range(self.samples):
-            for m in range(self.steps):
-                j = self.joints[k, m]
-                for seg in range(2):
-                    p0, p1 = j[seg], j[seg + 1]
-                    length = float(np.linalg.norm(p1 - p0))
-                    radius = self.radii[seg] + self.margin + self.extra_radius[m, seg]
-                    shape = coal.Capsule(radius, max(length, 1e-6))
-                    yield f"{HUMAN_PREFIX}/k{k}/m{m}/{names[seg]}", shape, segment_placement(p0, p1)
+        names, ends, radii = self.segments()
+        for name, (p0, p1), radius in zip(names, ends, radii):
+            length = float(np.linalg.norm(p1 - p0))
+            yield name, coal.Capsule(float(radius), max(length, 1e-6)), segment_placement(p0, p1)
+
+
+COVER_SLACK_M = 1e-4  # a capsule counts as covered only this far inside another (robust to GJK's tolerance)
+
+
+def covered_capsules(ends: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """Flags (N,): capsule i (segment ``ends[i]`` (2, 3) m, radius ``radii[i]`` m) lies inside another
+    capsule, at least ``COVER_SLACK_M`` inside its surface. Capsule i is inside capsule j exactly when
+    both of its ends are within r_j - r_i of j's segment (the distance to a segment is convex, so
+    along i's segment it is largest at an end). Covering is strict, hence a partial order: every
+    covered capsule lies inside an uncovered one, and the uncovered ones have the same union."""
+    a, b = ends[:, 0], ends[:, 1]  # (N, 3): segment j from a_j to b_j
+    ab = b - a
+    p = ends.reshape(-1, 1, 2, 3)  # both ends of capsule i against every segment j
+    t = np.einsum("ijkd,jd->ijk", p - a[None, :, None], ab) / np.maximum((ab * ab).sum(1), 1e-18)[None, :, None]
+    closest = a[None, :, None] + np.clip(t, 0.0, 1.0)[..., None] * ab[None, :, None]
+    far = np.linalg.norm(p - closest, axis=-1).max(axis=2)  # (N, N): farthest end of i from segment j
+    inside = far + radii[:, None] <= radii[None, :] - COVER_SLACK_M
+    np.fill_diagonal(inside, False)
+    return inside.any(axis=1)
 
 
 @dataclass(frozen=True)
@@ -271,7 +298,14 @@ class CollisionChecker:
         self.exact = bool(exact and robot.mesh_model is not None)
         self.mesh_geom = self._build_geometry(robot.mesh_model) if self.exact else None
         self.mesh_gdata = self.mesh_geom.createData() if self.exact else None
-        self.witness_geom = self._build_geometry(witness_model(robot.mesh_model)) if self.exact else None
+        # yes/no checks (the broad-phase pools) skip arm capsules inside others: the same union, so
+        # the same answers, with fewer pairs (a predicted arm's widening capsules mostly cover the
+        # earlier steps'); check, distances and clearances name and measure every capsule
+        covered = self._covered_arm()
+        self.checked_geom = self._build_geometry(robot.collision_model, covered) if covered.any() else self.geom
+        self.checked_mesh_geom = (self._build_geometry(robot.mesh_model, covered) if covered.any() else self.mesh_geom) \
+            if self.exact else None
+        self.witness_geom = self._build_geometry(witness_model(robot.mesh_model), covered) if self.exact else None
         self.data = robot.model.createData()
         self._lower, self._upper = robot.lower - 1e-9, robot.upper + 1e-9  # rad, with a rounding tolerance
         self.pair_names = [(self.geom.geometryObjects[p.first].name, self.geom.geometryObjects[p.second].name)
@@ -284,7 +318,23 @@ class CollisionChecker:
         self._hull_share, self._proof_share, self._batches = 0.0, 1.0, 0
 
     # --- construction -------------------------------------------------------------------------
-    def _build_geometry(self, robot_geom: pin.GeometryModel) -> pin.GeometryModel:
+    def _arm(self) -> HumanArm | None:
+        """The arm as the checker sees it: each step's envelope of the samples when they are merged."""
+        if self.human is None:
+            return None
+        return self.human.envelope() if self.merge_samples and self.human.samples > 1 else self.human
+
+    def _covered_arm(self) -> np.ndarray:
+        """Flags of the arm's capsules (in :meth:`HumanArm.capsules` order) inside another one."""
+        arm = self._arm()
+        if arm is None:
+            return np.zeros(0, dtype=bool)
+        _, ends, radii = arm.segments()
+        return covered_capsules(ends, radii)
+
+    def _build_geometry(self, robot_geom: pin.GeometryModel, skip_arm: np.ndarray | None = None) -> pin.GeometryModel:
+        """The robot's geometry ``robot_geom``, the obstacles and the arm's capsules (but those flagged
+        in ``skip_arm``), with the pairs to check: moving links against the world, and self pairs."""
         geom = pin.GeometryModel()
         for go in robot_geom.geometryObjects:
             geom.addGeometryObject(go.copy())
@@ -296,10 +346,11 @@ class CollisionChecker:
         for ob in self.obstacles:
             world.append(geom.addGeometryObject(pin.GeometryObject(ob.name, 0, 0, se3(ob.pose),
                                                                    obstacle_geometry(ob))))
-        if self.human is not None:
-            arm = self.human.envelope() if self.merge_samples and self.human.samples > 1 else self.human
-            for name, shape, placement in arm.capsules():
-                world.append(geom.addGeometryObject(pin.GeometryObject(name, 0, 0, placement, shape)))
+        arm = self._arm()
+        if arm is not None:
+            for i, (name, shape, placement) in enumerate(arm.capsules()):
+                if skip_arm is None or not skip_arm[i]:
+                    world.append(geom.addGeometryObject(pin.GeometryObject(name, 0, 0, placement, shape)))
         for i in moving:
             for j in world:
                 geom.addCollisionPair(pin.CollisionPair(i, j))
@@ -347,13 +398,13 @@ class CollisionChecker:
 
     @property
     def pool(self):
-        """The broad-phase pool of the hulls (built on first use)."""
-        return self._broadphase_pool("_pool", self.geom)
+        """The broad-phase pool of the hulls (built on first use; no covered arm capsule)."""
+        return self._broadphase_pool("_pool", self.checked_geom)
 
     @property
     def mesh_pool(self):
-        """The broad-phase pool of the meshes (built on first use; exact checkers only)."""
-        return self._broadphase_pool("_mesh_pool", self.mesh_geom)
+        """The broad-phase pool of the meshes (built on first use; exact checkers only; no covered arm capsule)."""
+        return self._broadphase_pool("_mesh_pool", self.checked_mesh_geom)
 
     @property
     def witness_pool(self):

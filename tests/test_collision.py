@@ -10,8 +10,8 @@ import pytest
 
 from conftest import DISASSEMBLY, FIXTURES, STATIC
 from hrcplan import workspace
-from hrcplan.collision import (PARALLEL_MIN_BATCH, WITNESS_FIRST_ABOVE, WITNESS_TRIANGLES, CollisionChecker, HumanArm,
-                               witness_model)
+from hrcplan.collision import (COVER_SLACK_M, PARALLEL_MIN_BATCH, WITNESS_FIRST_ABOVE, WITNESS_TRIANGLES,
+                               CollisionChecker, HumanArm, covered_capsules, witness_model)
 from hrcplan.robot import load_robot
 from hrcplan.scene import load_scene
 from hrcplan.workspace import Obstacle, Pose, RobotSpec
@@ -144,6 +144,46 @@ def test_predicted_poses_per_step(scene):
     assert not c.at_steps([0, 1]).in_collision(scene.start)
     assert c.at_steps([2]).in_collision(scene.start)
     assert c.at_steps([2]).human.joints.shape == (2, 1, 3, 3)
+
+
+def test_covered_capsules_against_a_dense_reference():
+    """Capsule i is covered when every point of its segment, sampled densely, is within r_j - r_i of
+    some other capsule j's segment (the flags look at the two ends only)."""
+    rng = np.random.default_rng(5)
+    ends = rng.normal(0.0, 0.15, (60, 2, 3))
+    radii = rng.uniform(0.02, 0.4, 60)
+    flags = covered_capsules(ends, radii)
+    t = np.linspace(0.0, 1.0, 201)[:, None]
+
+    def seg_distance(p, a, b):  # (T, 3) points to segment a-b
+        s = np.clip((p - a) @ (b - a) / max((b - a) @ (b - a), 1e-18), 0.0, 1.0)[:, None]
+        return np.linalg.norm(p - (a + s * (b - a)), axis=1)
+
+    for i in range(len(ends)):
+        points = ends[i, 0] + t * (ends[i, 1] - ends[i, 0])
+        inside = [seg_distance(points, *ends[j]).max() + radii[i] <= radii[j] - COVER_SLACK_M
+                  for j in range(len(ends)) if j != i]
+        assert flags[i] == any(inside)
+    assert 0 < flags.sum() < len(flags)
+
+
+def test_yes_no_checks_skip_covered_arm_capsules_with_the_same_answers(scene):
+    """A predicted arm whose widening capsules cover the earlier steps': the pools skip the covered
+    capsules and answer as ``check`` does with every capsule (the reference), batch and single."""
+    base = scene.checker.human.joints[0, 0]
+    drift = np.linspace(0.0, 0.06, 13)[:, None, None] * np.array([1.0, 0.0, 0.0])
+    joints = (base + drift)[None]  # K = 1, M = 13 steps, drifting 6 cm
+    widen = np.linspace(0.0, 0.2, 13)[:, None].repeat(2, 1)  # growing faster than the drift
+    arm = HumanArm(joints, (0.05, 0.04), 0.05, np.linspace(0.0, 1.2, 13), widen)
+    c = scene.checker.with_human(arm)
+    assert c.checked_geom.ngeoms < c.geom.ngeoms - 12  # most of the 26 capsules are covered
+    assert len(c.checked_geom.collisionPairs) < len(c.geom.collisionPairs)
+    rng = np.random.default_rng(4)
+    qs = rng.uniform(scene.robot.lower / 2, scene.robot.upper / 2, (600, 6))
+    reference = np.array([c.check(q).in_collision for q in qs])
+    assert 0.1 < reference.mean() < 0.9
+    np.testing.assert_array_equal(c.collides_batch(qs), reference)
+    np.testing.assert_array_equal([c.in_collision(q) for q in qs[:200]], reference[:200])
 
 
 def test_motion_and_path_checks(two_link):
