@@ -3,6 +3,13 @@ from its training, measured side by side in one run.
 
     python benchmarks/graph_planner.py [--scenarios 20] [--time-limit 5] [--seed 0] [--person]
                                        [--weights FOLDER] [--baseline-weights FOLDER] [--previous-planner]
+                                       [--only WORKSPACE...] [--card MODEL_CARD.md]
+    python benchmarks/graph_planner.py --merge OUTPUT.json... [--card MODEL_CARD.md]
+
+A long run (with --person most queries are solved by no planner, and each costs every planner's
+time limit, RRT* ten times it: about 80 s) can be split per workspace (``--only``) and the outputs
+merged into one table (``--merge``: outputs of one kind, with or without the person, one seed, time
+limit and scenario count, on different queries; anything else is refused).
 
 Built on the experiment harness (:mod:`hrcplan.experiments.harness`). For each seeded start/goal
 pair whose straight line is blocked (:func:`hrcplan.scenarios.scenarios` with ``detour``; the easy
@@ -38,6 +45,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 from rich.table import Table
@@ -94,17 +102,20 @@ LABELS = {"graph": "graph (with repair)",
 def write_card_section(args, summary: dict, ratios: dict) -> None:
     """Put this run's table into the model card, replacing the section of an earlier run of the
     same kind (static or with the person)."""
-    from pathlib import Path
-
     from hrcplan.io import atomic_write_text
 
     title = "## Planning benchmark" + (", with the person's arm (now + 5 predicted samples)" if args.person else
                                        ", static")
-    lines = [title, "", f"`python benchmarks/graph_planner.py --scenarios {args.scenarios} --time-limit "
-             f"{args.time_limit:g} --seed {args.seed}{' --person' if args.person else ''}"
-             f"{' --previous-planner' if args.previous_planner else ''}`: held-out workspaces "
+    merged = getattr(args, "merged", None)
+    command = (f"`python benchmarks/graph_planner.py --scenarios {args.scenarios} --time-limit {args.time_limit:g} "
+               f"--seed {args.seed}{' --person' if args.person else ''}"
+               f"{' --previous-planner' if 'graph_previous' in summary else ''}`")
+    if merged:
+        command += (" run one held-out workspace at a time (`--only " + "`, `--only ".join(" ".join(o) for o in merged)
+                    + "`, one after the other) and merged (`--merge`)")
+    lines = [title, "", f"{command}: held-out workspaces "
              f"{', '.join(HELD_OUT)} (never in the training data), start/goal pairs whose straight line is "
-             "blocked, one run, planners side by side.", "",
+             f"blocked, {'planners side by side on each query' if merged else 'one run, planners side by side'}.", "",
              "| planner | runs | success | neural-only (proposer steps only) | neural-only of solvable queries "
              "| with random candidates (old measure) | median time (s) | median EE length (m) |",
              "|---|---|---|---|---|---|---|---|"]
@@ -144,12 +155,44 @@ def main() -> None:
     ap.add_argument("--merge", nargs="*", default=None,
                     help="summarise the runs of these earlier outputs (e.g. one per workspace) instead of running")
     args = ap.parse_args()
+    unknown = sorted(set(args.only) - set(HELD_OUT))
+    if unknown or not args.only:
+        ap.error(f"--only: {', '.join(unknown) or 'no workspace'}; the held-out workspaces are {', '.join(HELD_OUT)}")
+    if args.card and not Path(args.card).is_file():
+        ap.error(f"--card: {args.card}: no such file")
     if args.merge:
-        import json
-
-        rows = [r for f in args.merge for r in json.loads(open(f).read())["runs"]]
-        return report(args, rows)
+        return report(args, merged(ap, args))
     report(args, run_all(args))
+
+
+def merged(ap: argparse.ArgumentParser, args) -> list[dict]:
+    """The runs of the ``--merge`` outputs, which must be runs of one kind (with or without the
+    person, one seed, time limit and scenario count) on different queries; ``args`` takes their
+    settings, for the table and the card."""
+    import json
+
+    docs = []
+    for name in args.merge:
+        try:
+            doc = json.loads(open(name).read())
+        except (OSError, ValueError) as exc:
+            ap.error(f"--merge: {name}: {exc.strerror if isinstance(exc, OSError) else 'not JSON'}")
+        if not isinstance(doc, dict) or doc.get("schema") != "hrcplan.bench.graph_planner/1":
+            ap.error(f"--merge: {name}: not a hrcplan.bench.graph_planner/1 document")
+        docs.append(doc)
+    for key in ("person", "seed", "time_limit_s", "scenarios"):
+        values = {doc.get(key, getattr(args, key.removesuffix("_s"))) for doc in docs}
+        if len(values) > 1:
+            ap.error(f"--merge: the outputs differ in {key} ({', '.join(map(str, sorted(values, key=str)))})")
+        if key == "person" and args.person and values != {True}:
+            ap.error("--merge: --person given, but the outputs were run without the person")
+        setattr(args, key.removesuffix("_s"), values.pop())
+    rows = [r for doc in docs for r in doc["runs"]]
+    queries = [(r["workspace"], r["scenario"]) for r in rows if r["planner"] == "graph"]
+    if len(set(queries)) < len(queries):
+        ap.error("--merge: a query is in more than one output (merge runs of different workspaces)")
+    args.merged = [sorted({r["workspace"].removeprefix("static_") for r in doc["runs"]}) for doc in docs]
+    return rows
 
 
 def run_all(args) -> list[dict]:
@@ -267,7 +310,8 @@ def report(args, rows: list[dict]) -> None:
     if args.card:
         write_card_section(args, summary, ratios)
     emit_json({"schema": "hrcplan.bench.graph_planner/1", "person": args.person, "seed": args.seed,
-               "held_out": list(HELD_OUT), "summary": summary, "ratios": ratios, "runs": rows})
+               "time_limit_s": args.time_limit, "scenarios": args.scenarios, "held_out": list(HELD_OUT),
+               "summary": summary, "ratios": ratios, "runs": rows})
 
 
 if __name__ == "__main__":
