@@ -202,6 +202,7 @@ class HumanArm:
 
 
 COVER_SLACK_M = 1e-4  # a capsule counts as covered only this far inside another (robust to GJK's tolerance)
+COVER_MAX_CAPSULES = 512  # more arm capsules are all checked: finding the covered ones is quadratic (0.2 s at 512)
 
 
 def covered_capsules(ends: np.ndarray, radii: np.ndarray) -> np.ndarray:
@@ -212,13 +213,17 @@ def covered_capsules(ends: np.ndarray, radii: np.ndarray) -> np.ndarray:
     covered capsule lies inside an uncovered one, and the uncovered ones have the same union."""
     a, b = ends[:, 0], ends[:, 1]  # (N, 3): segment j from a_j to b_j
     ab = b - a
-    p = ends.reshape(-1, 1, 2, 3)  # both ends of capsule i against every segment j
-    t = np.einsum("ijkd,jd->ijk", p - a[None, :, None], ab) / np.maximum((ab * ab).sum(1), 1e-18)[None, :, None]
-    closest = a[None, :, None] + np.clip(t, 0.0, 1.0)[..., None] * ab[None, :, None]
-    far = np.linalg.norm(p - closest, axis=-1).max(axis=2)  # (N, N): farthest end of i from segment j
-    inside = far + radii[:, None] <= radii[None, :] - COVER_SLACK_M
-    np.fill_diagonal(inside, False)
-    return inside.any(axis=1)
+    ab2 = np.maximum((ab * ab).sum(1), 1e-18)
+    covered = np.zeros(len(ends), dtype=bool)
+    rows = max(1, (1 << 18) // max(1, len(ends)))  # capsules i per chunk: bounded memory for K x M capsules
+    for i0 in range(0, len(ends), rows):
+        p = ends[i0:i0 + rows, None]  # (n, 1, 2, 3): both ends of capsule i against every segment j
+        t = np.clip(np.einsum("ijkd,jd->ijk", p - a[None, :, None], ab) / ab2[None, :, None], 0.0, 1.0)
+        far = np.linalg.norm(p - (a[None, :, None] + t[..., None] * ab[None, :, None]), axis=-1).max(axis=2)
+        inside = far + radii[i0:i0 + rows, None] <= radii[None, :] - COVER_SLACK_M  # (n, N)
+        inside[np.arange(len(p)), np.arange(i0, i0 + len(p))] = False  # not inside itself
+        covered[i0:i0 + rows] = inside.any(axis=1)
+    return covered
 
 
 @dataclass(frozen=True)
@@ -298,14 +303,6 @@ class CollisionChecker:
         self.exact = bool(exact and robot.mesh_model is not None)
         self.mesh_geom = self._build_geometry(robot.mesh_model) if self.exact else None
         self.mesh_gdata = self.mesh_geom.createData() if self.exact else None
-        # yes/no checks (the broad-phase pools) skip arm capsules inside others: the same union, so
-        # the same answers, with fewer pairs (a predicted arm's widening capsules mostly cover the
-        # earlier steps'); check, distances and clearances name and measure every capsule
-        covered = self._covered_arm()
-        self.checked_geom = self._build_geometry(robot.collision_model, covered) if covered.any() else self.geom
-        self.checked_mesh_geom = (self._build_geometry(robot.mesh_model, covered) if covered.any() else self.mesh_geom) \
-            if self.exact else None
-        self.witness_geom = self._build_geometry(witness_model(robot.mesh_model), covered) if self.exact else None
         self.data = robot.model.createData()
         self._lower, self._upper = robot.lower - 1e-9, robot.upper + 1e-9  # rad, with a rounding tolerance
         self.pair_names = [(self.geom.geometryObjects[p.first].name, self.geom.geometryObjects[p.second].name)
@@ -324,13 +321,36 @@ class CollisionChecker:
             return None
         return self.human.envelope() if self.merge_samples and self.human.samples > 1 else self.human
 
+    # yes/no checks (the broad-phase pools) skip arm capsules inside others: the same union, so the
+    # same answers, with fewer pairs (a predicted arm's widening capsules mostly cover the earlier
+    # steps'); check, distances and clearances name and measure every capsule. Built on first use.
+    @functools.cached_property
     def _covered_arm(self) -> np.ndarray:
         """Flags of the arm's capsules (in :meth:`HumanArm.capsules` order) inside another one."""
         arm = self._arm()
         if arm is None:
             return np.zeros(0, dtype=bool)
         _, ends, radii = arm.segments()
-        return covered_capsules(ends, radii)
+        return covered_capsules(ends, radii) if len(radii) <= COVER_MAX_CAPSULES else np.zeros(len(radii), bool)
+
+    @functools.cached_property
+    def checked_geom(self) -> pin.GeometryModel:
+        """The hulls' geometry of yes/no checks: :attr:`geom` without the covered arm capsules."""
+        covered = self._covered_arm
+        return self._build_geometry(self.robot.collision_model, covered) if covered.any() else self.geom
+
+    @functools.cached_property
+    def checked_mesh_geom(self) -> pin.GeometryModel | None:
+        """The meshes' geometry of yes/no checks (exact checkers): :attr:`mesh_geom` without the covered capsules."""
+        if not self.exact:
+            return None
+        covered = self._covered_arm
+        return self._build_geometry(self.robot.mesh_model, covered) if covered.any() else self.mesh_geom
+
+    @functools.cached_property
+    def witness_geom(self) -> pin.GeometryModel | None:
+        """The witnesses' geometry of yes/no checks (exact checkers), without the covered capsules."""
+        return self._build_geometry(witness_model(self.robot.mesh_model), self._covered_arm) if self.exact else None
 
     def _build_geometry(self, robot_geom: pin.GeometryModel, skip_arm: np.ndarray | None = None) -> pin.GeometryModel:
         """The robot's geometry ``robot_geom``, the obstacles and the arm's capsules (but those flagged
