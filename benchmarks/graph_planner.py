@@ -8,8 +8,9 @@ from its training, measured side by side in one run.
 
 A long run (with --person most queries are solved by no planner, and each costs every planner's
 time limit, RRT* ten times it: about 80 s) can be split per workspace (``--only``) and the outputs
-merged into one table (``--merge``: outputs of one kind, with or without the person, one seed, time
-limit and scenario count, on different queries; anything else is refused).
+merged into one table (``--merge``: outputs of one kind, with or without the person, one seed and
+time limit, on different queries; anything else is refused); ``--first-scenario`` extends an earlier
+run of a workspace to more ``--scenarios`` (the first ones are the same pairs).
 
 Built on the experiment harness (:mod:`hrcplan.experiments.harness`). For each seeded start/goal
 pair whose straight line is blocked (:func:`hrcplan.scenarios.scenarios` with ``detour``; the easy
@@ -44,7 +45,9 @@ of queries no planner solved (none are dropped); the JSON document
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -99,20 +102,20 @@ LABELS = {"graph": "graph (with repair)",
           "rrtstar": "RRT* (10x graph's time)", "rrtconnect_shortcut": "RRT-Connect + graph's shortcutting"}
 
 
-def write_card_section(args, summary: dict, ratios: dict) -> None:
+def write_card_section(args, summary: dict, ratios: dict, queries: set) -> None:
     """Put this run's table into the model card, replacing the section of an earlier run of the
     same kind (static or with the person)."""
     from hrcplan.io import atomic_write_text
 
     title = "## Planning benchmark" + (", with the person's arm (now + 5 predicted samples)" if args.person else
                                        ", static")
-    merged = getattr(args, "merged", None)
+    merged = getattr(args, "commands", None)
     command = (f"`python benchmarks/graph_planner.py --scenarios {args.scenarios} --time-limit {args.time_limit:g} "
                f"--seed {args.seed}{' --person' if args.person else ''}"
                f"{' --previous-planner' if 'graph_previous' in summary else ''}`")
     if merged:
-        command += (" run one held-out workspace at a time (`--only " + "`, `--only ".join(" ".join(o) for o in merged)
-                    + "`, one after the other) and merged (`--merge`)")
+        command = ("runs of `python benchmarks/graph_planner.py` one after the other (`" + "`; `".join(merged)
+                   + "`) merged with `--merge`")
     lines = [title, "", f"{command}: held-out workspaces "
              f"{', '.join(HELD_OUT)} (never in the training data), start/goal pairs whose straight line is "
              f"blocked, {'planners side by side on each query' if merged else 'one run, planners side by side'}.", "",
@@ -125,7 +128,8 @@ def write_card_section(args, summary: dict, ratios: dict) -> None:
         nr = f"{s['neural_only_with_random_rate']:.1%}" if "neural_only_with_random_rate" in s else ""
         lines.append(f"| {LABELS[name]} | {s['runs']} | {s['success_rate']:.1%} | {no} | {ns} | {nr} | "
                      f"{s['median_planning_time_s']:.3f} | {s['median_ee_path_length_m']:.3f} |")
-    lines += ["", f"{ratios['queries']} queries, {ratios['unsolved_by_any_planner']} solved by no planner of the run "
+    per = ", ".join(f"{w} {n}" for w, n in sorted(Counter(w for w, _ in queries).items()))
+    lines += ["", f"{ratios['queries']} queries ({per}), {ratios['unsolved_by_any_planner']} solved by no planner of the run "
               "(counted as failures in every rate; solvable = solved by some planner of the run).", "",
               "Ratios: " + "; ".join(f"{k} {v:.3f}" for k, v in ratios.items()), ""]
     card = Path(args.card)
@@ -152,6 +156,8 @@ def main() -> None:
                     help="also run the planner without issue 12's retry and fine re-shortcut (same weights)")
     ap.add_argument("--card", default=None, help="model card (Markdown) to write this run's table into")
     ap.add_argument("--only", nargs="*", default=list(HELD_OUT), help="run these held-out workspaces only")
+    ap.add_argument("--first-scenario", type=int, default=0,
+                    help="skip the scenarios before this one (extend an earlier run to more --scenarios; merge them)")
     ap.add_argument("--merge", nargs="*", default=None,
                     help="summarise the runs of these earlier outputs (e.g. one per workspace) instead of running")
     args = ap.parse_args()
@@ -180,7 +186,7 @@ def merged(ap: argparse.ArgumentParser, args) -> list[dict]:
         if not isinstance(doc, dict) or doc.get("schema") != "hrcplan.bench.graph_planner/1":
             ap.error(f"--merge: {name}: not a hrcplan.bench.graph_planner/1 document")
         docs.append(doc)
-    for key in ("person", "seed", "time_limit_s", "scenarios"):
+    for key in ("person", "seed", "time_limit_s"):
         values = {doc.get(key, getattr(args, key.removesuffix("_s"))) for doc in docs}
         if len(values) > 1:
             ap.error(f"--merge: the outputs differ in {key} ({', '.join(map(str, sorted(values, key=str)))})")
@@ -191,7 +197,9 @@ def merged(ap: argparse.ArgumentParser, args) -> list[dict]:
     queries = [(r["workspace"], r["scenario"]) for r in rows if r["planner"] == "graph"]
     if len(set(queries)) < len(queries):
         ap.error("--merge: a query is in more than one output (merge runs of different workspaces)")
-    args.merged = [sorted({r["workspace"].removeprefix("static_") for r in doc["runs"]}) for doc in docs]
+    args.scenarios = max(doc.get("scenarios", args.scenarios) for doc in docs)
+    args.commands = [c for doc in docs for c in doc.get("commands") or  # outputs before commands were recorded
+                     ["--only " + " ".join(sorted({r["workspace"].removeprefix("static_") for r in doc["runs"]}))]]
     return rows
 
 
@@ -218,7 +226,12 @@ def run_all(args) -> list[dict]:
         checker, res = scene.checker, ws.planning.resolution_rad
         pairs = scenarios(checker, args.scenarios, harness.scenario_seed(args.seed, ws.name), detour=True,
                           resolution_rad=res)
+        console.print(f"{ws.name}: {len(pairs)} of {args.scenarios} start/goal pairs found"
+                      f"{' (the free space is too small for more)' if len(pairs) < args.scenarios else ''}",
+                      highlight=False)
         for k, (start, goal) in enumerate(pairs):
+            if k < args.first_scenario:
+                continue
             seed = harness.scenario_seed(args.seed, ws.name, k)
             runs = {r.planner: r for r in harness.run_scenario(names, planners.__getitem__, checker, start, goal,
                                                                 args.time_limit, seed, res, rule)}
@@ -239,6 +252,9 @@ def run_all(args) -> list[dict]:
 
 def report(args, rows: list[dict]) -> None:
     """The table and ratios (stderr), the card section (with --card) and the JSON document (stdout)."""
+    if not rows:
+        console.print("no query: the chosen workspaces gave no start/goal pair", highlight=False)
+        raise SystemExit(1)
     names = [n for n in list(PLANNERS[:3]) + ["graph_previous", "graph_baseline"] + list(PLANNERS[3:])
              + ["rrtstar", "rrtconnect_shortcut"] if any(x["planner"] == n for x in rows)]
     solved = {(x["workspace"], x["scenario"]) for x in rows if x["success"]}
@@ -308,9 +324,10 @@ def report(args, rows: list[dict]) -> None:
     for key, value in ratios.items():
         console.print(f"{key}: {value:.3f}", highlight=False)
     if args.card:
-        write_card_section(args, summary, ratios)
+        write_card_section(args, summary, ratios, queries)
     emit_json({"schema": "hrcplan.bench.graph_planner/1", "person": args.person, "seed": args.seed,
                "time_limit_s": args.time_limit, "scenarios": args.scenarios, "held_out": list(HELD_OUT),
+               "commands": getattr(args, "commands", None) or [" ".join(sys.argv[1:])],
                "summary": summary, "ratios": ratios, "runs": rows})
 
 
