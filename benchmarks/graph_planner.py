@@ -198,8 +198,10 @@ def merged(ap: argparse.ArgumentParser, args) -> list[dict]:
     if len(set(queries)) < len(queries):
         ap.error("--merge: a query is in more than one output (merge runs of different workspaces)")
     args.scenarios = max(doc.get("scenarios", args.scenarios) for doc in docs)
+    settings = f"--time-limit {args.time_limit:g} --seed {args.seed}{' --person' if args.person else ''}"
     args.commands = [c for doc in docs for c in doc.get("commands") or  # outputs before commands were recorded
-                     ["--only " + " ".join(sorted({r["workspace"].removeprefix("static_") for r in doc["runs"]}))]]
+                     [f"--scenarios {doc.get('scenarios', 20)} {settings} --only "
+                      + " ".join(sorted({r["workspace"].removeprefix("static_") for r in doc["runs"]}))]]
     return rows
 
 

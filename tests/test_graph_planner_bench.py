@@ -30,7 +30,8 @@ def _merge(*files, person=False):
 def test_outputs_of_one_kind_merge_and_give_their_settings(tmp_path):
     rows, args = _merge(_output(tmp_path, "03_boxes"), _output(tmp_path, "07_pipes"))
     assert len(rows) == 4 and args.person is True and args.scenarios == 2
-    assert args.commands == ["--only 03_boxes", "--only 07_pipes"]  # outputs without recorded commands
+    assert args.commands == [f"--scenarios 2 --time-limit 5 --seed 0 --person --only {w}"  # none recorded
+                             for w in ("03_boxes", "07_pipes")]
 
 
 @pytest.mark.parametrize("second, person", [("static", False), ("seed", False), ("same", False), ("person", True)])
