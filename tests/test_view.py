@@ -189,11 +189,12 @@ def test_a_simulation_records_its_replay_compactly(replayed):
 def test_chromium_replays_the_simulation(replayed, chromium, tmp_path):
     folder, _, _ = replayed
     early = screenshot(chromium, folder / "scene.html", tmp_path / "early.png", tmp_path / "p1", budget_ms=500)
-    # 2 s, not later: from about 2.5 s of this replay the robot passes under the translucent predicted
-    # envelope, which tints it out of the robot's hue (a timing-dependent failure at 2.5 s)
     late = screenshot(chromium, folder / "scene.html", tmp_path / "late.png", tmp_path / "p2", budget_ms=2000)
+    # the robot's hue only early: later in this replay it passes under the translucent predicted envelope,
+    # which tints it, and how far the replay has got by a virtual-time budget depends on the machine's load
+    assert share_of(early, COLOURS["robot"]) > 0.003
     for image in (early, late):
-        assert share_of(image, COLOURS["robot"]) > 0.003 and share_of(image, COLOURS["obstacle"]) > 0.05
+        assert share_of(image, COLOURS["obstacle"]) > 0.05
         assert share_of(image, COLOURS["envelope"]) > 0.01  # the predicted arm, translucent over the bench
     moved = np.abs(late - early).max(axis=-1) > 0.1
     assert moved.mean() > 0.01, "the replay does not move"
