@@ -689,3 +689,16 @@ def test_a_robot_whose_way_crosses_the_arm_s_envelope_changes_its_motion_early_o
     assert early is not None and early < passing - 0.5  # it slowed or went round before it got there
     assert first_arm_event("predicted", settings.steer_widened_s) is None  # the envelope did it: not the mean arm
     assert first_arm_event("current", 1.0) is None  # the pose now has no envelope: nothing to react to
+
+
+def test_an_envelope_no_wider_than_the_steering_forecast_is_the_steering_forecast(scene):
+    """``envelope_s`` at most ``steer_widened_s`` is off: the envelope is never narrower than what steers."""
+    far = _arm_on_tool(scene, scene.start) + [0.0, 2.0, 0.0]
+    moving = ArmForecast(1.0, np.arange(51) * DT_S, np.stack([far + [0.0, 0.01 * i, 0.0] for i in range(51)]),
+                         (0.05, 0.04), 0.05, np.linspace(0.0, 1.0, 51)[:, None] * [1, 1], False)
+    widen = {e: sim._Replanner(scene, sim.Settings(LIMITS, "rrtconnect", envelope_s=e), None).steering(moving, wide=True).widen
+             for e in (0.2, 0.5, 1.0)}
+    steer = sim._Replanner(scene, sim.Settings(LIMITS, "rrtconnect"), None).steering(moving).widen
+    np.testing.assert_array_equal(widen[0.2], steer)
+    np.testing.assert_array_equal(widen[0.5], steer)
+    assert (widen[1.0] >= steer).all() and (widen[1.0] > steer).any()

@@ -86,8 +86,9 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
                                           "beyond, the forecast steers re-plans but does not stop the robot, s"),
              envelope: float = typer.Option(sim.Settings.envelope_s, "--envelope", help="the arm's envelope: a "
                                             "trajectory meeting the calibrated widening this far ahead is slowed "
-                                            "or planned round if that is free of it (never stopped for it); the default "
-                                            "0.5, the steering forecast's own, is off; 1.0 is measured in the README, s"),
+                                            "or planned round if that is free of it (never stopped for it); at most "
+                                            "0.5 (the default, the steering forecast's own) it is off; 1.0 is measured "
+                                            "in the README, s"),
              horizon: float = typer.Option(14.0, "--horizon", callback=options.bounded(0.0, 3_600.0, " s", low_open=True),
                                            help="simulated time after the robot starts, s"),
              jsonl: Optional[Path] = typer.Option(None, "--jsonl", callback=options.output_file, help="also write each trial's document here "

@@ -323,9 +323,11 @@ class _Replanner:
         """The forecast that steers: the mean arm at each step with the clearance a speed and separation
         monitor would ask beside it at its predicted speed, growing with the horizon
         (:meth:`ArmForecast.speed_clearance`); a held pose is not widened. ``wide``: the envelope, the
-        same with the calibrated widening over the first ``envelope_s`` (where the arm may be by then)."""
+        same with the calibrated widening over the first ``envelope_s`` (where the arm may be by then;
+        never less than the steering forecast's: an ``envelope_s`` at most ``steer_widened_s`` is off)."""
         s = self.settings
-        return fc.speed_clearance(s.steer_reaction_s, s.steer_spread, s.envelope_s if wide else s.steer_widened_s)
+        return fc.speed_clearance(s.steer_reaction_s, s.steer_spread,
+                                  max(s.envelope_s, s.steer_widened_s) if wide else s.steer_widened_s)
 
     def hard_part(self, fc: ArmForecast) -> ArmForecast:
         """The part of the forecast the trajectory must be free of: the mean arm (with the margin) over its
@@ -570,6 +572,7 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
     """Simulate one case on one trial's motion (see the module docstring for the policy)."""
     dt, n = DT_S, min(settings.cycles, len(arms.motion) - START_FRAME)
     replanner = _Replanner(scene, settings, planner)
+    envelope = settings.envelope_s > settings.steer_widened_s  # else the envelope is the steering forecast
     goal = scene.goal
     traj = Trajectory.hold(scene.start, settings.limits, 0.0)
     need_plan, busy_until, slowed, next_try, protective = True, -np.inf, False, 0, False
@@ -611,7 +614,8 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         forecasts[-1] = fc
         st = replanner.spacetime(replanner.steering(fc)) if fc is not None else None
         hard = replanner.spacetime(replanner.hard_part(fc)) if fc is not None else None
-        env = replanner.spacetime(replanner.steering(fc, wide=True)) if fc is not None else None
+        # the envelope, only where it is wider than the steering forecast (off: nothing more to check)
+        env = replanner.spacetime(replanner.steering(fc, wide=True)) if fc is not None and envelope else None
         soft = wide = False
         if need_plan:
             reason = "initial" if not run.events else "retry"
