@@ -63,8 +63,8 @@ class Plan:
     prediction : dict or None
         With prediction: ``samples_k``, ``steps`` (predicted steps kept), ``horizon_s``, ``cut``
         (the scene's :attr:`~hrcplan.scene.Scene.prediction_cut`: why the horizon was shortened, or None),
-        ``interval_variant`` (the calibration whose radius is used: "combined" pooled or
-        "combined_by_state") and ``capsule_radius_m`` (steps, 2): how far the checker widens the
+        ``interval_variant`` (the calibration whose radius is used: "combined" pooled,
+        "combined_by_state" or "combined_state_and_pooled") and ``capsule_radius_m`` (steps, 2): how far the checker widens the
         upper-arm and forearm capsules about the mean pose at each kept step, the
         ``capsule_radius_m`` that ``hrcplan predict`` reports.
     planner_weights : str or path or None

@@ -79,7 +79,7 @@ def columns(ctx, param, value: str | None) -> list[int] | None:
 RADIUS_VARIANTS = {"pooled": "combined", "state": "combined_by_state", "state-and-pooled": "combined_state_and_pooled"}
 RADIUS_HELP = ("the calibrated radius scales the uncertainty by the conformal quantile pooled over all windows "
                "('pooled'), that of the observed motion state: still, slow or moving ('state'), or the larger of "
-               "the two ('state-and-pooled', as shipped)")
+               "the two ('state-and-pooled'); the shipped model's is pooled")
 
 
 def radius_variant(ctx, param, value: str | None) -> str | None:

@@ -63,9 +63,10 @@ def train_predictor(
     notes: Optional[Path] = typer.Option(None, "--notes", help="a text file of notes for the model card (one per "
                                          "non-empty line)"),
     cue_head: Optional[bool] = typer.Option(None, "--cue-head/--linear-head", help="the sigma head is an MLP fed by "
-                                            "motion cues (as shipped; trained after the mean; replaces an --init's "
-                                            "linear head) or linear on the LSTM state (not with an --init whose head "
-                                            "is cue-fed) (default: as the --init; linear without one)"),
+                                            "motion cues (trained after the mean; replaces an --init's linear head; "
+                                            "measured, not shipped: see the README) or linear on the LSTM state (as "
+                                            "shipped; not with an --init whose head is cue-fed) (default: as the "
+                                            "--init; linear without one)"),
     head_only: bool = typer.Option(False, "--head-only", help="with --init and --cue-head: keep its LSTMs and mean "
                                    "head, train the cue-fed sigma head alone"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
