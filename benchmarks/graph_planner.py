@@ -158,7 +158,7 @@ def main() -> None:
     ap.add_argument("--only", nargs="*", default=list(HELD_OUT), help="run these held-out workspaces only")
     ap.add_argument("--first-scenario", type=int, default=0,
                     help="skip the scenarios before this one (extend an earlier run to more --scenarios; merge them)")
-    ap.add_argument("--merge", nargs="*", default=None,
+    ap.add_argument("--merge", nargs="+", default=None,
                     help="summarise the runs of these earlier outputs (e.g. one per workspace) instead of running")
     args = ap.parse_args()
     unknown = sorted(set(args.only) - set(HELD_OUT))
@@ -173,8 +173,8 @@ def main() -> None:
 
 def merged(ap: argparse.ArgumentParser, args) -> list[dict]:
     """The runs of the ``--merge`` outputs, which must be runs of one kind (with or without the
-    person, one seed, time limit and scenario count) on different queries; ``args`` takes their
-    settings, for the table and the card."""
+    person, one seed and time limit) on different queries; ``args`` takes their settings, for the
+    table and the card (the scenario count: the largest, as ``--first-scenario`` extends a run)."""
     import json
 
     docs = []
@@ -183,8 +183,9 @@ def merged(ap: argparse.ArgumentParser, args) -> list[dict]:
             doc = json.loads(open(name).read())
         except (OSError, ValueError) as exc:
             ap.error(f"--merge: {name}: {exc.strerror if isinstance(exc, OSError) else 'not JSON'}")
-        if not isinstance(doc, dict) or doc.get("schema") != "hrcplan.bench.graph_planner/1":
-            ap.error(f"--merge: {name}: not a hrcplan.bench.graph_planner/1 document")
+        if not isinstance(doc, dict) or doc.get("schema") != "hrcplan.bench.graph_planner/1" \
+                or not isinstance(doc.get("runs"), list):
+            ap.error(f"--merge: {name}: not a hrcplan.bench.graph_planner/1 document with runs")
         docs.append(doc)
     for key in ("person", "seed", "time_limit_s"):
         values = {doc.get(key, getattr(args, key.removesuffix("_s"))) for doc in docs}

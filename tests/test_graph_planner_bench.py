@@ -42,3 +42,11 @@ def test_outputs_of_different_kinds_or_the_same_queries_are_refused(tmp_path, ca
     with pytest.raises(SystemExit) as exit_:
         _merge(first, other, person=person)
     assert exit_.value.code == 2 and "--merge" in capsys.readouterr().err
+
+
+def test_an_output_without_runs_is_refused(tmp_path, capsys):
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"schema": "hrcplan.bench.graph_planner/1"}))
+    with pytest.raises(SystemExit) as exit_:
+        _merge(str(bad))
+    assert exit_.value.code == 2 and "with runs" in capsys.readouterr().err
