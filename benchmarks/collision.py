@@ -198,7 +198,7 @@ def exact_cost(n: int, motions: int) -> dict:
 
 def every_capsule(checker: CollisionChecker) -> CollisionChecker:
     """``checker`` whose yes/no checks test every arm capsule, covered ones too (the reference)."""
-    full = CollisionChecker(checker.robot, checker.obstacles, checker.human, threads=checker.threads)
+    full = checker.with_human(checker.human)  # a new checker, with every setting of ``checker``
     full.checked_geom, full.checked_mesh_geom = full.geom, full.mesh_geom
     full.witness_geom = full._build_geometry(witness_model(full.robot.mesh_model))
     return full
