@@ -178,8 +178,8 @@ def test_train_calibration_recalibrates_by_state_and_keeps_the_weights(tmp_path)
 
 
 def test_shipped_radius_covers_held_out_trials_in_every_motion_state():
-    """Trials of another generator seed, never trained on: the pooled radius, the per-state one and
-    their larger (shipped) cover 90-100 % of each state's windows (about 95 % expected; 56-217
+    """Trials of another generator seed, never trained on: the pooled radius (shipped), the per-state
+    one and their larger cover 90-100 % of each state's windows (about 95 % expected; 56-217
     windows a state)."""
     from hrcplan.human.predictor import load_shipped
 

@@ -31,7 +31,8 @@ says is tied to the motion, not to where the person stands:
   group-conditional (Mondrian) quantile per motion state of the observation (:func:`motion_state`:
   still, slow or moving by the fastest joint's speed over the last 0.12 s); with the variant
   "combined_by_state" q is that of the observation's state, so the guarantee holds within each
-  state, not only on average over them.
+  state, not only on average over them; with "combined_state_and_pooled" the larger of that and
+  the pooled q, so it holds both ways.
 """
 
 from __future__ import annotations
@@ -274,7 +275,7 @@ class ArmPrediction:
     each joint (shoulder, elbow, wrist) about :attr:`mean_joints` at probability ``level``, or
     None for an uncalibrated model; ``state`` the observation's :func:`motion_state` (None for a
     calibration without per-state quantiles), whose quantile scales the radius when the
-    calibration's variant is "combined_by_state".
+    calibration's variant is "combined_by_state" (with the pooled one: "combined_state_and_pooled").
     """
 
     samples: np.ndarray
