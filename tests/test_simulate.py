@@ -724,3 +724,16 @@ def test_the_monitor_brakes_within_the_safety_limits_not_the_comfort_ones(scene,
     assert touch < 0.0 < clear  # the comfort braking touches the hand, the robot's own does not
     assert gentle.stop_time_s == pytest.approx(0.65, abs=0.01) and braking.stop_time_s < 0.2  # T_s at full speed
     assert braking.protective_m < gentle.protective_m  # S_p from the stop the monitor makes
+
+
+def test_an_envelope_no_wider_than_the_steering_forecast_is_the_steering_forecast(scene):
+    """``envelope_s`` at most ``steer_widened_s`` is off: the envelope is never narrower than what steers."""
+    far = _arm_on_tool(scene, scene.start) + [0.0, 2.0, 0.0]
+    moving = ArmForecast(1.0, np.arange(51) * DT_S, np.stack([far + [0.0, 0.01 * i, 0.0] for i in range(51)]),
+                         (0.05, 0.04), 0.05, np.linspace(0.0, 1.0, 51)[:, None] * [1, 1], False)
+    widen = {e: sim._Replanner(scene, sim.Settings(LIMITS, "rrtconnect", envelope_s=e), None).steering(moving, wide=True).widen
+             for e in (0.2, 0.5, 1.0)}
+    steer = sim._Replanner(scene, sim.Settings(LIMITS, "rrtconnect"), None).steering(moving).widen
+    np.testing.assert_array_equal(widen[0.2], steer)
+    np.testing.assert_array_equal(widen[0.5], steer)
+    assert (widen[1.0] >= steer).all() and (widen[1.0] > steer).any()
