@@ -63,6 +63,7 @@ from hrcplan_gnn.datasets import HELD_OUT  # never in training: `dataset paths` 
 from hrcplan_gnn.planner import GraphPlanner
 
 PLANNERS = ("graph", "graph_straight", "graph_straight_noise", "bfmt", "rrt", "rrtconnect")
+ORACLE_DRAWS = 3  # with --oracle-time: blocked pairs drawn per query wanted, tried in order
 
 
 def median(values) -> float:
@@ -70,12 +71,44 @@ def median(values) -> float:
     return float(np.median(values)) if values else float("nan")
 
 
-def person_arm(ws, seed: int):
-    """A seeded person across the workstation and their arm now and predicted (K = 5)."""
+PERSON_SCENES = ("samples", "union")
+
+
+def person_arm(ws, seed: int, kind: str = "samples"):
+    """A seeded person across the workstation and their arm now and predicted (K = 5): ``samples``
+    the 5 Monte Carlo samples as they are (the arm's radii plus its safety margin, as the paper's
+    uncertainty-aware prediction: several possible poses per step), ``union`` each step's samples
+    widened to the calibrated 95 % radius (what ``plan --with-prediction`` checks)."""
+    from hrcplan.collision import HumanArm
     from hrcplan_gnn.datasets import person_arm as arm_of, random_person
 
     rng = np.random.default_rng(seed)
-    return arm_of(random_person(rng), predicted=True, seed=int(rng.integers(1 << 30)))
+    arm = arm_of(random_person(rng), predicted=True, seed=int(rng.integers(1 << 30)))
+    return arm if kind == "union" else HumanArm(arm.joints, arm.radii, arm.margin, arm.times_s)
+
+
+def person_checker(ws, arm, kind: str):
+    """The checker of ``ws`` with ``arm``: ``samples`` checks every sample's own capsules (not
+    their merged envelope, which would widen them again), ``union`` the calibrated envelope."""
+    checker = load_scene(ws, human=None, check_task=False, threads=1).checker
+    return checker.with_human(arm, merge_samples=kind == "union") if arm is not None else checker
+
+
+def solvable_pairs(checker, candidates, count: int, oracle_time_s: float, seed: int, resolution: float):
+    """The first ``count`` of ``candidates`` (start/goal pairs, in order) that the oracle (RRT-Connect,
+    its own seed per pair, ``oracle_time_s``) solves with a path the core validates, and how many
+    candidates it tried before it had them. ``oracle_time_s`` 0: every candidate, none tried."""
+    if oracle_time_s <= 0:
+        return candidates[:count], 0
+    oracle, kept, tried = planning.get_planner("rrtconnect"), [], 0
+    for k, (start, goal) in enumerate(candidates):
+        if len(kept) == count:
+            break
+        tried += 1
+        problem = planning.PlanningProblem(checker, start, goal, oracle_time_s, seed + 7919 * (k + 1), None, resolution)
+        if harness.solve_safely(lambda: oracle, problem).success:
+            kept.append((start, goal))
+    return kept, tried
 
 
 def shortcut_rrtconnect(run: harness.Run, checker, seed: int, graph: GraphPlanner, resolution: float) -> dict:
@@ -102,16 +135,17 @@ LABELS = {"graph": "graph (with repair)",
           "rrtstar": "RRT* (10x graph's time)", "rrtconnect_shortcut": "RRT-Connect + graph's shortcutting"}
 
 
-def write_card_section(args, summary: dict, ratios: dict, queries: set) -> None:
+def write_card_section(args, summary: dict, ratios: dict, queries: set, filtered: dict) -> None:
     """Put this run's table into the model card, replacing the section of an earlier run of the
     same kind (static or with the person)."""
     from hrcplan.io import atomic_write_text
 
-    title = "## Planning benchmark" + (", with the person's arm (now + 5 predicted samples)" if args.person else
-                                       ", static")
+    title = "## Planning benchmark" + (", static" if not args.person else
+                                       ", with the person's arm (now + 5 predicted samples)"
+                                       + (", widened to the calibrated radius" if args.person_scene == "union" else ""))
     merged = getattr(args, "commands", None)
     command = (f"`python benchmarks/graph_planner.py --scenarios {args.scenarios} --time-limit {args.time_limit:g} "
-               f"--seed {args.seed}{' --person' if args.person else ''}"
+               f"--seed {args.seed}{query_flags(args)}"
                f"{' --previous-planner' if 'graph_previous' in summary else ''}`")
     if merged:
         command = ("runs of `python benchmarks/graph_planner.py` one after the other (`" + "`; `".join(merged)
@@ -130,7 +164,10 @@ def write_card_section(args, summary: dict, ratios: dict, queries: set) -> None:
                      f"{s['median_planning_time_s']:.3f} | {s['median_ee_path_length_m']:.3f} |")
     per = ", ".join(f"{w} {n}" for w, n in sorted(Counter(w for w, _ in queries).items()))
     lines += ["", f"{ratios['queries']} queries ({per}), {ratios['unsolved_by_any_planner']} solved by no planner of the run "
-              "(counted as failures in every rate; solvable = solved by some planner of the run).", "",
+              "(counted as failures in every rate; solvable = solved by some planner of the run)."
+              + (f" Queries kept: blocked pairs in order that RRT-Connect (its own seed) solves in {args.oracle_time:g} s; "
+                 + ", ".join(f"{w} {f['unsolved_by_oracle']} of {f['tried']} tried dropped"
+                             for w, f in sorted(filtered.items())) + "." if args.oracle_time > 0 else ""), "",
               "Ratios: " + "; ".join(f"{k} {v:.3f}" for k, v in ratios.items()), ""]
     card = Path(args.card)
     text = card.read_text()
@@ -149,6 +186,11 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=5.0, help="s per query")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--person", action="store_true", help="a person's arm now and predicted in every scene")
+    ap.add_argument("--person-scene", choices=PERSON_SCENES, default="samples",
+                    help="with --person: the 5 Monte Carlo samples as they are (the paper's), or each step's "
+                         "samples widened to the calibrated 95 %% radius (plan --with-prediction's)")
+    ap.add_argument("--oracle-time", type=float, default=0.0,
+                    help="keep only queries RRT-Connect (its own seed) solves in this many s (0: keep all)")
     ap.add_argument("--weights", default=None, help="graph-planner checkpoint folder (default: shipped)")
     ap.add_argument("--baseline-weights", default=None,
                     help="also run the graph planner with these weights (e.g. the previously shipped ones)")
@@ -164,16 +206,19 @@ def main() -> None:
     unknown = sorted(set(args.only) - set(HELD_OUT))
     if unknown or not args.only:
         ap.error(f"--only: {', '.join(unknown) or 'no workspace'}; the held-out workspaces are {', '.join(HELD_OUT)}")
+    if args.oracle_time < 0:
+        ap.error(f"--oracle-time: {args.oracle_time:g}: must be >= 0 s (0: keep every query)")
     if args.card and not Path(args.card).is_file():
         ap.error(f"--card: {args.card}: no such file")
     if args.merge:
-        return report(args, merged(ap, args))
-    report(args, run_all(args))
+        return report(args, *merged(ap, args))
+    report(args, *run_all(args))
 
 
-def merged(ap: argparse.ArgumentParser, args) -> list[dict]:
+def merged(ap: argparse.ArgumentParser, args) -> tuple[list[dict], dict]:
     """The runs of the ``--merge`` outputs, which must be runs of one kind (with or without the
-    person, one seed and time limit) on different queries; ``args`` takes their settings, for the
+    person, the same person scene and oracle filter, one seed and time limit) on different queries,
+    and their oracle filter counts; ``args`` takes their settings, for the
     table and the card (the scenario count: the largest, as ``--first-scenario`` extends a run)."""
     import json
 
@@ -187,8 +232,11 @@ def merged(ap: argparse.ArgumentParser, args) -> list[dict]:
                 or not isinstance(doc.get("runs"), list):
             ap.error(f"--merge: {name}: not a hrcplan.bench.graph_planner/1 document with runs")
         docs.append(doc)
-    for key in ("person", "seed", "time_limit_s"):
-        values = {doc.get(key, getattr(args, key.removesuffix("_s"))) for doc in docs}
+    old = {"person_scene": lambda doc: "union" if doc.get("person") else None,  # outputs before these keys
+           "oracle_time_s": lambda doc: 0.0}
+    for key in ("person", "seed", "time_limit_s", "person_scene", "oracle_time_s"):
+        values = {doc[key] if key in doc else old[key](doc) if key in old else getattr(args, key.removesuffix("_s"))
+                  for doc in docs}
         if len(values) > 1:
             ap.error(f"--merge: the outputs differ in {key} ({', '.join(map(str, sorted(values, key=str)))})")
         if key == "person" and args.person and values != {True}:
@@ -199,15 +247,26 @@ def merged(ap: argparse.ArgumentParser, args) -> list[dict]:
     if len(set(queries)) < len(queries):
         ap.error("--merge: a query is in more than one output (merge runs of different workspaces)")
     args.scenarios = max(doc.get("scenarios", args.scenarios) for doc in docs)
-    settings = f"--time-limit {args.time_limit:g} --seed {args.seed}{' --person' if args.person else ''}"
+    settings = f"--time-limit {args.time_limit:g} --seed {args.seed}{query_flags(args)}"
     args.commands = [c for doc in docs for c in doc.get("commands") or  # outputs before commands were recorded
                      [f"--scenarios {doc.get('scenarios', 20)} {settings} --only "
                       + " ".join(sorted({r["workspace"].removeprefix("static_") for r in doc["runs"]}))]]
-    return rows
+    filtered = {}
+    for doc in docs:  # an extended run (--first-scenario) tried the earlier run's pairs again: the largest counts
+        for ws, f in (doc.get("oracle_filter") or {}).items():
+            filtered[ws] = max(filtered.get(ws, f), f, key=lambda x: x["tried"])
+    return rows, filtered
 
 
-def run_all(args) -> list[dict]:
-    """Every planner on every scenario of the chosen held-out workspaces: one row per run."""
+def query_flags(args) -> str:
+    """The options that define the queries and the scene, as a command line gives them."""
+    return ((f" --person --person-scene {args.person_scene}" if args.person else "")
+            + (f" --oracle-time {args.oracle_time:g}" if args.oracle_time > 0 else ""))
+
+
+def run_all(args) -> tuple[list[dict], dict]:
+    """Every planner on every scenario of the chosen held-out workspaces: one row per run, and per
+    workspace how many blocked pairs the oracle tried and found no path for (see :func:`solvable_pairs`)."""
     graph = GraphPlanner(args.weights)
     planners = {"graph": graph, "graph_straight": GraphPlanner(args.weights, proposer="straight"),
                 "graph_straight_noise": GraphPlanner(args.weights, proposer="straight", match_candidates=False),
@@ -220,16 +279,19 @@ def run_all(args) -> list[dict]:
         planners["graph_previous"] = GraphPlanner(args.weights, retry=False, fine_shortcut=False)
         names = names[:3] + ("graph_previous",) + names[3:]
     rule = harness.ThresholdRule("graph", 1.1, ("bfmt",))
-    rows = []
+    rows, filtered = [], {}
     paths = [p for p in harness.shipped_workspaces("static") if p.stem in HELD_OUT and p.stem in args.only]
     for ws_path in paths:
         ws = workspace.load(ws_path)
-        arm = person_arm(ws, harness.scenario_seed(args.seed, ws.name)) if args.person else None
-        scene = load_scene(ws, human=arm, check_task=False, threads=1)
-        checker, res = scene.checker, ws.planning.resolution_rad
-        pairs = scenarios(checker, args.scenarios, harness.scenario_seed(args.seed, ws.name), detour=True,
-                          resolution_rad=res)
+        arm = person_arm(ws, harness.scenario_seed(args.seed, ws.name), args.person_scene) if args.person else None
+        checker, res = person_checker(ws, arm, args.person_scene), ws.planning.resolution_rad
+        wanted = args.scenarios * (ORACLE_DRAWS if args.oracle_time > 0 else 1)
+        drawn = scenarios(checker, wanted, harness.scenario_seed(args.seed, ws.name), detour=True, resolution_rad=res)
+        pairs, tried = solvable_pairs(checker, drawn, args.scenarios, args.oracle_time,
+                                      harness.scenario_seed(args.seed, ws.name), res)
+        filtered[ws.name] = {"tried": tried, "unsolved_by_oracle": tried - len(pairs)}
         console.print(f"{ws.name}: {len(pairs)} of {args.scenarios} start/goal pairs found"
+                      f"{f' ({tried - len(pairs)} of {tried} tried dropped: the oracle found no path)' if tried else ''}"
                       f"{' (the free space is too small for more)' if len(pairs) < args.scenarios else ''}",
                       highlight=False)
         for k, (start, goal) in enumerate(pairs):
@@ -250,10 +312,10 @@ def run_all(args) -> list[dict]:
             console.print(f"{ws.name} #{k}: " + " ".join(
                 f"{n} {'ok' if r.outcome.success else 'FAIL'}{'*' if r.outcome.result.stats.get('neural_only') else ''}"
                 f" {r.outcome.result.planning_time_s:.3f}s" for n, r in runs.items()), highlight=False)
-    return rows
+    return rows, filtered
 
 
-def report(args, rows: list[dict]) -> None:
+def report(args, rows: list[dict], filtered: dict) -> None:
     """The table and ratios (stderr), the card section (with --card) and the JSON document (stdout)."""
     if not rows:
         console.print("no query: the chosen workspaces gave no start/goal pair", highlight=False)
@@ -327,8 +389,10 @@ def report(args, rows: list[dict]) -> None:
     for key, value in ratios.items():
         console.print(f"{key}: {value:.3f}", highlight=False)
     if args.card:
-        write_card_section(args, summary, ratios, queries)
-    emit_json({"schema": "hrcplan.bench.graph_planner/1", "person": args.person, "seed": args.seed,
+        write_card_section(args, summary, ratios, queries, filtered)
+    emit_json({"schema": "hrcplan.bench.graph_planner/1", "person": args.person,
+               "person_scene": args.person_scene if args.person else None, "oracle_time_s": args.oracle_time,
+               "oracle_filter": filtered, "seed": args.seed,
                "time_limit_s": args.time_limit, "scenarios": args.scenarios, "held_out": list(HELD_OUT),
                "commands": getattr(args, "commands", None) or [" ".join(sys.argv[1:])],
                "summary": summary, "ratios": ratios, "runs": rows})
