@@ -27,7 +27,7 @@ configurations and a planner's search then goes elsewhere, the checks the planne
 exact checker (the core's validation of its path included) replayed on both: that ratio is the
 checker's cost on that planner's own work, free of the search's divergence.
 Then (``person``), on every static workspace with a seeded person and the arm now and predicted
-(K = 5, 2 s ahead, as ``benchmarks/graph_planner.py --person`` sets it), 1 thread: the checker's
+(K = 5, 2 s ahead, as ``benchmarks/graph_planner.py --person --person-scene union`` sets it), 1 thread: the checker's
 yes/no checks, which skip the arm capsules inside other ones, against the same checks with every
 capsule (random configurations and planner-like motions, best of three alternating rounds), and
 that both answer the same.

@@ -1,15 +1,16 @@
 """The graph planner beside its ablation, RRT, RRT-Connect, BFMT* and RRT* on workspaces held out
 from its training, measured side by side in one run.
 
-    python benchmarks/graph_planner.py [--scenarios 20] [--time-limit 5] [--seed 0] [--person]
+    python benchmarks/graph_planner.py [--scenarios 20] [--time-limit 5] [--seed 0] [--oracle-time S]
+                                       [--person [--person-scene union]]
                                        [--weights FOLDER] [--baseline-weights FOLDER] [--previous-planner]
                                        [--only WORKSPACE...] [--card MODEL_CARD.md]
     python benchmarks/graph_planner.py --merge OUTPUT.json... [--card MODEL_CARD.md]
 
-A long run (with --person most queries are solved by no planner, and each costs every planner's
-time limit, RRT* ten times it: about 80 s) can be split per workspace (``--only``) and the outputs
-merged into one table (``--merge``: outputs of one kind, with or without the person, one seed and
-time limit, on different queries; anything else is refused); ``--first-scenario`` extends an earlier
+A long run (a query no planner solves costs every planner's time limit, RRT* ten times it: about
+80 s) can be split per workspace (``--only``) and the outputs
+merged into one table (``--merge``: outputs of one kind, with or without the person, one person
+scene, oracle filter, seed and time limit, on different queries; anything else is refused); ``--first-scenario`` extends an earlier
 run of a workspace to more ``--scenarios`` (the first ones are the same pairs).
 
 Built on the experiment harness (:mod:`hrcplan.experiments.harness`). For each seeded start/goal
@@ -31,7 +32,11 @@ ones say nothing) in each held-out workspace:
   random shortcut attempts and contraction), its time RRT-Connect's plus the shortcutting's.
 
 With --person every held-out workspace gets a person across the workstation (seeded, motion A or
-B) and the checker the arm now and the shipped predictor's 5 Monte Carlo samples 2 s ahead.
+B) and the checker the arm now and the shipped predictor's 5 Monte Carlo samples at each step up to
+2 s ahead, each sample its own capsules with the arm's radii plus the safety margin (the paper's
+uncertainty-aware prediction); ``--person-scene union`` widens each step's samples to the calibrated
+95 % radius instead (as ``plan --with-prediction``). ``--oracle-time S`` keeps only the blocked pairs
+(in their seeded order) that RRT-Connect, with its own seed, solves in S s, and counts the dropped.
 Prints success (graph and ablation: neural-only, i.e. every step of the path from the proposer, the
 network or in the ablation the straight step; "with random candidates", the old measure that let
 random steps count; and with repair), median planning time and
@@ -147,12 +152,14 @@ def write_card_section(args, summary: dict, ratios: dict, queries: set, filtered
     command = (f"`python benchmarks/graph_planner.py --scenarios {args.scenarios} --time-limit {args.time_limit:g} "
                f"--seed {args.seed}{query_flags(args)}"
                f"{' --previous-planner' if 'graph_previous' in summary else ''}`")
-    if merged:
+    if merged and len(merged) == 1:
+        command = f"`python benchmarks/graph_planner.py {merged[0]}` (the table from its output, `--merge`)"
+    elif merged:
         command = ("runs of `python benchmarks/graph_planner.py` one after the other (`" + "`; `".join(merged)
                    + "`) merged with `--merge`")
     lines = [title, "", f"{command}: held-out workspaces "
              f"{', '.join(HELD_OUT)} (never in the training data), start/goal pairs whose straight line is "
-             f"blocked, {'planners side by side on each query' if merged else 'one run, planners side by side'}.", "",
+             f"blocked, {'planners side by side on each query' if merged and len(merged) > 1 else 'one run, planners side by side'}.", "",
              "| planner | runs | success | neural-only (proposer steps only) | neural-only of solvable queries "
              "| with random candidates (old measure) | median time (s) | median EE length (m) |",
              "|---|---|---|---|---|---|---|---|"]

@@ -5,6 +5,7 @@ import importlib.util
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 SPEC = importlib.util.spec_from_file_location(
@@ -28,9 +29,9 @@ def _merge(*files, person=False):
 
 
 def test_outputs_of_one_kind_merge_and_give_their_settings(tmp_path):
-    rows, args = _merge(_output(tmp_path, "03_boxes"), _output(tmp_path, "07_pipes"))
-    assert len(rows) == 4 and args.person is True and args.scenarios == 2
-    assert args.commands == [f"--scenarios 2 --time-limit 5 --seed 0 --person --only {w}"  # none recorded
+    (rows, filtered), args = _merge(_output(tmp_path, "03_boxes"), _output(tmp_path, "07_pipes"))
+    assert len(rows) == 4 and filtered == {} and args.person_scene == "union" and args.oracle_time == 0 and args.person is True and args.scenarios == 2
+    assert args.commands == [f"--scenarios 2 --time-limit 5 --seed 0 --person --person-scene union --only {w}"  # none recorded
                              for w in ("03_boxes", "07_pipes")]
 
 
@@ -50,3 +51,60 @@ def test_an_output_without_runs_is_refused(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_:
         _merge(str(bad))
     assert exit_.value.code == 2 and "with runs" in capsys.readouterr().err
+
+
+def test_outputs_with_another_person_scene_or_oracle_filter_are_refused(tmp_path, capsys):
+    first = _output(tmp_path, "03_boxes")
+    for key, value in (("person_scene", "samples"), ("oracle_time_s", 10.0)):
+        second = _output(tmp_path, "07_pipes")
+        doc = json.loads(Path(second).read_text())
+        doc[key] = value  # the first, written before these keys, is the calibrated union, unfiltered
+        Path(second).write_text(json.dumps(doc))
+        with pytest.raises(SystemExit) as exit_:
+            _merge(first, second, person=True)
+        assert exit_.value.code == 2 and key in capsys.readouterr().err
+
+
+def test_merged_oracle_counts_take_each_workspaces_longest_run(tmp_path):
+    files = []
+    for name, ws, tried in (("a", "03_boxes", 22), ("b", "07_pipes", 20), ("c", "03_boxes", 30)):
+        rows = [{"workspace": f"static_{ws}", "scenario": k + (20 if name == "c" else 0), "planner": "graph"}
+                for k in range(2)]
+        path = tmp_path / f"{name}.json"
+        path.write_text(json.dumps({"schema": "hrcplan.bench.graph_planner/1", "person": True, "seed": 0,
+                                    "time_limit_s": 5.0, "scenarios": 2, "person_scene": "samples",
+                                    "oracle_time_s": 10.0, "runs": rows,
+                                    "oracle_filter": {f"static_{ws}": {"tried": tried, "unsolved_by_oracle": tried - 20}}}))
+        files.append(str(path))
+    (rows, filtered), args = _merge(*files, person=True)
+    assert args.oracle_time == 10.0 and args.person_scene == "samples"
+    assert filtered == {"static_03_boxes": {"tried": 30, "unsolved_by_oracle": 10},
+                        "static_07_pipes": {"tried": 20, "unsolved_by_oracle": 0}}
+
+
+def _workspace(stem):
+    from hrcplan import workspace
+    from hrcplan.experiments import harness
+
+    return workspace.load(next(p for p in harness.shipped_workspaces("static") if p.stem == stem))
+
+
+def test_the_oracle_keeps_the_pairs_it_solves_in_order(monkeypatch):
+    checker = bench.person_checker(_workspace("03_boxes"), None, "samples")
+    answers = iter([True, False, True, True])
+    monkeypatch.setattr(bench.harness, "solve_safely", lambda planner, problem: argparse.Namespace(success=next(answers)))
+    pairs = [(np.full(6, k, float), np.full(6, k + 0.5)) for k in range(5)]
+    kept, tried = bench.solvable_pairs(checker, pairs, 3, 10.0, 0, 0.02)
+    assert [p[0][0] for p in kept] == [0, 2, 3] and tried == 4
+    assert bench.solvable_pairs(checker, pairs, 3, 0.0, 0, 0.02) == (pairs[:3], 0)
+
+
+def test_the_corner_has_room_beside_the_predicted_samples_but_not_their_calibrated_union():
+    ws = _workspace("11_corner")
+    seed = bench.harness.scenario_seed(0, ws.name)
+    qs = np.random.default_rng(0).uniform(-np.pi, np.pi, (300, 6))
+    free = {kind: bench.person_checker(ws, bench.person_arm(ws, seed, kind), kind).valid_batch(qs).mean()
+            for kind in bench.PERSON_SCENES}
+    samples = bench.person_arm(ws, seed, "samples")
+    assert samples.samples == 5 and not samples.extra_radius.any()
+    assert free["samples"] > 0.1 and free["union"] < 0.01
