@@ -59,12 +59,15 @@ import numpy as np
 from rich.table import Table
 
 from hrcplan import planning, workspace
+from hrcplan.errors import InputError
 from hrcplan.experiments import harness
 from hrcplan.io import console, emit_json
 from hrcplan.paths import shortcut
 from hrcplan.scenarios import scenarios
 from hrcplan.scene import load_scene
+from hrcplan.workspace import MAX_TIME_LIMIT_S
 from hrcplan_gnn.datasets import HELD_OUT  # never in training: `dataset paths` refuses them
+from hrcplan_gnn.numpy_net import load as load_net
 from hrcplan_gnn.planner import GraphPlanner
 
 PLANNERS = ("graph", "graph_straight", "graph_straight_noise", "bfmt", "rrt", "rrtconnect")
@@ -178,8 +181,8 @@ def write_card_section(args, summary: dict, ratios: dict, queries: set, filtered
               "Ratios: " + "; ".join(f"{k} {v:.3f}" for k, v in ratios.items()), ""]
     card = Path(args.card)
     text = card.read_text()
-    if title in text:
-        head, rest = text.split(title, 1)
+    if title + "\n" in text:  # the whole line: the samples title is the start of the union one
+        head, rest = text.split(title + "\n", 1)
         tail = rest[rest.find("\n## "):] if "\n## " in rest else ""
         text = head.rstrip("\n") + "\n\n" + "\n".join(lines) + tail
     else:
@@ -193,7 +196,7 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=5.0, help="s per query")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--person", action="store_true", help="a person's arm now and predicted in every scene")
-    ap.add_argument("--person-scene", choices=PERSON_SCENES, default="samples",
+    ap.add_argument("--person-scene", choices=PERSON_SCENES, default=None,
                     help="with --person: the 5 Monte Carlo samples as they are (the paper's), or each step's "
                          "samples widened to the calibrated 95 %% radius (plan --with-prediction's)")
     ap.add_argument("--oracle-time", type=float, default=0.0,
@@ -213,8 +216,20 @@ def main() -> None:
     unknown = sorted(set(args.only) - set(HELD_OUT))
     if unknown or not args.only:
         ap.error(f"--only: {', '.join(unknown) or 'no workspace'}; the held-out workspaces are {', '.join(HELD_OUT)}")
-    if args.oracle_time < 0:
-        ap.error(f"--oracle-time: {args.oracle_time:g}: must be >= 0 s (0: keep every query)")
+    if not 0 < args.time_limit <= MAX_TIME_LIMIT_S / 10:
+        ap.error(f"--time-limit: {args.time_limit:g}: must be in (0, {MAX_TIME_LIMIT_S / 10:g}] s (RRT* gets ten times it)")
+    if not 0 <= args.oracle_time <= MAX_TIME_LIMIT_S:
+        ap.error(f"--oracle-time: {args.oracle_time:g}: must be in [0, {MAX_TIME_LIMIT_S:g}] s (0: keep every query)")
+    if args.person_scene and not args.person:
+        ap.error("--person-scene: only with --person")
+    args.person_scene = args.person_scene or "samples"
+    for key, folder in (("--weights", args.weights), ("--baseline-weights", args.baseline_weights)):
+        if folder is None:
+            continue
+        try:  # the planners load lazily, and a run's crash is a failed run: a wrong folder would be 0 %
+            load_net(folder)
+        except InputError as exc:
+            ap.error(f"{key}: {exc}")
     if args.card and not Path(args.card).is_file():
         ap.error(f"--card: {args.card}: no such file")
     if args.merge:
@@ -296,10 +311,11 @@ def run_all(args) -> tuple[list[dict], dict]:
         drawn = scenarios(checker, wanted, harness.scenario_seed(args.seed, ws.name), detour=True, resolution_rad=res)
         pairs, tried = solvable_pairs(checker, drawn, args.scenarios, args.oracle_time,
                                       harness.scenario_seed(args.seed, ws.name), res)
-        filtered[ws.name] = {"tried": tried, "unsolved_by_oracle": tried - len(pairs)}
+        if args.oracle_time > 0:
+            filtered[ws.name] = {"tried": tried, "unsolved_by_oracle": tried - len(pairs)}
         console.print(f"{ws.name}: {len(pairs)} of {args.scenarios} start/goal pairs found"
                       f"{f' ({tried - len(pairs)} of {tried} tried dropped: the oracle found no path)' if tried else ''}"
-                      f"{' (the free space is too small for more)' if len(pairs) < args.scenarios else ''}",
+                      f"{'' if len(pairs) == args.scenarios else ' (the free space is too small for more)' if len(drawn) < wanted else f' (all {wanted} pairs drawn were tried)'}",
                       highlight=False)
         for k, (start, goal) in enumerate(pairs):
             if k < args.first_scenario:

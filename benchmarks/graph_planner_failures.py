@@ -25,10 +25,12 @@ import zlib
 import numpy as np
 
 from hrcplan.collision import CollisionChecker
+from hrcplan.errors import InputError
 from hrcplan.planning import PlanningProblem
 from hrcplan.robot import load_robot
 from hrcplan.scenarios import scenarios
 from hrcplan.scene import current_arm
+from hrcplan.workspace import MAX_TIME_LIMIT_S
 from hrcplan_gnn.dagger import circles
 from hrcplan_gnn.deadline import Deadline, TimedValidity
 from hrcplan_gnn.graph import graph_arm, scene_graph
@@ -97,7 +99,15 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=5.0)
     ap.add_argument("--seed", type=int, default=7, help="workspace seed (7: validation; 0 are training's)")
     args = ap.parse_args()
+    if args.per < 1 or min(args.random, args.disassembly) < 0 or args.random + args.disassembly < 1:
+        ap.error("--per must be >= 1, --random and --disassembly >= 0 and not both 0")
+    if not 0 < args.time_limit <= MAX_TIME_LIMIT_S:
+        ap.error(f"--time-limit: {args.time_limit:g}: must be in (0, {MAX_TIME_LIMIT_S:g}] s")
     planner = GraphPlanner(args.weights, proposer=args.proposer)
+    try:  # loaded here, so that a wrong folder is one line, not a traceback mid-run
+        planner.net
+    except InputError as exc:
+        ap.error(f"--weights: {exc}")
     robot, res, queries = load_robot(), 0.02, []
     for ws in expert_workspaces(None, args.random, args.disassembly, args.seed):
         arm = current_arm(ws) if ws.human is not None else None

@@ -108,3 +108,32 @@ def test_the_corner_has_room_beside_the_predicted_samples_but_not_their_calibrat
     samples = bench.person_arm(ws, seed, "samples")
     assert samples.samples == 5 and not samples.extra_radius.any()
     assert free["samples"] > 0.1 and free["union"] < 0.01
+
+
+def _card_section(card, scene):
+    args = argparse.Namespace(card=str(card), person=True, person_scene=scene, scenarios=1, time_limit=5.0, seed=0,
+                              oracle_time=0.0)
+    row = {"runs": 1, "success_rate": 1.0, "median_planning_time_s": 0.5 if scene == "samples" else 0.25,
+           "median_ee_path_length_m": 1.0}
+    bench.write_card_section(args, {"rrt": row}, {"queries": 1, "unsolved_by_any_planner": 0},
+                             {("static_03_boxes", 0)}, {})
+
+
+def test_a_samples_run_replaces_its_own_card_section_not_the_union_one(tmp_path):
+    card = tmp_path / "card.md"
+    card.write_text("# card\n")
+    for scene in ("union", "samples", "samples"):
+        _card_section(card, scene)
+    text = card.read_text()
+    assert text.count("## Planning benchmark") == 2 and "0.250" in text and text.count("0.500") == 1
+
+
+@pytest.mark.parametrize("argv, message", [(["--weights", "nope"], "--weights: nope"),
+                                           (["--baseline-weights", "nope"], "--baseline-weights: nope"),
+                                           (["--person-scene", "union"], "only with --person")])
+def test_wrong_options_are_refused_before_any_run(monkeypatch, capsys, argv, message):
+    monkeypatch.setattr("sys.argv", ["graph_planner.py", *argv])
+    monkeypatch.setattr(bench, "run_all", lambda args: pytest.fail("ran"))
+    with pytest.raises(SystemExit) as exit_:
+        bench.main()
+    assert exit_.value.code == 2 and message in capsys.readouterr().err

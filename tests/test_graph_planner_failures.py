@@ -4,6 +4,7 @@ import importlib.util
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from conftest import STATIC
 from hrcplan import workspace as wsmod
@@ -35,3 +36,11 @@ def test_the_straight_proposer_s_own_step_is_recorded_as_the_straight_step():
     assert not np.allclose([r["top_progress"] for r in network["rows"]], [r["straight_progress"] for r in network["rows"]])
     out = failures.summary([straight, network])
     assert out["branch_iterations"] == len(rows) + len(network["rows"])
+
+
+def test_a_wrong_weights_folder_is_one_line_and_exit_2(monkeypatch, capsys):
+    monkeypatch.setattr("sys.argv", ["graph_planner_failures.py", "--weights", "nope"])
+    monkeypatch.setattr(failures, "expert_workspaces", lambda *a: pytest.fail("ran"))
+    with pytest.raises(SystemExit) as exit_:
+        failures.main()
+    assert exit_.value.code == 2 and "--weights: nope" in capsys.readouterr().err
