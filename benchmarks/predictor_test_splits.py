@@ -7,8 +7,8 @@ with the same ``--per-kind``, ``--varied`` and ``--seed``) as every model's trai
 its test split (rebuilt with the model's split seed) holds only trials no model trained on, whatever
 generator drew them; capture files (``--files``, scored by all their windows together) must be
 none of the models' training files. Prints JSON on stdout (per model and set: the ADE ratio to the
-better baseline, per window type, Pearson r of each uncertainty variant, coverage; for every model
-after the first, the difference of its ADE ratio to the first model's with a paired bootstrap 95 %
+better baseline, per window type, Pearson r of each uncertainty variant (over the sampled poses, and
+over all windows with a bootstrap 95 % interval over trajectories), coverage; for every model after the first, the difference of its ADE ratio to the first model's with a paired bootstrap 95 %
 interval over windows) and a line per result on stderr.
 
 ``--split selection`` scores the held-out parts of the TRAINING data instead, to choose between
@@ -36,7 +36,7 @@ from hrcplan.human.evaluation import baselines, evaluate_windows, predict_window
 from hrcplan.human.motions import OBSERVED_STEPS, load_dataset, load_moves
 from hrcplan.human.pipeline import EVAL_STRIDE as STRIDE, _synthetic_record  # stride: as in the model card
 from hrcplan.human.predictor import Predictor, load_model
-from hrcplan.human.training import cut_windows, load_file, split
+from hrcplan.human.training import cut_windows, load_file, split, window_sources
 from hrcplan.io import console, emit_json
 from hrcplan.learning import file_record
 
@@ -45,8 +45,8 @@ SAME_TRIALS = ("per_kind", "varied", "seed")  # what fixes a dataset's trial see
 
 
 def _test_split(predictor: Predictor, name: str, path: Path, parts: tuple[str, ...] = ("test",)
-                ) -> tuple[np.ndarray, np.ndarray]:
-    """Windows (B, 100, 3, 3) and reach labels (B, 100) of the ``parts`` (default the test split) of
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Windows (B, 100, 3, 3), reach labels (B, 100) and source trajectories (B,) of the ``parts`` (default the test split) of
     ``path``; InputError if the dataset's trials are not those the model's training dataset was drawn with."""
     if not path.is_file():
         raise InputError("motion dataset not found", path)
@@ -61,24 +61,29 @@ def _test_split(predictor: Predictor, name: str, path: Path, parts: tuple[str, .
         raise InputError("no reach labels ('moving')", path)
     split_parts = split(len(trajs), int(predictor.meta["split_seed"]))
     part = np.sort(np.concatenate([split_parts[p] for p in parts]))
-    return cut_windows([trajs[i] for i in part], STRIDE), cut_windows([moves[i] for i in part], STRIDE)
+    return (cut_windows([trajs[i] for i in part], STRIDE), cut_windows([moves[i] for i in part], STRIDE),
+            window_sources([trajs[i] for i in part], STRIDE))
 
 
-def _capture_windows(models: dict[str, Predictor], paths: list[Path], rate_hz: float | None) -> np.ndarray:
-    """All windows (B, 100, 3, 3) of capture files no model trained on; InputError naming the first
-    that one did."""
-    windows = []
+def _capture_windows(models: dict[str, Predictor], paths: list[Path], rate_hz: float | None
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """All windows (B, 100, 3, 3) of capture files no model trained on and the piece (B,) each is cut
+    from; InputError naming the first file that a model trained on."""
+    windows, pieces = [], []
     for path in paths:
         sha = file_record(path)["sha256"]
         for name, predictor in models.items():
             if any(src.get("sha256") == sha for src in predictor.meta.get("data", [])):
                 raise InputError(f"model {name} was trained on this file", path)
-        windows.append(cut_windows(load_file(path, rate_hz), STRIDE))
-    return np.concatenate(windows)
+        trajs = load_file(path, rate_hz)
+        windows.append(cut_windows(trajs, STRIDE))
+        pieces.append(len(pieces) * 100003 + window_sources(trajs, STRIDE))
+    return np.concatenate(windows), np.concatenate(pieces)
 
 
-def _selection_captures(models: dict[str, Predictor], paths: list[Path], rate_hz: float | None) -> np.ndarray:
-    """Windows (B, 100, 3, 3) of the validation and calibration pieces of the training capture files
+def _selection_captures(models: dict[str, Predictor], paths: list[Path], rate_hz: float | None
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """Windows (B, 100, 3, 3) and their source pieces (B,) of the validation and calibration pieces of the training capture files
     ``paths``, split as training splits them; InputError if a model trained on other capture files,
     on these in another order or with another split seed, if no model trained on them (their pieces
     are then no training data's held-out part: files never trained on, such as CMU 5/6, are a test
@@ -101,7 +106,7 @@ def _selection_captures(models: dict[str, Predictor], paths: list[Path], rate_hz
         raise InputError(f"{len(pieces)} capture pieces: training held none out, no selection split", key="--files")
     part = split(len(pieces), seeds.pop())
     held = np.sort(np.concatenate([part[p] for p in HELD_OUT]))
-    return cut_windows([pieces[i] for i in held], STRIDE)
+    return cut_windows([pieces[i] for i in held], STRIDE), window_sources([pieces[i] for i in held], STRIDE)
 
 
 def _paired_difference(a: np.ndarray, b: np.ndarray, base: np.ndarray, seed: int, draws: int = 2000) -> dict:
@@ -125,7 +130,8 @@ def _summary(scores: dict) -> dict:
     return {"windows": acc["windows"], "ade_ratio_to_best_baseline": acc["ade_ratio_to_best_baseline"],
             "best_baseline": acc["best_baseline"], "per_joint": acc["ade_ratio_to_best_baseline_per_joint"],
             "by_window_type": acc.get("by_window_type"),
-            "pearson_r": {v: {"poses": s["pearson_r"], "all_windows": s.get("pearson_r_all_windows")}
+            "pearson_r": {v: {"poses": s["pearson_r"], "all_windows": s.get("pearson_r_all_windows"),
+                              "all_windows_ci95": s.get("pearson_r_all_windows_ci95")}
                           for v, s in unc["variants"].items()},
             "coverage": {v: s.get("coverage") for v, s in unc["variants"].items()},
             "pearson_r_of_state_mean_error": unc.get("pearson_r_of_state_mean_error")}
@@ -148,15 +154,16 @@ def main() -> None:
         parts = HELD_OUT if selection else ("test",)
         sets = {(m, str(p)): _test_split(models[m], m, p, parts) for m in models for p in args.data}
         if args.files:
-            files = (_selection_captures(models, args.files, args.rate) if selection
-                     else _capture_windows(models, args.files, args.rate), None)
+            windows, pieces = (_selection_captures(models, args.files, args.rate) if selection
+                               else _capture_windows(models, args.files, args.rate))
+            files = (windows, None, pieces)
             sets.update({(m, f"{len(args.files)} capture files"): files for m in models})
     except InputError as exc:
         console.print(str(exc))
         sys.exit(2)
     results, ades = [], {}
-    for (name, data), (windows, moving) in sets.items():
-        scores = evaluate_windows(models[name], windows, seed=args.seed, moving=moving)
+    for (name, data), (windows, moving, pieces) in sets.items():
+        scores = evaluate_windows(models[name], windows, seed=args.seed, moving=moving, groups=pieces)
         s = _summary(scores)
         mean = predict_windows(models[name], windows[:, :OBSERVED_STEPS], seed=args.seed)[0].mean(axis=1)
         best = baselines(windows[:, :OBSERVED_STEPS], windows.shape[1] - OBSERVED_STEPS)[s["best_baseline"]]
@@ -165,9 +172,11 @@ def main() -> None:
         if name != args.model[0] and first is not None:
             s["minus_first_model"] = _paired_difference(first[0], ades[name, data][0], first[1], args.seed)
         results.append({"model": name, "data": data, **s})
-        r = s["pearson_r"]["combined"]["poses"]
+        r, every, ci = (s["pearson_r"]["combined"][k] for k in ("poses", "all_windows", "all_windows_ci95"))
         console.print(f"{name} on {Path(data).name} ({args.split}): ADE {s['ade_ratio_to_best_baseline']:.3f}x "
-                      f"{s['best_baseline']}, r combined elbow {r['elbow']:.3f} wrist {r['wrist']:.3f}"
+                      f"{s['best_baseline']}, r combined elbow {r['elbow']:.3f} wrist {r['wrist']:.3f} "
+                      f"(all windows {every['elbow']:.3f} [{ci['elbow'][0]:.3f}, {ci['elbow'][1]:.3f}] / "
+                      f"{every['wrist']:.3f} [{ci['wrist'][0]:.3f}, {ci['wrist'][1]:.3f}])"
                       + "".join(f", {k} {v['model_ratio_to_zero_velocity']:.3f}x"
                                 for k, v in (s["by_window_type"] or {}).items())
                       + (" (minus {}: {difference:+.4f}, 95 % [{ci95[0]:+.4f}, {ci95[1]:+.4f}])".format(

@@ -4,7 +4,7 @@ import torch
 
 from conftest import swinging_arms
 from hrcplan.errors import InputError
-from hrcplan.human import arm, calibration, evaluation, motions, training
+from hrcplan.human import arm, bounds, calibration, evaluation, motions, training
 from hrcplan.human.generator import varied_motion
 from hrcplan.human.predictor import CUES, ArmLSTM, Predictor, PredictorConfig, load_shipped, mc_statistics, motion_cues
 
@@ -290,3 +290,43 @@ def test_a_linear_head_is_not_asked_of_a_cue_head_init_in_vain():
     settings = training.TrainSettings(epochs=1, windows_per_epoch=32, batch=32, cue_head=False, augment=False)
     with pytest.raises(InputError, match="not made linear"):
         training.train(swinging_arms(6, seed=1), settings, init=init, progress=False)
+
+
+def test_the_bootstrap_interval_of_r_holds_the_truth_and_widens_for_correlated_windows():
+    rng = np.random.default_rng(1)
+    u = rng.uniform(0.1, 1.0, 400)
+    e = u * rng.chisquare(3, 400)  # an error whose spread the uncertainty sets
+    lo, hi = evaluation.pearson_ci(e, u, seed=0)
+    assert lo < evaluation._pearson(e, u) < hi and 0.0 < lo and hi - lo < 0.3
+    # 40 trajectories of 10 identical windows: as much information as 40 windows, not 400
+    u10, e10 = np.repeat(u[:40], 10), np.repeat(e[:40], 10)
+    by_window = np.diff(evaluation.pearson_ci(e10, u10, seed=0))[0]
+    by_trajectory = np.diff(evaluation.pearson_ci(e10, u10, np.repeat(np.arange(40), 10), seed=0))[0]
+    assert by_trajectory > 2.5 * by_window
+    assert list(training.window_sources([np.zeros((120, 3, 3)), np.zeros((99, 3, 3)), np.zeros((100, 3, 3))], 10)) \
+        == [0, 0, 0, 2]
+
+
+def test_the_plan_oracle_knows_the_reach_but_not_its_onset():
+    # still, a reach of the wrist over frames 70-100, still again; one window: observed 0-49, truth 50-99
+    t = np.arange(160)
+    s = np.clip((t - 70) / 30, 0, 1)
+    wrist = np.stack([0.3 + 0.3 * s, 0.0 * s, -0.3 + 0.0 * s], axis=1)
+    traj = motions.arm_ik(np.zeros((160, 3)), wrist, 0.3, 0.27)
+    moving = (t >= 70) & (t < 100)
+    under_way, delay, dwell = bounds.window_clock(moving, 50, 10, 100)
+    assert not under_way[0] and delay[0] == 21 and dwell[0] == 50 and under_way[3] and dwell[6] == 10
+    truth = traj[50:100]
+    known = np.eye(51)[20]  # the prior knows the delay: the truth
+    np.testing.assert_allclose(bounds.plan_oracle(traj, moving, 49, 50, known), truth, atol=1e-6)
+    unsure = 0.4 * known + 0.6 * np.eye(51)[-1]  # more likely not within the horizon: the median rests
+    np.testing.assert_allclose(bounds.plan_oracle(traj, moving, 49, 50, unsure), np.repeat(traj[49:50], 50, 0),
+                               atol=1e-6)
+    likely = 0.7 * known + 0.3 * np.eye(51)[-1]
+    assert bounds.ade(bounds.plan_oracle(traj, moving, 49, 50, likely)[None], truth[None])[0] < 1e-6
+    rests = np.eye(51)[-1]
+    windows = bounds.plan_oracle_windows([traj], [moving], 50, 50, 10, np.repeat(rests[None], 6, 0), exact_within=25)
+    np.testing.assert_allclose(windows[0], truth, atol=1e-6)  # an onset 21 steps ahead is within 25: known
+    np.testing.assert_allclose(windows[3], traj[np.minimum(np.arange(80, 130), 100)])  # under way: to its end, held
+    prior = bounds.onset_prior(np.array([3, 3, 200]), np.array([0, 0, 60]), 50)
+    assert prior[0, 2] == 1.0 and prior[-1, -1] == 1.0 and np.allclose(prior[2], [0, 0, 2 / 3] + [0] * 47 + [1 / 3])

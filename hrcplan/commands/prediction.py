@@ -198,10 +198,11 @@ def eval_predictor(
         console.print(f"[green]wrote[/green] {plot}")
     _accuracy_table("data", doc["accuracy"])
     for name, v in doc["uncertainty"]["variants"].items():
-        every = v["pearson_r_all_windows"]
+        every, ci = v["pearson_r_all_windows"], v["pearson_r_all_windows_ci95"]
         console.print(f"{name}: r elbow {v['pearson_r']['elbow']:.3f} wrist {v['pearson_r']['wrist']:.3f} "
-                      f"({doc['uncertainty']['poses']} poses), {every['elbow']:.3f} / {every['wrist']:.3f} "
-                      f"(all windows); coverage {v.get('coverage')}")
+                      f"({doc['uncertainty']['poses']} poses), {every['elbow']:.3f} [{ci['elbow'][0]:.3f}, "
+                      f"{ci['elbow'][1]:.3f}] / {every['wrist']:.3f} [{ci['wrist'][0]:.3f}, {ci['wrist'][1]:.3f}] "
+                      f"(all windows, 95 % CI); coverage {v.get('coverage')}")
     for variant, groupings in doc["uncertainty"].get("radius_by_group", {}).items():
         for by, groups in groupings.items():
             for group, v in groups.items():

@@ -7,7 +7,8 @@
   ``combined_by_state`` (the radius itself with each motion state's own quantile) and
   ``combined_state_and_pooled`` (the radius with the larger of the state's and the pooled quantile) — Pearson r
   between uncertainty and error across >= 200 poses (horizon means), across (pose, step) pairs
-  and across all windows (horizon means), and the coverage and mean radius of its split-conformal
+  and across all windows (horizon means, with a bootstrap 95 % interval over trajectories), and the
+  coverage and mean radius of its split-conformal
   95 % interval; and for the pooled and the per-state radius, per motion state and window type,
   the coverage and the mean radius beside the empirical 95 % error a few steps ahead;
 * still arm: the predicted wrist drift (m) at 2 s from a motionless observation at bench poses,
@@ -37,6 +38,7 @@ JOINTS = {"shoulder": SHOULDER, "elbow": ELBOW, "wrist": WRIST}
 VARIANTS = ("mc_dropout", "heteroscedastic", "combined", BY_STATE, STATE_AND_POOLED)
 LEVEL = 0.95
 SAMPLES_K = 5
+BOOTSTRAP_DRAWS = 1000
 TABLE_STEPS = (4, 12, 24, 49)  # 0.2, 0.52, 1.0 and 2.0 s ahead
 ONSET_BINS_S = ((0.0, 0.4), (0.4, 1.0), (1.0, 2.0))  # onset windows by how far ahead the reach starts: within
 # 0.4 s the lead-in (0.15-0.4 s before the transport) is under way at the last observed frame
@@ -101,11 +103,29 @@ def _pearson(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.corrcoef(a, b)[0, 1])
 
 
+def pearson_ci(a: np.ndarray, b: np.ndarray, groups: np.ndarray | None = None, seed: int = 0,
+               draws: int = BOOTSTRAP_DRAWS) -> list[float]:
+    """Bootstrap 95 % interval of Pearson r between ``a`` and ``b`` (B,): resampling the ``groups``
+    (B,) labels (e.g. the trajectory each window is cut from: windows of one trajectory are not
+    independent) with replacement, each drawn group bringing all its windows; windows if None."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    _, member = np.unique(np.arange(len(a)) if groups is None else np.asarray(groups), return_inverse=True)
+    n = member.max() + 1
+    counts = np.random.default_rng(seed).multinomial(n, np.full(n, 1.0 / n), size=draws)  # (draws, groups)
+    w = counts[:, member].astype(float)  # (draws, B) weight of each window in each draw
+    w /= w.sum(axis=1, keepdims=True)
+    da, db = a[None] - (w * a).sum(1, keepdims=True), b[None] - (w * b).sum(1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        r = (w * da * db).sum(1) / np.sqrt((w * da ** 2).sum(1) * (w * db ** 2).sum(1))
+    return [float(np.nanquantile(r, 0.025)), float(np.nanquantile(r, 0.975))]
+
+
 def _uncertainty(error: np.ndarray, unc: dict[str, np.ndarray], poses: int, seed: int,
-                 quantiles: dict[str, np.ndarray] | None) -> dict:
+                 quantiles: dict[str, np.ndarray] | None, groups: np.ndarray | None = None) -> dict:
     rng = np.random.default_rng(seed)
     pick = np.sort(rng.choice(len(error), size=min(poses, len(error)), replace=False))
-    out = {"poses": len(pick), "variants": {}}
+    out = {"poses": len(pick), "bootstrap": f"{BOOTSTRAP_DRAWS} draws of " + ("windows" if groups is None
+                                                                            else "trajectories"), "variants": {}}
     for name, u in unc.items():
         row = {"pearson_r": {j: _pearson(error[pick].mean(1)[:, i], u[pick].mean(1)[:, i])
                              for j, i in JOINTS.items() if j != "shoulder"},
@@ -113,6 +133,8 @@ def _uncertainty(error: np.ndarray, unc: dict[str, np.ndarray], poses: int, seed
                                       for j, i in JOINTS.items() if j != "shoulder"},
                "pearson_r_all_windows": {j: _pearson(error.mean(1)[:, i], u.mean(1)[:, i])
                                          for j, i in JOINTS.items() if j != "shoulder"},
+               "pearson_r_all_windows_ci95": {j: pearson_ci(error.mean(1)[:, i], u.mean(1)[:, i], groups, seed)
+                                              for j, i in JOINTS.items() if j != "shoulder"},
                "mean_uncertainty_m": {j: float(u[..., i].mean()) for j, i in JOINTS.items()}}
         if quantiles is not None and name in quantiles:
             radius = quantiles[name][None] * u
@@ -225,11 +247,13 @@ def error_by_state_correlation(error: np.ndarray, observed: np.ndarray, moving: 
 
 def evaluate_windows(predictor: Predictor, windows: np.ndarray, samples: int = SAMPLES_K, seed: int = 0,
                      poses: int = 200, quantiles: dict[str, np.ndarray] | None = None,
-                     advance: Callable[[int], None] | None = None, moving: np.ndarray | None = None) -> dict:
+                     advance: Callable[[int], None] | None = None, moving: np.ndarray | None = None,
+                     groups: np.ndarray | None = None) -> dict:
     """Accuracy and uncertainty on ``windows`` (B, 100, 3, 3). ``quantiles``: per variant (M, 3)
     conformal quantiles for coverage (default the model's stored calibration, if any). ``moving``
     (B, 100) bool reach labels of a synthetic dataset add the accuracy per window type
-    (:func:`by_window_type`)."""
+    (:func:`by_window_type`). ``groups`` (B,): the trajectory of each window, which the bootstrap
+    interval of r over all windows resamples (windows if None)."""
     n = predictor.config.observed
     obs, truth = windows[:, :n], windows[:, n:]
     joints, sigma = predict_windows(predictor, obs, samples, seed, advance=advance)
@@ -245,7 +269,7 @@ def evaluate_windows(predictor: Predictor, windows: np.ndarray, samples: int = S
         for variant in (BY_STATE, STATE_AND_POOLED):
             unc[variant] = np.stack([predictor.quantile(str(g), variant) for g in states]) * unc["combined"]
             quantiles = {**quantiles, variant: np.ones_like(quantiles["combined"])}
-    study = _uncertainty(error, unc, poses, seed, quantiles)
+    study = _uncertainty(error, unc, poses, seed, quantiles, groups)
     pick = study.pop("pose_indices")
     if quantiles is not None:
         groups = {"state": states}

@@ -60,15 +60,20 @@ def _uncertainty_table(name: str, unc: dict) -> dict:
     rows = []
     for variant, v in unc["variants"].items():
         cov, rad = v.get("coverage", {}), v.get("mean_radius_m", {})
-        every = v.get("pearson_r_all_windows", {})
+        every, ci = v.get("pearson_r_all_windows", {}), v.get("pearson_r_all_windows_ci95", {})
+        interval = {j: f"{ci[j][0]:.3f} - {ci[j][1]:.3f}" if j in ci else None for j in ("elbow", "wrist")}
         rows.append([variant, v["pearson_r"]["elbow"], v["pearson_r"]["wrist"], v["pearson_r_per_step"]["elbow"],
-                     v["pearson_r_per_step"]["wrist"], every.get("elbow"), every.get("wrist"), cov.get("elbow"),
-                     cov.get("wrist"), rad.get("elbow"), rad.get("wrist")])
+                     v["pearson_r_per_step"]["wrist"], every.get("elbow"), interval["elbow"], every.get("wrist"),
+                     interval["wrist"], cov.get("elbow"), cov.get("wrist"), rad.get("elbow"), rad.get("wrist")])
+    note = " ".join(filter(None, [
+        f"r (all windows): over every window, with a bootstrap 95 % interval ({unc['bootstrap']}); r (poses): over "
+        f"{unc['poses']} windows drawn with the seed, which moves by a few hundredths with the draw."
+        if "bootstrap" in unc else None, _state_note(unc.get("pearson_r_of_state_mean_error"))]))
     return {"title": f"Uncertainty: {name} ({unc['poses']} poses for r)",
             "columns": ["variant", "r elbow (poses)", "r wrist (poses)", "r elbow (pose, step)", "r wrist (pose, step)",
-                        "r elbow (all windows)", "r wrist (all windows)",
+                        "r elbow (all windows)", "95 % CI", "r wrist (all windows)", "95 % CI",
                         "95 % coverage elbow", "95 % coverage wrist", "mean radius elbow m", "mean radius wrist m"],
-            "rows": rows, "note": _state_note(unc.get("pearson_r_of_state_mean_error"))}
+            "rows": rows, "note": note or None}
 
 
 def _radius_tables(name: str, by_group: dict) -> list[dict]:

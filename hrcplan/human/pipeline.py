@@ -56,16 +56,17 @@ def _plain(doc):
 
 
 def _score(predictor: Predictor, sets: dict[str, np.ndarray], seed: int, progress: bool,
-           moving: dict[str, np.ndarray] | None = None) -> dict:
-    """Scores of each named set of windows; ``moving``: reach labels (B, 100) of the sets that have them."""
-    out, moving = {}, moving or {}
+           moving: dict[str, np.ndarray] | None = None, sources: dict[str, np.ndarray] | None = None) -> dict:
+    """Scores of each named set of windows; ``moving``: reach labels (B, 100) of the sets that have them;
+    ``sources``: the trajectory (B,) each window is cut from (what r's bootstrap interval resamples)."""
+    out, moving, sources = {}, moving or {}, sources or {}
     with _progress(progress) as bar:
         for name, windows in sets.items():
             if not len(windows):
                 continue
             task = bar.add_task(f"eval {name}", total=len(windows))
             out[name] = evaluation.evaluate_windows(predictor, windows, seed=seed, moving=moving.get(name),
-                                                    advance=lambda n, t=task: bar.advance(t, n))
+                                                    groups=sources.get(name), advance=lambda n, t=task: bar.advance(t, n))
     return out
 
 
@@ -125,18 +126,20 @@ def train_predictor(data: list[Path], out: Path, settings: training.TrainSetting
     if not len(calib):
         raise InputError("no calibration windows: give more trajectories")
     predictor.calibration = _calibrated(predictor, calib, settings.seed, progress, variant)
-    sets, moving = {}, {}
+    sets, moving, cut_from = {}, {}, {}
     for path, source in zip(data, sources):
         members = [i for i in parts["test"] if groups[i] == source["group"]]
         name = f"test split of {source['file']}" if Path(source["file"]).suffix == ".npz" else "test split of the captures"
         sets[name] = training.cut_windows([trajs[i] for i in members], EVAL_STRIDE)
+        cut_from[name] = training.window_sources([trajs[i] for i in members], EVAL_STRIDE)
         moves = load_moves(path) if Path(path).suffix.lower() == ".npz" else None
         if moves is not None and members:
             first = int(np.flatnonzero(groups == source["group"])[0])
             moving[name] = training.cut_windows([moves[i - first] for i in members], EVAL_STRIDE)
     if extra:
         sets["test files (never trained on)"] = training.cut_windows(extra, EVAL_STRIDE)
-    scores = _score(predictor, sets, settings.seed, progress, moving)
+        cut_from["test files (never trained on)"] = training.window_sources(extra, EVAL_STRIDE)
+    scores = _score(predictor, sets, settings.seed, progress, moving, cut_from)
     still = evaluation.still_arm(predictor, seed=settings.seed)
     first = next(iter(sets.values()))
     predictor.meta = _plain({
@@ -190,11 +193,13 @@ def recalibrate_predictor(model: str, data: Path, out: Path, command: str, test:
     predictor.calibration = _calibrated(predictor, calib, seed, progress, variant)
     name = f"test split of {data.name}"
     sets = {name: training.cut_windows([trajs[i] for i in parts["test"]], EVAL_STRIDE)}
+    cut_from = {name: training.window_sources([trajs[i] for i in parts["test"]], EVAL_STRIDE)}
     moves = load_moves(data)
     moving = {name: training.cut_windows([moves[i] for i in parts["test"]], EVAL_STRIDE)} if moves is not None else {}
     if extra:
         sets["test files (never trained on)"] = training.cut_windows(extra, EVAL_STRIDE)
-    scores = _score(predictor, sets, seed, progress, moving)
+        cut_from["test files (never trained on)"] = training.window_sources(extra, EVAL_STRIDE)
+    scores = _score(predictor, sets, seed, progress, moving, cut_from)
     meta = dict(predictor.meta)
     meta["scores"] = {k: {"accuracy": v["accuracy"], "uncertainty": v["uncertainty"]} for k, v in scores.items()}
     meta["windows"] = {"calib": len(calib), **{k: len(v) for k, v in sets.items()}}
@@ -234,10 +239,10 @@ def evaluate_files(predictor: Predictor, paths: list[Path] | None, rate_hz: floa
     paper's Fig. 6 (error against quantified uncertainty over the selected poses) as a PNG.
     """
     from hrcplan.human.motions import motion_dataset
-    from hrcplan.human.training import cut_windows, load_file, split
+    from hrcplan.human.training import cut_windows, load_file, split, window_sources
     from hrcplan.workspace import HumanSpec, MotionSource
 
-    windows, sources, moving = [], [], []
+    windows, sources, moving, cut_from = [], [], [], []  # cut_from: (file or dataset, trajectory) of each window
     if paths:
         for path in map(Path, paths):
             trajs = load_file(path, rate_hz, columns)
@@ -245,6 +250,7 @@ def evaluate_files(predictor: Predictor, paths: list[Path] | None, rate_hz: floa
             found, part, used = evaluation.held_out_windows(predictor, path, trajs, record["sha256"], EVAL_STRIDE)
             sources.append({**record, "scored": part, "windows": len(found)})
             windows.append(found)
+            cut_from.append(len(sources) * 100003 + window_sources([trajs[i] for i in used], EVAL_STRIDE))
             moves = load_moves(path) if path.suffix.lower() == ".npz" else None
             moving.append(None if moves is None else cut_windows([moves[i] for i in used], EVAL_STRIDE))
     else:
@@ -261,13 +267,14 @@ def evaluate_files(predictor: Predictor, paths: list[Path] | None, rate_hz: floa
             sources.append({"synthetic": r, "scored": "test split of the training dataset (rebuilt)",
                             "windows": len(found)})
             windows.append(found)
+            cut_from.append(len(sources) * 100003 + window_sources([trajs[i] for i in part], EVAL_STRIDE))
             moving.append(cut_windows([made["moving"][i] for i in part], EVAL_STRIDE))
     windows = np.concatenate(windows) if windows else np.empty((0, 100, 3, 3))
     if not len(windows):
         raise InputError("no windows of 4 s to score in the given files", key="--data")
     labelled = all(m is not None for m in moving) and len(moving) > 0
     scores = _score(predictor, {"data": windows}, seed, progress,
-                    {"data": np.concatenate(moving)} if labelled else None)["data"]
+                    {"data": np.concatenate(moving)} if labelled else None, {"data": np.concatenate(cut_from)})["data"]
     fig6 = scores.pop("fig6")
     cal = predictor.calibration
     doc = {"schema": "hrcplan.eval.predictor/1", "data": sources, "seed": seed, "windows": len(windows),

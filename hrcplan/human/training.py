@@ -150,6 +150,11 @@ def cut_windows(trajs: list[np.ndarray], stride: int, length: int = WINDOW) -> n
     return np.stack(out) if out else np.empty((0, length, 3, 3))
 
 
+def window_sources(trajs: list[np.ndarray], stride: int, length: int = WINDOW) -> np.ndarray:
+    """The index (W,) of the trajectory each of :func:`cut_windows`' windows is cut from."""
+    return np.array([k for k, x in enumerate(trajs) for _ in range(0, len(x) - length + 1, stride)], dtype=int)
+
+
 # ---- augmentation -----------------------------------------------------------------------------
 
 def _capture_rate(obs: np.ndarray, rate_hz: float, phase: float) -> np.ndarray:
