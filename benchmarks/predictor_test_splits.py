@@ -8,7 +8,8 @@ its test split (rebuilt with the model's split seed) holds only trials no model 
 generator drew them; capture files (``--files``, scored by all their windows together) must be
 none of the models' training files. Prints JSON on stdout (per model and set: the ADE ratio to the
 better baseline, per window type, Pearson r of each uncertainty variant (over the sampled poses, and
-over all windows with a bootstrap 95 % interval over trajectories), coverage; for every model after the first, the difference of its ADE ratio to the first model's with a paired bootstrap 95 %
+over all windows with a bootstrap 95 % interval over trajectories), coverage; for every model
+after the first, the difference of its ADE ratio to the first model's with a paired bootstrap 95 %
 interval over windows) and a line per result on stderr.
 
 ``--split selection`` scores the held-out parts of the TRAINING data instead, to choose between

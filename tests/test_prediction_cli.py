@@ -128,6 +128,10 @@ def test_train_predict_and_eval_a_new_model(tmp_path):
     card = (out / "model_card.md").read_text()
     assert "- seed: 3" in card and "m.npz" in card and "test files (never trained on)" in card
     assert "Accuracy by window type: test split of m.npz" in card  # the dataset carries reach labels
+    assert "1000 draws of trajectories" in card and "95 % CI" in card  # r over all windows with its interval
+    every = doc["scores"]["test split of m.npz"]["uncertainty"]["variants"]["combined"]
+    lo, hi = every["pearson_r_all_windows_ci95"]["wrist"]
+    assert lo - 1e-9 <= every["pearson_r_all_windows"]["wrist"] <= hi + 1e-9
     assert "by_window_type" not in doc["scores"]["test files (never trained on)"]["accuracy"]  # captures do not
     res = _run("predict", "--motion", paths[0], "--model", out)
     assert res.exit_code == 0, res.output

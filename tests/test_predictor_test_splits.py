@@ -32,11 +32,12 @@ def _model(data: list[Path]) -> Predictor:
 def test_the_selection_split_scores_the_held_out_pieces_of_training_captures_only(tmp_path):
     paths = _captures(tmp_path, 5)
     trained = _model(paths)
-    windows = bench._selection_captures({"trained": trained, "fresh": _model([])}, paths, None)
+    windows, sources = bench._selection_captures({"trained": trained, "fresh": _model([])}, paths, None)
     pieces = [p for path in paths for p in training.load_file(path)]
     parts = training.split(len(pieces), 3)
     held = np.sort(np.concatenate([parts["val"], parts["calib"]]))
     np.testing.assert_array_equal(windows, training.cut_windows([pieces[i] for i in held], bench.STRIDE))
+    np.testing.assert_array_equal(sources, training.window_sources([pieces[i] for i in held], bench.STRIDE))
     # files no model trained on (a test set, such as CMU subjects 5 and 6) never choose weights
     with pytest.raises(InputError, match="no model was trained on the --files"):
         bench._selection_captures({"fresh": _model([])}, paths, None)

@@ -23,7 +23,8 @@ DWELL_EDGES = (10, 20, 30, 40, 50)  # frames since the last reach frame (0.4 s b
 WEISZFELD_ITERATIONS = 30
 
 
-def window_clock(moving: np.ndarray, observed: int, stride: int, length: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def window_clock(moving: np.ndarray, observed: int, stride: int, length: int
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per window of one trajectory's reach labels ``moving`` (T,) bool, cut as ``cut_windows`` cuts
     them: whether a reach is under way at the last observed frame, the frames from that frame to the
     next reach's first frame (a large number if none follows) and the dwell clock (frames since the
