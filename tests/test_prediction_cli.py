@@ -149,6 +149,36 @@ def test_train_predict_and_eval_a_new_model(tmp_path):
     assert {k: pytest.approx(v) for k, v in rebuilt["accuracy"]["by_window_type"].items()} == by_type
 
 
+def test_train_calibration_calibrates_on_train_predictors_windows(tmp_path):
+    """One calibration set: given the files train predictor was (a motion dataset and captures, in any
+    order; the recorded --rate), train calibration reproduces its calibration, the captures' calibration
+    pieces included; a training file left out or another --rate is refused naming it, nothing written."""
+    data = tmp_path / "m.npz"
+    assert _run("dataset", "motions", "--out", data, "--per-kind", 3, "--varied", 4, "--seed", 2).exit_code == 0
+    caps = _captures(tmp_path)  # 4 trajectories: one of them is the captures' calibration piece
+    first = tmp_path / "first"
+    res = _run("train", "predictor", *[a for p in [data, *caps] for a in ("--data", p)], "--rate", 25, "--epochs", 1,
+               "--windows-per-epoch", 64, "--hidden", 8, "--out", first, "--seed", 3)
+    assert res.exit_code == 0, res.output
+    trained = Predictor.load(first).calibration
+    res = _run("train", "calibration", "--model", first, *[a for p in [*caps[::-1], data] for a in ("--data", p)],
+               "--out", tmp_path / "again", "--seed", 3)
+    assert res.exit_code == 0, res.output
+    doc, again = json.loads(res.stdout), Predictor.load(tmp_path / "again").calibration
+    assert again["n"] == trained["n"] == doc["windows"]["calib"] and "test split of the captures" in doc["windows"]
+    np.testing.assert_allclose(again["quantile"], trained["quantile"], rtol=1e-6)
+    for name, q in trained["variants"].items():
+        np.testing.assert_allclose(again["variants"][name], q, rtol=1e-6)
+    for state, q in trained["states"]["quantile"].items():
+        np.testing.assert_allclose(again["states"]["quantile"][state], q, rtol=1e-6)
+    res = _run("train", "calibration", "--model", first, "--data", data, "--out", tmp_path / "bad", "--seed", 3)
+    assert res.exit_code == 2 and "cap0.txt" in res.stderr and "--data" in res.stderr
+    res = _run("train", "calibration", "--model", first, *[a for p in [data, *caps] for a in ("--data", p)],
+               "--rate", 50, "--out", tmp_path / "bad")
+    assert res.exit_code == 2 and "--rate" in res.stderr and "Traceback" not in res.output
+    assert not (tmp_path / "bad" / "model.pt").exists()
+
+
 def test_train_predictor_with_unreadable_notes_exits_2_before_training(tmp_path):
     data = tmp_path / "m.npz"
     assert _run("dataset", "motions", "--out", data, "--per-kind", 2, "--seed", 2).exit_code == 0

@@ -92,13 +92,16 @@ def train_predictor(
 
 
 def train_calibration(
-    data: Path = typer.Option(..., "--data", help="the motion dataset (.npz) the model was trained on"),
+    data: list[Path] = typer.Option(..., "--data", help="every file the model was trained on (motion datasets and "
+                                    "capture files, as given to train predictor); repeatable"),
     out: Path = typer.Option(..., "--out", callback=options.output_folder, help="folder for model.pt and model_card.md"),
     model: Optional[str] = typer.Option(None, "--model", help="model folder (default: the shipped one)"),
     test: Optional[list[Path]] = typer.Option(None, "--test", help="capture files never trained on, scored for the "
                                               "model card (same --rate and --columns); repeatable"),
-    rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of --test files, Hz (default 25)"),
-    columns: Optional[str] = typer.Option(None, "--columns", callback=options.columns, help="9 column indices of --test files"),
+    rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of capture files (--data and --test), Hz "
+                                         "(default: as recorded in training, else 25)"),
+    columns: Optional[str] = typer.Option(None, "--columns", callback=options.columns, help="9 column indices of "
+                                          "capture files (default: as recorded in training)"),
     seed: int = typer.Option(0, "--seed", **options.SEED, help="seeds the dropout masks and the 200-pose selection"),
     notes: Optional[Path] = typer.Option(None, "--notes", help="a text file of notes for the model card (one per "
                                          "non-empty line), replacing the record's notes"),
@@ -106,8 +109,9 @@ def train_calibration(
                                          help=options.RADIUS_HELP + " (default: as the --model's)"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
 ) -> None:
-    """Re-calibrate trained weights (split conformal per motion state) on their calibration split, re-score them and
-    write them with a new model card; the weights are unchanged."""
+    """Re-calibrate trained weights (split conformal per motion state) on the calibration split of their training files
+    (the windows train predictor calibrated on), re-score them and write them with a new model card; the weights are
+    unchanged."""
     import torch
 
     from hrcplan.human import pipeline

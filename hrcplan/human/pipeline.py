@@ -4,9 +4,9 @@
 * :func:`train_predictor` — load the data, train (:mod:`hrcplan.human.training`), calibrate on the
   calibration split, score the test split of every motion dataset, any extra test files (e.g. CMU
   subjects never trained on) and the still-arm check; save the weights and the model card.
-* :func:`recalibrate_predictor` — re-calibrate trained weights on their dataset's calibration split
-  (group-conditional split conformal by motion state), re-score them and rewrite the model card
-  (``train calibration``).
+* :func:`recalibrate_predictor` — re-calibrate trained weights on the calibration split of their
+  training files, the same windows as ``train predictor`` calibrated on (:func:`_held_out`), by
+  motion state or pooled, re-score them and rewrite the model card (``train calibration``).
 * :func:`predict_document` — predict the arm after an observation from a workspace or a captured
   motion file (``predict``).
 * :func:`evaluate_files` — score a model on any files: a motion dataset it was trained on by its
@@ -26,7 +26,7 @@ import numpy as np
 
 from hrcplan.errors import InputError
 from hrcplan.human import evaluation, model_card, training
-from hrcplan.human.motions import load_moves
+from hrcplan.human.motions import RATE_HZ, load_moves
 from hrcplan.human.predictor import Predictor
 from hrcplan.learning import file_record
 
@@ -121,21 +121,9 @@ def train_predictor(data: list[Path], out: Path, settings: training.TrainSetting
     npz = sum(Path(p).suffix.lower() == ".npz" for p in data)
     result = training.train(trajs, settings, init, progress, groups, capture_group=npz)
     seconds = time.perf_counter() - start
-    predictor, parts = result.predictor, result.parts
-    calib = training.cut_windows([trajs[i] for i in parts["calib"]], EVAL_STRIDE)
-    if not len(calib):
-        raise InputError("no calibration windows: give more trajectories")
+    predictor = result.predictor
+    calib, sets, moving, cut_from = _held_out(data, sources, trajs, groups, settings.seed)
     predictor.calibration = _calibrated(predictor, calib, settings.seed, progress, variant)
-    sets, moving, cut_from = {}, {}, {}
-    for path, source in zip(data, sources):
-        members = [i for i in parts["test"] if groups[i] == source["group"]]
-        name = f"test split of {source['file']}" if Path(source["file"]).suffix == ".npz" else "test split of the captures"
-        sets[name] = training.cut_windows([trajs[i] for i in members], EVAL_STRIDE)
-        cut_from[name] = training.window_sources([trajs[i] for i in members], EVAL_STRIDE)
-        moves = load_moves(path) if Path(path).suffix.lower() == ".npz" else None
-        if moves is not None and members:
-            first = int(np.flatnonzero(groups == source["group"])[0])
-            moving[name] = training.cut_windows([moves[i - first] for i in members], EVAL_STRIDE)
     if extra:
         sets["test files (never trained on)"] = training.cut_windows(extra, EVAL_STRIDE)
         cut_from["test files (never trained on)"] = training.window_sources(extra, EVAL_STRIDE)
@@ -144,6 +132,7 @@ def train_predictor(data: list[Path], out: Path, settings: training.TrainSetting
     first = next(iter(sets.values()))
     predictor.meta = _plain({
         "command": command, "seed": settings.seed, "split_seed": settings.seed, "data": sources,
+        "capture_format": {"rate_hz": rate_hz, "columns": columns},
         "test_files": extra_sources, "synthetic": [_synthetic_record(Path(p)) for p in data
                                                    if Path(p).suffix.lower() == ".npz"],
         "init": init_name, "settings": asdict(settings), "config": asdict(predictor.config),
@@ -165,12 +154,70 @@ def train_predictor(data: list[Path], out: Path, settings: training.TrainSetting
             "still_arm": still, "calibration": {k: predictor.calibration[k] for k in ("level", "samples_k", "n")}}
 
 
-def recalibrate_predictor(model: str, data: Path, out: Path, command: str, test: list[Path] | None = None,
+def _held_out(data: list[Path], sources: list[dict], trajs: list[np.ndarray], groups: np.ndarray, split_seed: int
+              ) -> tuple[np.ndarray, dict, dict, dict]:
+    """The calibration windows and the named test sets of training data (:func:`training.load_training_data`
+    of the files ``data``): the one definition ``train predictor`` and ``train calibration`` share.
+
+    Each split group (every .npz file, all capture files together) is split on its own
+    (:func:`training.grouped_split`, ``split_seed``); the calibration windows are those of every group's
+    calibration trajectories, the test sets each group's test trajectories. Returns the calibration
+    windows and, per test set, its windows, reach labels (motion datasets that carry them) and the
+    trajectory each window is cut from."""
+    parts = training.grouped_split(groups, split_seed)
+    calib = training.cut_windows([trajs[i] for i in parts["calib"]], EVAL_STRIDE)
+    if not len(calib):
+        raise InputError("no calibration windows: give more trajectories")
+    sets, moving, cut_from = {}, {}, {}
+    for path, source in zip(data, sources):
+        members = [i for i in parts["test"] if groups[i] == source["group"]]
+        name = f"test split of {source['file']}" if Path(source["file"]).suffix == ".npz" else "test split of the captures"
+        sets[name] = training.cut_windows([trajs[i] for i in members], EVAL_STRIDE)
+        cut_from[name] = training.window_sources([trajs[i] for i in members], EVAL_STRIDE)
+        moves = load_moves(path) if Path(path).suffix.lower() == ".npz" else None
+        if moves is not None and members:
+            first = int(np.flatnonzero(groups == source["group"])[0])
+            moving[name] = training.cut_windows([moves[i - first] for i in members], EVAL_STRIDE)
+    return calib, sets, moving, cut_from
+
+
+def _training_files(predictor: Predictor, model: str, data: list[Path], rate_hz: float | None,
+                    columns: list[int] | None) -> tuple[list[Path], float | None, list[int] | None]:
+    """``data`` in the order of the model's record of its training files, and the capture rate and
+    columns to read them with (the record's where it has them); InputError naming the first file that
+    is not training data, the first training file missing or a rate or columns other than training's,
+    so that the calibration split is training's own."""
+    record = predictor.meta.get("data", [])
+    if not record:
+        raise InputError("the model's record has no training data", model, "meta.record")
+    if "split_seed" not in predictor.meta:
+        raise InputError("the model's record has no split_seed", model, "meta.record")
+    if "capture_format" in predictor.meta:  # recorded since train predictor stores it (None: the default)
+        fmt = predictor.meta["capture_format"]
+        for option, given, trained in (("--rate", rate_hz, fmt["rate_hz"] or RATE_HZ), ("--columns", columns, fmt["columns"])):
+            if given is not None and given != trained:
+                raise InputError(f"the model was trained with {option} {trained or 'default'}, not {given}", key=option)
+        rate_hz, columns = fmt["rate_hz"], fmt["columns"]
+    given = {file_record(path)["sha256"]: Path(path) for path in data}
+    trained = [r["sha256"] for r in record]
+    for sha, path in given.items():
+        if sha not in trained:
+            raise InputError("not training data of the model: give the files it was trained on (its calibration "
+                             "split is the one no weight has seen)", path, "--data")
+    for r in record:
+        if r["sha256"] not in given:
+            raise InputError(f"the model was also trained on {r['file']} (sha256 {r['sha256'][:16]}): give every "
+                             "file it was trained on, as train predictor was given them", key="--data")
+    return [given[sha] for sha in trained], rate_hz, columns
+
+
+def recalibrate_predictor(model: str, data: list[Path], out: Path, command: str, test: list[Path] | None = None,
                           rate_hz: float | None = None, columns: list[int] | None = None, seed: int = 0,
                           notes: list[str] | None = None, progress: bool = True, variant: str | None = None) -> dict:
-    """Re-calibrate the weights of ``model`` on the calibration split of ``data``, the motion dataset
-    (.npz) they were trained on, score its test split and the ``test`` capture files, and save the
-    weights unchanged with the new calibration and card to ``out``.
+    """Re-calibrate the weights of ``model`` on the calibration split of ``data``, the files they were
+    trained on (all of them: the calibration windows are :func:`train_predictor`'s, see :func:`_held_out`),
+    score its test sets and the ``test`` capture files, and save the weights unchanged with the new
+    calibration and card to ``out``. ``rate_hz`` / ``columns``: of the capture files (default: as recorded).
 
     ``notes`` replace the record's notes (their numbers may describe the old calibration);
     ``variant`` as in :func:`train_predictor`; None keeps the model's.
@@ -179,23 +226,15 @@ def recalibrate_predictor(model: str, data: Path, out: Path, command: str, test:
 
     predictor = load_model(model)
     variant = (predictor.variant or "combined") if variant is None else variant
-    data = Path(data)
-    trajs, sources, _ = training.load_training_data([data])
-    trained = {s.get("sha256") for s in predictor.meta.get("data", [])}
-    if data.suffix.lower() != ".npz" or sources[0]["sha256"] not in trained:
-        raise InputError("give the motion dataset (.npz) the model was trained on: its calibration split is "
-                         "the one no weight has seen", data, "--data")
-    if "split_seed" not in predictor.meta:
-        raise InputError("the model's record has no split_seed", model, "meta.record")
-    extra, extra_sources = _test_files(test, rate_hz, columns, trained)  # before the (long) calibration
-    parts = training.split(len(trajs), int(predictor.meta["split_seed"]))
-    calib = training.cut_windows([trajs[i] for i in parts["calib"]], EVAL_STRIDE)
+    data, rate_hz, columns = _training_files(predictor, model, list(data), rate_hz, columns)
+    trajs, sources, groups = training.load_training_data(data, rate_hz, columns)
+    for source, r in zip(sources, predictor.meta["data"]):
+        if r.get("trajectories") not in (None, source["trajectories"]):
+            raise InputError(f"gives {source['trajectories']} trajectories, {r['trajectories']} in training: read it "
+                             "with the --rate and --columns of training", source["file"], "--rate")
+    extra, extra_sources = _test_files(test, rate_hz, columns, {s["sha256"] for s in sources})  # before calibrating
+    calib, sets, moving, cut_from = _held_out(data, sources, trajs, groups, int(predictor.meta["split_seed"]))
     predictor.calibration = _calibrated(predictor, calib, seed, progress, variant)
-    name = f"test split of {data.name}"
-    sets = {name: training.cut_windows([trajs[i] for i in parts["test"]], EVAL_STRIDE)}
-    cut_from = {name: training.window_sources([trajs[i] for i in parts["test"]], EVAL_STRIDE)}
-    moves = load_moves(data)
-    moving = {name: training.cut_windows([moves[i] for i in parts["test"]], EVAL_STRIDE)} if moves is not None else {}
     if extra:
         sets["test files (never trained on)"] = training.cut_windows(extra, EVAL_STRIDE)
         cut_from["test files (never trained on)"] = training.window_sources(extra, EVAL_STRIDE)
@@ -205,7 +244,7 @@ def recalibrate_predictor(model: str, data: Path, out: Path, command: str, test:
     meta["windows"] = {"calib": len(calib), **{k: len(v) for k, v in sets.items()}}
     if extra_sources:
         meta["test_files"] = extra_sources
-    meta["calibrated_by"] = {"command": command, "seed": seed, "data": sources[0]}
+    meta["calibrated_by"] = {"command": command, "seed": seed, "data": sources}
     meta["still_arm"] = evaluation.still_arm(predictor, seed=seed)
     if notes is not None:
         meta["notes"] = list(notes)
