@@ -84,6 +84,9 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
                                                        "in the README; default: --max-acceleration), rad/s^2"),
              safety_jerk: Optional[float] = typer.Option(None, "--safety-jerk",
                                                help="and their jerk limit (the UR5's: 50; default: --max-jerk), rad/s^3"),
+             safety_velocity: Optional[float] = typer.Option(None, "--safety-velocity",
+                                                   help="the monitor's retreats' joint speed limit (a UR5 joint: "
+                                                   "3.14; default: --max-velocity), rad/s"),
              placement: float = typer.Option(0.05, "--placement", help="the person stands within +- this of the "
                                              "workspace's place in x and y, per trial, m"),
              heading: float = typer.Option(8.6, "--heading", help="and turned within +- this about the vertical, deg"),
@@ -120,7 +123,8 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
                                 (envelope, "--envelope", "s")):
         _positive(value, option, unit)
     for value, option, unit in ((safety_acceleration, "--safety-acceleration", "rad/s^2"),
-                                (safety_jerk, "--safety-jerk", "rad/s^3")):
+                                (safety_jerk, "--safety-jerk", "rad/s^3"),
+                                (safety_velocity, "--safety-velocity", "rad/s")):
         if value is not None:
             _positive(value, option, unit)
     for value, option, unit in ((placement, "--placement", "m"), (heading, "--heading", "deg")):
@@ -140,6 +144,7 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
                             horizon, resolution_rad=ws.planning.resolution_rad, placement_m=placement,
                             heading_rad=float(np.radians(heading)), commit_s=commit, envelope_s=envelope,
                             safety_acceleration_rad_s2=safety_acceleration, safety_jerk_rad_s3=safety_jerk,
+                            safety_velocity_rad_s=safety_velocity,
                             planner_weights=None if planner_weights is None else str(planner_weights),
                             predictor=predictor)
     with progress_bar("simulate", "{task.description}", elapsed=True) as progress:

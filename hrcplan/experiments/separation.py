@@ -85,10 +85,12 @@ class SeparationMonitor:
         self.links, self.checker, self.limits = links, checker, limits
         # braking harder than the planner's limits (``planned``), it hands the robot back only at rest
         self.at_rest_only = planned is not None and bool(
-            np.any(limits.acceleration > planned.acceleration) or np.any(limits.jerk > planned.jerk))
+            np.any(limits.acceleration > planned.acceleration) or np.any(limits.jerk > planned.jerk)
+            or np.any(limits.velocity > planned.velocity))
         self.radii, self.margin, self.cycle, self.period = radii, float(margin_m), float(cycle_s), float(period_s)
-        # the longest jerk-limited stop from full speed at rest acceleration (s): v/a + a/j per joint
-        self.full_stop_s = float(np.max(limits.velocity / limits.acceleration + limits.acceleration / limits.jerk))
+        # the longest jerk-limited stop from the planner's full speed at rest acceleration (s): v/a + a/j per joint
+        v_max = (limits if planned is None else planned).velocity
+        self.full_stop_s = float(np.max(v_max / limits.acceleration + limits.acceleration / limits.jerk))
 
     def _separation(self, q: np.ndarray, joints: np.ndarray) -> float:
         return self.links.clearance(q, *arm_segments(joints, *self.radii))

@@ -143,12 +143,15 @@ class Settings:
     # braking (trajectory.UR5_BRAKING_*: 5 rad/s^2, 50 rad/s^3) is measured in the README, not the default
     safety_acceleration_rad_s2: float | None = None
     safety_jerk_rad_s3: float | None = None
+    safety_velocity_rad_s: float | None = None  # the monitor's retreats' speed limit; None: that of planned motion
 
     @property
     def safety_limits(self) -> Limits:
         """The monitor's protective stop and retreats: the velocity limits, the safety acceleration and jerk."""
         lim, acc, jerk = self.limits, self.safety_acceleration_rad_s2, self.safety_jerk_rad_s3
-        return Limits(lim.velocity, lim.acceleration if acc is None else np.full(len(lim.velocity), acc),
+        vel = self.safety_velocity_rad_s
+        return Limits(lim.velocity if vel is None else np.full(len(lim.velocity), vel),
+                      lim.acceleration if acc is None else np.full(len(lim.velocity), acc),
                       lim.jerk if jerk is None else np.full(len(lim.velocity), jerk))
 
     @property
@@ -851,7 +854,8 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
            "velocity_limit_rad_s": settings.limits.velocity, "acceleration_limit_rad_s2": settings.limits.acceleration,
            "jerk_limit_rad_s3": settings.limits.jerk,
            "safety_acceleration_limit_rad_s2": settings.safety_limits.acceleration,
-           "safety_jerk_limit_rad_s3": settings.safety_limits.jerk, "commit_s": settings.commit_s,
+           "safety_jerk_limit_rad_s3": settings.safety_limits.jerk,
+           "safety_velocity_limit_rad_s": settings.safety_limits.velocity, "commit_s": settings.commit_s,
            "steer_reaction_s": settings.steer_reaction_s, "steer_spread": settings.steer_spread,
            "steer_widened_s": settings.steer_widened_s, "envelope_s": settings.envelope_s, "yield_scale": settings.yield_scale,
            "yield_gain_s": settings.yield_gain_s, "yield_wait_s": settings.yield_wait_s, "summary": summary,
