@@ -737,3 +737,34 @@ def test_an_envelope_no_wider_than_the_steering_forecast_is_the_steering_forecas
     np.testing.assert_array_equal(widen[0.2], steer)
     np.testing.assert_array_equal(widen[0.5], steer)
     assert (widen[1.0] >= steer).all() and (widen[1.0] > steer).any()
+
+
+def test_a_faster_retreat_outruns_a_hand_the_carry_speed_cannot(scene, links):
+    """A hand reaching at 1.5 m/s from 0.4 m at where the robot (0.4 rad/s) is headed: braking at the UR5's
+    limits, a retreat at the carry's speed still touches it, one at ``safety_velocity_rad_s`` 1 does not."""
+    from hrcplan.experiments.separation import SeparationMonitor
+
+    human = scene.workspace.human
+    radii = (human.upper_arm_radius, human.forearm_radius)
+    comfort = Limits.uniform(scene.robot.dof)
+    braking = dict(safety_acceleration_rad_s2=UR5_BRAKING_ACCELERATION_RAD_S2, safety_jerk_rad_s3=UR5_BRAKING_JERK_RAD_S3)
+    drive = Trajectory.from_path(np.array([scene.start, scene.goal]), comfort)
+    on, t0 = _arm_on_tool(scene, drive.position(0.4 * drive.t_end)), 0.4 * drive.t_end - 0.4 / 1.5
+    arm_at = lambda t: on + max(0.0, 0.4 - 1.5 * max(0.0, t - t0)) * np.array([1.0, 0.0, 0.0])  # noqa: E731
+
+    def closest(velocity):
+        limits = sim.Settings(comfort, "graph", safety_velocity_rad_s=velocity, **braking).safety_limits
+        monitor = SeparationMonitor(links, scene.checker, limits, radii, human.safety_margin, DT_S, 0.01, comfort)
+        traj, protective, clear, fastest = drive, False, [], 0.0
+        for k in range(1, int(drive.t_end / DT_S)):
+            t, arm = k * DT_S, arm_at(k * DT_S)
+            traj, _, protective = monitor.respond(traj, t, arm, arm_at(t - DT_S), protective)
+            clear.append(links.clearance(traj.position(t), np.stack([arm[0:2], arm[1:3]]), np.array(radii)))
+            fastest = max(fastest, float(np.max(np.abs(traj.state(t)[1]))))
+        return min(clear), fastest, monitor
+
+    (touch, slow, slow_monitor), (clear, fast, fast_monitor) = closest(None), closest(1.0)
+    assert touch < 0.0 < clear
+    assert slow <= 0.4 + 1e-6 < fast <= 1.0 + 1e-6  # the retreat, not the carry, went faster
+    assert fast_monitor.full_stop_s == pytest.approx(slow_monitor.full_stop_s)  # S_p's stop: from the carry's speed
+    assert fast_monitor.at_rest_only  # a robot faster than the planner may go is handed back at rest

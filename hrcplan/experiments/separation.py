@@ -17,8 +17,9 @@ arm's capsules, real radii, m) is compared with the protective separation distan
 - ``Z``: the position uncertainty of the measurement and the robot: the workspace's safety margin (m).
 
 Below ``S_p`` the robot stops (protective stop) or, if the arm is coming at it, retreats: both within
-the same safety limits, so ``T_s`` is the stop it makes. The retreat is a jerk-limited
-move from its state away from the arm now and from where the arm's measured velocity takes it
+the same safety limits, so ``T_s`` is the stop it makes (their speed limit may exceed the planner's:
+a retreat faster than the carry; ``T_s``'s full stop stays the one from the planner's speed). The
+retreat is a jerk-limited move from its state away from the arm now and from where the arm's measured velocity takes it
 (:data:`EXTRAPOLATE_S` ahead), free of the obstacles. It resumes
 (re-plans) only once the separation exceeds ``S_p`` at full speed by :data:`RESUME_HYSTERESIS_M`; while
 the arm keeps approaching within that distance the retreat is re-aimed every cycle from the robot's

@@ -110,7 +110,8 @@ class Settings:
     step sizes (rad) and directions tried, the trial randomisation: the person's placement
     (uniform within +- ``placement_m`` in x and y, m) and heading (+- ``heading_rad`` about the
     vertical through the shoulder), and the safety limits of the monitor's stop and retreats
-    (``safety_acceleration_rad_s2``, ``safety_jerk_rad_s3``; planned motion keeps ``limits``)."""
+    (``safety_acceleration_rad_s2``, ``safety_jerk_rad_s3``, and the retreats' speed limit
+    ``safety_velocity_rad_s``; planned motion keeps ``limits``)."""
 
     limits: Limits
     planner: str
