@@ -768,3 +768,28 @@ def test_a_faster_retreat_outruns_a_hand_the_carry_speed_cannot(scene, links):
     assert slow <= 0.4 + 1e-6 < fast <= 1.0 + 1e-6  # the retreat, not the carry, went faster
     assert fast_monitor.full_stop_s == pytest.approx(slow_monitor.full_stop_s)  # S_p's stop: from the carry's speed
     assert fast_monitor.at_rest_only  # a robot faster than the planner may go is handed back at rest
+
+
+def test_a_retreat_step_ruckig_fails_on_is_skipped_not_raised(scene, links, monkeypatch):
+    """Ruckig fails on rare exact inputs (seeded A trial 43 with the UR5's braking and retreats at 1 rad/s):
+    the monitor's retreat then takes another of its steps instead of ending the simulation."""
+    import ruckig
+
+    from hrcplan.experiments import separation
+
+    human = scene.workspace.human
+    monitor = separation.SeparationMonitor(links, scene.checker, Limits.uniform(scene.robot.dof),
+                                           (human.upper_arm_radius, human.forearm_radius), human.safety_margin, DT_S, 0.01)
+    hold = Trajectory.hold(scene.start, Limits.uniform(scene.robot.dof), 0.0)
+    arm = _arm_on_tool(scene, scene.start) + [0.15, 0.0, 0.0]
+    assert monitor.retreat(hold, 0.0, arm, arm + [0.02, 0.0, 0.0]) is not None
+    real, calls = Trajectory.from_path, []
+
+    def failing_first(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 1:
+            raise ruckig.RuckigError("error in step 1")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(separation.Trajectory, "from_path", failing_first)
+    assert monitor.retreat(hold, 0.0, arm, arm + [0.02, 0.0, 0.0]) is not None and len(calls) > 1

@@ -33,10 +33,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import ruckig
 
 from hrcplan.collision import CollisionChecker
 from hrcplan.experiments.spacetime import LinkCapsuleCheck
-from hrcplan.experiments.trajectory import Limits, Trajectory
+from hrcplan.experiments.trajectory import Limits, NoProfile, Trajectory
 from hrcplan.human.arm import arm_segments
 
 RESUME_HYSTERESIS_M = 0.05  # the separation must exceed the full-speed S_p by this to resume
@@ -142,7 +143,10 @@ class SeparationMonitor:
             target = q + step * direction
             if not self.checker.valid_batch(target[None]).all():
                 continue
-            move = traj.then(Trajectory.from_path(np.array([q, target]), self.limits, t, (q, v, a), blend=False))
+            try:
+                move = traj.then(Trajectory.from_path(np.array([q, target]), self.limits, t, (q, v, a), blend=False))
+            except (ruckig.RuckigError, NoProfile):  # ruckig fails on rare exact inputs: the other steps remain
+                continue
             if not self.checker.valid_batch(move.sample(t, self.period)[1]).all():
                 continue
             clear = self.links.clearance(target, ends, radii)
