@@ -17,8 +17,9 @@ arm's capsules, real radii, m) is compared with the protective separation distan
 - ``Z``: the position uncertainty of the measurement and the robot: the workspace's safety margin (m).
 
 Below ``S_p`` the robot stops (protective stop) or, if the arm is coming at it, retreats: both within
-the same safety limits, so ``T_s`` is the stop it makes. The retreat is a jerk-limited
-move from its state away from the arm now and from where the arm's measured velocity takes it
+the same safety limits, so ``T_s`` is the stop it makes (their speed limit may exceed the planner's:
+a retreat faster than the carry; ``T_s``'s full stop stays the one from the planner's speed). The
+retreat is a jerk-limited move from its state away from the arm now and from where the arm's measured velocity takes it
 (:data:`EXTRAPOLATE_S` ahead), free of the obstacles. It resumes
 (re-plans) only once the separation exceeds ``S_p`` at full speed by :data:`RESUME_HYSTERESIS_M`; while
 the arm keeps approaching within that distance the retreat is re-aimed every cycle from the robot's
@@ -32,10 +33,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import ruckig
 
 from hrcplan.collision import CollisionChecker
 from hrcplan.experiments.spacetime import LinkCapsuleCheck
-from hrcplan.experiments.trajectory import Limits, Trajectory
+from hrcplan.experiments.trajectory import Limits, NoProfile, Trajectory
 from hrcplan.human.arm import arm_segments
 
 RESUME_HYSTERESIS_M = 0.05  # the separation must exceed the full-speed S_p by this to resume
@@ -85,10 +87,12 @@ class SeparationMonitor:
         self.links, self.checker, self.limits = links, checker, limits
         # braking harder than the planner's limits (``planned``), it hands the robot back only at rest
         self.at_rest_only = planned is not None and bool(
-            np.any(limits.acceleration > planned.acceleration) or np.any(limits.jerk > planned.jerk))
+            np.any(limits.acceleration > planned.acceleration) or np.any(limits.jerk > planned.jerk)
+            or np.any(limits.velocity > planned.velocity))
         self.radii, self.margin, self.cycle, self.period = radii, float(margin_m), float(cycle_s), float(period_s)
-        # the longest jerk-limited stop from full speed at rest acceleration (s): v/a + a/j per joint
-        self.full_stop_s = float(np.max(limits.velocity / limits.acceleration + limits.acceleration / limits.jerk))
+        # the longest jerk-limited stop from the planner's full speed at rest acceleration (s): v/a + a/j per joint
+        v_max = (limits if planned is None else planned).velocity
+        self.full_stop_s = float(np.max(v_max / limits.acceleration + limits.acceleration / limits.jerk))
 
     def _separation(self, q: np.ndarray, joints: np.ndarray) -> float:
         return self.links.clearance(q, *arm_segments(joints, *self.radii))
@@ -139,7 +143,10 @@ class SeparationMonitor:
             target = q + step * direction
             if not self.checker.valid_batch(target[None]).all():
                 continue
-            move = traj.then(Trajectory.from_path(np.array([q, target]), self.limits, t, (q, v, a), blend=False))
+            try:
+                move = traj.then(Trajectory.from_path(np.array([q, target]), self.limits, t, (q, v, a), blend=False))
+            except (ruckig.RuckigError, NoProfile):  # ruckig fails on rare exact inputs: the other steps remain
+                continue
             if not self.checker.valid_batch(move.sample(t, self.period)[1]).all():
                 continue
             clear = self.links.clearance(target, ends, radii)
