@@ -793,3 +793,28 @@ def test_a_retreat_step_ruckig_fails_on_is_skipped_not_raised(scene, links, monk
 
     monkeypatch.setattr(separation.Trajectory, "from_path", failing_first)
     assert monitor.retreat(hold, 0.0, arm, arm + [0.02, 0.0, 0.0]) is not None and len(calls) > 1
+
+
+def test_a_forecast_of_a_hand_about_to_reach_makes_the_monitor_answer_before_the_measured_speed_would(scene, links):
+    from hrcplan.experiments.separation import SeparationMonitor
+
+    human = scene.workspace.human
+    radii = (human.upper_arm_radius, human.forearm_radius)
+    monitor = SeparationMonitor(links, scene.checker, LIMITS, radii, human.safety_margin, DT_S, 0.01, forecast_s=0.5)
+    held = Trajectory.hold(scene.start, LIMITS, 0.0)
+    on = _arm_on_tool(scene, scene.start)
+    still = on + 0.35 * np.array([1.0, 0.0, 0.0])  # a hand 0.35 m off the tool, still (creeping: not yet moving)
+    times = np.arange(13) * DT_S  # forecast to reach for the tool at 0.9 m/s
+    ahead = still[None] - np.clip(0.9 * times, 0.0, 0.35)[:, None, None] * np.array([1.0, 0.0, 0.0])
+    narrow = np.zeros((len(times), 2))
+    measured = monitor.assess(held, 1.0, still, still)
+    foreseen = monitor.assess(held, 1.0, still, still, (times, ahead, narrow))
+    assert not measured.violated and measured.arm_speed_m_s == 0.0  # the measured speed alone: no reason to move
+    assert foreseen.violated and foreseen.arm_speed_m_s > 0.5  # the forecast's approach: inside S_p already
+    assert monitor.respond(held, 1.0, still, still, False)[1] is None
+    assert monitor.respond(held, 1.0, still, still, False, (times, ahead, narrow))[1] == "retreat"
+    # a forecast of the hand staying put approaches only by its widening, if given
+    staying = np.repeat(still[None], len(times), axis=0)
+    assert monitor.assess(held, 1.0, still, still, (times, staying, narrow)).arm_speed_m_s == 0.0
+    widening = np.repeat((0.4 * times)[:, None], 2, axis=1)  # 0.4 m/s of growing uncertainty
+    assert monitor.assess(held, 1.0, still, still, (times, staying, widening)).arm_speed_m_s == pytest.approx(0.4, abs=0.02)

@@ -87,6 +87,14 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
              safety_velocity: Optional[float] = typer.Option(None, "--safety-velocity",
                                                    help="the monitor's retreats' joint speed limit (a UR5 joint: "
                                                    "3.14; default: --max-velocity), rad/s"),
+             predicted_approach: Optional[float] = typer.Option(None, "--predicted-approach",
+                                                      help="the predicted case's monitor also counts the forecast "
+                                                      "arm's approach speed this far ahead (at least its reaction "
+                                                      "and stop; measured in the README; default: off, the "
+                                                      "measured speed alone), s"),
+             predicted_widened: bool = typer.Option(False, "--predicted-approach-widened",
+                                                    help="with --predicted-approach: of the forecast's capsules "
+                                                    "widened by the calibrated radius, not of the mean arm"),
              placement: float = typer.Option(0.05, "--placement", help="the person stands within +- this of the "
                                              "workspace's place in x and y, per trial, m"),
              heading: float = typer.Option(8.6, "--heading", help="and turned within +- this about the vertical, deg"),
@@ -124,9 +132,13 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
         _positive(value, option, unit)
     for value, option, unit in ((safety_acceleration, "--safety-acceleration", "rad/s^2"),
                                 (safety_jerk, "--safety-jerk", "rad/s^3"),
-                                (safety_velocity, "--safety-velocity", "rad/s")):
+                                (safety_velocity, "--safety-velocity", "rad/s"),
+                                (predicted_approach, "--predicted-approach", "s")):
         if value is not None:
             _positive(value, option, unit)
+    if predicted_widened and predicted_approach is None:
+        raise InputError("needs --predicted-approach (how far ahead the forecast's approach counts)",
+                         key="--predicted-approach-widened")
     for value, option, unit in ((placement, "--placement", "m"), (heading, "--heading", "deg")):
         if not value >= 0:
             raise InputError(f"must be >= 0 {unit}, got {value:g}", key=option)
@@ -144,7 +156,8 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
                             horizon, resolution_rad=ws.planning.resolution_rad, placement_m=placement,
                             heading_rad=float(np.radians(heading)), commit_s=commit, envelope_s=envelope,
                             safety_acceleration_rad_s2=safety_acceleration, safety_jerk_rad_s3=safety_jerk,
-                            safety_velocity_rad_s=safety_velocity,
+                            safety_velocity_rad_s=safety_velocity, predicted_approach_s=predicted_approach,
+                            predicted_approach_widened=predicted_widened,
                             planner_weights=None if planner_weights is None else str(planner_weights),
                             predictor=predictor)
     with progress_bar("simulate", "{task.description}", elapsed=True) as progress:

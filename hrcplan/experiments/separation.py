@@ -6,7 +6,11 @@ arm's capsules, real radii, m) is compared with the protective separation distan
     S_p = v_h (T_r + T_s) + v_r T_r + S_s + Z
 
 - ``v_h``: the arm's approach speed toward the robot, measured: how fast its own motion over the last
-  frame shrinks the separation (m/s, >= 0; an arm moving past or away does not count);
+  frame shrinks the separation (m/s, >= 0; an arm moving past or away does not count); given a
+  forecast of the arm (``ahead``, the predicted case with ``predicted_approach``), the larger of that
+  and the predicted approach speed: the most the forecast arm (its capsules widened as given) shrinks
+  the separation per second from now to any of its steps within ``forecast_s`` (at least ``T_r`` + the retreat's ``T_s``;
+  conservative: ``S_p`` only grows, so a hand forecast to speed up is answered before it does);
 - ``v_r``: the robot's approach speed toward the arm (the separation's rate of shrinking from the
   robot's velocity, m/s, >= 0);
 - ``T_r``: the reaction time, one control cycle (s); ``T_s``: the robot's jerk-limited stopping time
@@ -79,12 +83,13 @@ class SeparationMonitor:
     cycle_s : T_r, the control cycle, s
     period_s : spacing of the checked samples of a retreat, s
     planned : the limits the planner plans within (default: ``limits``)
+    forecast_s : how far ahead (s) a forecast's approach speed counts (at least T_r + the retreat's T_s)
     """
 
     def __init__(self, links: LinkCapsuleCheck, checker: CollisionChecker, limits: Limits,
                  radii: tuple[float, float], margin_m: float, cycle_s: float, period_s: float,
-                 planned: Limits | None = None):
-        self.links, self.checker, self.limits = links, checker, limits
+                 planned: Limits | None = None, forecast_s: float = 0.0):
+        self.links, self.checker, self.limits, self.forecast_s = links, checker, limits, float(forecast_s)
         # braking harder than the planner's limits (``planned``), it hands the robot back only at rest
         self.at_rest_only = planned is not None and bool(
             np.any(limits.acceleration > planned.acceleration) or np.any(limits.jerk > planned.jerk)
@@ -97,9 +102,12 @@ class SeparationMonitor:
     def _separation(self, q: np.ndarray, joints: np.ndarray) -> float:
         return self.links.clearance(q, *arm_segments(joints, *self.radii))
 
-    def assess(self, traj: Trajectory, t: float, arm_now: np.ndarray, arm_before: np.ndarray) -> Assessment:
+    def assess(self, traj: Trajectory, t: float, arm_now: np.ndarray, arm_before: np.ndarray,
+               ahead: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> Assessment:
         """The monitor at time ``t`` (s) for the robot on ``traj``, the arm measured at ``arm_now`` and one
-        cycle before at ``arm_before`` (each (3, 3) m)."""
+        cycle before at ``arm_before`` (each (3, 3) m); ``ahead``: the arm forecast from now, (times (S,) s
+        after now, joints (S, 3, 3) m, widening of its two capsules (S, 2) m), whose approach speed counts
+        if larger than the measured one."""
         q, v, _ = traj.state(t)
         s = self._separation(q, arm_now)
         v_h = max(0.0, (self._separation(q, arm_before) - s) / self.cycle)
@@ -107,6 +115,9 @@ class SeparationMonitor:
         v_r = max(0.0, (s - self._separation(q + v * self.cycle, arm_now)) / self.cycle) if moving else 0.0
         stop = traj.brake(t, self.limits)
         t_s = stop.t_end - t if moving else 0.0
+        if ahead is not None:  # at least within the longest response: T_r + the retreat's full stop (or the stop's)
+            within = max(self.forecast_s, self.cycle + max(t_s, self.full_stop_s))
+            v_h = max(v_h, self._predicted_approach(q, s, *ahead, within))
         s_s = max(0.0, s - self._separation(stop.final, arm_now)) if moving else 0.0
         # an arm coming at the robot is answered by a retreat, which takes a full stop's time to get going
         # (from rest, or reversing a stop under way); otherwise by the stop, which takes T_s
@@ -114,6 +125,16 @@ class SeparationMonitor:
         protective = v_h * (self.cycle + respond_s) + v_r * self.cycle + s_s + self.margin
         resume = v_h * (self.cycle + self.full_stop_s) + self.margin + RESUME_HYSTERESIS_M
         return Assessment(s, protective, resume, v_h, t_s)
+
+    def _predicted_approach(self, q: np.ndarray, s: float, times: np.ndarray, joints: np.ndarray,
+                            widen: np.ndarray, within_s: float) -> float:
+        """The forecast arm's approach speed toward the robot held at ``q`` (m/s, >= 0): the largest mean
+        rate at which it (its capsules widened by ``widen``) shrinks the separation ``s`` from now to a step
+        at most ``within_s`` ahead."""
+        radii = np.asarray(self.radii, float)
+        rates = [(s - self.links.clearance(q, arm_segments(joints[k], *self.radii)[0], radii + widen[k])) / times[k]
+                 for k in range(len(times)) if 0.0 < times[k] <= within_s + 1e-9]
+        return float(max([0.0] + rates))
 
     def _arm_and_ahead(self, arm_now: np.ndarray, arm_before: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The arm's capsules now and moved on at its measured velocity for :data:`EXTRAPOLATE_S`: ends
@@ -154,7 +175,8 @@ class SeparationMonitor:
                 best, best_clear = move, clear
         return best
 
-    def respond(self, traj: Trajectory, t: float, arm_now: np.ndarray, arm_before: np.ndarray, protective: bool
+    def respond(self, traj: Trajectory, t: float, arm_now: np.ndarray, arm_before: np.ndarray, protective: bool,
+                ahead: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
                 ) -> tuple[Trajectory, str | None, bool]:
         """One control cycle at ``t`` (s): the trajectory to follow, what the monitor did (None, "stop",
         "retreat", "reaim" or "resume": the planner may plan again) and whether it holds the robot
@@ -168,8 +190,9 @@ class SeparationMonitor:
         or at rest with the arm coming within that distance (the robot at rest has no stop to make, but a retreat takes as long), it retreats;
         retreating with the arm still coming within it, it re-aims the retreat ("reaim"): a new one from
         the moving state, along the distance gradient now, if one ends farther from the arm than the
-        retreat under way (an arm faster than the robot outruns a single target)."""
-        verdict = self.assess(traj, t, arm_now, arm_before)
+        retreat under way (an arm faster than the robot outruns a single target). ``ahead``: see
+        :meth:`assess`."""
+        verdict = self.assess(traj, t, arm_now, arm_before, ahead)
         if protective:
             at_rest = t >= traj.t_end
             braking = bool(traj.segments) and traj.segments[-1].target is None  # a stop, not a retreat

@@ -111,7 +111,9 @@ class Settings:
     (uniform within +- ``placement_m`` in x and y, m) and heading (+- ``heading_rad`` about the
     vertical through the shoulder), and the safety limits of the monitor's stop and retreats
     (``safety_acceleration_rad_s2``, ``safety_jerk_rad_s3``, and the retreats' speed limit
-    ``safety_velocity_rad_s``; planned motion keeps ``limits``)."""
+    ``safety_velocity_rad_s``; planned motion keeps ``limits``), and whether (and how far ahead, s) the
+    predicted case's monitor counts the forecast arm's approach speed (``predicted_approach_s``; the
+    mean arm's, or with ``predicted_approach_widened`` its capsules widened by the calibrated radius)."""
 
     limits: Limits
     planner: str
@@ -145,6 +147,10 @@ class Settings:
     safety_acceleration_rad_s2: float | None = None
     safety_jerk_rad_s3: float | None = None
     safety_velocity_rad_s: float | None = None  # the monitor's retreats' speed limit; None: that of planned motion
+    # the predicted case's monitor also counts the forecast arm's approach speed this far ahead (s; at least
+    # T_r + T_s); None: off, the measured speed alone (as in every other case). Measured in the README, not the default
+    predicted_approach_s: float | None = None
+    predicted_approach_widened: bool = False  # and the forecast's capsules with their calibrated widening (else the mean)
 
     @property
     def safety_limits(self) -> Limits:
@@ -597,7 +603,8 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
     person = scene.workspace.human
     monitor = None if case == "no-human" else SeparationMonitor(
         replanner.links, scene.checker, settings.safety_limits, (person.upper_arm_radius, person.forearm_radius),
-        person.safety_margin, dt, settings.period_s, settings.limits)
+        person.safety_margin, dt, settings.period_s, settings.limits, settings.predicted_approach_s or 0.0)
+    foresee = case == "predicted" and settings.predicted_approach_s is not None  # the monitor sees the forecast
     times, qs, clear, contact, forecasts = [], [], [], [], []
     run = CaseRun(case, np.zeros(0), np.zeros((0, scene.robot.dof)), np.zeros(0), np.zeros(0, bool))
     for k in range(n):
@@ -612,8 +619,12 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         if not need_plan and t >= traj.t_end and np.max(np.abs(q - goal)) <= GOAL_TOL_RAD:
             run.completion_s = t
             break
+        fc = arms.forecast(case, frame) if foresee else None  # this cycle's forecast, computed once
         if monitor is not None and k > 0:  # speed and separation monitoring of the measured arm, every cycle
-            traj, action, protective = monitor.respond(traj, t, arms.motion[frame], arms.motion[frame - 1], protective)
+            ahead = None if fc is None else (fc.times_s, fc.joints, fc.widen if settings.predicted_approach_widened
+                                                 else np.zeros_like(fc.widen))
+            traj, action, protective = monitor.respond(traj, t, arms.motion[frame], arms.motion[frame - 1], protective,
+                                                       ahead)
             if action in ("stop", "retreat"):
                 run.events.append(Event(t, "separation", action, 0.0, 0.0))
             if action is not None:  # a pending plan is dropped; the planner plans again once the monitor lets go
@@ -626,7 +637,7 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
                 continue
         if t < busy_until or (case == "no-human" and not need_plan):
             continue
-        fc = arms.forecast(case, frame)
+        fc = fc if foresee else arms.forecast(case, frame)
         forecasts[-1] = fc
         st = replanner.spacetime(replanner.steering(fc)) if fc is not None else None
         hard = replanner.spacetime(replanner.hard_part(fc)) if fc is not None else None
@@ -856,7 +867,9 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
            "jerk_limit_rad_s3": settings.limits.jerk,
            "safety_acceleration_limit_rad_s2": settings.safety_limits.acceleration,
            "safety_jerk_limit_rad_s3": settings.safety_limits.jerk,
-           "safety_velocity_limit_rad_s": settings.safety_limits.velocity, "commit_s": settings.commit_s,
+           "safety_velocity_limit_rad_s": settings.safety_limits.velocity,
+           "predicted_approach_s": settings.predicted_approach_s,
+           "predicted_approach_widened": settings.predicted_approach_widened, "commit_s": settings.commit_s,
            "steer_reaction_s": settings.steer_reaction_s, "steer_spread": settings.steer_spread,
            "steer_widened_s": settings.steer_widened_s, "envelope_s": settings.envelope_s, "yield_scale": settings.yield_scale,
            "yield_gain_s": settings.yield_gain_s, "yield_wait_s": settings.yield_wait_s, "summary": summary,
