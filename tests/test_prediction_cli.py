@@ -176,6 +176,9 @@ def test_train_calibration_calibrates_on_train_predictors_windows(tmp_path):
     res = _run("train", "calibration", "--model", first, *[a for p in [data, *caps] for a in ("--data", p)],
                "--rate", 50, "--out", tmp_path / "bad")
     assert res.exit_code == 2 and "--rate" in res.stderr and "Traceback" not in res.output
+    res = _run("train", "calibration", "--model", first, *[a for p in [data, *caps, tmp_path / "gone.txt"]
+                                                           for a in ("--data", p)], "--out", tmp_path / "bad")
+    assert res.exit_code == 2 and "gone.txt" in res.stderr and "not found" in res.stderr  # not an internal error
     assert not (tmp_path / "bad" / "model.pt").exists()
 
 

@@ -330,3 +330,15 @@ def test_the_plan_oracle_knows_the_reach_but_not_its_onset():
     np.testing.assert_allclose(windows[3], traj[np.minimum(np.arange(80, 130), 100)])  # under way: to its end, held
     prior = bounds.onset_prior(np.array([3, 3, 200]), np.array([0, 0, 60]), 50)
     assert prior[0, 2] == 1.0 and prior[-1, -1] == 1.0 and np.allclose(prior[2], [0, 0, 2 / 3] + [0] * 47 + [1 / 3])
+
+
+def test_the_card_says_r_over_the_poses_is_every_window_when_nothing_was_drawn():
+    from hrcplan.human import model_card
+
+    row = {"pearson_r": {"elbow": 0.3, "wrist": 0.2}, "pearson_r_per_step": {"elbow": 0.3, "wrist": 0.2},
+           "pearson_r_all_windows": {"elbow": 0.3, "wrist": 0.2},
+           "pearson_r_all_windows_ci95": {"elbow": [-0.02, 0.5], "wrist": [0.1, 0.4]}}
+    unc = {"poses": 97, "bootstrap": "1000 draws of trajectories", "variants": {"combined": row}}
+    every = model_card._uncertainty_table("x", unc, windows=97)
+    assert "r (poses): the same, every window" in every["note"] and "[-0.020, 0.500]" in every["rows"][0]
+    assert "drawn with the seed" in model_card._uncertainty_table("x", unc, windows=3150)["note"]

@@ -44,3 +44,10 @@ def test_the_selection_split_scores_the_held_out_pieces_of_training_captures_onl
     # too few pieces: training kept them all (grouped_split), nothing is held out
     with pytest.raises(InputError, match="training held none out"):
         bench._selection_captures({"trained": _model(paths[:3])}, paths[:3], None)
+
+
+def test_an_unreadable_motion_dataset_is_one_line_not_a_traceback(tmp_path):
+    bad = tmp_path / "m.npz"
+    bad.write_text("not a dataset")
+    with pytest.raises(InputError, match="cannot read motion dataset"):
+        bench._test_split(_model([]), "m", bad)

@@ -7,7 +7,9 @@ shape). What it does not know is when that reach starts: it predicts, per step a
 geometric median (the point that minimises the expected distance) of where the arm would be for
 each onset delay, weighted by the delays seen in other trajectories of the dataset after a dwell
 as old as the observed one (the dwell's clock is what an observation does show). A predictor that
-times onsets no better than that prior cannot beat this oracle's ADE, whatever it knows of targets.
+times onsets no better than that prior cannot beat this oracle's ADE in expectation, whatever it
+knows of targets (on a test split a reference, not a strict bound: the prior is counted on other
+trials, and after a reach under way the oracle holds its end, not knowing a next reach inside the horizon).
 While a reach is more likely not to have started by a step than to have started, the median is the
 resting pose: the zero-velocity prediction. ``exact_within`` also tells it the onset of a reach that
 starts within the lead-in (a cue an observation may show), which makes the bound more generous.

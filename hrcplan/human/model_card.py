@@ -56,18 +56,19 @@ def _window_type_table(name: str, by_type: dict) -> dict:
                     "otherwise): no predictor that extrapolates motion in progress can do better than it."}
 
 
-def _uncertainty_table(name: str, unc: dict) -> dict:
+def _uncertainty_table(name: str, unc: dict, windows: int | None = None) -> dict:
     rows = []
     for variant, v in unc["variants"].items():
         cov, rad = v.get("coverage", {}), v.get("mean_radius_m", {})
         every, ci = v.get("pearson_r_all_windows", {}), v.get("pearson_r_all_windows_ci95", {})
-        interval = {j: f"{ci[j][0]:.3f} - {ci[j][1]:.3f}" if j in ci else None for j in ("elbow", "wrist")}
+        interval = {j: f"[{ci[j][0]:.3f}, {ci[j][1]:.3f}]" if j in ci else None for j in ("elbow", "wrist")}
         rows.append([variant, v["pearson_r"]["elbow"], v["pearson_r"]["wrist"], v["pearson_r_per_step"]["elbow"],
                      v["pearson_r_per_step"]["wrist"], every.get("elbow"), interval["elbow"], every.get("wrist"),
                      interval["wrist"], cov.get("elbow"), cov.get("wrist"), rad.get("elbow"), rad.get("wrist")])
+    poses = ("the same, every window" if windows is not None and unc["poses"] >= windows  # nothing drawn
+             else f"over {unc['poses']} windows drawn with the seed, which moves by a few hundredths with the draw")
     note = " ".join(filter(None, [
-        f"r (all windows): over every window, with a bootstrap 95 % interval ({unc['bootstrap']}); r (poses): over "
-        f"{unc['poses']} windows drawn with the seed, which moves by a few hundredths with the draw."
+        f"r (all windows): over every window, with a bootstrap 95 % interval ({unc['bootstrap']}); r (poses): {poses}."
         if "bootstrap" in unc else None, _state_note(unc.get("pearson_r_of_state_mean_error"))]))
     return {"title": f"Uncertainty: {name} ({unc['poses']} poses for r)",
             "columns": ["variant", "r elbow (poses)", "r wrist (poses)", "r elbow (pose, step)", "r wrist (pose, step)",
@@ -143,7 +144,7 @@ def card(meta: dict, calibration: dict | None) -> dict:
         tables.append(_accuracy_table(name, score["accuracy"]))
         if score["accuracy"].get("by_window_type"):
             tables.append(_window_type_table(name, score["accuracy"]["by_window_type"]))
-        tables.append(_uncertainty_table(name, score["uncertainty"]))
+        tables.append(_uncertainty_table(name, score["uncertainty"], score["accuracy"].get("windows")))
         tables += _radius_tables(name, score["uncertainty"].get("radius_by_group", {}))
     tables.append({"title": "Still arm (50 identical frames)", "columns": ["pose", "shoulder m", "heading rad",
                                                                          "wrist drift at 2 s m"],

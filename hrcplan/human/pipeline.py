@@ -198,6 +198,9 @@ def _training_files(predictor: Predictor, model: str, data: list[Path], rate_hz:
             if given is not None and given != trained:
                 raise InputError(f"the model was trained with {option} {trained or 'default'}, not {given}", key=option)
         rate_hz, columns = fmt["rate_hz"], fmt["columns"]
+    for path in data:
+        if not Path(path).is_file():
+            raise InputError("file not found", path, "--data")
     given = {file_record(path)["sha256"]: Path(path) for path in data}
     trained = [r["sha256"] for r in record]
     for sha, path in given.items():
@@ -259,12 +262,15 @@ def recalibrate_predictor(model: str, data: list[Path], out: Path, command: str,
 
 def _synthetic_record(path: Path) -> dict | None:
     """The generator settings of a motion dataset, so that its test split can be rebuilt."""
-    with np.load(path, allow_pickle=False) as f:
-        if "per_kind" not in f:
-            return None
-        return {"file": path.name, "per_kind": int(f["per_kind"]), "seed": int(f["seed"]),
-                "varied": int(f["varied"]) if "varied" in f else 0, "shoulder": f["shoulder"].tolist(),
-                "upper_arm_length": float(f["upper_arm_length"]), "forearm_length": float(f["forearm_length"])}
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            if "per_kind" not in f:
+                return None
+            return {"file": path.name, "per_kind": int(f["per_kind"]), "seed": int(f["seed"]),
+                    "varied": int(f["varied"]) if "varied" in f else 0, "shoulder": f["shoulder"].tolist(),
+                    "upper_arm_length": float(f["upper_arm_length"]), "forearm_length": float(f["forearm_length"])}
+    except (OSError, ValueError) as exc:  # as motions.load_dataset: one line, not a traceback
+        raise InputError(f"cannot read motion dataset: {exc}", path) from None
 
 
 def evaluate_files(predictor: Predictor, paths: list[Path] | None, rate_hz: float | None = None,
