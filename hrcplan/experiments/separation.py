@@ -28,8 +28,9 @@ retreat is a jerk-limited move from its state away from the arm now and from whe
 (re-plans) only once the separation exceeds ``S_p`` at full speed by :data:`RESUME_HYSTERESIS_M`; while
 the arm keeps approaching within that distance the retreat is re-aimed every cycle from the robot's
 moving state.
-The monitor sees only the measured arm (now and one frame before), so every case that senses the
-person runs the same monitor.
+The monitor sees the measured arm (now and one frame before), so every case that senses the person
+runs the same monitor; only if given a forecast (``ahead``: the predicted case, an option, off by
+default) does it count the forecast's approach speed too.
 """
 
 from __future__ import annotations
