@@ -37,7 +37,7 @@ from hrcplan.human.evaluation import baselines, evaluate_windows, predict_window
 from hrcplan.human.motions import OBSERVED_STEPS, load_dataset, load_moves
 from hrcplan.human.pipeline import EVAL_STRIDE as STRIDE, _synthetic_record  # stride: as in the model card
 from hrcplan.human.predictor import Predictor, load_model
-from hrcplan.human.training import cut_windows, load_file, split, window_sources
+from hrcplan.human.training import cut_windows, distinct_sources, load_file, split, window_sources
 from hrcplan.io import console, emit_json
 from hrcplan.learning import file_record
 
@@ -78,8 +78,8 @@ def _capture_windows(models: dict[str, Predictor], paths: list[Path], rate_hz: f
                 raise InputError(f"model {name} was trained on this file", path)
         trajs = load_file(path, rate_hz)
         windows.append(cut_windows(trajs, STRIDE))
-        pieces.append(len(pieces) * 100003 + window_sources(trajs, STRIDE))
-    return np.concatenate(windows), np.concatenate(pieces)
+        pieces.append(window_sources(trajs, STRIDE))
+    return np.concatenate(windows), distinct_sources(pieces)
 
 
 def _selection_captures(models: dict[str, Predictor], paths: list[Path], rate_hz: float | None

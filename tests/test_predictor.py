@@ -305,6 +305,8 @@ def test_the_bootstrap_interval_of_r_holds_the_truth_and_widens_for_correlated_w
     assert by_trajectory > 2.5 * by_window
     assert list(training.window_sources([np.zeros((120, 3, 3)), np.zeros((99, 3, 3)), np.zeros((100, 3, 3))], 10)) \
         == [0, 0, 0, 2]
+    # two files' labels, each from 0: kept apart, in order (a file with no windows adds none)
+    assert list(training.distinct_sources([np.array([0, 0, 2]), np.zeros(0, int), np.array([0, 1])])) == [0, 0, 2, 3, 4]
 
 
 def test_the_plan_oracle_knows_the_reach_but_not_its_onset():

@@ -122,11 +122,8 @@ def train_predictor(data: list[Path], out: Path, settings: training.TrainSetting
     result = training.train(trajs, settings, init, progress, groups, capture_group=npz)
     seconds = time.perf_counter() - start
     predictor = result.predictor
-    calib, sets, moving, cut_from = _held_out(data, sources, trajs, groups, settings.seed)
+    calib, sets, moving, cut_from = _held_out(data, sources, trajs, groups, settings.seed, extra)
     predictor.calibration = _calibrated(predictor, calib, settings.seed, progress, variant)
-    if extra:
-        sets["test files (never trained on)"] = training.cut_windows(extra, EVAL_STRIDE)
-        cut_from["test files (never trained on)"] = training.window_sources(extra, EVAL_STRIDE)
     scores = _score(predictor, sets, settings.seed, progress, moving, cut_from)
     still = evaluation.still_arm(predictor, seed=settings.seed)
     first = next(iter(sets.values()))
@@ -154,8 +151,8 @@ def train_predictor(data: list[Path], out: Path, settings: training.TrainSetting
             "still_arm": still, "calibration": {k: predictor.calibration[k] for k in ("level", "samples_k", "n")}}
 
 
-def _held_out(data: list[Path], sources: list[dict], trajs: list[np.ndarray], groups: np.ndarray, split_seed: int
-              ) -> tuple[np.ndarray, dict, dict, dict]:
+def _held_out(data: list[Path], sources: list[dict], trajs: list[np.ndarray], groups: np.ndarray, split_seed: int,
+              extra: list[np.ndarray]) -> tuple[np.ndarray, dict, dict, dict]:
     """The calibration windows and the named test sets of training data (:func:`training.load_training_data`
     of the files ``data``): the one definition ``train predictor`` and ``train calibration`` share.
 
@@ -163,7 +160,7 @@ def _held_out(data: list[Path], sources: list[dict], trajs: list[np.ndarray], gr
     (:func:`training.grouped_split`, ``split_seed``); the calibration windows are those of every group's
     calibration trajectories, the test sets each group's test trajectories. Returns the calibration
     windows and, per test set, its windows, reach labels (motion datasets that carry them) and the
-    trajectory each window is cut from."""
+    trajectory each window is cut from; ``extra``, capture files never trained on, is one more test set."""
     parts = training.grouped_split(groups, split_seed)
     calib = training.cut_windows([trajs[i] for i in parts["calib"]], EVAL_STRIDE)
     if not len(calib):
@@ -178,6 +175,9 @@ def _held_out(data: list[Path], sources: list[dict], trajs: list[np.ndarray], gr
         if moves is not None and members:
             first = int(np.flatnonzero(groups == source["group"])[0])
             moving[name] = training.cut_windows([moves[i - first] for i in members], EVAL_STRIDE)
+    if extra:
+        sets["test files (never trained on)"] = training.cut_windows(extra, EVAL_STRIDE)
+        cut_from["test files (never trained on)"] = training.window_sources(extra, EVAL_STRIDE)
     return calib, sets, moving, cut_from
 
 
@@ -236,11 +236,8 @@ def recalibrate_predictor(model: str, data: list[Path], out: Path, command: str,
             raise InputError(f"gives {source['trajectories']} trajectories, {r['trajectories']} in training: read it "
                              "with the --rate and --columns of training", source["file"], "--rate")
     extra, extra_sources = _test_files(test, rate_hz, columns, {s["sha256"] for s in sources})  # before calibrating
-    calib, sets, moving, cut_from = _held_out(data, sources, trajs, groups, int(predictor.meta["split_seed"]))
+    calib, sets, moving, cut_from = _held_out(data, sources, trajs, groups, int(predictor.meta["split_seed"]), extra)
     predictor.calibration = _calibrated(predictor, calib, seed, progress, variant)
-    if extra:
-        sets["test files (never trained on)"] = training.cut_windows(extra, EVAL_STRIDE)
-        cut_from["test files (never trained on)"] = training.window_sources(extra, EVAL_STRIDE)
     scores = _score(predictor, sets, seed, progress, moving, cut_from)
     meta = dict(predictor.meta)
     meta["scores"] = {k: {"accuracy": v["accuracy"], "uncertainty": v["uncertainty"]} for k, v in scores.items()}
@@ -284,10 +281,10 @@ def evaluate_files(predictor: Predictor, paths: list[Path] | None, rate_hz: floa
     paper's Fig. 6 (error against quantified uncertainty over the selected poses) as a PNG.
     """
     from hrcplan.human.motions import motion_dataset
-    from hrcplan.human.training import cut_windows, load_file, split, window_sources
+    from hrcplan.human.training import cut_windows, distinct_sources, load_file, split, window_sources
     from hrcplan.workspace import HumanSpec, MotionSource
 
-    windows, sources, moving, cut_from = [], [], [], []  # cut_from: (file or dataset, trajectory) of each window
+    windows, sources, moving, cut_from = [], [], [], []  # cut_from: per file or dataset, each window's trajectory
     if paths:
         for path in map(Path, paths):
             trajs = load_file(path, rate_hz, columns)
@@ -295,7 +292,7 @@ def evaluate_files(predictor: Predictor, paths: list[Path] | None, rate_hz: floa
             found, part, used = evaluation.held_out_windows(predictor, path, trajs, record["sha256"], EVAL_STRIDE)
             sources.append({**record, "scored": part, "windows": len(found)})
             windows.append(found)
-            cut_from.append(len(sources) * 100003 + window_sources([trajs[i] for i in used], EVAL_STRIDE))
+            cut_from.append(window_sources([trajs[i] for i in used], EVAL_STRIDE))
             moves = load_moves(path) if path.suffix.lower() == ".npz" else None
             moving.append(None if moves is None else cut_windows([moves[i] for i in used], EVAL_STRIDE))
     else:
@@ -312,14 +309,14 @@ def evaluate_files(predictor: Predictor, paths: list[Path] | None, rate_hz: floa
             sources.append({"synthetic": r, "scored": "test split of the training dataset (rebuilt)",
                             "windows": len(found)})
             windows.append(found)
-            cut_from.append(len(sources) * 100003 + window_sources([trajs[i] for i in part], EVAL_STRIDE))
+            cut_from.append(window_sources([trajs[i] for i in part], EVAL_STRIDE))
             moving.append(cut_windows([made["moving"][i] for i in part], EVAL_STRIDE))
     windows = np.concatenate(windows) if windows else np.empty((0, 100, 3, 3))
     if not len(windows):
         raise InputError("no windows of 4 s to score in the given files", key="--data")
     labelled = all(m is not None for m in moving) and len(moving) > 0
     scores = _score(predictor, {"data": windows}, seed, progress,
-                    {"data": np.concatenate(moving)} if labelled else None, {"data": np.concatenate(cut_from)})["data"]
+                    {"data": np.concatenate(moving)} if labelled else None, {"data": distinct_sources(cut_from)})["data"]
     fig6 = scores.pop("fig6")
     cal = predictor.calibration
     doc = {"schema": "hrcplan.eval.predictor/1", "data": sources, "seed": seed, "windows": len(windows),

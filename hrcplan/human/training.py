@@ -155,6 +155,16 @@ def window_sources(trajs: list[np.ndarray], stride: int, length: int = WINDOW) -
     return np.array([k for k, x in enumerate(trajs) for _ in range(0, len(x) - length + 1, stride)], dtype=int)
 
 
+def distinct_sources(labels: list[np.ndarray]) -> np.ndarray:
+    """Several files' :func:`window_sources` (each (W_i,)) concatenated, each file's labels offset past
+    the previous file's, so that no two files share a trajectory label."""
+    out, base = [], 0
+    for lab in labels:
+        out.append(np.asarray(lab, dtype=int) + base)
+        base += int(np.max(lab)) + 1 if len(lab) else 0
+    return np.concatenate(out) if out else np.zeros(0, dtype=int)
+
+
 # ---- augmentation -----------------------------------------------------------------------------
 
 def _capture_rate(obs: np.ndarray, rate_hz: float, phase: float) -> np.ndarray:
