@@ -350,6 +350,8 @@ def test_the_three_cases_collide_replan_and_repeat_with_a_seed(cli):
     (("--placement", "-1"), ("--placement", ">= 0")),
     (("--envelope", "0"), ("--envelope", "> 0")),
     (("--safety-acceleration", "-5"), ("--safety-acceleration", "> 0")),
+    (("--steering", "soon"), ("--steering", "monitor", "'soon'")),
+    (("--yield-wait", "0"), ("--yield-wait", "(0, 60]")),
     (("--predictor", "no-such-predictor"), ("no-such-predictor", "checkpoint not found")),
 ])
 def test_bad_input_exits_2_with_one_line(cli, args, words):
@@ -559,6 +561,24 @@ def test_a_robot_yields_early_and_smoothly_to_an_arm_forecast_in_its_way(scene, 
     acc = np.diff(run.q, 2, axis=0) / DT_S**2
     during = (run.times_s[1:-1] > yields[0].t_s) & (run.times_s[1:-1] < arrive)
     assert np.abs(acc[during]).max() <= settings.yield_scale * LIMITS.acceleration.max() * 1.05  # a gentle stop
+
+
+def test_the_steering_clearance_can_be_the_monitors_own_reaction_and_stop(scene):
+    braking = dict(safety_acceleration_rad_s2=UR5_BRAKING_ACCELERATION_RAD_S2, safety_jerk_rad_s3=UR5_BRAKING_JERK_RAD_S3)
+    ur5 = sim.Settings(LIMITS, "rrtconnect", steering="monitor", **braking)
+    # one 40 ms cycle, then the stop from the fastest joint's 0.6 rad/s at 5 rad/s^2 and 50 rad/s^3
+    assert ur5.steer_response_s == pytest.approx(DT_S + 0.6 / 5.0 + 5.0 / 50.0)
+    comfort = replace(ur5, safety_acceleration_rad_s2=None, safety_jerk_rad_s3=None)  # the carry's limits
+    assert comfort.steer_response_s == pytest.approx(DT_S + max(LIMITS.velocity / LIMITS.acceleration
+                                                                + LIMITS.acceleration / LIMITS.jerk))
+    speed = replace(ur5, steering="speed")
+    assert (speed.steer_response_s, speed.steer_spread_share) == (0.5, 0.3)  # the default: its own reaction and spread
+    times = np.arange(26) * DT_S
+    still = np.stack([_arm_on_tool(scene, scene.start)] * 26)
+    moving = still + (0.5 * times)[:, None, None] * np.array([1.0, 0.0, 0.0])  # rigidly at 0.5 m/s
+    fc = ArmForecast(1.0, times, moving, (0.05, 0.04), 0.05, np.zeros((26, 2)), holds=False)
+    steer = sim._Replanner(scene, ur5, None).steering(fc)
+    assert np.allclose(steer.widen, 0.5 * ur5.steer_response_s)  # no spread: what the monitor would ask, at every step
 
 
 def test_the_calibrated_widening_steers_and_the_mean_arm_is_the_hard_part(scene):

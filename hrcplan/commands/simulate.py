@@ -95,6 +95,15 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
              predicted_widened: bool = typer.Option(False, "--predicted-approach-widened",
                                                     help="with --predicted-approach: of the forecast's capsules "
                                                     "widened by the calibrated radius, not of the mean arm"),
+             steering: str = typer.Option(sim.Settings.steering, "--steering", help="how the forecast steers: "
+                                          "speed (its clearance grows with the arm's forecast speed and travel) or "
+                                          "monitor (the clearance the speed and separation monitor itself would ask, "
+                                          "yields moving off the arm's way first, straight on once free; measured in "
+                                          "the README)"),
+             yield_wait: float = typer.Option(sim.Settings.yield_wait_s, "--yield-wait",
+                                              callback=options.bounded(0.0, 60.0, " s", low_open=True),
+                                              help="a yielding robot, or one the monitor let go, waits at most this "
+                                              "long for a way free of the steering forecast, s"),
              placement: float = typer.Option(0.05, "--placement", help="the person stands within +- this of the "
                                              "workspace's place in x and y, per trial, m"),
              heading: float = typer.Option(8.6, "--heading", help="and turned within +- this about the vertical, deg"),
@@ -136,6 +145,8 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
                                 (predicted_approach, "--predicted-approach", "s")):
         if value is not None:
             _positive(value, option, unit)
+    if steering not in sim.STEERINGS:
+        raise InputError(f"expected {' or '.join(sim.STEERINGS)}, got {steering!r}", key="--steering")
     if predicted_widened and predicted_approach is None:
         raise InputError("needs --predicted-approach (how far ahead the forecast's approach counts)",
                          key="--predicted-approach-widened")
@@ -157,7 +168,8 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
                             heading_rad=float(np.radians(heading)), commit_s=commit, envelope_s=envelope,
                             safety_acceleration_rad_s2=safety_acceleration, safety_jerk_rad_s3=safety_jerk,
                             safety_velocity_rad_s=safety_velocity, predicted_approach_s=predicted_approach,
-                            predicted_approach_widened=predicted_widened,
+                            predicted_approach_widened=predicted_widened, steering=steering,
+                            yield_wait_s=yield_wait,
                             planner_weights=None if planner_weights is None else str(planner_weights),
                             predictor=predictor)
     with progress_bar("simulate", "{task.description}", elapsed=True) as progress:

@@ -81,12 +81,14 @@ SCHEMA = "hrcplan.simulate/2"
 CASES = ("no-human", "current", "predicted")
 ORACLE = "oracle"  # an ablation, not one of the paper's cases: the true arm over the next 2 s as the forecast
 LATENCIES = ("fixed", "measured")
+STEERINGS = ("speed", "monitor")  # how the forecast steers: see Settings.steering
 REACTIONS = ("arm", "separation")  # the events the arm causes: a re-plan for its forecast, the monitor's stop or retreat
 REACH_THRESHOLD_M = 0.05  # the reach starts when the wrist leaves its working spot by this much
 START_FRAME = OBSERVED_STEPS  # the robot starts at 2 s, when a full observation exists
 GOAL_TOL_RAD = 1e-6
 RESUME_EVERY = 5  # a slowed robot tries to resume full speed every 5 cycles (0.2 s)
 LOOK_AGAIN_EVERY = 5  # a conflict beyond the hard part is looked at again after 5 cycles (0.2 s)
+REJOIN_GAIN_S = 0.3  # a robot on a way round goes straight to the goal if that arrives this much sooner (s)
 OUTCOMES = ("plan", "keep", "yield", "wait", "retreat", "stuck", "stop")
 REPLAY_AHEAD_S = (0.0, 0.4, 1.0, 2.0)  # the forecast steps a replay keeps (s ahead; the last one the forecast has)
 METRICS = ("contact_cycles", "contact_time_s", "min_clearance_m", "reaction_lead_s", "first_replan_after_reach_s",
@@ -135,6 +137,10 @@ class Settings:
     steer_widened_s: float = 0.5  # and at least the calibrated widening this far ahead (s)
     envelope_s: float = 0.5  # the envelope, a way round which is taken if there is one: the widening this far (s);
     # at steer_widened_s (the default) it is the steering forecast: off. 1.0 s: measured in the README, not the default
+    # "speed" (the default) or "monitor": the steering forecast's clearance is the monitor's own (its reaction and
+    # full stop, no spread), a yield moves off the arm's way before it stops, and a robot on a way round goes
+    # straight to the goal once that is free and sooner (see the module docstring; measured in the README)
+    steering: str = "speed"
     yield_scale: float = 0.6  # a yield (an early stop short of the forecast arm) at this share of the acc./jerk limits
     yield_gain_s: float = 0.5  # or, none free of the forecast arm, one that meets it this much later (s) than going on
     yield_wait_s: float = 1.5  # a yielding robot waits this long at most for a way free of the forecast arm
@@ -160,6 +166,21 @@ class Settings:
         return Limits(lim.velocity if vel is None else np.full(len(lim.velocity), vel),
                       lim.acceleration if acc is None else np.full(len(lim.velocity), acc),
                       lim.jerk if jerk is None else np.full(len(lim.velocity), jerk))
+
+    @property
+    def steer_response_s(self) -> float:
+        """The steering forecast's reaction time (s): ``steer_reaction_s``, or with ``steering`` "monitor" the
+        speed and separation monitor's own response: one cycle and its full stop from the planner's speed
+        within the safety limits (0.22 s with the UR5's braking)."""
+        if self.steering != "monitor":
+            return self.steer_reaction_s
+        lim = self.safety_limits
+        return DT_S + float(np.max(self.limits.velocity / lim.acceleration + lim.acceleration / lim.jerk))
+
+    @property
+    def steer_spread_share(self) -> float:
+        """The share of the arm's forecast travel added to the steering clearance (none with "monitor")."""
+        return 0.0 if self.steering == "monitor" else self.steer_spread
 
     @property
     def cycles(self) -> int:
@@ -348,7 +369,7 @@ class _Replanner:
         same with the calibrated widening over the first ``envelope_s`` (where the arm may be by then;
         never less than the steering forecast's: an ``envelope_s`` at most ``steer_widened_s`` is off)."""
         s = self.settings
-        return fc.speed_clearance(s.steer_reaction_s, s.steer_spread,
+        return fc.speed_clearance(s.steer_response_s, s.steer_spread_share,
                                   max(s.envelope_s, s.steer_widened_s) if wide else s.steer_widened_s)
 
     def hard_part(self, fc: ArmForecast) -> ArmForecast:
@@ -515,13 +536,14 @@ class _Replanner:
                 options.append(cont.brake(t_s, limits))
             except ruckig.RuckigError:  # no phase-synchronised gentle stop from this state
                 continue
-        q = cont.position(t_s)
+        q, moves = cont.position(t_s), []
         for target in self.retreat_targets(self.steering(fc), q, t_s, seed, ahead_s=np.inf)[0]:
             try:
-                options.append(cont.then(Trajectory.from_path(np.array([q, target]), gentle, t_s, cont.state(t_s),
-                                                              blend=False)))
+                moves.append(cont.then(Trajectory.from_path(np.array([q, target]), gentle, t_s, cont.state(t_s),
+                                                            blend=False)))
             except (ruckig.RuckigError, NoProfile):
                 continue
+        options = moves + options if s.steering == "monitor" else options + moves  # "monitor": off its way first
         best, latest = None, self.first_conflict_s(cont, t_s, steer) + s.yield_gain_s
         for option in options:
             if not self.free(option, t_s, hard):
@@ -660,6 +682,14 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
                                        gentle=True) if len(ahead) else None  # no hurry: timed gently
                 if full is not None:
                     traj, slowed = full, False
+                    run.events.append(Event(t, "resume", "plan", 0.0, 0.0))
+            elif settings.steering == "monitor" and fc is not None and k % RESUME_EVERY == 0 and t < traj.t_end:
+                # a way round taken earlier: straight on to the goal, gently, once that is free and sooner
+                direct = replanner.timed(np.vstack([q, goal]), traj, t,
+                                         replanner.spacetime(replanner.steering(fc, wide=True),
+                                                             settings.planning_padding_m / 2), gentle=True)
+                if direct is not None and direct.t_end < traj.t_end - REJOIN_GAIN_S:
+                    traj = direct
                     run.events.append(Event(t, "resume", "plan", 0.0, 0.0))
             continue
         nominal = 0.0 if not run.events else settings.planning_latency_s
@@ -870,7 +900,8 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
            "safety_velocity_limit_rad_s": settings.safety_limits.velocity,
            "predicted_approach_s": settings.predicted_approach_s,
            "predicted_approach_widened": settings.predicted_approach_widened, "commit_s": settings.commit_s,
-           "steer_reaction_s": settings.steer_reaction_s, "steer_spread": settings.steer_spread,
+           "steering": settings.steering, "steer_reaction_s": settings.steer_response_s,
+           "steer_spread": settings.steer_spread_share,
            "steer_widened_s": settings.steer_widened_s, "envelope_s": settings.envelope_s, "yield_scale": settings.yield_scale,
            "yield_gain_s": settings.yield_gain_s, "yield_wait_s": settings.yield_wait_s, "summary": summary,
            "per_trial": docs, "replay": {"trial": 0, **record}}
