@@ -581,6 +581,37 @@ def test_the_steering_clearance_can_be_the_monitors_own_reaction_and_stop(scene)
     assert np.allclose(steer.widen, 0.5 * ur5.steer_response_s)  # no spread: what the monitor would ask, at every step
 
 
+def test_monitor_steering_yields_by_moving_off_before_it_considers_stopping(scene):
+    drive = Trajectory.from_path(np.array([scene.start, scene.goal]), LIMITS)
+    t = 0.4 * drive.t_end
+    far = np.stack([_arm_on_tool(scene, scene.start) + [0.0, 3.0, 0.0]] * 51)  # out of reach: every way is free
+    fc = ArmForecast(t, np.arange(51) * DT_S, far, (0.05, 0.04), 0.05, np.zeros((51, 2)), holds=False)
+    settings = sim.Settings(LIMITS, "rrtconnect")
+    stop = sim._Replanner(scene, settings, None).yielding(fc, drive, t, 0)
+    gentle = sim._Replanner(scene, settings, None).gentle_limits(drive, t)
+    assert np.allclose(stop.final, drive.brake(t, gentle).final)  # "speed": the gentle stop comes first
+    away = sim._Replanner(scene, replace(settings, steering="monitor"), None).yielding(fc, drive, t, 0)
+    assert np.abs(away.final - stop.final).max() > 0.05 and away.segments[-1].target is not None  # a move, not a stop
+
+
+def test_a_robot_on_a_way_round_goes_straight_on_once_that_is_free_and_sooner(scene):
+    replanner = sim._Replanner(scene, sim.Settings(LIMITS, "rrtconnect", steering="monitor"), None)
+    mid, back = (scene.start + f * (scene.goal - scene.start) for f in (0.6, 0.1))
+    way_round = Trajectory.from_path(np.array([scene.start, mid, back, scene.goal]), LIMITS)  # there and back again
+    times = np.arange(51) * DT_S
+    samples, qs = way_round.sample(0.0, DT_S)
+    t = float(samples[np.argmin(np.abs(qs - mid).max(axis=1))])  # passing the turn, heading back
+    far = np.stack([_arm_on_tool(scene, scene.start) + [0.0, 3.0, 0.0]] * 51)
+    direct = replanner.rejoined(ArmForecast(t, times, far, (0.05, 0.04), 0.05, np.zeros((51, 2)), holds=False),
+                                way_round, t)
+    assert direct is not None and direct.t_end < way_round.t_end - sim.REJOIN_GAIN_S
+    assert np.allclose(direct.final, scene.goal) and np.allclose(direct.state(t)[1], way_round.state(t)[1])
+    q = direct.position(0.5 * (t + direct.t_end))
+    blocked = np.stack([_arm_on_tool(scene, q)] * 51)  # the arm where the straight way would pass
+    fc = ArmForecast(t, times, blocked, (0.05, 0.04), 0.05, np.zeros((51, 2)), holds=False)
+    assert replanner.rejoined(fc, way_round, t) is None
+
+
 def test_the_calibrated_widening_steers_and_the_mean_arm_is_the_hard_part(scene):
     replanner = sim._Replanner(scene, sim.Settings(LIMITS, "rrtconnect"), None)
     times = np.arange(51) * DT_S

@@ -36,6 +36,13 @@ the arm: no hurry). The current-pose case runs the same loop with the forecast r
 current pose, held (which has no speed and no widening: its steering forecast and its envelope are
 its hard part, and it waits only after the monitor has let it go).
 
+With ``steering`` "monitor" (an option, not the default) the steering forecast asks, beside an arm
+forecast to move at v, the clearance the monitor itself would: v times its reaction and full stop
+within the safety limits (:attr:`Settings.steer_response_s`), with no spread over the horizon and the
+calibrated widening over the first ``steer_widened_s`` as before; a yield tries moving off the arm's
+way before stopping (a robot stopped where the arm is going waits long); and a robot on a way round
+goes straight to the goal, gently, once that is free and :data:`REJOIN_GAIN_S` sooner.
+
 Re-planning (time counts). A plan costs ``planning_latency_s`` of simulated time (``latency`` "fixed",
 the deterministic default) or its measured wall time, but never less ("measured"). During it the
 robot keeps its trajectory if that is free of the hard part, else it stops at once (jerk-limited) —
@@ -104,7 +111,8 @@ class Settings:
     per path, the planning padding (m, beyond the margin: a hysteresis), ``near_s`` (the predicted
     steps a way out moves away from), ``commit_s`` (s:
     the forecast's hard part, see the module docstring), the steering forecast's clearance
-    (``steer_reaction_s`` s, ``steer_spread``, ``steer_widened_s`` s) and the envelope's widening
+    (``steer_reaction_s`` s, ``steer_spread``, ``steer_widened_s`` s, or ``steering`` "monitor": the
+    monitor's own) and the envelope's widening
     (``envelope_s`` s), the early re-plans' and yields'
     share of the acceleration and jerk limits ``yield_scale``, what a yield must gain when none is
     free of the forecast (``yield_gain_s``, s) and the longest wait on the forecast ``yield_wait_s``
@@ -505,6 +513,16 @@ class _Replanner:
             return None, -np.inf
         return traj, np.inf if fc is None else self.first_conflict_s(traj, t_s, self.spacetime(self.steering(fc, wide), pad))
 
+    def rejoined(self, fc: ArmForecast, traj: Trajectory, t_s: float) -> Trajectory | None:
+        """``traj`` until ``t_s``, then straight to the goal from its state there, gently, if that is free of the
+        obstacles and of the steering forecast (and the envelope) and arrives :data:`REJOIN_GAIN_S` sooner than
+        ``traj``: the way back from a way round taken when the arm was in the way. None otherwise."""
+        if t_s >= traj.t_end:
+            return None
+        st = self.spacetime(self.steering(fc, wide=True), self.settings.planning_padding_m / 2)
+        direct = self.timed(np.vstack([traj.position(t_s), self.scene.goal]), traj, t_s, st, gentle=True)
+        return direct if direct is not None and direct.t_end < traj.t_end - REJOIN_GAIN_S else None
+
     def continuation(self, traj: Trajectory, t: float, st: SpaceTimeChecker | None) -> Trajectory:
         """What the robot does while a plan is computed from ``t``: keep ``traj`` if it is free of ``st``
         (the forecast's hard part), else stop at once if that is free, else whichever of the two meets
@@ -683,12 +701,9 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
                 if full is not None:
                     traj, slowed = full, False
                     run.events.append(Event(t, "resume", "plan", 0.0, 0.0))
-            elif settings.steering == "monitor" and fc is not None and k % RESUME_EVERY == 0 and t < traj.t_end:
-                # a way round taken earlier: straight on to the goal, gently, once that is free and sooner
-                direct = replanner.timed(np.vstack([q, goal]), traj, t,
-                                         replanner.spacetime(replanner.steering(fc, wide=True),
-                                                             settings.planning_padding_m / 2), gentle=True)
-                if direct is not None and direct.t_end < traj.t_end - REJOIN_GAIN_S:
+            elif settings.steering == "monitor" and fc is not None and k % RESUME_EVERY == 0:
+                direct = replanner.rejoined(fc, traj, t)  # a way round taken earlier: straight on once free
+                if direct is not None:
                     traj = direct
                     run.events.append(Event(t, "resume", "plan", 0.0, 0.0))
             continue
