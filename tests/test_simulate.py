@@ -581,6 +581,21 @@ def test_the_steering_clearance_can_be_the_monitors_own_reaction_and_stop(scene)
     assert np.allclose(steer.widen, 0.5 * ur5.steer_response_s)  # no spread: what the monitor would ask, at every step
 
 
+def test_monitor_steering_widens_an_arm_by_how_fast_it_comes_at_the_robot_on_its_way(scene):
+    braking = dict(safety_acceleration_rad_s2=UR5_BRAKING_ACCELERATION_RAD_S2, safety_jerk_rad_s3=UR5_BRAKING_JERK_RAD_S3)
+    replanner = sim._Replanner(scene, sim.Settings(LIMITS, "rrtconnect", steering="monitor", **braking), None)
+    replanner.reference = Trajectory.hold(scene.start, LIMITS, 0.0)  # the robot waits at its start
+    times = np.arange(16) * DT_S  # 0.6 s: the arm coming at 0.5 m/s stops 0.1 m short of the tool
+    off = _arm_on_tool(scene, scene.start) + [0.4, 0.0, 0.0]  # 0.4 m beyond the tool, along +x
+    forecast = {sign: ArmForecast(0.0, times, off + sign * (0.5 * times)[:, None, None] * [1.0, 0.0, 0.0],
+                                  (0.05, 0.04), 0.05, np.zeros((16, 2)), holds=False) for sign in (-1, 1)}
+    response = replanner.settings.steer_response_s
+    coming, leaving = (replanner.steering(forecast[sign]).widen for sign in (-1, 1))  # at 0.5 m/s, to and fro
+    assert np.all(coming > 0.5 * 0.5 * response) and np.all(coming <= 0.5 * response * 1.01)  # its approach, at most its speed
+    assert np.all(leaving == 0.0)  # moving away: no clearance beyond the margin (speed steering would ask 0.5 m/s worth)
+    assert np.all(replace(replanner.settings, steering="speed").steer_spread_share > 0)
+
+
 def test_monitor_steering_yields_by_moving_off_before_it_considers_stopping(scene):
     drive = Trajectory.from_path(np.array([scene.start, scene.goal]), LIMITS)
     t = 0.4 * drive.t_end

@@ -36,9 +36,11 @@ the arm: no hurry). The current-pose case runs the same loop with the forecast r
 current pose, held (which has no speed and no widening: its steering forecast and its envelope are
 its hard part, and it waits only after the monitor has let it go).
 
-With ``steering`` "monitor" (an option, not the default) the steering forecast asks, beside an arm
-forecast to move at v, the clearance the monitor itself would: v times its reaction and full stop
-within the safety limits (:attr:`Settings.steer_response_s`), with no spread over the horizon and the
+With ``steering`` "monitor" (an option, not the default) the steering forecast asks, at each step,
+the clearance the monitor itself would ask there: the forecast arm's approach speed toward the robot
+where its trajectory puts it then (an arm passing by or moving away has none; absolute speed would
+hold the robot back for an arm that never comes near) times the monitor's reaction and full stop
+within the safety limits (:attr:`Settings.steer_response_s`), no spread over the horizon, and the
 calibrated widening over the first ``steer_widened_s`` as before; a yield tries moving off the arm's
 way before stopping (a robot stopped where the arm is going waits long); and a robot on a way round
 goes straight to the goal, gently, once that is free and :data:`REJOIN_GAIN_S` sooner.
@@ -66,7 +68,7 @@ latency. The first plan (from rest at the start) is free.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -75,7 +77,7 @@ import ruckig
 from hrcplan import planning
 from hrcplan.collision import CollisionChecker
 from hrcplan.errors import InputError
-from hrcplan.experiments.separation import SeparationMonitor
+from hrcplan.experiments.separation import APPROACH_M_S, SeparationMonitor
 from hrcplan.experiments.spacetime import ArmForecast, LinkCapsuleCheck, SpaceTimeChecker
 from hrcplan.experiments.trajectory import Limits, NoProfile, Trajectory
 from hrcplan.human.arm import arm_segments
@@ -368,6 +370,8 @@ class _Replanner:
         self.scene, self.settings, self.planner = scene, settings, planner
         self.period = settings.period_s
         self.links = LinkCapsuleCheck(scene.robot)
+        self.reference: Trajectory | None = None  # the trajectory "monitor" steering measures the arm's approach along
+        self._approach = None
 
 
     def steering(self, fc: ArmForecast, wide: bool = False) -> ArmForecast:
@@ -377,8 +381,30 @@ class _Replanner:
         same with the calibrated widening over the first ``envelope_s`` (where the arm may be by then;
         never less than the steering forecast's: an ``envelope_s`` at most ``steer_widened_s`` is off)."""
         s = self.settings
-        return fc.speed_clearance(s.steer_response_s, s.steer_spread_share,
-                                  max(s.envelope_s, s.steer_widened_s) if wide else s.steer_widened_s)
+        widened_s = max(s.envelope_s, s.steer_widened_s) if wide else s.steer_widened_s
+        if s.steering == "monitor" and self.reference is not None and len(fc.times_s) > 1:
+            approach = self.approach_speeds(fc, self.reference)
+            return replace(fc, widen=np.maximum(approach[:, None] * s.steer_response_s,
+                                                fc.widened_until(widened_s).widen))
+        return fc.speed_clearance(s.steer_response_s, s.steer_spread_share, widened_s)
+
+    def approach_speeds(self, fc: ArmForecast, traj: Trajectory) -> np.ndarray:
+        """(S,) m/s: how fast the forecast arm comes at the robot following ``traj`` at each step — the rate
+        at which its move from the step before shrinks the separation (real radii) from where ``traj`` puts
+        the robot then (>= 0: an arm passing by or moving away does not count; the first step takes the
+        second's), the monitor's v_h as it would measure it there. Cached for the last forecast and trajectory."""
+        if self._approach is not None and self._approach[0] is fc and self._approach[1] is traj:
+            return self._approach[2]
+        speeds, radii = np.zeros(len(fc.times_s)), fc.radii
+        moving = fc.bone_speeds().max(axis=1) > APPROACH_M_S
+        for k in np.flatnonzero(moving[1:]) + 1:
+            q = traj.position(fc.t0 + float(fc.times_s[k]))
+            before = self.links.clearance(q, *arm_segments(fc.joints[k - 1], *radii))
+            now = self.links.clearance(q, *arm_segments(fc.joints[k], *radii))
+            speeds[k] = max(0.0, (before - now) / float(fc.times_s[k] - fc.times_s[k - 1]))
+        speeds[0] = speeds[1]
+        self._approach = (fc, traj, speeds)
+        return speeds
 
     def hard_part(self, fc: ArmForecast) -> ArmForecast:
         """The part of the forecast the trajectory must be free of: the mean arm (with the margin) over its
@@ -679,6 +705,7 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
             continue
         fc = fc if foresee else arms.forecast(case, frame)
         forecasts[-1] = fc
+        replanner.reference = traj  # the arm's approach (monitor steering) is measured along the robot's way
         st = replanner.spacetime(replanner.steering(fc)) if fc is not None else None
         hard = replanner.spacetime(replanner.hard_part(fc)) if fc is not None else None
         # the envelope, only where it is wider than the steering forecast (off: nothing more to check)
