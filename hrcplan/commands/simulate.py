@@ -97,9 +97,10 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
                                                     "widened by the calibrated radius, not of the mean arm"),
              steering: str = typer.Option(sim.Settings.steering, "--steering", help="how the forecast steers: "
                                           "speed (its clearance grows with the arm's forecast speed and travel) or "
-                                          "monitor (the clearance the speed and separation monitor itself would ask, "
-                                          "yields moving off the arm's way first, straight on once free; measured in "
-                                          "the README)"),
+                                          "monitor (the clearance the speed and separation monitor would ask: the "
+                                          "forecast arm's approach toward the robot on its way times the monitor's "
+                                          "reaction and stop; yields move off the arm's way first, a way round goes "
+                                          "straight on once free; measured in the README)"),
              yield_wait: float = typer.Option(sim.Settings.yield_wait_s, "--yield-wait",
                                               callback=options.bounded(0.0, 60.0, " s", low_open=True),
                                               help="a yielding robot, or one the monitor let go, waits at most this "
