@@ -18,6 +18,7 @@ from hrcplan.human.motions import DT_S
 
 LIMITS = Limits(np.array([0.4, 0.3, 0.5, 0.6, 0.6, 0.6]), np.array([1.0, 0.8, 1.2, 1.5, 1.5, 1.5]))
 DT = 1e-3
+UR5_BRAKING = dict(safety_acceleration_rad_s2=UR5_BRAKING_ACCELERATION_RAD_S2, safety_jerk_rad_s3=UR5_BRAKING_JERK_RAD_S3)
 # A, seed 0, 7 s after the start: the reach to the tool box crosses the end of the carry.
 RUN = ("simulate", DISASSEMBLY, "--motion", "A", "--seed", "0", "--horizon", "7", "--planner", "rrtconnect")
 
@@ -564,8 +565,7 @@ def test_a_robot_yields_early_and_smoothly_to_an_arm_forecast_in_its_way(scene, 
 
 
 def test_the_steering_clearance_can_be_the_monitors_own_reaction_and_stop(scene):
-    braking = dict(safety_acceleration_rad_s2=UR5_BRAKING_ACCELERATION_RAD_S2, safety_jerk_rad_s3=UR5_BRAKING_JERK_RAD_S3)
-    ur5 = sim.Settings(LIMITS, "rrtconnect", steering="monitor", **braking)
+    ur5 = sim.Settings(LIMITS, "rrtconnect", steering="monitor", **UR5_BRAKING)
     # one 40 ms cycle, then the stop from the fastest joint's 0.6 rad/s at 5 rad/s^2 and 50 rad/s^3
     assert ur5.steer_response_s == pytest.approx(DT_S + 0.6 / 5.0 + 5.0 / 50.0)
     comfort = replace(ur5, safety_acceleration_rad_s2=None, safety_jerk_rad_s3=None)  # the carry's limits
@@ -582,8 +582,7 @@ def test_the_steering_clearance_can_be_the_monitors_own_reaction_and_stop(scene)
 
 
 def test_monitor_steering_widens_an_arm_by_how_fast_it_comes_at_the_robot_on_its_way(scene):
-    braking = dict(safety_acceleration_rad_s2=UR5_BRAKING_ACCELERATION_RAD_S2, safety_jerk_rad_s3=UR5_BRAKING_JERK_RAD_S3)
-    replanner = sim._Replanner(scene, sim.Settings(LIMITS, "rrtconnect", steering="monitor", **braking), None)
+    replanner = sim._Replanner(scene, sim.Settings(LIMITS, "rrtconnect", steering="monitor", **UR5_BRAKING), None)
     replanner.reference = Trajectory.hold(scene.start, LIMITS, 0.0)  # the robot waits at its start
     times = np.arange(16) * DT_S  # 0.6 s: the arm coming at 0.5 m/s stops 0.1 m short of the tool
     off = _arm_on_tool(scene, scene.start) + [0.4, 0.0, 0.0]  # 0.4 m beyond the tool, along +x
@@ -591,8 +590,8 @@ def test_monitor_steering_widens_an_arm_by_how_fast_it_comes_at_the_robot_on_its
                                   (0.05, 0.04), 0.05, np.zeros((16, 2)), holds=False) for sign in (-1, 1)}
     response = replanner.settings.steer_response_s
     coming, leaving = (replanner.steering(forecast[sign]).widen for sign in (-1, 1))  # at 0.5 m/s, to and fro
-    assert np.all(coming > 0.5 * 0.5 * response) and np.all(coming <= 0.5 * response * 1.01)  # its approach, at most its speed
-    assert np.all(leaving == 0.0)  # moving away: no clearance beyond the margin (speed steering would ask 0.5 m/s worth)
+    assert np.all(coming > 0.5 * 0.5 * response) and np.all(coming <= 0.5 * response * 1.01)  # at most its speed
+    assert np.all(leaving == 0.0)  # moving away: the margin only ("speed" steering would ask 0.5 m/s worth)
     assert np.all(replace(replanner.settings, steering="speed").steer_spread_share > 0)
 
 
@@ -813,13 +812,12 @@ def test_a_faster_retreat_outruns_a_hand_the_carry_speed_cannot(scene, links):
     human = scene.workspace.human
     radii = (human.upper_arm_radius, human.forearm_radius)
     comfort = Limits.uniform(scene.robot.dof)
-    braking = dict(safety_acceleration_rad_s2=UR5_BRAKING_ACCELERATION_RAD_S2, safety_jerk_rad_s3=UR5_BRAKING_JERK_RAD_S3)
     drive = Trajectory.from_path(np.array([scene.start, scene.goal]), comfort)
     on, t0 = _arm_on_tool(scene, drive.position(0.4 * drive.t_end)), 0.4 * drive.t_end - 0.4 / 1.5
     arm_at = lambda t: on + max(0.0, 0.4 - 1.5 * max(0.0, t - t0)) * np.array([1.0, 0.0, 0.0])  # noqa: E731
 
     def closest(velocity):
-        limits = sim.Settings(comfort, "graph", safety_velocity_rad_s=velocity, **braking).safety_limits
+        limits = sim.Settings(comfort, "graph", safety_velocity_rad_s=velocity, **UR5_BRAKING).safety_limits
         monitor = SeparationMonitor(links, scene.checker, limits, radii, human.safety_margin, DT_S, 0.01, comfort)
         traj, protective, clear, fastest = drive, False, [], 0.0
         for k in range(1, int(drive.t_end / DT_S)):

@@ -147,9 +147,9 @@ class Settings:
     steer_widened_s: float = 0.5  # and at least the calibrated widening this far ahead (s)
     envelope_s: float = 0.5  # the envelope, a way round which is taken if there is one: the widening this far (s);
     # at steer_widened_s (the default) it is the steering forecast: off. 1.0 s: measured in the README, not the default
-    # "speed" (the default) or "monitor": the steering forecast's clearance is the monitor's own (its reaction and
-    # full stop, no spread), a yield moves off the arm's way before it stops, and a robot on a way round goes
-    # straight to the goal once that is free and sooner (see the module docstring; measured in the README)
+    # "speed" (the default) or "monitor": the steering clearance is the monitor's own (its reaction and full stop
+    # times the forecast arm's approach toward the robot on its way), a yield moves off the arm's way before it
+    # stops, and a way round goes straight to the goal once that is free and sooner (measured in the README)
     steering: str = "speed"
     yield_scale: float = 0.6  # a yield (an early stop short of the forecast arm) at this share of the acc./jerk limits
     yield_gain_s: float = 0.5  # or, none free of the forecast arm, one that meets it this much later (s) than going on
