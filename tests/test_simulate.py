@@ -578,7 +578,7 @@ def test_the_steering_clearance_can_be_the_monitors_own_reaction_and_stop(scene)
     moving = still + (0.5 * times)[:, None, None] * np.array([1.0, 0.0, 0.0])  # rigidly at 0.5 m/s
     fc = ArmForecast(1.0, times, moving, (0.05, 0.04), 0.05, np.zeros((26, 2)), holds=False)
     steer = sim._Replanner(scene, ur5, None).steering(fc)
-    assert np.allclose(steer.widen, 0.5 * ur5.steer_response_s)  # no spread: what the monitor would ask, at every step
+    assert np.allclose(steer.widen, 0.5 * ur5.steer_response_s)  # no spread; no way to measure the approach along: its speed
 
 
 def test_monitor_steering_widens_an_arm_by_how_fast_it_comes_at_the_robot_on_its_way(scene):
