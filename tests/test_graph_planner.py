@@ -442,3 +442,67 @@ def test_the_planner_checks_a_valid_shortcut_path_at_the_core_s_resolution_once(
                     problem)
     assert outcome.success, outcome.validation.reason
     assert calls.count(fine) == 1
+
+
+def test_follow_order_puts_progress_first_then_the_branch_s_own_direction():
+    from hrcplan_gnn.planner import follow_order
+
+    steps = np.array([[0.0, -0.3], [0.3, 0.0], [0.0, 0.3], [-0.3, 0.0]])
+    last = np.array([0.0, 0.3])  # the branch went up
+    assert list(follow_order(steps, np.array([-1.0, -1.0, -1.0, -1.0]), last)) == [2, 1, 3, 0]
+    assert list(follow_order(steps, np.array([-1.0, 0.1, -1.0, 0.2]), last)) == [1, 3, 2, 0]
+
+
+class _Wall:
+    """A stub 2-joint checker: the wall |x| < 0.1, |y| < 0.6 is blocked; motions sampled at the resolution."""
+
+    def valid_batch(self, qs):
+        qs = np.asarray(qs)
+        return ~((np.abs(qs[:, 0]) < 0.1) & (np.abs(qs[:, 1]) < 0.6))
+
+    def motion_valid(self, a, b, resolution_rad):
+        n = int(np.ceil(np.abs(b - a).max() / resolution_rad)) + 1
+        return bool(self.valid_batch(a + np.linspace(0, 1, n)[:, None] * (b - a)).all())
+
+
+class _Flipping:
+    """A stub proposer whose ranking flips sides every call (as a network's may while the other tip
+    moves): the straight step, then 60 and 90 degrees off it, up first on even calls, down on odd."""
+
+    max_step = 0.3
+
+    def __init__(self):
+        self.rng, self.calls = np.random.default_rng(0), 0
+
+    def retry(self, q, targets):
+        return self(q, targets, None)[0]
+
+    def __call__(self, q, targets, spread):
+        self.calls += 1
+        d = targets - q
+        d = 0.3 * d / np.linalg.norm(d, axis=1, keepdims=True)
+        rot = lambda a: np.stack([d[:, 0] * np.cos(a) - d[:, 1] * np.sin(a),  # noqa: E731
+                                  d[:, 0] * np.sin(a) + d[:, 1] * np.cos(a)], -1)
+        steps = [d]
+        for a in np.radians([60, 90]):
+            pair = [rot(a), rot(-a)]
+            up = (pair[0][:, 1] > pair[1][:, 1])[:, None]
+            first, second = np.where(up, pair[0], pair[1]), np.where(up, pair[1], pair[0])
+            steps += [first, second] if self.calls % 2 else [second, first]
+        steps = np.stack(steps, 1)
+        return q[:, None] + steps, steps.shape[1]
+
+
+def test_a_branch_that_makes_no_progress_follows_its_side_around_the_obstacle():
+    """With a ranking that flips sides, the tips slide up and down the wall and never meet; with
+    ``follow`` they keep going one way, pass the wall's end and connect, with proposer steps only."""
+    from hrcplan_gnn.deadline import Deadline
+    from hrcplan_gnn.planner import neural_bidirectional
+
+    for follow, connects in ((0, False), (2, True)):
+        stats = {"rejected_states": 0, "rejected_motions": 0, "proposer_steps": 0, "random_steps": 0}
+        path, connected = neural_bidirectional(_Flipping(), _Wall(), np.array([-0.9, 0.0]), np.array([0.9, 0.0]),
+                                               0.02, 60, Deadline(30.0), stats, follow=follow)
+        assert connected == connects
+        if connects:
+            assert _Wall().valid_batch(path).all() and stats["random_steps"] == 0

@@ -59,6 +59,7 @@ FALLBACK = "rrtconnect"
 PROPOSERS = ("network", "straight")
 CHECK_CHUNK = 3  # candidate states checked per branch and batched call, in rank order
 MIN_FALLBACK_S = 0.01  # the fallback is not started with less time than this left
+PROGRESS_RAD = 0.01  # the tips got nearer to each other when their distance (Euclidean) fell by this much
 
 
 def shipped_dir() -> Path:
@@ -208,17 +209,30 @@ def _choose(proposals: _Proposals, checker: TimedValidity, branches: list[list[n
     return chosen
 
 
+def follow_order(steps: np.ndarray, gains: np.ndarray, last: np.ndarray) -> np.ndarray:
+    """The order in which a branch that made no progress for a while tries its proposer's steps
+    (k, dof): first those that get the tips nearer than they ever were (``gains`` (k,) > 0), in the
+    proposer's rank; then the rest by how well they keep the direction of the branch's last step
+    ``last`` (dof,), so a tip blocked by an obstacle follows it on one side instead of sliding back
+    and forth (each turn's best-ranked step toward the moving other tip points elsewhere)."""
+    cos = steps @ last / np.maximum(np.linalg.norm(steps, axis=1) * np.linalg.norm(last), 1e-12)
+    better = gains > 0
+    return np.concatenate([np.flatnonzero(better), np.flatnonzero(~better)[np.argsort(-cos[~better], kind="stable")]])
+
+
 def neural_bidirectional(proposals: _Proposals, checker: TimedValidity, start: np.ndarray, goal: np.ndarray,
                          resolution_rad: float, max_iters: int, deadline: Deadline, stats: dict, budget: float = 3.0,
                          observe: Callable[[np.ndarray, np.ndarray, list, list], None] | None = None,
-                         retry: bool = False) -> tuple[np.ndarray, bool]:
+                         retry: bool = False, follow: int = 0) -> tuple[np.ndarray, bool]:
     """Grow branches from both ends with the proposals until they connect (:func:`_connect`).
 
     Returns the stitched path (L, dof) and whether it is connected; if not, the path is both
     branches with one infeasible gap between their tips, for repair to close. Each branch takes a
     step chosen by :func:`_choose` (with ``retry``, the proposer is asked again toward other
     targets before a random step is taken). A branch whose candidates are all rejected waits a
-    turn, and its random candidates spread wider. The budget
+    turn, and its random candidates spread wider. With ``follow`` > 0, once the tips have come no
+    nearer to each other for ``follow`` iterations, each branch tries its proposer's steps in
+    :func:`follow_order` (progress first, then its own last direction) until they do. The budget
     is ``max_iters`` or, if fewer, ``budget`` times the steps a straight line would take plus 10.
     Counts the steps taken from the proposer's candidates (``stats["proposer_steps"]``) and from the
     random ones (``stats["random_steps"]``). ``observe(tips, targets, taken, branches)``, if given, sees
@@ -226,6 +240,7 @@ def neural_bidirectional(proposals: _Proposals, checker: TimedValidity, start: n
     (stuck), and the branches after the step (each a list of (dof,) nodes, root first)."""
     branches = [[start], [goal]]  # from the start, from the goal
     stuck = np.zeros(2)
+    closest, since = np.inf, 0  # the tips' smallest distance so far, iterations since it fell
     straight_steps = int(np.ceil(np.abs(goal - start).max() / proposals.max_step))
     for _ in range(min(max_iters, int(budget * straight_steps) + 10)):
         if deadline.passed():
@@ -236,7 +251,15 @@ def neural_bidirectional(proposals: _Proposals, checker: TimedValidity, start: n
         if deadline.passed():
             break
         tips = np.array([branches[0][-1], branches[1][-1]])
+        gap = float(np.linalg.norm(tips[0] - tips[1]))
+        closest, since = (gap, 0) if gap < closest - PROGRESS_RAD else (min(gap, closest), since + 1)
         cands, proposed = proposals(tips, tips[::-1], 1.0 + stuck)  # (2, C, dof); the first `proposed` the proposer's
+        if follow and since >= follow:
+            for b in range(2):
+                if len(branches[b]) > 1:
+                    gains = closest - PROGRESS_RAD - np.linalg.norm(cands[b, :proposed] - tips[1 - b], axis=1)
+                    order = follow_order(cands[b, :proposed] - tips[b], gains, branches[b][-1] - branches[b][-2])
+                    cands[b, :proposed] = cands[b, order]
         chosen = _choose(proposals, checker, branches, tips, cands, proposed, resolution_rad, stats, retry)
         taken = [None if c is None else "proposer" if c[0] < 2 else "random" for c in chosen]
         for b, c in enumerate(chosen):
@@ -258,6 +281,8 @@ class GraphPlanner:
     ``match_candidates``: the ablation checks as many candidates as the network (see the module);
     ``budget``: neural iterations per straight-line step (see :func:`neural_bidirectional`);
     ``retry``: a stuck branch asks the proposer toward other targets before taking a random step;
+    ``follow``: iterations without the tips getting nearer after which a branch keeps to its side
+    (:func:`follow_order`; 0 off);
     ``fine_shortcut``: shortcut again at the core's resolution when a shortcut fails its check;
     ``clock``: the clock (s) the time limit and ``planning_time_s`` are measured on (the fallback,
     given the time left, keeps its own).
@@ -269,7 +294,8 @@ class GraphPlanner:
     def __init__(self, weights: str | Path | None = None, max_iters: int = 60, replan_depth: int = 1,
                  shortcut_attempts: int = 40, perturbations: int = 4, proposer: str = "network",
                  match_candidates: bool = True, budget: float = 3.0,
-                 fine_shortcut: bool = True, retry: bool = True, clock: Callable[[], float] = time.perf_counter):
+                 fine_shortcut: bool = True, retry: bool = True, follow: int = 0,
+                 clock: Callable[[], float] = time.perf_counter):
         if proposer not in PROPOSERS:
             raise ValueError(f"proposer must be one of {PROPOSERS}, got {proposer!r}")
         self.weights = weights
@@ -282,6 +308,7 @@ class GraphPlanner:
         self.budget = budget
         self.fine_shortcut = fine_shortcut
         self.retry = retry
+        self.follow = follow
         self.clock = clock
         self._net = None
 
@@ -318,7 +345,7 @@ class GraphPlanner:
                                self.match_candidates)
         path, connected = neural_bidirectional(proposals, checker, problem.start, problem.goal, resolution_rad,
                                                self.max_iters, deadline, stats, self.budget,
-                                               retry=self.retry)
+                                               retry=self.retry, follow=self.follow)
         stats["neural_path"] = connected
         stats["neural_waypoints"] = len(path) - 2
         path = self._repair(path, proposals, checker, resolution_rad, deadline, stats, problem)
@@ -376,7 +403,7 @@ class GraphPlanner:
                     deadline.enter("neural re-planning")
                     seg, _ = neural_bidirectional(proposals, checker, path[i], path[i + 1], resolution_rad,
                                                   self.max_iters, deadline, stats, self.budget,
-                                                  retry=self.retry)
+                                                  retry=self.retry, follow=self.follow)
                     stats["replanned_segments"] += 1
                 else:
                     deadline.enter("fallback")
