@@ -7,7 +7,7 @@ Workspaces: ``expert_workspaces(random, disassembly, seed)`` (seed 7: the valida
 weights are selected on, never the benchmark's held-out ones nor seed 0's training ones); per
 workspace ``per`` start/goal pairs whose straight line is blocked. Each query's neural phase
 (:func:`hrcplan_gnn.planner.neural_bidirectional`, the planner's defaults: candidates, retry,
-budget) is run once and observed at every iteration: per branch, the proposer's own steps from the
+follow, join, wait, budget) is run once and observed at every iteration: per branch, the proposer's own steps from the
 tip toward the other tip (the network's hypotheses in rank order, or the straight step) are checked
 by the core's checker, beside the straight step, and their progress (how much nearer, in rad,
 Euclidean in joint space, the step gets to the other tip) is recorded, and whether the step the
@@ -66,7 +66,7 @@ def observe_query(planner: GraphPlanner, robot, checker, obstacles, arm, start, 
 
     stats = {"rejected_states": 0, "rejected_motions": 0, "proposer_steps": 0, "random_steps": 0}
     _, connected = neural_bidirectional(proposals, validity, start, goal, resolution_rad, planner.max_iters, deadline,
-                                        stats, planner.budget, observe, retry=planner.retry)
+                                        stats, planner.budget, observe, **planner.phase_options)
     outcome = ("not connected" if not connected else "connected, proposer steps only" if not stats["random_steps"]
                else "connected with random steps")
     return {"outcome": outcome, "rows": rows, "taken": taken_all, "closest_tips_rad": min(dist, default=np.nan)}

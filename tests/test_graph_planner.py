@@ -424,7 +424,7 @@ def test_the_benchmark_workspaces_cannot_enter_training():
 @pytest.mark.parametrize("fine_shortcut", [False, True])
 def test_the_planner_checks_a_valid_shortcut_path_at_the_core_s_resolution_once(tiny_planner, monkeypatch,
                                                                                 fine_shortcut):
-    """Neither the shipped planner nor --previous-planner's arm (fine_shortcut=False) checks a path
+    """Neither the shipped planner nor one without the fine re-shortcut (fine_shortcut=False) checks a path
     the core's resolution accepts twice, so the benchmark's times compare the two fairly."""
     from hrcplan_gnn.deadline import TimedValidity
 
@@ -506,3 +506,82 @@ def test_a_branch_that_makes_no_progress_follows_its_side_around_the_obstacle():
         assert connected == connects
         if connects:
             assert _Wall().valid_batch(path).all() and stats["random_steps"] == 0
+
+
+class _OneLongMotion:
+    """A stub 2-joint checker: every state is free, motions of at most 0.3 rad are valid and of the
+    longer ones only ``pair``'s (either way)."""
+
+    def __init__(self, pair):
+        self.pair = {tuple(np.round(p, 6)) for p in pair}
+
+    def valid_batch(self, qs):
+        return np.ones(len(qs), bool)
+
+    def motion_valid(self, a, b, resolution_rad):
+        return bool(np.abs(b - a).max() <= 0.3 + 1e-9 or {tuple(np.round(a, 6)), tuple(np.round(b, 6))} == self.pair)
+
+
+class _Up:
+    """A stub proposer: one step, 0.3 rad up the second joint, whatever the target."""
+
+    max_step = 0.3
+    rng = np.random.default_rng(0)
+
+    def retry(self, q, targets):
+        return q[:, None] + np.array([0.0, 0.3])
+
+    def __call__(self, q, targets, spread):
+        return self.retry(q, targets), 1
+
+
+def test_branches_whose_tips_never_meet_are_joined_where_two_earlier_nodes_see_each_other():
+    """``join``: when the budget ends, two nodes of the two branches that a straight valid motion
+    joins (never a tip and the other branch's node nearest to it, which is all the iterations
+    check) connect the branches; without it the gap is left to repair."""
+    from hrcplan_gnn.deadline import Deadline
+    from hrcplan_gnn.planner import neural_bidirectional
+
+    start, goal = np.array([-1.0, 0.0]), np.array([1.0, 0.0])
+    a1, b3 = start + [0, 0.3], goal + [0, 0.9]
+    checker = _OneLongMotion((a1, b3))
+    for join in (False, True):
+        stats = {"rejected_states": 0, "rejected_motions": 0, "proposer_steps": 0, "random_steps": 0}
+        path, connected = neural_bidirectional(_Up(), checker, start, goal, 0.02, 5, Deadline(30.0), stats, join=join)
+        assert connected == join
+        if join:
+            assert np.allclose(path, [start, a1, b3, goal + [0, 0.6], goal + [0, 0.3], goal])
+            assert all(checker.motion_valid(p, q, 0.02) for p, q in zip(path[:-1], path[1:]))
+
+
+class _Block(_Wall):
+    """A stub 2-joint checker: the box 0.5 < x < 0.9, |y| < 0.1 is blocked."""
+
+    def valid_batch(self, qs):
+        qs = np.asarray(qs)
+        return ~((qs[:, 0] > 0.5) & (qs[:, 0] < 0.9) & (np.abs(qs[:, 1]) < 0.1))
+
+
+class _StraightOrUp:
+    """A stub proposer: the 0.3 rad step toward the target, then one random candidate 0.3 rad up."""
+
+    max_step = 0.3
+    rng = np.random.default_rng(0)
+
+    def retry(self, q, targets):
+        d = targets - q
+        return (q + 0.3 * d / np.linalg.norm(d, axis=1, keepdims=True))[:, None]
+
+    def __call__(self, q, targets, spread):
+        return np.concatenate([self.retry(q, targets), (q + [0.0, 0.3])[:, None]], axis=1), 1
+
+
+def test_with_wait_a_blocked_branch_waits_for_the_other_s_move_instead_of_a_random_step():
+    from hrcplan_gnn.deadline import Deadline
+    from hrcplan_gnn.planner import neural_bidirectional
+
+    for wait in (False, True):
+        stats = {"rejected_states": 0, "rejected_motions": 0, "proposer_steps": 0, "random_steps": 0}
+        neural_bidirectional(_StraightOrUp(), _Block(), np.array([-1.0, 0.0]), np.array([1.0, 0.0]), 0.02, 1,
+                             Deadline(30.0), stats, retry=True, wait=wait)
+        assert (stats["proposer_steps"], stats["random_steps"]) == ((1, 0) if wait else (1, 1))

@@ -72,7 +72,8 @@ def stuck_states(net, robot, checker, record: dict, start: np.ndarray, goal: np.
 
     stats = {"rejected_states": 0, "rejected_motions": 0, "proposer_steps": 0, "random_steps": 0}
     neural_bidirectional(proposals, TimedValidity(problem.validity, deadline), start, goal, problem.resolution_rad,
-                         defaults.max_iters, deadline, stats, defaults.budget, observe, retry=defaults.retry)
+                         defaults.max_iters, deadline, stats, defaults.budget, observe,
+                         **defaults.phase_options)
     return found
 
 

@@ -8,9 +8,12 @@ complete by repair.
    candidates of both branches are checked in one batched call, then each branch takes its
    best-ranked proposal whose motion is valid; a branch none of whose proposals is valid first asks
    the proposer again, toward the other branch's root and a random node of it, and only then
-   takes a random candidate. When the tips connect in a straight valid motion
-   the branches are stitched. When the budget runs out first, both branches are kept and the gap
-   between their tips goes to repair.
+   takes a random candidate, or waits while the other branch moves. A branch whose tips have come no
+   nearer for a few iterations keeps to its side of the obstacle: its proposer's steps that get
+   nearer first, then those closest to its last direction. When the tips connect in a straight valid
+   motion the branches are stitched; when the budget runs out first, they are joined where two of
+   their nodes see each other (lazy contraction), and only if none do, both branches are kept and
+   the gap between their tips goes to repair.
 2. Lazy state contraction and seeded random shortcuts; a shortcut path that only the core's finer
    check rejects is shortcut again at that resolution, so no repair is needed for it (a repair
    makes the path not neural-only).
@@ -223,7 +226,8 @@ def follow_order(steps: np.ndarray, gains: np.ndarray, last: np.ndarray) -> np.n
 def neural_bidirectional(proposals: _Proposals, checker: TimedValidity, start: np.ndarray, goal: np.ndarray,
                          resolution_rad: float, max_iters: int, deadline: Deadline, stats: dict, budget: float = 3.0,
                          observe: Callable[[np.ndarray, np.ndarray, list, list], None] | None = None,
-                         retry: bool = False, follow: int = 0) -> tuple[np.ndarray, bool]:
+                         retry: bool = False, follow: int = 0, join: bool = False,
+                         wait: bool = False) -> tuple[np.ndarray, bool]:
     """Grow branches from both ends with the proposals until they connect (:func:`_connect`).
 
     Returns the stitched path (L, dof) and whether it is connected; if not, the path is both
@@ -232,7 +236,12 @@ def neural_bidirectional(proposals: _Proposals, checker: TimedValidity, start: n
     targets before a random step is taken). A branch whose candidates are all rejected waits a
     turn, and its random candidates spread wider. With ``follow`` > 0, once the tips have come no
     nearer to each other for ``follow`` iterations, each branch tries its proposer's steps in
-    :func:`follow_order` (progress first, then its own last direction) until they do. The budget
+    :func:`follow_order` (progress first, then its own last direction) until they do. With ``wait``,
+    a branch with only a random step while the other takes a proposer step waits instead (the
+    other's move gives it a new target). With ``join``, branches still apart when the budget ends are
+    joined where lazy contraction of both (:func:`hrcplan.paths.contract`) finds every motion
+    valid: two nodes of theirs see each other, a connection like the tips' (the path is still the
+    proposer's nodes only). The budget
     is ``max_iters`` or, if fewer, ``budget`` times the steps a straight line would take plus 10.
     Counts the steps taken from the proposer's candidates (``stats["proposer_steps"]``) and from the
     random ones (``stats["random_steps"]``). ``observe(tips, targets, taken, branches)``, if given, sees
@@ -261,6 +270,8 @@ def neural_bidirectional(proposals: _Proposals, checker: TimedValidity, start: n
                     order = follow_order(cands[b, :proposed] - tips[b], gains, branches[b][-1] - branches[b][-2])
                     cands[b, :proposed] = cands[b, order]
         chosen = _choose(proposals, checker, branches, tips, cands, proposed, resolution_rad, stats, retry)
+        if wait and all(c is not None for c in chosen) and sorted(c[0] < 2 for c in chosen) == [False, True]:
+            chosen = [c if c[0] < 2 else None for c in chosen]  # the other branch's move gives it a new target
         taken = [None if c is None else "proposer" if c[0] < 2 else "random" for c in chosen]
         for b, c in enumerate(chosen):
             if c is not None:
@@ -269,7 +280,12 @@ def neural_bidirectional(proposals: _Proposals, checker: TimedValidity, start: n
             stuck[b] = 0 if c is not None else stuck[b] + 1
         if observe is not None:
             observe(tips, tips[::-1], taken, branches)
-    return np.array(branches[0] + branches[1][::-1]), False
+    path = np.array(branches[0] + branches[1][::-1])
+    if join and not deadline.passed():
+        joined = contract(path, checker, resolution_rad)
+        if all(checker.motion_valid(a, b, resolution_rad) for a, b in zip(joined[:-1], joined[1:])):
+            return joined, True
+    return path, False
 
 
 class GraphPlanner:
@@ -283,6 +299,9 @@ class GraphPlanner:
     ``retry``: a stuck branch asks the proposer toward other targets before taking a random step;
     ``follow``: iterations without the tips getting nearer after which a branch keeps to its side
     (:func:`follow_order`; 0 off);
+    ``join``: branches still apart at the budget's end connect where two of their nodes see each other;
+    ``wait``: a branch waits rather than take a random step while the other takes a proposer step
+    (all three: :func:`neural_bidirectional`);
     ``fine_shortcut``: shortcut again at the core's resolution when a shortcut fails its check;
     ``clock``: the clock (s) the time limit and ``planning_time_s`` are measured on (the fallback,
     given the time left, keeps its own).
@@ -294,7 +313,7 @@ class GraphPlanner:
     def __init__(self, weights: str | Path | None = None, max_iters: int = 60, replan_depth: int = 1,
                  shortcut_attempts: int = 40, perturbations: int = 4, proposer: str = "network",
                  match_candidates: bool = True, budget: float = 3.0,
-                 fine_shortcut: bool = True, retry: bool = True, follow: int = 0,
+                 fine_shortcut: bool = True, retry: bool = True, follow: int = 3, join: bool = True, wait: bool = True,
                  clock: Callable[[], float] = time.perf_counter):
         if proposer not in PROPOSERS:
             raise ValueError(f"proposer must be one of {PROPOSERS}, got {proposer!r}")
@@ -309,8 +328,15 @@ class GraphPlanner:
         self.fine_shortcut = fine_shortcut
         self.retry = retry
         self.follow = follow
+        self.join = join
+        self.wait = wait
         self.clock = clock
         self._net = None
+
+    @property
+    def phase_options(self) -> dict:
+        """The options of :func:`neural_bidirectional` this planner runs it with."""
+        return {"retry": self.retry, "follow": self.follow, "join": self.join, "wait": self.wait}
 
     @property
     def net(self) -> NumpyPlannerNet:
@@ -345,7 +371,7 @@ class GraphPlanner:
                                self.match_candidates)
         path, connected = neural_bidirectional(proposals, checker, problem.start, problem.goal, resolution_rad,
                                                self.max_iters, deadline, stats, self.budget,
-                                               retry=self.retry, follow=self.follow)
+                                               **self.phase_options)
         stats["neural_path"] = connected
         stats["neural_waypoints"] = len(path) - 2
         path = self._repair(path, proposals, checker, resolution_rad, deadline, stats, problem)
@@ -403,7 +429,7 @@ class GraphPlanner:
                     deadline.enter("neural re-planning")
                     seg, _ = neural_bidirectional(proposals, checker, path[i], path[i + 1], resolution_rad,
                                                   self.max_iters, deadline, stats, self.budget,
-                                                  retry=self.retry, follow=self.follow)
+                                                  **self.phase_options)
                     stats["replanned_segments"] += 1
                 else:
                     deadline.enter("fallback")
