@@ -585,3 +585,54 @@ def test_with_wait_a_blocked_branch_waits_for_the_other_s_move_instead_of_a_rand
         neural_bidirectional(_StraightOrUp(), _Block(), np.array([-1.0, 0.0]), np.array([1.0, 0.0]), 0.02, 1,
                              Deadline(30.0), stats, retry=True, wait=wait)
         assert (stats["proposer_steps"], stats["random_steps"]) == ((1, 0) if wait else (1, 1))
+
+
+class _Counting(_Block):
+    """:class:`_Block`, recording every state it is asked about."""
+
+    def __init__(self):
+        self.seen = []
+
+    def valid_batch(self, qs):
+        self.seen += [tuple(np.round(q, 6)) for q in np.asarray(qs)]
+        return super().valid_batch(qs)
+
+
+def test_a_waiting_branch_s_random_candidates_are_never_checked():
+    """With ``wait``, the blocked branch (its straight step and retry in the box) waits while the other
+    moves: its random candidate (1, 0.3) is not checked; without ``wait`` it is, and taken."""
+    from hrcplan_gnn.deadline import Deadline
+    from hrcplan_gnn.planner import neural_bidirectional
+
+    for wait in (False, True):
+        checker = _Counting()
+        stats = {"rejected_states": 0, "rejected_motions": 0, "proposer_steps": 0, "random_steps": 0}
+        neural_bidirectional(_StraightOrUp(), checker, np.array([-1.0, 0.0]), np.array([1.0, 0.0]), 0.02, 1,
+                             Deadline(30.0), stats, retry=True, wait=wait)
+        assert ((1.0, 0.3) in checker.seen) == (not wait)
+
+
+class _SameFirstJoint(_OneLongMotion):
+    """A stub 2-joint checker: every state is free, motions of at most 0.3 rad or keeping the first joint are valid."""
+
+    def __init__(self):
+        pass
+
+    def motion_valid(self, a, b, resolution_rad):
+        return bool(np.abs(b - a).max() <= 0.3 + 1e-9 or a[0] == b[0])
+
+
+def test_branches_that_cannot_be_joined_come_back_contracted_for_repair():
+    """``join`` failing: the branches come back contracted (each to its root and tip, the gap between
+    the tips), so repair does not contract them a second time; without ``join`` they come back whole."""
+    from hrcplan_gnn.deadline import Deadline
+    from hrcplan_gnn.planner import neural_bidirectional
+
+    start, goal = np.array([-1.0, 0.0]), np.array([1.0, 0.0])
+    for join in (False, True):
+        stats = {"rejected_states": 0, "rejected_motions": 0, "proposer_steps": 0, "random_steps": 0}
+        path, connected = neural_bidirectional(_Up(), _SameFirstJoint(), start, goal, 0.02, 5, Deadline(30.0), stats,
+                                               join=join)
+        assert not connected
+        assert np.allclose(path, [start, start + [0, 1.5], goal + [0, 1.5], goal] if join
+                           else [start + [0, 0.3 * i] for i in range(6)] + [goal + [0, 0.3 * i] for i in range(5, -1, -1)])

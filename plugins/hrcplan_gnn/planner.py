@@ -180,12 +180,14 @@ def first_valid(checker: TimedValidity, tips: np.ndarray, cands: np.ndarray, res
 
 def _choose(proposals: _Proposals, checker: TimedValidity, branches: list[list[np.ndarray]], tips: np.ndarray,
             cands: np.ndarray, proposed: int, resolution_rad: float, stats: dict,
-            retry: bool) -> list[tuple[int, np.ndarray] | None]:
+            retry: bool, wait: bool = False) -> list[tuple[int, np.ndarray] | None]:
     """Each branch's next node, as (stage, configuration), or None: stage 0 the best-ranked valid
     proposal toward the other tip; stage 1 (``retry``, for a branch none of whose proposals was valid)
     the best valid proposal toward the other branch's root or a random node of it (the proposer's
     own steps: the network's hypotheses, or the straight step); stage 2 the best valid random
-    candidate. ``cands`` (2, C, dof): the first ``proposed`` the proposer's, then the random ones."""
+    candidate, unless (``wait``) the other branch has a proposal: then it waits (None) and its random
+    candidates are never checked. ``cands`` (2, C, dof): the first ``proposed`` the proposer's, then
+    the random ones."""
     first = np.broadcast_to(np.arange(cands.shape[1]) < proposed, cands.shape[:2])
     picks = first_valid(checker, tips, cands, resolution_rad, stats, allowed=first)
     chosen = [None if c is None else (0, cands[b, c]) for b, c in enumerate(picks)]
@@ -203,7 +205,7 @@ def _choose(proposals: _Proposals, checker: TimedValidity, branches: list[list[n
         for b, c in enumerate(first_valid(checker, tips, both, resolution_rad, stats, allowed=ok)):
             if c is not None:
                 chosen[b] = (1, both[b, c])
-    if any(c is None for c in chosen):
+    if any(c is None for c in chosen) and not (wait and any(c is not None for c in chosen)):
         ok = ~first
         ok[[b for b in range(2) if chosen[b] is not None]] = False
         for b, c in enumerate(first_valid(checker, tips, cands, resolution_rad, stats, allowed=ok)):
@@ -231,17 +233,17 @@ def neural_bidirectional(proposals: _Proposals, checker: TimedValidity, start: n
     """Grow branches from both ends with the proposals until they connect (:func:`_connect`).
 
     Returns the stitched path (L, dof) and whether it is connected; if not, the path is both
-    branches with one infeasible gap between their tips, for repair to close. Each branch takes a
+    branches (with ``join``, contracted) with one infeasible gap between their tips, for repair to close. Each branch takes a
     step chosen by :func:`_choose` (with ``retry``, the proposer is asked again toward other
     targets before a random step is taken). A branch whose candidates are all rejected waits a
     turn, and its random candidates spread wider. With ``follow`` > 0, once the tips have come no
     nearer to each other for ``follow`` iterations, each branch tries its proposer's steps in
     :func:`follow_order` (progress first, then its own last direction) until they do. With ``wait``,
-    a branch with only a random step while the other takes a proposer step waits instead (the
-    other's move gives it a new target). With ``join``, branches still apart when the budget ends are
+    a branch with no valid proposal while the other takes a proposer step waits instead of a random
+    step (the other's move gives it a new target; its random candidates are not checked). With ``join``, branches still apart when the budget ends are
     joined where lazy contraction of both (:func:`hrcplan.paths.contract`) finds every motion
     valid: two nodes of theirs see each other, a connection like the tips' (the path is still the
-    proposer's nodes only). The budget
+    branches' nodes only: the proposer's, if no random step was taken). The budget
     is ``max_iters`` or, if fewer, ``budget`` times the steps a straight line would take plus 10.
     Counts the steps taken from the proposer's candidates (``stats["proposer_steps"]``) and from the
     random ones (``stats["random_steps"]``). ``observe(tips, targets, taken, branches)``, if given, sees
@@ -269,9 +271,7 @@ def neural_bidirectional(proposals: _Proposals, checker: TimedValidity, start: n
                     gains = closest - PROGRESS_RAD - np.linalg.norm(cands[b, :proposed] - tips[1 - b], axis=1)
                     order = follow_order(cands[b, :proposed] - tips[b], gains, branches[b][-1] - branches[b][-2])
                     cands[b, :proposed] = cands[b, order]
-        chosen = _choose(proposals, checker, branches, tips, cands, proposed, resolution_rad, stats, retry)
-        if wait and all(c is not None for c in chosen) and sorted(c[0] < 2 for c in chosen) == [False, True]:
-            chosen = [c if c[0] < 2 else None for c in chosen]  # the other branch's move gives it a new target
+        chosen = _choose(proposals, checker, branches, tips, cands, proposed, resolution_rad, stats, retry, wait)
         taken = [None if c is None else "proposer" if c[0] < 2 else "random" for c in chosen]
         for b, c in enumerate(chosen):
             if c is not None:
@@ -282,9 +282,9 @@ def neural_bidirectional(proposals: _Proposals, checker: TimedValidity, start: n
             observe(tips, tips[::-1], taken, branches)
     path = np.array(branches[0] + branches[1][::-1])
     if join and not deadline.passed():
-        joined = contract(path, checker, resolution_rad)
-        if all(checker.motion_valid(a, b, resolution_rad) for a, b in zip(joined[:-1], joined[1:])):
-            return joined, True
+        path = contract(path, checker, resolution_rad)  # kept if it cannot join: repair would contract it again
+        if all(checker.motion_valid(a, b, resolution_rad) for a, b in zip(path[:-1], path[1:])):
+            return path, True
     return path, False
 
 
