@@ -564,8 +564,8 @@ class _Replanner:
         """An early way out of the forecast arm's path ("yield"): ``cont`` until ``t_s``, then a jerk-limited
         stop from its state there at ``yield_scale`` of the acceleration and jerk limits (smoother,
         longer), else at the limits, else a move away from the steering arm within those gentle limits
-        (:meth:`retreat_targets`) — the first free of the obstacles, of the hard part and, resting where
-        it ends, of the whole steering forecast; with none, the one free of the obstacles and the hard
+        (:meth:`retreat_targets`; with ``steering`` "monitor" the moves come first) — the first free of the
+        obstacles, of the hard part and, resting where it ends, of the whole steering forecast; with none, the one free of the obstacles and the hard
         part that meets the steering forecast latest, if ``yield_gain_s`` later than ``cont`` does;
         None if the robot is at rest or there is no such way."""
         s = self.settings
