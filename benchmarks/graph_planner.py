@@ -25,7 +25,7 @@ ones say nothing) in each held-out workspace:
 - ``graph_baseline`` (with --baseline-weights): the same planner with other weights (e.g. the
   ones shipped before), so new weights are compared with the old on the same queries in one run;
 - ``graph_previous`` (with --previous-planner): the same weights in the planner as it was before
-  its branches followed a side and joined at any two nodes (``follow=0, join=False``);
+  its branches followed a side, waited and joined at any two nodes (:data:`PREVIOUS_PHASE`);
 - BFMT* stopped at +10 % of graph's EE path length (the paper's rule, ``harness.ThresholdRule``),
   RRT and RRT-Connect at their first solution, RRT* given ten times graph's planning time;
 - ``rrtconnect_shortcut``: RRT-Connect's path given the graph planner's shortcutting (the same
@@ -134,8 +134,9 @@ def shortcut_rrtconnect(run: harness.Run, checker, seed: int, graph: GraphPlanne
     return {"success": ok, "planning_time_s": elapsed, "ee_path_length_m": length}
 
 
+PREVIOUS_PHASE = {"follow": 0, "wait": False, "join": False}  # --previous-planner: the neural phase before them
 LABELS = {"graph": "graph (with repair)",
-          "graph_previous": "graph without following a side and joining the branches (--previous-planner)",
+          "graph_previous": "graph without following a side, waiting and joining the branches (--previous-planner)",
           "graph_straight": "ablation: straight step, same candidates and sampling",
           "graph_straight_noise": "ablation: straight step and the same random candidates only",
           "graph_baseline": "graph with the baseline weights (--baseline-weights)",
@@ -205,7 +206,8 @@ def main() -> None:
     ap.add_argument("--baseline-weights", default=None,
                     help="also run the graph planner with these weights (e.g. the previously shipped ones)")
     ap.add_argument("--previous-planner", action="store_true",
-                    help="also run the planner without following a side and joining the branches (same weights)")
+                    help="also run the planner without following a side, waiting and joining the branches "
+                    "(same weights)")
     ap.add_argument("--card", default=None, help="model card (Markdown) to write this run's table into")
     ap.add_argument("--only", nargs="*", default=list(HELD_OUT), help="run these held-out workspaces only")
     ap.add_argument("--first-scenario", type=int, default=0,
@@ -298,7 +300,7 @@ def run_all(args) -> tuple[list[dict], dict]:
         planners["graph_baseline"] = GraphPlanner(args.baseline_weights)
         names = names[:3] + ("graph_baseline",) + names[3:]
     if args.previous_planner:
-        planners["graph_previous"] = GraphPlanner(args.weights, follow=0, join=False)
+        planners["graph_previous"] = GraphPlanner(args.weights, **PREVIOUS_PHASE)
         names = names[:3] + ("graph_previous",) + names[3:]
     rule = harness.ThresholdRule("graph", 1.1, ("bfmt",))
     rows, filtered = [], {}

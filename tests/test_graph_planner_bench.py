@@ -137,3 +137,12 @@ def test_wrong_options_are_refused_before_any_run(monkeypatch, capsys, argv, mes
     with pytest.raises(SystemExit) as exit_:
         bench.main()
     assert exit_.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_the_previous_planner_runs_the_neural_phase_without_any_of_its_new_rules():
+    """--previous-planner: following a side, waiting and joining all off (it once left waiting on)."""
+    from hrcplan_gnn.planner import GraphPlanner
+
+    shipped, previous = GraphPlanner().phase_options, GraphPlanner(**bench.PREVIOUS_PHASE).phase_options
+    changed = {k for k in shipped if shipped[k] != previous[k]}
+    assert changed == {"follow", "wait", "join"} and not any(previous[k] for k in changed)
