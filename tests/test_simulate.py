@@ -626,6 +626,17 @@ def test_a_robot_on_a_way_round_goes_straight_on_once_that_is_free_and_sooner(sc
     assert replanner.rejoined(fc, way_round, t) is None
 
 
+def test_simulate_steering_monitor_and_yield_wait_reach_the_run_and_its_record(cli):
+    run = cli(*RUN, "--cases", "predicted", "--steering", "monitor", "--yield-wait", "0.5",
+              "--safety-acceleration", str(UR5_BRAKING_ACCELERATION_RAD_S2), "--safety-jerk", str(UR5_BRAKING_JERK_RAD_S3))
+    assert run.code == 0, run.stderr
+    doc = run.json()
+    used = sim.Settings(Limits.uniform(6), "rrtconnect", steering="monitor", yield_wait_s=0.5, **UR5_BRAKING)
+    assert (doc["steering"], doc["yield_wait_s"], doc["steer_spread"]) == ("monitor", 0.5, 0.0)
+    assert doc["steer_reaction_s"] == pytest.approx(used.steer_response_s) != used.steer_reaction_s  # the monitor's own
+    assert doc["per_trial"][0]["cases"]["predicted"]["contact_cycles"] == 0
+
+
 def test_the_calibrated_widening_steers_and_the_mean_arm_is_the_hard_part(scene):
     replanner = sim._Replanner(scene, sim.Settings(LIMITS, "rrtconnect"), None)
     times = np.arange(51) * DT_S
