@@ -344,3 +344,42 @@ def test_the_card_says_r_over_the_poses_is_every_window_when_nothing_was_drawn()
     every = model_card._uncertainty_table("x", unc, windows=97)
     assert "r (poses): the same, every window" in every["note"] and "[-0.020, 0.500]" in every["rows"][0]
     assert "drawn with the seed" in model_card._uncertainty_table("x", unc, windows=3150)["note"]
+
+
+def test_motion_cues_see_the_reach_under_way_its_age_and_way_so_far():
+    arm_ = np.repeat(np.array([[0.0, 0, 0], [0.3, 0, -0.1], [0.5, 0, -0.2]])[None], 50, axis=0)
+    arm_[30:, 1:, 0] += 0.5 * motions.DT_S * np.arange(1, 21)[:, None]  # elbow and wrist at 0.5 m/s along x, 20 steps
+    cues = motion_cues(arm_[None])[0]
+    np.testing.assert_allclose(cues[24:27], [0.5, 0.0, 0.0], atol=1e-9)  # the wrist's velocity
+    np.testing.assert_allclose(cues[27:30], 0.0, atol=1e-9)  # no acceleration
+    np.testing.assert_allclose(cues[30:33], [0.5, 0.0, 0.0], atol=1e-9)  # the elbow's velocity
+    np.testing.assert_allclose(cues[33:35], 20 * motions.DT_S)  # the motion's age at both speeds
+    np.testing.assert_allclose(cues[35:38], [0.4, 0.0, 0.0], atol=1e-9)  # the way so far, m (20 steps of 2 cm)
+    still = motion_cues(np.repeat(arm_[:1], 50, axis=0)[None])[0]
+    assert np.allclose(still[24:], 0.0)
+
+
+def test_an_mlp_mean_head_starts_at_the_inits_prediction_then_learns_to_beat_zero_velocity():
+    init = _tiny_predictor()
+    upgraded = training._upgraded(init, cues=True, mean_hidden=16)
+    assert upgraded.config.mean_hidden == 16 and upgraded.config.cues == CUES
+    obs = np.stack([_moving_observation(3), _moving_observation(5)])
+    np.testing.assert_allclose(init.sample(obs, 2, seed=1)[0], upgraded.sample(obs, 2, seed=1)[0], atol=1e-9)
+    settings = training.TrainSettings(epochs=10, hidden=16, windows_per_epoch=256, batch=32, patience=10, seed=1,
+                                      lr=5e-3, augment=False, cue_head=True, mean_hidden=32, head_windows=256,
+                                      head_epochs=2)
+    result = training.train(swinging_arms(12, seed=5), settings, progress=False)
+    held_out = training.cut_windows(swinging_arms(3, seed=99), 10)
+    acc = evaluation.evaluate_windows(result.predictor, held_out, samples=3)["accuracy"]
+    assert acc["methods"]["model_mc_mean"]["wrist"]["ade_m"] < 0.8 * acc["methods"]["zero_velocity"]["wrist"]["ade_m"]
+    assert result.predictor.config.mean_hidden == 32
+    assert any(p.abs().sum() > 0 for p in result.predictor.model.mean_mlp[-1].parameters())
+
+
+def test_an_mlp_mean_head_needs_the_cues():
+    with pytest.raises(ValueError, match="mean_hidden"):
+        PredictorConfig.from_dict({"mean_hidden": 8})
+    settings = training.TrainSettings(epochs=1, windows_per_epoch=32, batch=32, cue_head=False, mean_hidden=8,
+                                      augment=False)
+    with pytest.raises(InputError, match="add --cue-head"):
+        training.train(swinging_arms(6, seed=1), settings, progress=False)

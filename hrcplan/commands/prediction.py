@@ -69,6 +69,9 @@ def train_predictor(
                                             "--init; linear without one)"),
     head_only: bool = typer.Option(False, "--head-only", help="with --init and --cue-head: keep its LSTMs and mean "
                                    "head, train the cue-fed sigma head alone"),
+    mean_hidden: int = typer.Option(0, "--mean-hidden", min=0, max=4096, help="with --cue-head: add to the mean head an "
+                                    "MLP of this width on the LSTM state and the motion cues (kept from an --init "
+                                    "that has one; a new one starts at zero: the init's predictions)"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
 ) -> None:
     """Train the arm-motion predictor, calibrate it (split conformal) and write it with its model card."""
@@ -81,7 +84,7 @@ def train_predictor(
     settings = training.TrainSettings(epochs=epochs, seed=seed, hidden=hidden, augment=augment, threads=threads,
                                       windows_per_epoch=windows, max_minutes=minutes or float("inf"), patience=patience,
                                       capture_share=capture_share, motion_share=motion_share,
-                                      cue_head=cue_head, head_only=head_only,
+                                      cue_head=cue_head, head_only=head_only, mean_hidden=mean_hidden,
                                       lr=lr if lr is not None else (5e-4 if init is not None else 2e-3))
     lines = _notes(notes)  # before the (long) training
     doc = pipeline.train_predictor(data, out, settings, command_line(), start, init,

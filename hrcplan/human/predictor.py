@@ -63,7 +63,7 @@ STATE_FRAMES = 3  # the motion state looks at the last 3 frame steps (0.12 s)
 STATE_EDGES_M_S = (0.05, 0.3)  # fastest-joint speed edges between the motion states, m/s
 STATES = ("still", "slow", "moving")
 MOVING = STATES[-1]
-CUES = 24  # motion cues the sigma head sees (see motion_cues)
+CUES = 38  # motion cues the sigma head (and an MLP mean head) sees (see motion_cues)
 CUE_HIDDEN = 64
 CUE_SPEEDS_M_S = (0.1, 0.3)  # the wrist speeds whose last crossing the cues time
 BY_STATE = "combined_by_state"  # the calibration variant whose radius uses the motion state's quantile
@@ -82,6 +82,7 @@ class PredictorConfig:
     predicted: int = 50
     still_speed_m_s: float = 0.02
     cues: int = 0  # 0: a linear sigma head on the LSTM state; CUES: an MLP on the state and motion_cues
+    mean_hidden: int = 0  # > 0 (needs cues): the linear mean head plus an MLP of this width on the state and cues
 
     @classmethod
     def from_dict(cls, d: dict) -> "PredictorConfig":
@@ -99,6 +100,9 @@ class PredictorConfig:
             raise ValueError(f"dropout must be a probability in [0, 1), got {config.dropout!r}")
         if config.cues not in (0, CUES):
             raise ValueError(f"cues must be 0 or {CUES}, got {config.cues!r}")
+        if isinstance(config.mean_hidden, bool) or not isinstance(config.mean_hidden, int) \
+                or not 0 <= config.mean_hidden <= 4096 or (config.mean_hidden and not config.cues):
+            raise ValueError(f"mean_hidden must be an integer in [0, 4096], > 0 only with cues, got {config.mean_hidden!r}")
         if isinstance(config.still_speed_m_s, bool) or not isinstance(config.still_speed_m_s, (int, float)) \
                 or not 0.0 < config.still_speed_m_s < 10.0:
             raise ValueError(f"still_speed_m_s must be in (0, 10) m/s, got {config.still_speed_m_s!r}")
@@ -109,7 +113,9 @@ class ArmLSTM(nn.Module):
     """Stacked LSTMs with dropout after every layer, a mean head and a sigma head.
 
     Shapes: features (B, N, 15) and, with ``config.cues``, motion cues (B, CUES) -> increments
-    (B, M, 9) (bone-vector units and m) and sigma (B, M, 3) m. The input normalisation
+    (B, M, 9) (bone-vector units and m) and sigma (B, M, 3) m. With ``config.mean_hidden`` the mean
+    head is the linear one plus an MLP on the state and the cues whose last layer starts at zero (so
+    an init's predictions are kept at the start of a fine-tune). The input normalisation
     (``in_mean``, ``in_std``, ``cue_mean``, ``cue_std``) and the output scale (``out_std``) are
     buffers, so they travel in the state_dict.
     """
@@ -130,6 +136,12 @@ class ArmLSTM(nn.Module):
             self.sigma_head = nn.Linear(config.hidden, config.predicted * JOINTS)
         nn.init.zeros_(self.head.weight)  # start at the zero-velocity prediction
         nn.init.zeros_(self.head.bias)
+        if config.mean_hidden:
+            self.mean_mlp = nn.Sequential(nn.Linear(config.hidden + config.cues, config.mean_hidden), nn.ReLU(),
+                                          nn.Linear(config.mean_hidden, config.mean_hidden), nn.ReLU(),
+                                          nn.Linear(config.mean_hidden, config.predicted * OUTPUTS))
+            nn.init.zeros_(self.mean_mlp[-1].weight)
+            nn.init.zeros_(self.mean_mlp[-1].bias)
         self.register_buffer("in_mean", torch.zeros(INPUTS))
         self.register_buffer("in_std", torch.ones(INPUTS))
         self.register_buffer("out_std", torch.ones(OUTPUTS))
@@ -161,16 +173,23 @@ class ArmLSTM(nn.Module):
                 h = h * masks[i]
         return h
 
-    def increments(self, h: torch.Tensor) -> torch.Tensor:
-        """The mean head: increments (B, M, 9) of states ``h`` (B, H)."""
-        return self.head(h).view(len(h), self.config.predicted, OUTPUTS) * self.out_std
+    def _with_cues(self, h: torch.Tensor, cues: torch.Tensor | None) -> torch.Tensor:
+        if cues is None:
+            raise ValueError("this head needs the motion cues")
+        return torch.cat([h, (cues - self.cue_mean) / self.cue_std], dim=-1)
+
+    def increments(self, h: torch.Tensor, cues: torch.Tensor | None = None) -> torch.Tensor:
+        """The mean head: increments (B, M, 9) of states ``h`` (B, H) (and motion cues (B, CUES)
+        with ``config.mean_hidden``)."""
+        out = self.head(h)
+        if self.config.mean_hidden:
+            out = out + self.mean_mlp(self._with_cues(h, cues))
+        return out.view(len(h), self.config.predicted, OUTPUTS) * self.out_std
 
     def sigma(self, h: torch.Tensor, cues: torch.Tensor | None = None) -> torch.Tensor:
         """The sigma head: per-axis std (B, M, 3) m of states ``h`` (B, H) and motion cues (B, CUES)."""
         if self.config.cues:
-            if cues is None:
-                raise ValueError("this sigma head needs the motion cues")
-            h = torch.cat([h, (cues - self.cue_mean) / self.cue_std], dim=-1)
+            h = self._with_cues(h, cues)
         raw = self.sigma_head(h).view(len(h), self.config.predicted, JOINTS)
         return SIGMA_FLOOR_M + 0.05 * nn.functional.softplus(raw)
 
@@ -179,7 +198,7 @@ class ArmLSTM(nn.Module):
         """``x`` (B, N, 15) features (and ``cues`` (B, CUES) with ``config.cues``) -> (increments
         (B, M, 9), sigma (B, M, 3) m); ``masks`` as in :meth:`state`."""
         h = self.state(x, masks)
-        return self.increments(h), self.sigma(h, cues)
+        return self.increments(h, cues), self.sigma(h, cues)
 
 
 @dataclass
@@ -210,7 +229,11 @@ def motion_cues(frame_joints: np.ndarray) -> np.ndarray:
     fastest step; the wrist's vertical speed and its change over 3 steps (the lift that leads into a
     reach); the time (s) since the wrist last moved faster than each of :data:`CUE_SPEEDS_M_S` (the
     observation's length plus one step if it never did: a dwell's age); elbow and wrist relative to
-    the shoulder (m); the wrist's distance from its mean position and its range over the window (m)."""
+    the shoulder (m); the wrist's distance from its mean position and its range over the window (m);
+    the wrist's velocity (m/s) and acceleration (m/s^2) and the elbow's velocity over the last 3 steps;
+    the time (s) the wrist has now moved faster than each of :data:`CUE_SPEEDS_M_S` without a break
+    (the age of the motion under way, 0 at rest) and the wrist's displacement (m) since that motion
+    at the higher speed began (a minimum-jerk reach's way so far and speed now pin its remainder)."""
     b = len(frame_joints)
     velocity = np.diff(frame_joints, axis=1) / DT_S  # (B, N - 1, 3, 3)
     speed = np.linalg.norm(velocity, axis=-1)  # (B, N - 1, 3)
@@ -223,12 +246,21 @@ def motion_cues(frame_joints: np.ndarray) -> np.ndarray:
         since.append(np.where(above.any(axis=1), (steps - 1 - last) * DT_S, (steps + 1) * DT_S))
     lift = velocity[:, :, 2, 2]
     span = min(3, steps - 1)
+    under_way = []
+    for edge in CUE_SPEEDS_M_S:
+        slow = speed[:, ::-1, 2] <= edge
+        under_way.append(np.where(slow.any(axis=1), np.argmax(slow, axis=1), steps))  # fast steps up to now
+    begun = np.clip(steps - under_way[-1], 0, steps)  # the frame the motion at the higher speed began
+    recent = velocity[:, -span:].mean(axis=1)  # (B, 3, 3)
+    earlier = velocity[:, -2 * span:-span].mean(axis=1) if steps >= 2 * span else velocity[:, :1].mean(axis=1)
     return np.concatenate([
         speed[:, -1], speed[:, -3:].mean(axis=1), speed[:, -12:].mean(axis=1), speed.max(axis=1),
         lift[:, -1:], (lift[:, -1:] - lift[:, -1 - span:-span]) / (span * DT_S), np.stack(since, axis=1),
         (frame_joints[:, -1, 1:] - frame_joints[:, -1, :1]).reshape(b, 6),
         np.linalg.norm(wrist[:, -1] - wrist.mean(axis=1), axis=-1)[:, None],
-        np.linalg.norm(wrist.max(axis=1) - wrist.min(axis=1), axis=-1)[:, None]], axis=1)
+        np.linalg.norm(wrist.max(axis=1) - wrist.min(axis=1), axis=-1)[:, None],
+        recent[:, 2], (recent[:, 2] - earlier[:, 2]) / (span * DT_S), recent[:, 1],
+        np.stack(under_way, axis=1) * DT_S, wrist[:, -1] - wrist[np.arange(b), begun]], axis=1)
 
 
 def motion_gate(frame_joints: np.ndarray, still_speed_m_s: float) -> np.ndarray:

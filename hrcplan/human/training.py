@@ -68,6 +68,7 @@ class TrainSettings:
     augment: bool = True
     threads: int = 1
     cue_head: bool = False  # the sigma head is fed by the motion cues (trained after the mean); not shipped
+    mean_hidden: int = 0  # > 0 (with cue_head): an MLP of this width on the LSTM state and cues joins the mean head
     head_only: bool = False  # with an init: train the sigma head alone
     head_windows: int = 16000  # augmented training windows the sigma head learns from
     head_epochs: int = 200
@@ -274,15 +275,21 @@ def oversample_motion(weights: np.ndarray, observed: np.ndarray, share: float | 
     return out / out.sum()
 
 
-def _upgraded(init: Predictor, cues: bool) -> Predictor:
+def _upgraded(init: Predictor, cues: bool, mean_hidden: int = 0) -> Predictor:
     """A copy of ``init``; with ``cues`` and a linear sigma head, its LSTMs and mean head under a new
-    (untrained) sigma head fed by the motion cues."""
+    (untrained) sigma head fed by the motion cues; with ``mean_hidden`` and no MLP mean head, a new
+    one of that width that starts at zero (the init's predictions)."""
     config = replace(init.config, cues=CUES) if cues else init.config
+    if mean_hidden and not config.mean_hidden:
+        config = replace(config, mean_hidden=mean_hidden)
     model = ArmLSTM(config)
     state = init.model.state_dict()
-    if config.cues != init.config.cues:
-        state = {k: v for k, v in state.items() if not k.startswith("sigma_head.")}
-    model.load_state_dict(state, strict=config.cues == init.config.cues)
+    fresh = ("sigma_head.", "cue_") if config.cues != init.config.cues else ()
+    fresh += ("mean_mlp.",) if config.mean_hidden != init.config.mean_hidden else ()
+    state = {k: v for k, v in state.items() if not k.startswith(fresh)} if fresh else state
+    missing, unexpected = model.load_state_dict(state, strict=False)
+    if unexpected or any(not k.startswith(fresh) for k in missing):
+        raise InputError(f"the init's weights do not fit: missing {missing}, unexpected {unexpected}", key="--init")
     return Predictor(model, dict(init.meta))
 
 
@@ -322,12 +329,17 @@ def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | No
     if init is not None and init.config.cues and not settings.cue_head:
         raise InputError("the --init's sigma head is fed by motion cues; it is not made linear (add --cue-head)",
                          key="--cue-head")
+    if settings.mean_hidden and not settings.cue_head:
+        raise InputError("an MLP mean head is fed by the motion cues: add --cue-head", key="--mean-hidden")
+    if settings.head_only and settings.mean_hidden and not init.config.mean_hidden:
+        raise InputError("a new MLP mean head needs training: not with --head-only", key="--mean-hidden")
     torch.manual_seed(settings.seed)
     if init is not None:
-        predictor = _upgraded(init, settings.cue_head)
+        predictor = _upgraded(init, settings.cue_head, settings.mean_hidden)
         fresh_cues = predictor.config.cues and not init.config.cues
     else:
-        predictor = Predictor(ArmLSTM(PredictorConfig(hidden=settings.hidden, cues=CUES if settings.cue_head else 0)))
+        predictor = Predictor(ArmLSTM(PredictorConfig(hidden=settings.hidden, cues=CUES if settings.cue_head else 0,
+                                                      mean_hidden=settings.mean_hidden)))
         fresh_cues = predictor.config.cues
     sample = windows[rng.permutation(len(windows))[:2000]]
     if init is None:
@@ -405,7 +417,7 @@ def head_data(model: ArmLSTM, batches, samples: int = HEAD_SAMPLES) -> tuple[tor
         b = len(x)
         rep = lambda a: a.repeat_interleave(samples, dim=0)  # noqa: E731
         h = model.state(rep(x), model.sample_masks(b * samples))
-        joints = decode(model.increments(h), rep(gate), rep(last), rep(lengths))
+        joints = decode(model.increments(h, rep(cues) if cues is not None else None), rep(gate), rep(last), rep(lengths))
         joints = joints.view(b, samples, *joints.shape[1:])
         spread = joints.var(dim=1, unbiased=True).sum(-1)
         out.append((h.view(b, samples, -1), cues, spread, (joints.mean(dim=1) - target).square().sum(-1)))
