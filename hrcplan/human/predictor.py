@@ -63,7 +63,7 @@ STATE_FRAMES = 3  # the motion state looks at the last 3 frame steps (0.12 s)
 STATE_EDGES_M_S = (0.05, 0.3)  # fastest-joint speed edges between the motion states, m/s
 STATES = ("still", "slow", "moving")
 MOVING = STATES[-1]
-CUES = 38  # motion cues the sigma head (and an MLP mean head) sees (see motion_cues)
+CUES = 38 + 6 * 12  # motion cues the sigma head (and an MLP mean head) sees (see motion_cues)
 CUE_HIDDEN = 64
 CUE_SPEEDS_M_S = (0.1, 0.3)  # the wrist speeds whose last crossing the cues time
 BY_STATE = "combined_by_state"  # the calibration variant whose radius uses the motion state's quantile
@@ -233,7 +233,8 @@ def motion_cues(frame_joints: np.ndarray) -> np.ndarray:
     the wrist's velocity (m/s) and acceleration (m/s^2) and the elbow's velocity over the last 3 steps;
     the time (s) the wrist has now moved faster than each of :data:`CUE_SPEEDS_M_S` without a break
     (the age of the motion under way, 0 at rest) and the wrist's displacement (m) since that motion
-    at the higher speed began (a minimum-jerk reach's way so far and speed now pin its remainder)."""
+    at the higher speed began (a minimum-jerk reach's way so far and speed now pin its remainder);
+    the elbow's and the wrist's path over the 12 frames before the last, relative to the last (m)."""
     b = len(frame_joints)
     velocity = np.diff(frame_joints, axis=1) / DT_S  # (B, N - 1, 3, 3)
     speed = np.linalg.norm(velocity, axis=-1)  # (B, N - 1, 3)
@@ -260,7 +261,15 @@ def motion_cues(frame_joints: np.ndarray) -> np.ndarray:
         np.linalg.norm(wrist[:, -1] - wrist.mean(axis=1), axis=-1)[:, None],
         np.linalg.norm(wrist.max(axis=1) - wrist.min(axis=1), axis=-1)[:, None],
         recent[:, 2], (recent[:, 2] - earlier[:, 2]) / (span * DT_S), recent[:, 1],
-        np.stack(under_way, axis=1) * DT_S, wrist[:, -1] - wrist[np.arange(b), begun]], axis=1)
+        np.stack(under_way, axis=1) * DT_S, wrist[:, -1] - wrist[np.arange(b), begun],
+        _recent_path(frame_joints)], axis=1)
+
+
+def _recent_path(frame_joints: np.ndarray, frames: int = 12) -> np.ndarray:
+    """(B, 6 * frames) elbow and wrist over the ``frames`` frames before the last, minus the last (m);
+    the first frame repeated in a shorter observation."""
+    idx = np.clip(np.arange(-frames - 1, -1) + frame_joints.shape[1], 0, None)
+    return (frame_joints[:, idx, 1:] - frame_joints[:, -1:, 1:]).reshape(len(frame_joints), -1)
 
 
 def motion_gate(frame_joints: np.ndarray, still_speed_m_s: float) -> np.ndarray:
