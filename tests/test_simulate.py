@@ -18,6 +18,7 @@ from hrcplan.human.motions import DT_S
 
 LIMITS = Limits(np.array([0.4, 0.3, 0.5, 0.6, 0.6, 0.6]), np.array([1.0, 0.8, 1.2, 1.5, 1.5, 1.5]))
 DT = 1e-3
+UR5_BRAKING = dict(safety_acceleration_rad_s2=UR5_BRAKING_ACCELERATION_RAD_S2, safety_jerk_rad_s3=UR5_BRAKING_JERK_RAD_S3)
 # A, seed 0, 7 s after the start: the reach to the tool box crosses the end of the carry.
 RUN = ("simulate", DISASSEMBLY, "--motion", "A", "--seed", "0", "--horizon", "7", "--planner", "rrtconnect")
 
@@ -350,6 +351,8 @@ def test_the_three_cases_collide_replan_and_repeat_with_a_seed(cli):
     (("--placement", "-1"), ("--placement", ">= 0")),
     (("--envelope", "0"), ("--envelope", "> 0")),
     (("--safety-acceleration", "-5"), ("--safety-acceleration", "> 0")),
+    (("--steering", "soon"), ("--steering", "monitor", "'soon'")),
+    (("--yield-wait", "0"), ("--yield-wait", "(0, 60]")),
     (("--predictor", "no-such-predictor"), ("no-such-predictor", "checkpoint not found")),
 ])
 def test_bad_input_exits_2_with_one_line(cli, args, words):
@@ -561,6 +564,68 @@ def test_a_robot_yields_early_and_smoothly_to_an_arm_forecast_in_its_way(scene, 
     assert np.abs(acc[during]).max() <= settings.yield_scale * LIMITS.acceleration.max() * 1.05  # a gentle stop
 
 
+def test_the_steering_clearance_can_be_the_monitors_own_reaction_and_stop(scene):
+    ur5 = sim.Settings(LIMITS, "rrtconnect", steering="monitor", **UR5_BRAKING)
+    # one 40 ms cycle, then the stop from the fastest joint's 0.6 rad/s at 5 rad/s^2 and 50 rad/s^3
+    assert ur5.steer_response_s == pytest.approx(DT_S + 0.6 / 5.0 + 5.0 / 50.0)
+    comfort = replace(ur5, safety_acceleration_rad_s2=None, safety_jerk_rad_s3=None)  # the carry's limits
+    assert comfort.steer_response_s == pytest.approx(DT_S + max(LIMITS.velocity / LIMITS.acceleration
+                                                                + LIMITS.acceleration / LIMITS.jerk))
+    speed = replace(ur5, steering="speed")
+    assert (speed.steer_response_s, speed.steer_spread_share) == (0.5, 0.3)  # the default: its own reaction and spread
+    times = np.arange(26) * DT_S
+    still = np.stack([_arm_on_tool(scene, scene.start)] * 26)
+    moving = still + (0.5 * times)[:, None, None] * np.array([1.0, 0.0, 0.0])  # rigidly at 0.5 m/s
+    fc = ArmForecast(1.0, times, moving, (0.05, 0.04), 0.05, np.zeros((26, 2)), holds=False)
+    steer = sim._Replanner(scene, ur5, None).steering(fc)
+    assert np.allclose(steer.widen, 0.5 * ur5.steer_response_s)  # no spread; no way to measure the approach along: its speed
+
+
+def test_monitor_steering_widens_an_arm_by_how_fast_it_comes_at_the_robot_on_its_way(scene):
+    replanner = sim._Replanner(scene, sim.Settings(LIMITS, "rrtconnect", steering="monitor", **UR5_BRAKING), None)
+    replanner.reference = Trajectory.hold(scene.start, LIMITS, 0.0)  # the robot waits at its start
+    times = np.arange(16) * DT_S  # 0.6 s: the arm coming at 0.5 m/s stops 0.1 m short of the tool
+    off = _arm_on_tool(scene, scene.start) + [0.4, 0.0, 0.0]  # 0.4 m beyond the tool, along +x
+    forecast = {sign: ArmForecast(0.0, times, off + sign * (0.5 * times)[:, None, None] * [1.0, 0.0, 0.0],
+                                  (0.05, 0.04), 0.05, np.zeros((16, 2)), holds=False) for sign in (-1, 1)}
+    response = replanner.settings.steer_response_s
+    coming, leaving = (replanner.steering(forecast[sign]).widen for sign in (-1, 1))  # at 0.5 m/s, to and fro
+    assert np.all(coming > 0.5 * 0.5 * response) and np.all(coming <= 0.5 * response * 1.01)  # at most its speed
+    assert np.all(leaving == 0.0)  # moving away: the margin only ("speed" steering would ask 0.5 m/s worth)
+    assert np.all(replace(replanner.settings, steering="speed").steer_spread_share > 0)
+
+
+def test_monitor_steering_yields_by_moving_off_before_it_considers_stopping(scene):
+    drive = Trajectory.from_path(np.array([scene.start, scene.goal]), LIMITS)
+    t = 0.4 * drive.t_end
+    far = np.stack([_arm_on_tool(scene, scene.start) + [0.0, 3.0, 0.0]] * 51)  # out of reach: every way is free
+    fc = ArmForecast(t, np.arange(51) * DT_S, far, (0.05, 0.04), 0.05, np.zeros((51, 2)), holds=False)
+    settings = sim.Settings(LIMITS, "rrtconnect")
+    stop = sim._Replanner(scene, settings, None).yielding(fc, drive, t, 0)
+    gentle = sim._Replanner(scene, settings, None).gentle_limits(drive, t)
+    assert np.allclose(stop.final, drive.brake(t, gentle).final)  # "speed": the gentle stop comes first
+    away = sim._Replanner(scene, replace(settings, steering="monitor"), None).yielding(fc, drive, t, 0)
+    assert np.abs(away.final - stop.final).max() > 0.05 and away.segments[-1].target is not None  # a move, not a stop
+
+
+def test_a_robot_on_a_way_round_goes_straight_on_once_that_is_free_and_sooner(scene):
+    replanner = sim._Replanner(scene, sim.Settings(LIMITS, "rrtconnect", steering="monitor"), None)
+    mid, back = (scene.start + f * (scene.goal - scene.start) for f in (0.6, 0.1))
+    way_round = Trajectory.from_path(np.array([scene.start, mid, back, scene.goal]), LIMITS)  # there and back again
+    times = np.arange(51) * DT_S
+    samples, qs = way_round.sample(0.0, DT_S)
+    t = float(samples[np.argmin(np.abs(qs - mid).max(axis=1))])  # passing the turn, heading back
+    far = np.stack([_arm_on_tool(scene, scene.start) + [0.0, 3.0, 0.0]] * 51)
+    direct = replanner.rejoined(ArmForecast(t, times, far, (0.05, 0.04), 0.05, np.zeros((51, 2)), holds=False),
+                                way_round, t)
+    assert direct is not None and direct.t_end < way_round.t_end - sim.REJOIN_GAIN_S
+    assert np.allclose(direct.final, scene.goal) and np.allclose(direct.state(t)[1], way_round.state(t)[1])
+    q = direct.position(0.5 * (t + direct.t_end))
+    blocked = np.stack([_arm_on_tool(scene, q)] * 51)  # the arm where the straight way would pass
+    fc = ArmForecast(t, times, blocked, (0.05, 0.04), 0.05, np.zeros((51, 2)), holds=False)
+    assert replanner.rejoined(fc, way_round, t) is None
+
+
 def test_the_calibrated_widening_steers_and_the_mean_arm_is_the_hard_part(scene):
     replanner = sim._Replanner(scene, sim.Settings(LIMITS, "rrtconnect"), None)
     times = np.arange(51) * DT_S
@@ -747,13 +812,12 @@ def test_a_faster_retreat_outruns_a_hand_the_carry_speed_cannot(scene, links):
     human = scene.workspace.human
     radii = (human.upper_arm_radius, human.forearm_radius)
     comfort = Limits.uniform(scene.robot.dof)
-    braking = dict(safety_acceleration_rad_s2=UR5_BRAKING_ACCELERATION_RAD_S2, safety_jerk_rad_s3=UR5_BRAKING_JERK_RAD_S3)
     drive = Trajectory.from_path(np.array([scene.start, scene.goal]), comfort)
     on, t0 = _arm_on_tool(scene, drive.position(0.4 * drive.t_end)), 0.4 * drive.t_end - 0.4 / 1.5
     arm_at = lambda t: on + max(0.0, 0.4 - 1.5 * max(0.0, t - t0)) * np.array([1.0, 0.0, 0.0])  # noqa: E731
 
     def closest(velocity):
-        limits = sim.Settings(comfort, "graph", safety_velocity_rad_s=velocity, **braking).safety_limits
+        limits = sim.Settings(comfort, "graph", safety_velocity_rad_s=velocity, **UR5_BRAKING).safety_limits
         monitor = SeparationMonitor(links, scene.checker, limits, radii, human.safety_margin, DT_S, 0.01, comfort)
         traj, protective, clear, fastest = drive, False, [], 0.0
         for k in range(1, int(drive.t_end / DT_S)):

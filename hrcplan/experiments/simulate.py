@@ -36,6 +36,15 @@ the arm: no hurry). The current-pose case runs the same loop with the forecast r
 current pose, held (which has no speed and no widening: its steering forecast and its envelope are
 its hard part, and it waits only after the monitor has let it go).
 
+With ``steering`` "monitor" (an option, not the default) the steering forecast asks, at each step,
+the clearance the monitor itself would ask there: the forecast arm's approach speed toward the robot
+where its trajectory puts it then (an arm passing by or moving away has none; absolute speed would
+hold the robot back for an arm that never comes near) times the monitor's reaction and full stop
+within the safety limits (:attr:`Settings.steer_response_s`), no spread over the horizon, and the
+calibrated widening over the first ``steer_widened_s`` as before; a yield tries moving off the arm's
+way before stopping (a robot stopped where the arm is going waits long); and a robot on a way round
+goes straight to the goal, gently, once that is free and :data:`REJOIN_GAIN_S` sooner.
+
 Re-planning (time counts). A plan costs ``planning_latency_s`` of simulated time (``latency`` "fixed",
 the deterministic default) or its measured wall time, but never less ("measured"). During it the
 robot keeps its trajectory if that is free of the hard part, else it stops at once (jerk-limited) —
@@ -59,7 +68,7 @@ latency. The first plan (from rest at the start) is free.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -68,7 +77,7 @@ import ruckig
 from hrcplan import planning
 from hrcplan.collision import CollisionChecker
 from hrcplan.errors import InputError
-from hrcplan.experiments.separation import SeparationMonitor
+from hrcplan.experiments.separation import APPROACH_M_S, SeparationMonitor
 from hrcplan.experiments.spacetime import ArmForecast, LinkCapsuleCheck, SpaceTimeChecker
 from hrcplan.experiments.trajectory import Limits, NoProfile, Trajectory
 from hrcplan.human.arm import arm_segments
@@ -81,12 +90,14 @@ SCHEMA = "hrcplan.simulate/2"
 CASES = ("no-human", "current", "predicted")
 ORACLE = "oracle"  # an ablation, not one of the paper's cases: the true arm over the next 2 s as the forecast
 LATENCIES = ("fixed", "measured")
+STEERINGS = ("speed", "monitor")  # how the forecast steers: see Settings.steering
 REACTIONS = ("arm", "separation")  # the events the arm causes: a re-plan for its forecast, the monitor's stop or retreat
 REACH_THRESHOLD_M = 0.05  # the reach starts when the wrist leaves its working spot by this much
 START_FRAME = OBSERVED_STEPS  # the robot starts at 2 s, when a full observation exists
 GOAL_TOL_RAD = 1e-6
 RESUME_EVERY = 5  # a slowed robot tries to resume full speed every 5 cycles (0.2 s)
 LOOK_AGAIN_EVERY = 5  # a conflict beyond the hard part is looked at again after 5 cycles (0.2 s)
+REJOIN_GAIN_S = 0.3  # a robot on a way round goes straight to the goal if that arrives this much sooner (s)
 OUTCOMES = ("plan", "keep", "yield", "wait", "retreat", "stuck", "stop")
 REPLAY_AHEAD_S = (0.0, 0.4, 1.0, 2.0)  # the forecast steps a replay keeps (s ahead; the last one the forecast has)
 METRICS = ("contact_cycles", "contact_time_s", "min_clearance_m", "reaction_lead_s", "first_replan_after_reach_s",
@@ -102,7 +113,8 @@ class Settings:
     per path, the planning padding (m, beyond the margin: a hysteresis), ``near_s`` (the predicted
     steps a way out moves away from), ``commit_s`` (s:
     the forecast's hard part, see the module docstring), the steering forecast's clearance
-    (``steer_reaction_s`` s, ``steer_spread``, ``steer_widened_s`` s) and the envelope's widening
+    (``steer_reaction_s`` s, ``steer_spread``, ``steer_widened_s`` s, or ``steering`` "monitor": the
+    monitor's own) and the envelope's widening
     (``envelope_s`` s), the early re-plans' and yields'
     share of the acceleration and jerk limits ``yield_scale``, what a yield must gain when none is
     free of the forecast (``yield_gain_s``, s) and the longest wait on the forecast ``yield_wait_s``
@@ -135,6 +147,10 @@ class Settings:
     steer_widened_s: float = 0.5  # and at least the calibrated widening this far ahead (s)
     envelope_s: float = 0.5  # the envelope, a way round which is taken if there is one: the widening this far (s);
     # at steer_widened_s (the default) it is the steering forecast: off. 1.0 s: measured in the README, not the default
+    # "speed" (the default) or "monitor": the steering clearance is the monitor's own (its reaction and full stop
+    # times the forecast arm's approach toward the robot on its way), a yield moves off the arm's way before it
+    # stops, and a way round goes straight to the goal once that is free and sooner (measured in the README)
+    steering: str = "speed"
     yield_scale: float = 0.6  # a yield (an early stop short of the forecast arm) at this share of the acc./jerk limits
     yield_gain_s: float = 0.5  # or, none free of the forecast arm, one that meets it this much later (s) than going on
     yield_wait_s: float = 1.5  # a yielding robot waits this long at most for a way free of the forecast arm
@@ -160,6 +176,21 @@ class Settings:
         return Limits(lim.velocity if vel is None else np.full(len(lim.velocity), vel),
                       lim.acceleration if acc is None else np.full(len(lim.velocity), acc),
                       lim.jerk if jerk is None else np.full(len(lim.velocity), jerk))
+
+    @property
+    def steer_response_s(self) -> float:
+        """The steering forecast's reaction time (s): ``steer_reaction_s``, or with ``steering`` "monitor" the
+        speed and separation monitor's own response: one cycle and its full stop from the planner's speed
+        within the safety limits (0.22 s with the UR5's braking)."""
+        if self.steering != "monitor":
+            return self.steer_reaction_s
+        lim = self.safety_limits
+        return DT_S + float(np.max(self.limits.velocity / lim.acceleration + lim.acceleration / lim.jerk))
+
+    @property
+    def steer_spread_share(self) -> float:
+        """The share of the arm's forecast travel added to the steering clearance (none with "monitor")."""
+        return 0.0 if self.steering == "monitor" else self.steer_spread
 
     @property
     def cycles(self) -> int:
@@ -339,6 +370,8 @@ class _Replanner:
         self.scene, self.settings, self.planner = scene, settings, planner
         self.period = settings.period_s
         self.links = LinkCapsuleCheck(scene.robot)
+        self.reference: Trajectory | None = None  # the trajectory "monitor" steering measures the arm's approach along
+        self._approach = None
 
 
     def steering(self, fc: ArmForecast, wide: bool = False) -> ArmForecast:
@@ -348,8 +381,30 @@ class _Replanner:
         same with the calibrated widening over the first ``envelope_s`` (where the arm may be by then;
         never less than the steering forecast's: an ``envelope_s`` at most ``steer_widened_s`` is off)."""
         s = self.settings
-        return fc.speed_clearance(s.steer_reaction_s, s.steer_spread,
-                                  max(s.envelope_s, s.steer_widened_s) if wide else s.steer_widened_s)
+        widened_s = max(s.envelope_s, s.steer_widened_s) if wide else s.steer_widened_s
+        if s.steering == "monitor" and self.reference is not None and len(fc.times_s) > 1:
+            approach = self.approach_speeds(fc, self.reference)
+            return replace(fc, widen=np.maximum(approach[:, None] * s.steer_response_s,
+                                                fc.widened_until(widened_s).widen))
+        return fc.speed_clearance(s.steer_response_s, s.steer_spread_share, widened_s)
+
+    def approach_speeds(self, fc: ArmForecast, traj: Trajectory) -> np.ndarray:
+        """(S,) m/s: how fast the forecast arm comes at the robot following ``traj`` at each step — the rate
+        at which its move from the step before shrinks the separation (real radii) from where ``traj`` puts
+        the robot then (>= 0: an arm passing by or moving away does not count; the first step takes the
+        second's), the monitor's v_h as it would measure it there. Cached for the last forecast and trajectory."""
+        if self._approach is not None and self._approach[0] is fc and self._approach[1] is traj:
+            return self._approach[2]
+        speeds, radii = np.zeros(len(fc.times_s)), fc.radii
+        moving = fc.bone_speeds().max(axis=1) > APPROACH_M_S
+        for k in np.flatnonzero(moving[1:]) + 1:
+            q = traj.position(fc.t0 + float(fc.times_s[k]))
+            before = self.links.clearance(q, *arm_segments(fc.joints[k - 1], *radii))
+            now = self.links.clearance(q, *arm_segments(fc.joints[k], *radii))
+            speeds[k] = max(0.0, (before - now) / float(fc.times_s[k] - fc.times_s[k - 1]))
+        speeds[0] = speeds[1]
+        self._approach = (fc, traj, speeds)
+        return speeds
 
     def hard_part(self, fc: ArmForecast) -> ArmForecast:
         """The part of the forecast the trajectory must be free of: the mean arm (with the margin) over its
@@ -484,6 +539,16 @@ class _Replanner:
             return None, -np.inf
         return traj, np.inf if fc is None else self.first_conflict_s(traj, t_s, self.spacetime(self.steering(fc, wide), pad))
 
+    def rejoined(self, fc: ArmForecast, traj: Trajectory, t_s: float) -> Trajectory | None:
+        """``traj`` until ``t_s``, then straight to the goal from its state there, gently, if that is free of the
+        obstacles and of the steering forecast (and the envelope) and arrives :data:`REJOIN_GAIN_S` sooner than
+        ``traj``: the way back from a way round taken when the arm was in the way. None otherwise."""
+        if t_s >= traj.t_end:
+            return None
+        st = self.spacetime(self.steering(fc, wide=True), self.settings.planning_padding_m / 2)
+        direct = self.timed(np.vstack([traj.position(t_s), self.scene.goal]), traj, t_s, st, gentle=True)
+        return direct if direct is not None and direct.t_end < traj.t_end - REJOIN_GAIN_S else None
+
     def continuation(self, traj: Trajectory, t: float, st: SpaceTimeChecker | None) -> Trajectory:
         """What the robot does while a plan is computed from ``t``: keep ``traj`` if it is free of ``st``
         (the forecast's hard part), else stop at once if that is free, else whichever of the two meets
@@ -515,13 +580,14 @@ class _Replanner:
                 options.append(cont.brake(t_s, limits))
             except ruckig.RuckigError:  # no phase-synchronised gentle stop from this state
                 continue
-        q = cont.position(t_s)
+        q, moves = cont.position(t_s), []
         for target in self.retreat_targets(self.steering(fc), q, t_s, seed, ahead_s=np.inf)[0]:
             try:
-                options.append(cont.then(Trajectory.from_path(np.array([q, target]), gentle, t_s, cont.state(t_s),
-                                                              blend=False)))
+                moves.append(cont.then(Trajectory.from_path(np.array([q, target]), gentle, t_s, cont.state(t_s),
+                                                            blend=False)))
             except (ruckig.RuckigError, NoProfile):
                 continue
+        options = moves + options if s.steering == "monitor" else options + moves  # "monitor": off its way first
         best, latest = None, self.first_conflict_s(cont, t_s, steer) + s.yield_gain_s
         for option in options:
             if not self.free(option, t_s, hard):
@@ -639,6 +705,7 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
             continue
         fc = fc if foresee else arms.forecast(case, frame)
         forecasts[-1] = fc
+        replanner.reference = traj  # the arm's approach (monitor steering) is measured along the robot's way
         st = replanner.spacetime(replanner.steering(fc)) if fc is not None else None
         hard = replanner.spacetime(replanner.hard_part(fc)) if fc is not None else None
         # the envelope, only where it is wider than the steering forecast (off: nothing more to check)
@@ -660,6 +727,11 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
                                        gentle=True) if len(ahead) else None  # no hurry: timed gently
                 if full is not None:
                     traj, slowed = full, False
+                    run.events.append(Event(t, "resume", "plan", 0.0, 0.0))
+            elif settings.steering == "monitor" and fc is not None and k % RESUME_EVERY == 0:
+                direct = replanner.rejoined(fc, traj, t)  # a way round taken earlier: straight on once free
+                if direct is not None:
+                    traj = direct
                     run.events.append(Event(t, "resume", "plan", 0.0, 0.0))
             continue
         nominal = 0.0 if not run.events else settings.planning_latency_s
@@ -870,7 +942,8 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
            "safety_velocity_limit_rad_s": settings.safety_limits.velocity,
            "predicted_approach_s": settings.predicted_approach_s,
            "predicted_approach_widened": settings.predicted_approach_widened, "commit_s": settings.commit_s,
-           "steer_reaction_s": settings.steer_reaction_s, "steer_spread": settings.steer_spread,
+           "steering": settings.steering, "steer_reaction_s": settings.steer_response_s,
+           "steer_spread": settings.steer_spread_share,
            "steer_widened_s": settings.steer_widened_s, "envelope_s": settings.envelope_s, "yield_scale": settings.yield_scale,
            "yield_gain_s": settings.yield_gain_s, "yield_wait_s": settings.yield_wait_s, "summary": summary,
            "per_trial": docs, "replay": {"trial": 0, **record}}
