@@ -148,7 +148,8 @@ def write_card_section(args, summary: dict, ratios: dict, queries: set, filtered
     same kind (static or with the person)."""
     from hrcplan.io import atomic_write_text
 
-    title = "## Planning benchmark" + (", static" if not args.person else
+    title = "## Planning benchmark" + (", static" + (", queries the oracle solves" if args.oracle_time > 0 else "")
+                                       if not args.person else
                                        ", with the person's arm (now + 5 predicted samples)"
                                        + (", widened to the calibrated radius" if args.person_scene == "union" else ""))
     merged = getattr(args, "commands", None)
