@@ -110,13 +110,14 @@ def test_the_corner_has_room_beside_the_predicted_samples_but_not_their_calibrat
     assert free["samples"] > 0.1 and free["union"] < 0.01
 
 
-def _card_section(card, scene):
-    args = argparse.Namespace(card=str(card), person=True, person_scene=scene, scenarios=1, time_limit=5.0, seed=0,
-                              oracle_time=0.0)
-    row = {"runs": 1, "success_rate": 1.0, "median_planning_time_s": 0.5 if scene == "samples" else 0.25,
+def _card_section(card, scene, person=True, oracle_time=0.0, time_s=None):
+    args = argparse.Namespace(card=str(card), person=person, person_scene=scene, scenarios=1, time_limit=5.0, seed=0,
+                              oracle_time=oracle_time)
+    row = {"runs": 1, "success_rate": 1.0, "median_planning_time_s": time_s or (0.5 if scene == "samples" else 0.25),
            "median_ee_path_length_m": 1.0}
+    filtered = {"static_03_boxes": {"tried": 2, "unsolved_by_oracle": 1}} if oracle_time else {}
     bench.write_card_section(args, {"rrt": row}, {"queries": 1, "unsolved_by_any_planner": 0},
-                             {("static_03_boxes", 0)}, {})
+                             {("static_03_boxes", 0)}, filtered)
 
 
 def test_a_samples_run_replaces_its_own_card_section_not_the_union_one(tmp_path):
@@ -126,6 +127,16 @@ def test_a_samples_run_replaces_its_own_card_section_not_the_union_one(tmp_path)
         _card_section(card, scene)
     text = card.read_text()
     assert text.count("## Planning benchmark") == 2 and "0.250" in text and text.count("0.500") == 1
+
+
+def test_a_static_run_on_oracle_solved_queries_keeps_the_unfiltered_section(tmp_path):
+    card = tmp_path / "card.md"
+    card.write_text("# card\n")
+    for oracle_time, time_s in ((0.0, 0.125), (10.0, 0.375), (10.0, 0.875)):
+        _card_section(card, None, person=False, oracle_time=oracle_time, time_s=time_s)
+    text = card.read_text()
+    assert "## Planning benchmark, static\n" in text and "## Planning benchmark, static, queries the oracle solves\n" in text
+    assert text.count("## Planning benchmark") == 2 and "0.125" in text and "0.375" not in text and "0.875" in text
 
 
 @pytest.mark.parametrize("argv, message", [(["--weights", "nope"], "--weights: nope"),
