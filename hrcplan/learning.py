@@ -1,8 +1,9 @@
 """What every learned component shares: one fit loop, one checkpoint format, one model-card writer.
 
 * :func:`fit` — mini-batch training of any ``torch.nn.Module`` with Adam, gradient clipping,
-  learning-rate halving on a validation plateau and early stopping; it keeps the best validation
-  epoch's weights. The model, the loss and the batches are the caller's.
+  learning-rate halving on a validation plateau (or a cosine decay over the epochs) and early
+  stopping; it keeps the best validation epoch's weights. The model, the loss and the batches are
+  the caller's.
 * :func:`save_checkpoint` / :func:`load_checkpoint` — ``torch.save`` of a state_dict beside
   JSON-able ``config`` and ``meta``, read back with ``weights_only=True`` (no pickled code) and
   validated: schema, types, missing or unexpected keys, shapes and non-finite weights each give
@@ -18,6 +19,7 @@ import copy
 import hashlib
 import json
 import math
+import statistics
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -44,6 +46,12 @@ class FitSettings:
     seed: int = 0
     threads: int = 1
     max_seconds: float = math.inf  # wall-clock budget; the fit stops after the epoch that passes it
+    schedule: str = "plateau"  # "plateau": halve after lr_patience stale epochs; "cosine": to 0 over ``epochs``
+    val_weights: tuple[float, ...] | None = None  # one per validation batch: the validation loss's weights
+    val_labels: tuple[str, ...] | None = None  # one per validation batch: history rows get each label's mean
+
+
+SCHEDULES = ("plateau", "cosine")
 
 
 @dataclass
@@ -67,17 +75,30 @@ def fit(model, loss_fn: Callable[[Any, Any, bool], Any], train_batches: Callable
     loss_fn : ``loss_fn(model, batch, training) -> scalar tensor``; ``training`` is False on validation
         batches, which run under ``torch.no_grad()`` with the model in eval mode
     train_batches : ``train_batches(epoch) -> iterable of batches`` (the caller seeds its own shuffling)
-    val_batches : the validation batches, the same every epoch; the validation loss is their mean
+    val_batches : the validation batches, the same every epoch; the validation loss is their mean,
+        weighted by ``settings.val_weights`` if given
     settings : optimiser, stopping rule, seed (torch's global RNG) and CPU threads
     on_step : called ``on_step(epoch, None)`` after each training batch and ``on_step(epoch, row)``
         after each epoch with its history row (for progress bars)
     """
     import torch
 
+    if settings.schedule not in SCHEDULES:
+        raise ValueError(f"schedule must be one of {SCHEDULES}, got {settings.schedule!r}")
+    for name in ("val_weights", "val_labels"):
+        given = getattr(settings, name)
+        if given is not None and len(given) != len(val_batches):
+            raise ValueError(f"{name} needs one entry per validation batch ({len(val_batches)}), got {len(given)}")
+    weights = [1.0] * len(val_batches) if settings.val_weights is None else [float(w) for w in settings.val_weights]
+    if any(w < 0 for w in weights) or (val_batches and sum(weights) <= 0):
+        raise ValueError("val_weights must be >= 0 with a positive sum")
     torch.set_num_threads(settings.threads)
     torch.manual_seed(settings.seed)
     optimiser = torch.optim.Adam(model.parameters(), lr=settings.lr, weight_decay=settings.weight_decay)
-    scheduler = torch.optim.lr_scheduler.ReduceLROnPlateau(optimiser, factor=0.5, patience=settings.lr_patience)
+    if settings.schedule == "cosine":
+        scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(optimiser, T_max=settings.epochs)
+    else:
+        scheduler = torch.optim.lr_scheduler.ReduceLROnPlateau(optimiser, factor=0.5, patience=settings.lr_patience)
     result, best_state, stale = FitResult(), copy.deepcopy(model.state_dict()), 0
     start = time.perf_counter()
     for epoch in range(1, settings.epochs + 1):
@@ -96,10 +117,14 @@ def fit(model, loss_fn: Callable[[Any, Any, bool], Any], train_batches: Callable
                 on_step(epoch, None)
         model.eval()
         with torch.no_grad():
-            val = sum(loss_fn(model, b, False).item() for b in val_batches) / max(len(val_batches), 1)
-        scheduler.step(val)
+            losses = [loss_fn(model, b, False).item() for b in val_batches]
+        val = sum(w * v for w, v in zip(weights, losses)) / max(sum(weights), 1e-300) if losses else 0.0
+        scheduler.step() if settings.schedule == "cosine" else scheduler.step(val)
         row = {"epoch": epoch, "train_loss": total / max(count, 1), "val_loss": val,
                "lr": optimiser.param_groups[0]["lr"], "seconds": time.perf_counter() - start}
+        if settings.val_labels is not None:
+            row["val_by"] = {label: statistics.fmean(v for v, lab in zip(losses, settings.val_labels) if lab == label)
+                             for label in dict.fromkeys(settings.val_labels)}
         result.history.append(row)
         if on_step is not None:
             on_step(epoch, row)

@@ -71,3 +71,29 @@ def test_model_card_has_command_seed_hashes_and_tables(tmp_path):
     assert "hrcplan train x --seed 3" in text and "- seed: 3" in text
     assert card["data"][0]["sha256"][:16] in text and "windows 10" in text
     assert "| model | 0.1235 |" in text and "| zero | n/a |" in text and "thanks" in text
+
+
+def test_a_cosine_schedule_decays_the_learning_rate_to_zero_over_the_epochs():
+    x, y = _regression()
+    batches = lambda epoch: [(x[:200], y[:200])]  # noqa: E731
+    settings = learning.FitSettings(epochs=8, lr=0.1, patience=100, schedule="cosine")
+    result = learning.fit(torch.nn.Linear(3, 1), _mse, batches, [(x[200:], y[200:])], settings)
+    lrs = [row["lr"] for row in result.history]
+    assert lrs == pytest.approx([0.05 * (1 + math.cos(math.pi * e / 8)) for e in range(1, 9)], abs=1e-12)
+    with pytest.raises(ValueError, match="schedule"):
+        learning.fit(torch.nn.Linear(3, 1), _mse, batches, [(x, y)], learning.FitSettings(schedule="step"))
+
+
+def test_validation_weights_pick_the_epoch_by_the_weighted_batches_and_history_has_each_labels_loss():
+    x, y = _regression()
+    val = [(x[200:], y[200:]), (x[200:], -y[200:])]  # the second batch gets worse as the first gets better
+    batches = lambda epoch: [(x[:200], y[:200])]  # noqa: E731
+    settings = learning.FitSettings(epochs=5, lr=0.05, patience=100, val_weights=(1.0, 0.0), val_labels=("a", "b"))
+    result = learning.fit(torch.nn.Linear(3, 1), _mse, batches, val, settings)
+    for row in result.history:
+        assert row["val_loss"] == pytest.approx(row["val_by"]["a"])
+    assert result.history[-1]["val_by"]["b"] > result.history[0]["val_by"]["b"]
+    assert result.best_epoch == 5  # the unweighted mean would not pick the last epoch
+    assert min(result.history, key=lambda r: r["val_by"]["a"] + r["val_by"]["b"])["epoch"] != 5
+    with pytest.raises(ValueError, match="one entry per validation batch"):
+        learning.fit(torch.nn.Linear(3, 1), _mse, batches, val, learning.FitSettings(val_weights=(1.0,)))

@@ -248,3 +248,15 @@ def test_bad_model_files_exit_2_with_one_line(tmp_path, what, edit):
     res = _run("predict", DISASSEMBLY, "--model", model, "--samples", 2)
     assert res.exit_code == 2, (what, res.exit_code, res.stdout[:200], res.stderr)
     assert len(res.stderr.strip().splitlines()) == 1 and res.stdout == ""
+
+
+@pytest.mark.parametrize("option, value, message", [("--lr-schedule", "step", "expected plateau or cosine"),
+                                                     ("--val-weights", "1,x", "numbers separated by commas"),
+                                                     ("--val-weights", "1,-1", ">= 0"),
+                                                     ("--val-weights", "1,2", "one weight per split group")])
+def test_bad_training_schedule_options_exit_2_with_one_line(tmp_path, option, value, message):
+    data = tmp_path / "m.npz"
+    assert _run("dataset", "motions", "--out", data, "--per-kind", 2, "--seed", 2).exit_code == 0
+    res = _run("train", "predictor", "--data", data, "--out", tmp_path / "model", "--epochs", 1, option, value)
+    assert res.exit_code == 2 and message in res.stderr and option in res.stderr, res.output
+    assert len(res.stderr.strip().splitlines()) == 1 and not (tmp_path / "model" / "model.pt").exists()

@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
@@ -383,3 +385,21 @@ def test_an_mlp_mean_head_needs_the_cues():
                                       augment=False)
     with pytest.raises(InputError, match="add --cue-head"):
         training.train(swinging_arms(6, seed=1), settings, progress=False)
+
+
+def test_validation_weights_per_split_group_choose_what_early_stopping_watches():
+    """--val-weights 1,0: the epoch is picked by the first group's validation windows alone; the
+    history keeps each group's loss; a weight per group or nothing."""
+    trajs = swinging_arms(16, seed=4)
+    groups = np.repeat([0, 1], 8)
+    settings = training.TrainSettings(epochs=3, hidden=8, windows_per_epoch=64, batch=32, patience=10, seed=1,
+                                      augment=False, cue_head=False, val_weights=(1.0, 0.0), schedule="cosine")
+    result = training.train(trajs, settings, progress=False, groups=groups)
+    rows = result.fit.history
+    assert all(set(r["val_by"]) == {"group 0", "group 1"} for r in rows)
+    assert all(r["val_loss"] == pytest.approx(r["val_by"]["group 0"]) for r in rows)
+    assert rows[-1]["lr"] == pytest.approx(0.0, abs=1e-12)  # cosine over the 3 epochs
+    with pytest.raises(InputError, match="one weight per split group"):
+        training.train(trajs, replace(settings, val_weights=(1.0,)), progress=False, groups=groups)
+    with pytest.raises(InputError, match="at least one group"):
+        training.train(trajs, replace(settings, val_weights=(0.0, 0.0)), progress=False, groups=groups)

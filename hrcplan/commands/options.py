@@ -91,5 +91,18 @@ def radius_variant(ctx, param, value: str | None) -> str | None:
     return RADIUS_VARIANTS[value]
 
 
+def weights(ctx, param, value: str | None) -> tuple[float, ...] | None:
+    """Callback of a list of weights (comma- or space-separated non-negative numbers) -> a tuple."""
+    if value is None:
+        return None
+    try:
+        out = tuple(float(w) for w in value.replace(",", " ").split())
+    except ValueError:
+        raise InputError(f"must be numbers separated by commas, got {value!r}", key=_name(param)) from None
+    if not out or any(not w >= 0 or w == float("inf") for w in out):
+        raise InputError(f"must be finite numbers >= 0, got {value!r}", key=_name(param))
+    return out
+
+
 time_limit = bounded(0.0, MAX_TIME_LIMIT_S, " s", low_open=True)
 arm_length = bounded(MIN_ARM_LENGTH_M, MAX_ARM_LENGTH_M, " m")

@@ -55,6 +55,14 @@ def train_predictor(
                                                  help="share of each epoch's windows whose observed arm is moving "
                                                  "(default: as drawn, about a seventh)"),
     lr: Optional[float] = typer.Option(None, "--lr", help="learning rate (default 2e-3, 5e-4 with --init)"),
+    lr_schedule: str = typer.Option("plateau", "--lr-schedule",
+                                    help="'plateau': halve the learning rate after --lr-patience epochs without a "
+                                    "validation gain; 'cosine': decay it to zero over --epochs"),
+    lr_patience: int = typer.Option(3, "--lr-patience", min=1, help="with --lr-schedule plateau"),
+    val_weights: Optional[str] = typer.Option(None, "--val-weights", callback=options.weights,
+                                              help="weights of the split groups (each .npz file in order, then the "
+                                              "capture files together) in the validation loss that picks the epoch "
+                                              "(default: equal)"),
     rate: Optional[float] = typer.Option(None, "--rate", help="sampling rate of capture files, Hz (default 25)"),
     columns: Optional[str] = typer.Option(None, "--columns", callback=options.columns, help="9 column indices of capture files"),
     augment: bool = typer.Option(True, "--augment/--no-augment", help="noise, dropout, rate, speed, size, mirror"),
@@ -78,6 +86,10 @@ def train_predictor(
     from hrcplan.human import pipeline, training
     from hrcplan.human.predictor import load_model
 
+    from hrcplan.learning import SCHEDULES
+
+    if lr_schedule not in SCHEDULES:
+        raise InputError(f"expected {' or '.join(SCHEDULES)}, got {lr_schedule!r}", key="--lr-schedule")
     start = load_model(init) if init else None
     cue_head = bool(start is not None and start.config.cues) if cue_head is None else cue_head
     variant = radius or (start.variant if start is not None and start.variant else "combined")
@@ -85,6 +97,7 @@ def train_predictor(
                                       windows_per_epoch=windows, max_minutes=minutes or float("inf"), patience=patience,
                                       capture_share=capture_share, motion_share=motion_share,
                                       cue_head=cue_head, head_only=head_only, mean_hidden=mean_hidden,
+                                      schedule=lr_schedule, lr_patience=lr_patience, val_weights=val_weights,
                                       lr=lr if lr is not None else (5e-4 if init is not None else 2e-3))
     lines = _notes(notes)  # before the (long) training
     doc = pipeline.train_predictor(data, out, settings, command_line(), start, init,

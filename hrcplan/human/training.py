@@ -21,7 +21,9 @@ scored by, not its square, is what it minimises; plus ``NLL_WEIGHT``
 times the Gaussian negative log-likelihood of the sigma head, 3 log sigma + |e|^2 / (2 sigma^2),
 on the detached error (so the sigma head learns the error's scale without pulling the mean).
 Validation, the early-stopping criterion, is the relative error alone, averaged over equal
-numbers of windows of each split group.
+numbers of windows of each split group (``val_weights``: a weight per group instead). The learning
+rate halves on a validation plateau (``lr_patience`` epochs) or follows a cosine decay to zero over
+``epochs`` (``schedule``).
 """
 
 from __future__ import annotations
@@ -75,6 +77,9 @@ class TrainSettings:
     max_minutes: float = math.inf
     capture_share: float = 0.2  # of each epoch's windows drawn from capture files, when there are both kinds
     motion_share: float | None = None  # of each epoch's windows whose observed arm is "moving"; None: as drawn
+    schedule: str = "plateau"  # the learning rate: "plateau" (halved after lr_patience stale epochs) or "cosine"
+    lr_patience: int = 3
+    val_weights: tuple[float, ...] | None = None  # per split group (.npz files in order, then captures); None: equal
 
 
 @dataclass
@@ -320,10 +325,11 @@ def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | No
              if mixed else 1.0 / len(names) for g in names]
     weights = np.concatenate([np.full(len(w), s / len(w)) for w, s in zip(per_group, share)])
     weights = oversample_motion(weights / weights.sum(), windows[:, :OBSERVED_STEPS], settings.motion_share)
-    val_sets = [cut_windows([trajs[i] for i in parts["val"] if groups[i] == g], 10) for g in np.unique(groups)]
-    val_sets = [v[np.sort(rng.permutation(len(v))[:VAL_WINDOWS])] for v in val_sets if len(v)]
+    val_sets = {g: cut_windows([trajs[i] for i in parts["val"] if groups[i] == g], 10) for g in np.unique(groups)}
+    val_sets = {g: v[np.sort(rng.permutation(len(v))[:VAL_WINDOWS])] for g, v in val_sets.items() if len(v)}
     if not len(windows) or not val_sets:
         raise InputError("no training or validation windows: trajectories must be >= 4 s")
+    group_weight = _group_weights(settings.val_weights, np.unique(groups), val_sets)
     if settings.head_only and (init is None or not settings.cue_head):
         raise InputError("training the sigma head alone needs --init and --cue-head", key="--head-only")
     if init is not None and init.config.cues and not settings.cue_head:
@@ -347,7 +353,8 @@ def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | No
     if fresh_cues:
         cues = make_batch(predictor, sample)[1].numpy()
         predictor.model.set_cue_normalisation(cues.mean(0), cues.std(0) + 1e-3)
-    val_batches = [make_batch(predictor, v[i:i + VAL_BATCH]) for v in val_sets for i in range(0, len(v), VAL_BATCH)]
+    val_groups = [g for g, v in val_sets.items() for _ in range(0, len(v), VAL_BATCH)]
+    val_batches = [make_batch(predictor, v[i:i + VAL_BATCH]) for v in val_sets.values() for i in range(0, len(v), VAL_BATCH)]
 
     window_group = np.concatenate([np.full(len(w), g) for w, g in zip(per_group, names)])
 
@@ -363,7 +370,10 @@ def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | No
                 yield make_batch(predictor, batch)
 
     fit_settings = FitSettings(epochs=settings.epochs, lr=settings.lr, patience=settings.patience,
-                               seed=settings.seed, threads=settings.threads, max_seconds=settings.max_minutes * 60)
+                               seed=settings.seed, threads=settings.threads, max_seconds=settings.max_minutes * 60,
+                               schedule=settings.schedule, lr_patience=settings.lr_patience,
+                               val_weights=tuple(group_weight[g] for g in val_groups),
+                               val_labels=tuple(f"group {g}" for g in val_groups))
     if settings.head_only:
         result = FitResult()
     else:
@@ -377,6 +387,21 @@ def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | No
         head = train_uncertainty_head(predictor, draws, val_batches, settings, progress)
     predictor.model.eval()
     return TrainResult(predictor, result, parts, head)
+
+
+def _group_weights(given: tuple[float, ...] | None, groups: np.ndarray, val_sets: dict) -> dict:
+    """Each split group's weight in the validation loss: ``given`` (one per group, in group order),
+    else equal; InputError for a wrong count, a negative weight or no weight on any validation window."""
+    if given is None:
+        return {g: 1.0 for g in groups}
+    if len(given) != len(groups):
+        raise InputError(f"needs one weight per split group ({len(groups)}: each .npz file in "
+                         f"order, then the capture files together), got {len(given)}", key="--val-weights")
+    weights = {g: float(w) for g, w in zip(groups, given)}
+    if any(w < 0 for w in given) or not any(weights[g] > 0 for g in val_sets):
+        raise InputError("the weights must be >= 0 and weigh at least one group with validation windows",
+                         key="--val-weights")
+    return weights
 
 
 class _bar:
