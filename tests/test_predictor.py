@@ -388,8 +388,8 @@ def test_an_mlp_mean_head_needs_the_cues():
 
 
 def test_validation_weights_per_split_group_choose_what_early_stopping_watches():
-    """--val-weights 1,0: the epoch is picked by the first group's validation windows alone; the
-    history keeps each group's loss; a weight per group or nothing."""
+    """--val-weights 1,0: the epoch is picked by the first group's validation windows alone; 1,1:
+    each group's mean weighs the same; the history keeps each group's loss; a weight per group."""
     trajs = swinging_arms(16, seed=4)
     groups = np.repeat([0, 1], 8)
     settings = training.TrainSettings(epochs=3, hidden=8, windows_per_epoch=64, batch=32, patience=10, seed=1,
@@ -399,6 +399,9 @@ def test_validation_weights_per_split_group_choose_what_early_stopping_watches()
     assert all(set(r["val_by"]) == {"group 0", "group 1"} for r in rows)
     assert all(r["val_loss"] == pytest.approx(r["val_by"]["group 0"]) for r in rows)
     assert rows[-1]["lr"] == pytest.approx(0.0, abs=1e-12)  # cosine over the 3 epochs
+    even = training.train(trajs, replace(settings, val_weights=(1.0, 1.0), epochs=1), progress=False, groups=groups)
+    row = even.fit.history[0]  # each group's mean weighs the same, however many windows it has
+    assert row["val_loss"] == pytest.approx((row["val_by"]["group 0"] + row["val_by"]["group 1"]) / 2)
     with pytest.raises(InputError, match="one weight per split group"):
         training.train(trajs, replace(settings, val_weights=(1.0,)), progress=False, groups=groups)
     with pytest.raises(InputError, match="at least one group"):

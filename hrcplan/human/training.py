@@ -21,7 +21,7 @@ scored by, not its square, is what it minimises; plus ``NLL_WEIGHT``
 times the Gaussian negative log-likelihood of the sigma head, 3 log sigma + |e|^2 / (2 sigma^2),
 on the detached error (so the sigma head learns the error's scale without pulling the mean).
 Validation, the early-stopping criterion, is the relative error alone, averaged over equal
-numbers of windows of each split group (``val_weights``: a weight per group instead). The learning
+numbers of windows of each split group, up to 512 (``val_weights``: each group's mean weighted instead). The learning
 rate halves on a validation plateau (``lr_patience`` epochs) or follows a cosine decay to zero over
 ``epochs`` (``schedule``).
 """
@@ -372,7 +372,8 @@ def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | No
     fit_settings = FitSettings(epochs=settings.epochs, lr=settings.lr, patience=settings.patience,
                                seed=settings.seed, threads=settings.threads, max_seconds=settings.max_minutes * 60,
                                schedule=settings.schedule, lr_patience=settings.lr_patience,
-                               val_weights=tuple(group_weight[g] for g in val_groups),
+                               val_weights=None if group_weight is None else
+                               tuple(group_weight[g] / val_groups.count(g) for g in val_groups),
                                val_labels=tuple(f"group {g}" for g in val_groups))
     if settings.head_only:
         result = FitResult()
@@ -390,10 +391,12 @@ def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | No
 
 
 def _group_weights(given: tuple[float, ...] | None, groups: np.ndarray, val_sets: dict) -> dict:
-    """Each split group's weight in the validation loss: ``given`` (one per group, in group order),
-    else equal; InputError for a wrong count, a negative weight or no weight on any validation window."""
+    """Each split group's weight in the validation loss (which weighs each group's mean loss):
+    ``given`` (one per group, in group order), or None (the mean over the validation batches, up to
+    VAL_WINDOWS windows a group); InputError for a wrong count, a negative weight or no weight on any
+    validation window."""
     if given is None:
-        return {g: 1.0 for g in groups}
+        return None
     if len(given) != len(groups):
         raise InputError(f"needs one weight per split group ({len(groups)}: each .npz file in "
                          f"order, then the capture files together), got {len(given)}", key="--val-weights")
