@@ -30,8 +30,7 @@ from hrcplan.human.training import cut_windows, split
 from hrcplan.io import console, emit_json
 
 SAME_TRIALS = ("per_kind", "varied", "seed")  # what fixes a dataset's trial seeds
-LEAD_IN_STEPS = 10  # 0.4 s: the generator's lead-in starts 0.15-0.4 s before the transport
-ORACLES = {"plan_oracle": 0, "plan_oracle_with_lead_in": LEAD_IN_STEPS}  # onsets known exactly this far ahead
+ORACLES = {"plan_oracle": 0, "plan_oracle_with_lead_in": bounds.LEAD_IN_STEPS}  # onsets known exactly this far ahead
 
 
 def main() -> None:

@@ -305,8 +305,8 @@ def test_reach_start_is_where_the_wrist_leaves_its_spot():
 
 def test_trials_place_the_person_rigidly_and_differently(scene):
     human = scene.workspace.human
-    motions, made = sim.trial_motions("B", human, 3, 5, 120, placement_m=0.05, heading_rad=0.15)
-    same, _ = sim.trial_motions("B", human, 3, 5, 120)
+    motions, made, _ = sim.trial_motions("B", human, 3, 5, 120, placement_m=0.05, heading_rad=0.15)
+    same, _, _ = sim.trial_motions("B", human, 3, 5, 120)
     for m, base, info in zip(motions, same, made):
         assert np.allclose(np.linalg.norm(np.diff(m, axis=1), axis=-1), np.linalg.norm(np.diff(base, axis=1), axis=-1))
         assert np.abs(np.array(info["shift_xy_m"])).max() <= 0.05 and abs(info["heading_rad"]) <= 0.15

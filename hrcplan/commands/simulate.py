@@ -48,7 +48,7 @@ def table(doc: dict) -> Table:
                     f"latency {doc['latency']}")
     t.add_column("metric")
     for case in doc["cases"]:
-        t.add_column(case, justify="right")
+        t.add_column(case + (" (ablation)" if case in doc.get("ablations", {}) else ""), justify="right")
     for key, label, fmt in ROWS:
         cells = []
         for case in doc["cases"]:
@@ -65,7 +65,9 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
              motion: str = typer.Option(..., "--motion", help="A, B, a captured motion file ('-': text on standard "
                                         "input) or a motion dataset .npz"),
              cases: str = typer.Option(",".join(sim.CASES), "--cases", help="comma-separated: " + ", ".join(sim.CASES)
-                                 + f" (and {sim.ORACLE}: the true future arm, an ablation)"),
+                                 + "; and forecasts no predictor makes (ablations): " + "; ".join(
+                                     f"{c}: {d.removeprefix('ablation: ')}" for c, d in sim.ABLATIONS.items())
+                                 + " (these two: motion A, B or a dataset with reach labels)"),
              trials: int = typer.Option(1, "--trials", help="trials (synthetic motions: one generator seed each)"),
              seed: int = typer.Option(0, "--seed", **options.SEED, help="random seed: trial motions, predictor samples, planners"),
              planner: Optional[str] = typer.Option(None, "--planner",

@@ -3,6 +3,10 @@ motion while the robot carries a part from the task's start to its goal, in thre
 ``no-human`` (the arm is ignored), ``current`` (the arm's current pose, held, with the safety margin)
 and ``predicted`` (the arm now and where the predictor puts it at each step of its 2 s horizon:
 the mean of its K Monte Carlo samples widened by the calibrated radius; the horizon recedes).
+Ablations (:data:`ABLATIONS`, not paper cases) replace the forecast by what no predictor knows: the
+true next 2 s (``oracle``), or the true arm only while the reach under way lasts (``oracle-in-motion``,
+:func:`hrcplan.human.bounds.reach_forecast`: no onset foreseen) and also from an onset within the
+0.4 s lead-in (``oracle-lead-in``); none is widened.
 
 The loop runs at the 25 Hz observation rate. Each cycle the robot's position on its trajectory is
 measured against the TRUE arm (real radii, no margin). In every case that senses the person, a speed
@@ -80,8 +84,9 @@ from hrcplan.errors import InputError
 from hrcplan.experiments.separation import APPROACH_M_S, SeparationMonitor
 from hrcplan.experiments.spacetime import ArmForecast, LinkCapsuleCheck, SpaceTimeChecker
 from hrcplan.experiments.trajectory import Limits, NoProfile, Trajectory
+from hrcplan.human import bounds
 from hrcplan.human.arm import arm_segments
-from hrcplan.human.motions import DT_S, KINDS, OBSERVED_STEPS, load_dataset, load_motion, synthetic_motion
+from hrcplan.human.motions import DT_S, KINDS, OBSERVED_STEPS, load_dataset, load_motion, load_moves, synthetic_motion
 from hrcplan.paths import shortcut
 from hrcplan.scene import Scene
 from hrcplan.workspace import HumanSpec
@@ -89,6 +94,14 @@ from hrcplan.workspace import HumanSpec
 SCHEMA = "hrcplan.simulate/2"
 CASES = ("no-human", "current", "predicted")
 ORACLE = "oracle"  # an ablation, not one of the paper's cases: the true arm over the next 2 s as the forecast
+IN_MOTION, LEAD_IN = "oracle-in-motion", "oracle-lead-in"  # ablations between the current pose and the oracle
+ONSET_KNOWN_STEPS = {IN_MOTION: 0, LEAD_IN: bounds.LEAD_IN_STEPS}  # how far ahead each is told a reach's onset
+ABLATIONS = {  # forecasts no predictor makes: yardsticks for what a better one could buy (not paper cases)
+    ORACLE: "ablation: the true arm over the next 2 s",
+    IN_MOTION: "ablation: the true arm while the reach under way lasts, then held at its end; the pose now held "
+               "when no reach is under way (no onset foreseen)",
+    LEAD_IN: f"ablation: as {IN_MOTION}, and told a reach's onset within the {bounds.LEAD_IN_STEPS * DT_S:g} s "
+             "lead-in (the true arm from then on)"}
 LATENCIES = ("fixed", "measured")
 STEERINGS = ("speed", "monitor")  # how the forecast steers: see Settings.steering
 REACTIONS = ("arm", "separation")  # the events the arm causes: a re-plan for its forecast, the monitor's stop or retreat
@@ -242,10 +255,10 @@ class CaseRun:
 def parse_cases(text: str) -> list[str]:
     """"no-human,current,predicted" -> the cases, in the given order, each once."""
     cases = list(dict.fromkeys(c.strip() for c in text.split(",") if c.strip()))
-    bad = [c for c in cases if c not in CASES + (ORACLE,)]
+    bad = [c for c in cases if c not in CASES + tuple(ABLATIONS)]
     if bad or not cases:
         raise InputError(f"unknown case {bad[0] if bad else text!r}; expected a comma-separated subset of "
-                         f"{', '.join(CASES)}", key="--cases")
+                         f"{', '.join(CASES + tuple(ABLATIONS))}", key="--cases")
     return cases
 
 
@@ -268,8 +281,10 @@ def place(motion: np.ndarray, pivot: np.ndarray, shift_xy: np.ndarray, heading_r
 
 
 def trial_motions(motion: str, human: HumanSpec, trials: int, seed: int, frames: int, placement_m: float = 0.0,
-                  heading_rad: float = 0.0) -> tuple[list[np.ndarray], list[dict]]:
-    """The person's motion for each trial, each (frames, 3, 3) m at 25 Hz, and what made it.
+                  heading_rad: float = 0.0) -> tuple[list[np.ndarray], list[dict], list[np.ndarray] | None]:
+    """The person's motion for each trial, each (frames, 3, 3) m at 25 Hz, what made it, and its reach
+    labels (each (frames,) bool: frames in a reach's transport; None for a captured file or a dataset
+    without them).
 
     ``motion``: "A"/"B" (a synthetic trial per seed drawn from ``seed``: its own timing, pace and
     targets), a motion dataset .npz (trial i replays its trajectory i mod N) or a captured file (the
@@ -282,17 +297,21 @@ def trial_motions(motion: str, human: HumanSpec, trials: int, seed: int, frames:
     rng = np.random.default_rng([seed, 7])
     if motion in KINDS:
         seeds = np.random.SeedSequence(seed).generate_state(trials).astype(np.int64).tolist()
-        picked = [synthetic_motion(motion, human, s, frames * DT_S) for s in seeds]
+        picked, moves = zip(*[synthetic_motion(motion, human, s, frames * DT_S, with_moves=True) for s in seeds])
         sources = [f"{motion}[seed {s}]" for s in seeds]
     else:
         path = check_motion(motion)
         if path.suffix.lower() == ".npz":
             motions, _ = load_dataset(path)
+            labels = load_moves(path)
             picked = [motions[i % len(motions)] for i in range(trials)]
+            moves = None if labels is None else [labels[i % len(motions)] for i in range(trials)]
             sources = [f"{path.name}[{i % len(motions)}]" for i in range(trials)]
         else:
-            picked, sources = [load_motion(path)] * trials, [path.name] * trials
+            picked, sources, moves = [load_motion(path)] * trials, [path.name] * trials, None
     out, made = [], []
+    if moves is not None:  # a held last pose is no reach
+        moves = [np.r_[np.asarray(v, bool), np.zeros(max(0, frames - len(v)), bool)][:frames] for v in moves]
     for m, src in zip(picked, sources):
         m = np.concatenate([m, np.repeat(m[-1:], max(0, frames - len(m)), axis=0)])[:frames]
         if len(m) <= START_FRAME:
@@ -300,7 +319,7 @@ def trial_motions(motion: str, human: HumanSpec, trials: int, seed: int, frames:
         shift, heading = rng.uniform(-placement_m, placement_m, 2), float(rng.uniform(-heading_rad, heading_rad))
         out.append(place(m, m[START_FRAME, 0], shift, heading))
         made.append({"motion": src, "shift_xy_m": shift.tolist(), "heading_rad": heading})
-    return out, made
+    return out, made, moves
 
 
 def reach_start_s(motion: np.ndarray) -> float | None:
@@ -325,10 +344,13 @@ def prediction_widening(pred) -> np.ndarray:
 
 
 class _Arms:
-    """The arm of one trial: the true pose per frame, and each case's forecast of it."""
+    """The arm of one trial: the true pose per frame (and its reach labels ``moving`` (T,) bool, which the
+    :data:`ONSET_KNOWN_STEPS` ablations need), and each case's forecast of it."""
 
-    def __init__(self, motion: np.ndarray, human: HumanSpec, settings: Settings, predictor, seed: int):
+    def __init__(self, motion: np.ndarray, human: HumanSpec, settings: Settings, predictor, seed: int,
+                 moving: np.ndarray | None = None):
         self.motion, self.human, self.settings, self.predictor, self.seed = motion, human, settings, predictor, seed
+        self.moving = moving
         self.radii = (human.upper_arm_radius, human.forearm_radius)
 
     def truth(self, links: LinkCapsuleCheck, q: np.ndarray, frame: int) -> tuple[float, bool]:
@@ -347,6 +369,12 @@ class _Arms:
             return ArmForecast(t0, np.zeros(1), now[None], self.radii, self.human.safety_margin, np.zeros((1, 2)), True)
         if case == ORACLE:  # what a perfect predictor would say: the true motion, no widening
             ahead = self.motion[frame:frame + OBSERVED_STEPS + 1]
+            return ArmForecast(t0, np.arange(len(ahead)) * DT_S, ahead, self.radii, self.human.safety_margin,
+                               np.zeros((len(ahead), 2)), False)
+        if case in ONSET_KNOWN_STEPS:  # the reach under way known, onsets not (or only within the lead-in)
+            steps = min(OBSERVED_STEPS, len(self.motion) - 1 - frame)
+            ahead = np.concatenate([now[None], bounds.reach_forecast(self.motion, self.moving, frame, steps,
+                                                                     ONSET_KNOWN_STEPS[case])]) if steps else now[None]
             return ArmForecast(t0, np.arange(len(ahead)) * DT_S, ahead, self.radii, self.human.safety_margin,
                                np.zeros((len(ahead), 2)), False)
         obs = self.motion[frame - OBSERVED_STEPS + 1:frame + 1]
@@ -897,8 +925,12 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
         raise InputError("the simulation needs a person in the workspace", scene.workspace.path, "human")
     if settings.latency not in LATENCIES:
         raise InputError(f"unknown latency {settings.latency!r}; expected {' or '.join(LATENCIES)}", key="--latency")
-    motions, made = trial_motions(motion, human, trials, seed, START_FRAME + settings.cycles, settings.placement_m,
-                                  settings.heading_rad)
+    motions, made, moves = trial_motions(motion, human, trials, seed, START_FRAME + settings.cycles,
+                                         settings.placement_m, settings.heading_rad)
+    told = [c for c in cases if c in ONSET_KNOWN_STEPS]
+    if told and moves is None:
+        raise InputError(f"case {told[0]} needs reach labels: motion A or B, or a motion dataset with 'moving'",
+                         key="--cases")
     planner = planning.get_planner(settings.planner, settings.planner_weights)
     links = LinkCapsuleCheck(scene.robot)
     predictor = load_predictor(settings.predictor) if "predicted" in cases else None
@@ -906,7 +938,7 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
     sink = open(jsonl, "w") if jsonl is not None else None
     for i, m in enumerate(motions):
         trial_seed = _seed(seed, i)
-        arms = _Arms(m, human, settings, predictor, trial_seed)
+        arms = _Arms(m, human, settings, predictor, trial_seed, None if moves is None else moves[i])
         reach = reach_start_s(m)
         reference = task_plan(scene, settings, planner, trial_seed)  # the same clock for every case's lead
         arrival = arrival_s(reference, links, m, human, settings.cycles) if reference is not None else None
@@ -929,6 +961,7 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
                    "collision_free_trials": sum(d["cases"][c]["contact_cycles"] == 0 for d in docs),
                    "completed_trials": sum(d["cases"][c]["completed"] for d in docs)} for c in cases}
     doc = {"schema": SCHEMA, "workspace": str(scene.workspace.path), "motion": motion, "cases": cases,
+           "ablations": {c: ABLATIONS[c] for c in cases if c in ABLATIONS},
            "trials": trials, "seed": seed, "planner": settings.planner, "planner_weights": settings.planner_weights,
            "predictor": settings.predictor or "shipped", "rate_hz": 1.0 / DT_S,
            "start_s": START_FRAME * DT_S, "horizon_s": settings.horizon_s,

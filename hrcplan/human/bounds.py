@@ -21,6 +21,7 @@ import numpy as np
 
 from hrcplan.human.arm import ELBOW, WRIST
 
+LEAD_IN_STEPS = 10  # 0.4 s: the generator's lead-in starts 0.15-0.4 s before the transport
 DWELL_EDGES = (10, 20, 30, 40, 50)  # frames since the last reach frame (0.4 s bins; >= 50: none observed)
 WEISZFELD_ITERATIONS = 30
 
@@ -95,6 +96,29 @@ def plan_oracle(traj: np.ndarray, moving: np.ndarray, now: int, horizon: int, pr
     return _geometric_median(points.transpose(0, 2, 1, 3), np.repeat(weights[:, None], 3, axis=1))
 
 
+def told_onset(moving: np.ndarray, now: int, horizon: int, exact_within: int, prior: np.ndarray) -> np.ndarray:
+    """``prior`` (horizon + 1,), or certainty of the delay if no reach is under way at frame ``now`` of the
+    labels ``moving`` (T,) and the next starts at most ``exact_within`` (and ``horizon``) steps ahead."""
+    moving = np.asarray(moving, bool)
+    if moving[now]:
+        return prior
+    starts = _reach_starts(moving)
+    later = starts[starts > now]
+    if len(later) and later[0] - now <= min(exact_within, horizon):
+        return np.eye(horizon + 1)[later[0] - now - 1]
+    return prior
+
+
+def reach_forecast(traj: np.ndarray, moving: np.ndarray, now: int, horizon: int, exact_within: int = 0) -> np.ndarray:
+    """:func:`plan_oracle` (horizon, 3, 3) m with a prior that expects no onset within the horizon: the reach
+    under way to its end, then held; the pose at ``now`` held (zero velocity) when none is under way,
+    unless a reach starts at most ``exact_within`` steps ahead (:func:`told_onset`): from its onset on,
+    the truth. What a predictor that extrapolates reaches under way perfectly but foresees no onset
+    (or only within a lead-in it reads perfectly) would say."""
+    never = np.eye(horizon + 1)[-1]
+    return plan_oracle(traj, moving, now, horizon, told_onset(moving, now, horizon, exact_within, never))
+
+
 def plan_oracle_windows(trajs: list[np.ndarray], moves: list[np.ndarray], observed: int, horizon: int, stride: int,
                         prior: np.ndarray, exact_within: int = 0) -> np.ndarray:
     """:func:`plan_oracle` for every window (B, horizon, 3, 3) of ``trajs``, cut as ``cut_windows`` cuts
@@ -102,13 +126,12 @@ def plan_oracle_windows(trajs: list[np.ndarray], moves: list[np.ndarray], observ
     lead-in announcing it were read perfectly)."""
     out = []
     for traj, moving in zip(trajs, moves):
-        under_way, delay, dwell = window_clock(moving, observed, stride, observed + horizon)
+        _, _, dwell = window_clock(moving, observed, stride, observed + horizon)
         bins = np.digitize(dwell, DWELL_EDGES)
         for k, s in enumerate(range(0, len(moving) - observed - horizon + 1, stride)):
-            row = prior[bins[k]]
-            if not under_way[k] and delay[k] <= exact_within:
-                row = np.eye(horizon + 1)[delay[k] - 1]
-            out.append(plan_oracle(traj, moving, s + observed - 1, horizon, row))
+            now = s + observed - 1
+            out.append(plan_oracle(traj, moving, now, horizon, told_onset(moving, now, horizon, exact_within,
+                                                                            prior[bins[k]])))
     return np.stack(out)
 
 
