@@ -334,6 +334,25 @@ def test_the_plan_oracle_knows_the_reach_but_not_its_onset():
     assert prior[0, 2] == 1.0 and prior[-1, -1] == 1.0 and np.allclose(prior[2], [0, 0, 2 / 3] + [0] * 47 + [1 / 3])
 
 
+def test_the_reach_forecast_knows_the_reach_under_way_and_only_onsets_it_is_told():
+    t = np.arange(160)
+    s = np.clip((t - 70) / 30, 0, 1)
+    traj = motions.arm_ik(np.zeros((160, 3)), np.stack([0.3 + 0.3 * s, 0.0 * s, -0.3 + 0.0 * s], axis=1), 0.3, 0.27)
+    moving = (t >= 70) & (t < 100)
+    # under way at frame 80: the truth to the reach's end (frame 100), then held there
+    np.testing.assert_allclose(bounds.reach_forecast(traj, moving, 80, 50), traj[np.minimum(np.arange(81, 131), 100)])
+    # 5 steps before the onset: held (zero velocity) unless told onsets within 10 steps, then the truth
+    np.testing.assert_allclose(bounds.reach_forecast(traj, moving, 65, 50), np.repeat(traj[65:66], 50, 0), atol=1e-9)
+    np.testing.assert_allclose(bounds.reach_forecast(traj, moving, 65, 50, bounds.LEAD_IN_STEPS), traj[66:116],
+                               atol=1e-6)
+    # 15 steps before: beyond the lead-in, held even when told
+    np.testing.assert_allclose(bounds.reach_forecast(traj, moving, 55, 50, bounds.LEAD_IN_STEPS),
+                               np.repeat(traj[55:56], 50, 0), atol=1e-9)
+    # a horizon shorter than the lead-in (the motion's end) knows no onset past it
+    np.testing.assert_allclose(bounds.reach_forecast(traj, moving, 65, 3, bounds.LEAD_IN_STEPS),
+                               np.repeat(traj[65:66], 3, 0), atol=1e-9)
+
+
 def test_the_card_says_r_over_the_poses_is_every_window_when_nothing_was_drawn():
     from hrcplan.human import model_card
 

@@ -274,6 +274,60 @@ def test_each_case_forecasts_what_it_knows(scene):
     assert np.allclose(oracle.times_s, np.arange(51) * DT_S) and sim.parse_cases("oracle,current") == ["oracle", "current"]
 
 
+def test_the_reach_ablations_know_the_reach_under_way_not_its_onset(scene):
+    from hrcplan.human.motions import synthetic_motion
+
+    human = scene.workspace.human
+    motion, moving = synthetic_motion("A", human, 3, 16.0, with_moves=True)
+    arms = sim._Arms(motion, human, sim.Settings(LIMITS, "rrtconnect"), None, 0, moving)
+    onset = int(np.flatnonzero(moving)[0])
+    end = onset + int(np.argmin(moving[onset:]))  # the first frame after the reach
+    for frame, knows in ((onset - 5, {sim.LEAD_IN}), (onset - 15, set()), (onset + 3, {sim.IN_MOTION, sim.LEAD_IN})):
+        oracle = arms.forecast(sim.ORACLE, frame).joints
+        for case in (sim.IN_MOTION, sim.LEAD_IN):
+            fc = arms.forecast(case, frame)
+            assert not fc.holds and fc.joints.shape == oracle.shape and not fc.widen.any()
+            # the truth to the reach's end; or the pose now until the onset, the truth from then on
+            told = slice(0, end - frame) if frame >= onset else slice(onset - frame, None)
+            if case in knows:
+                assert np.allclose(fc.joints[told], oracle[told]) and not np.allclose(fc.joints, fc.joints[0])
+                assert frame >= onset or np.allclose(fc.joints[:onset - frame], motion[frame])
+            else:  # no reach foreseen: the pose now, held
+                assert np.allclose(fc.joints, motion[frame]) and not np.allclose(oracle, motion[frame])
+    told = sim._Arms(motion, human, sim.Settings(LIMITS, "rrtconnect", lead_in_s=0.8), None, 0, moving)
+    early = told.forecast(sim.LEAD_IN, onset - 15).joints  # told 0.8 s ahead: 15 steps before is known
+    assert np.allclose(early[15:], arms.forecast(sim.ORACLE, onset - 15).joints[15:])
+    assert sim.parse_cases("oracle-lead-in,current,oracle-in-motion") == [sim.LEAD_IN, "current", sim.IN_MOTION]
+    assert set(sim.ABLATIONS) == {sim.ORACLE, sim.IN_MOTION, sim.LEAD_IN}
+    _, _, moves = sim.trial_motions("A", human, 2, 0, 600)
+    assert [m.dtype for m in moves] == [bool, bool] and all(len(m) == 600 and m.any() for m in moves)
+
+
+def test_a_reach_ablation_without_reach_labels_is_one_line(cli, tmp_path):
+    from hrcplan.human.motions import synthetic_motion
+
+    captured = tmp_path / "arm.csv"
+    np.savetxt(captured, synthetic_motion("A", seed=0, duration_s=4.0).reshape(-1, 9), delimiter=",")
+    out = tmp_path / "t.jsonl"
+    r = cli("simulate", DISASSEMBLY, "--motion", str(captured), "--cases", "current,oracle-in-motion",
+            "--planner", "rrtconnect", "--jsonl", str(out))
+    assert r.code == 2 and "oracle-in-motion needs reach labels" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+    r = cli(*RUN, "--lead-in", "2.5")
+    assert r.code == 2 and "--lead-in" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_the_ablations_are_labelled_in_json_and_table(cli):
+    r = cli("simulate", DISASSEMBLY, "--motion", "A", "--horizon", "1", "--planner", "rrtconnect",
+            "--cases", "current,oracle-in-motion,oracle-lead-in", "--lead-in", "0.6")
+    assert r.code == 0, r.stderr
+    doc = r.json()
+    assert set(doc["ablations"]) == {sim.IN_MOTION, sim.LEAD_IN} and doc["lead_in_s"] == 0.6
+    assert all(d.startswith("ablation: ") for d in doc["ablations"].values())
+    header = [line for line in r.stderr.splitlines() if "(ablation)" in line]  # each ablation's column is marked
+    assert len(header) == 1 and header[0].count("(ablation)") == 2
+
+
 def test_metrics_of_a_hand_made_run(scene):
     n = 30
     q = np.tile(scene.start, (n, 1))

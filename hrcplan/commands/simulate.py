@@ -118,6 +118,9 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
                                             "or planned round if that is free of it (never stopped for it); at most "
                                             "0.5 (the default, the steering forecast's own) it is off; 1.0 is measured "
                                             "in the README, s"),
+             lead_in: float = typer.Option(sim.Settings.lead_in_s, "--lead-in", callback=options.bounded(0.0, 2.0, " s"),
+                                           help=f"the {sim.LEAD_IN} ablation is told a reach's onset this far ahead "
+                                           "(default: the synthetic motions' longest lead-in), s"),
              horizon: float = typer.Option(14.0, "--horizon", callback=options.bounded(0.0, 3_600.0, " s", low_open=True),
                                            help="simulated time after the robot starts, s"),
              jsonl: Optional[Path] = typer.Option(None, "--jsonl", callback=options.output_file, help="also write each trial's document here "
@@ -132,7 +135,7 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
     """Replay the person's motion at 25 Hz while the robot carries its part from start to goal, re-planning
     when the path ahead collides with the arm (ignored / current pose / predicted samples); JSON on stdout."""
     case_list = sim.parse_cases(cases)
-    sim.check_motion(motion)
+    sim.check_reach_labels(motion, case_list)
     if trials < 1:
         raise InputError(f"must be >= 1, got {trials}", key="--trials")
     if trials > MAX_TRIALS:
@@ -172,7 +175,7 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
                             safety_acceleration_rad_s2=safety_acceleration, safety_jerk_rad_s3=safety_jerk,
                             safety_velocity_rad_s=safety_velocity, predicted_approach_s=predicted_approach,
                             predicted_approach_widened=predicted_widened, steering=steering,
-                            yield_wait_s=yield_wait,
+                            yield_wait_s=yield_wait, lead_in_s=lead_in,
                             planner_weights=None if planner_weights is None else str(planner_weights),
                             predictor=predictor)
     with progress_bar("simulate", "{task.description}", elapsed=True) as progress:

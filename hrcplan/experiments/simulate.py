@@ -95,13 +95,14 @@ SCHEMA = "hrcplan.simulate/2"
 CASES = ("no-human", "current", "predicted")
 ORACLE = "oracle"  # an ablation, not one of the paper's cases: the true arm over the next 2 s as the forecast
 IN_MOTION, LEAD_IN = "oracle-in-motion", "oracle-lead-in"  # ablations between the current pose and the oracle
-ONSET_KNOWN_STEPS = {IN_MOTION: 0, LEAD_IN: bounds.LEAD_IN_STEPS}  # how far ahead each is told a reach's onset
+REACH_ABLATIONS = (IN_MOTION, LEAD_IN)  # they need the motion's reach labels
 ABLATIONS = {  # forecasts no predictor makes: yardsticks for what a better one could buy (not paper cases)
     ORACLE: "ablation: the true arm over the next 2 s",
     IN_MOTION: "ablation: the true arm while the reach under way lasts, then held at its end; the pose now held "
                "when no reach is under way (no onset foreseen)",
-    LEAD_IN: f"ablation: as {IN_MOTION}, and told a reach's onset within the {bounds.LEAD_IN_STEPS * DT_S:g} s "
-             "lead-in (the true arm from then on)"}
+    LEAD_IN: f"ablation: as {IN_MOTION}, and told a reach's onset within the lead-in (lead_in_s, by default "
+             f"{bounds.LEAD_IN_STEPS * DT_S:g} s: the generator's longest): the pose now held until the reach "
+             "starts, the true arm from then on"}
 LATENCIES = ("fixed", "measured")
 STEERINGS = ("speed", "monitor")  # how the forecast steers: see Settings.steering
 REACTIONS = ("arm", "separation")  # the events the arm causes: a re-plan for its forecast, the monitor's stop or retreat
@@ -138,7 +139,8 @@ class Settings:
     (``safety_acceleration_rad_s2``, ``safety_jerk_rad_s3``, and the retreats' speed limit
     ``safety_velocity_rad_s``; planned motion keeps ``limits``), and whether (and how far ahead, s) the
     predicted case's monitor counts the forecast arm's approach speed (``predicted_approach_s``; the
-    mean arm's, or with ``predicted_approach_widened`` its capsules widened by the calibrated radius)."""
+    mean arm's, or with ``predicted_approach_widened`` its capsules widened by the calibrated radius), and how
+    far ahead the ``oracle-lead-in`` ablation is told a reach's onset (``lead_in_s``)."""
 
     limits: Limits
     planner: str
@@ -180,6 +182,7 @@ class Settings:
     # T_r + T_s); None: off, the measured speed alone (as in every other case). Measured in the README, not the default
     predicted_approach_s: float | None = None
     predicted_approach_widened: bool = False  # and the forecast's capsules with their calibrated widening (else the mean)
+    lead_in_s: float = bounds.LEAD_IN_STEPS * DT_S  # the oracle-lead-in ablation is told onsets this far ahead (s)
 
     @property
     def safety_limits(self) -> Limits:
@@ -322,6 +325,16 @@ def trial_motions(motion: str, human: HumanSpec, trials: int, seed: int, frames:
     return out, made, moves
 
 
+def check_reach_labels(motion: str, cases: list[str]) -> None:
+    """An InputError if a case of :data:`REACH_ABLATIONS` is asked for a motion without reach labels (a
+    captured file, a dataset without 'moving')."""
+    told = [c for c in cases if c in REACH_ABLATIONS]
+    path = check_motion(motion)
+    if told and path is not None and (path.suffix.lower() != ".npz" or load_moves(path) is None):
+        raise InputError(f"case {told[0]} needs reach labels: motion A or B, or a motion dataset with 'moving'",
+                         key="--cases")
+
+
 def reach_start_s(motion: np.ndarray) -> float | None:
     """When the reach begins (s after the start): the first frame whose wrist is more than
     :data:`REACH_THRESHOLD_M` from its mean over the observed 2 s before the start; None if never."""
@@ -345,7 +358,7 @@ def prediction_widening(pred) -> np.ndarray:
 
 class _Arms:
     """The arm of one trial: the true pose per frame (and its reach labels ``moving`` (T,) bool, which the
-    :data:`ONSET_KNOWN_STEPS` ablations need), and each case's forecast of it."""
+    :data:`REACH_ABLATIONS` need), and each case's forecast of it."""
 
     def __init__(self, motion: np.ndarray, human: HumanSpec, settings: Settings, predictor, seed: int,
                  moving: np.ndarray | None = None):
@@ -371,10 +384,11 @@ class _Arms:
             ahead = self.motion[frame:frame + OBSERVED_STEPS + 1]
             return ArmForecast(t0, np.arange(len(ahead)) * DT_S, ahead, self.radii, self.human.safety_margin,
                                np.zeros((len(ahead), 2)), False)
-        if case in ONSET_KNOWN_STEPS:  # the reach under way known, onsets not (or only within the lead-in)
+        if case in REACH_ABLATIONS:  # the reach under way known, onsets not (or only within the lead-in)
             steps = min(OBSERVED_STEPS, len(self.motion) - 1 - frame)
-            ahead = np.concatenate([now[None], bounds.reach_forecast(self.motion, self.moving, frame, steps,
-                                                                     ONSET_KNOWN_STEPS[case])]) if steps else now[None]
+            told = 0 if case == IN_MOTION else int(round(self.settings.lead_in_s / DT_S))
+            ahead = np.concatenate([now[None], bounds.reach_forecast(self.motion, self.moving, frame, steps, told)]
+                                   ) if steps else now[None]
             return ArmForecast(t0, np.arange(len(ahead)) * DT_S, ahead, self.radii, self.human.safety_margin,
                                np.zeros((len(ahead), 2)), False)
         obs = self.motion[frame - OBSERVED_STEPS + 1:frame + 1]
@@ -925,12 +939,10 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
         raise InputError("the simulation needs a person in the workspace", scene.workspace.path, "human")
     if settings.latency not in LATENCIES:
         raise InputError(f"unknown latency {settings.latency!r}; expected {' or '.join(LATENCIES)}", key="--latency")
+    check_reach_labels(motion, cases)
     motions, made, moves = trial_motions(motion, human, trials, seed, START_FRAME + settings.cycles,
                                          settings.placement_m, settings.heading_rad)
-    told = [c for c in cases if c in ONSET_KNOWN_STEPS]
-    if told and moves is None:
-        raise InputError(f"case {told[0]} needs reach labels: motion A or B, or a motion dataset with 'moving'",
-                         key="--cases")
+
     planner = planning.get_planner(settings.planner, settings.planner_weights)
     links = LinkCapsuleCheck(scene.robot)
     predictor = load_predictor(settings.predictor) if "predicted" in cases else None
@@ -961,7 +973,7 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
                    "collision_free_trials": sum(d["cases"][c]["contact_cycles"] == 0 for d in docs),
                    "completed_trials": sum(d["cases"][c]["completed"] for d in docs)} for c in cases}
     doc = {"schema": SCHEMA, "workspace": str(scene.workspace.path), "motion": motion, "cases": cases,
-           "ablations": {c: ABLATIONS[c] for c in cases if c in ABLATIONS},
+           "ablations": {c: ABLATIONS[c] for c in cases if c in ABLATIONS}, "lead_in_s": settings.lead_in_s,
            "trials": trials, "seed": seed, "planner": settings.planner, "planner_weights": settings.planner_weights,
            "predictor": settings.predictor or "shipped", "rate_hz": 1.0 / DT_S,
            "start_s": START_FRAME * DT_S, "horizon_s": settings.horizon_s,
