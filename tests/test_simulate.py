@@ -947,3 +947,18 @@ def test_a_forecast_of_a_hand_about_to_reach_makes_the_monitor_answer_before_the
     assert monitor.assess(held, 1.0, still, still, (times, staying, narrow)).arm_speed_m_s == 0.0
     widening = np.repeat((0.4 * times)[:, None], 2, axis=1)  # 0.4 m/s of growing uncertainty
     assert monitor.assess(held, 1.0, still, still, (times, staying, widening)).arm_speed_m_s == pytest.approx(0.4, abs=0.02)
+
+
+def test_a_resume_or_rejoin_is_charged_its_wall_time_with_measured_latency():
+    calls = []
+
+    def make(t):
+        calls.append(t)
+        return f"timed from {t}"
+
+    traj, wall, lag = sim.charged(make, 1.0, measured=False)  # fixed latency: instant, as before
+    assert calls == [1.0] and lag == 0.0 and wall > 0.0 and traj == "timed from 1.0"
+    calls.clear()
+    traj, wall, lag = sim.charged(make, 1.0, measured=True)  # timed again from where the robot is once it was ready
+    assert calls == [1.0, 1.0 + wall] and lag == wall > 0.0 and traj == f"timed from {1.0 + wall}"
+    assert sim.charged(lambda t: None, 1.0, measured=True)[::2] == (None, 0.0)

@@ -698,6 +698,18 @@ class _Replanner:
 
 
 # --- the loop -----------------------------------------------------------------------------------------
+def charged(make, t_s: float, measured: bool) -> tuple[Trajectory | None, float, float]:
+    """``make(t)``, a trajectory timed from the robot's state at ``t`` (or None), made at ``t_s``; with
+    ``measured`` latency made again from where the robot is once the first was ready (``t_s`` + its wall
+    time, which is charged). Returns it, the wall time (s) and the simulated latency charged (s)."""
+    wall0 = time.perf_counter()
+    traj = make(t_s)
+    wall = time.perf_counter() - wall0
+    if traj is None or not measured:
+        return traj, wall, 0.0
+    return make(t_s + wall), wall, wall
+
+
 def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, seed: int) -> CaseRun:
     """Simulate one case on one trial's motion (see the module docstring for the policy)."""
     dt, n = DT_S, min(settings.cycles, len(arms.motion) - START_FRAME)
@@ -762,19 +774,20 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         elif env is not None and k >= next_try and not replanner.free(traj, t, env, static=False):
             reason, soft, wide = "arm", True, True  # in the arm's envelope: a way round it if there is one, else on
         else:
+            measured, ahead = settings.latency == "measured", traj.waypoints_after(t)
             if slowed and k % RESUME_EVERY == 0:  # back to full speed once that is free again
-                ahead = traj.waypoints_after(t)
-                full = replanner.timed(np.vstack([q, ahead]), traj, t,
-                                       replanner.spacetime(replanner.steering(fc, wide=True), settings.planning_padding_m / 2),
-                                       gentle=True) if len(ahead) else None  # no hurry: timed gently
+                steer = replanner.spacetime(replanner.steering(fc, wide=True), settings.planning_padding_m / 2)
+                full, wall, lag = charged(lambda ts: replanner.timed(np.vstack([q, ahead]), traj, ts, steer, gentle=True),
+                                          t, measured) if len(ahead) else (None, 0.0, 0.0)  # no hurry: timed gently
                 if full is not None:
-                    traj, slowed = full, False
-                    run.events.append(Event(t, "resume", "plan", 0.0, 0.0))
+                    traj, slowed, busy_until = full, False, t + lag
+                    run.events.append(Event(t, "resume", "plan", wall, lag))
             elif settings.steering == "monitor" and fc is not None and k % RESUME_EVERY == 0:
-                direct = replanner.rejoined(fc, traj, t)  # a way round taken earlier: straight on once free
+                # a way round taken earlier: straight on once free
+                direct, wall, lag = charged(lambda ts: replanner.rejoined(fc, traj, ts), t, measured)
                 if direct is not None:
-                    traj = direct
-                    run.events.append(Event(t, "resume", "plan", 0.0, 0.0))
+                    traj, busy_until = direct, t + lag
+                    run.events.append(Event(t, "resume", "plan", wall, lag))
             continue
         nominal = 0.0 if not run.events else settings.planning_latency_s
         cont = replanner.continuation(traj, t, hard)
