@@ -962,3 +962,15 @@ def test_a_resume_or_rejoin_is_charged_its_wall_time_with_measured_latency():
     traj, wall, lag = sim.charged(make, 1.0, measured=True)  # timed again from where the robot is once it was ready
     assert calls == [1.0, 1.0 + wall] and lag == wall > 0.0 and traj == f"timed from {1.0 + wall}"
     assert sim.charged(lambda t: None, 1.0, measured=True)[::2] == (None, 0.0)
+
+
+def test_the_onset_to_arrival_bounds_what_a_forecast_foreseeing_no_onset_can_lead():
+    moving = np.zeros(sim.START_FRAME + 200, bool)
+    moving[sim.START_FRAME - 5:sim.START_FRAME + 10] = True  # under way at the start: not an onset after it
+    moving[sim.START_FRAME + 40:sim.START_FRAME + 70] = True  # 1.6 s
+    moving[sim.START_FRAME + 100:sim.START_FRAME + 130] = True  # 4.0 s
+    onsets, blind = sim.onset_to_arrival_s(moving, 4.5)
+    assert onsets == pytest.approx([1.6, 4.0]) and blind == pytest.approx(0.5)  # the reach that brings the arm
+    assert sim.onset_to_arrival_s(moving, 3.0)[1] == pytest.approx(1.4)
+    assert sim.onset_to_arrival_s(moving, 1.0)[1] is None and sim.onset_to_arrival_s(moving, None)[1] is None
+    assert sim.onset_to_arrival_s(None, 4.5) == (None, None)

@@ -58,6 +58,10 @@ def table(doc: dict) -> Table:
         t.add_row(label, *cells)
     for key, label in (("collision_free_trials", "collision-free trials"), ("completed_trials", "completed trials")):
         t.add_row(label, *[f"{doc['summary'][c][key]}/{doc['trials']}" for c in doc["cases"]])
+    blind = doc.get("onset_to_arrival_s") or {}
+    if blind.get("n"):  # what bounds the lead of a forecast that foresees no onset
+        t.caption = (f"arrival - onset of the reach that brings the arm (the most lead a forecast foreseeing no onset "
+                     f"can have): median {blind['median']:.2f} s (n={blind['n']})")
     return t
 
 

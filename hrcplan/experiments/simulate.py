@@ -870,6 +870,18 @@ def task_plan(scene: Scene, settings: Settings, planner, seed: int) -> Trajector
     return _Replanner(scene, settings, planner).plan(None, hold, 0.0, _seed(seed, 0), hold.waypoints_after(0.0))[0]
 
 
+def onset_to_arrival_s(moving: np.ndarray | None, arrival: float | None) -> tuple[list[float] | None, float | None]:
+    """The reach transports' onsets (s after the start) in the labels ``moving`` (T,) bool, and ``arrival``
+    (s) minus the last of them at or before it: the most a forecast that foresees no onset can react
+    ahead of the arm (it knows nothing of the reach that brings the arm before that reach starts).
+    None where the labels, the arrival or such an onset are missing."""
+    if moving is None:
+        return None, None
+    onsets = [float((f - START_FRAME) * DT_S) for f in bounds.reach_starts(moving) if f >= START_FRAME]
+    before = [o for o in onsets if arrival is not None and o <= arrival + 1e-9]
+    return onsets, (arrival - before[-1] if before else None)
+
+
 def reaction_lead_s(run: CaseRun, arrival: float | None) -> float | None:
     """``arrival`` (s, see :func:`arrival_s` of the trial's :func:`task_plan`) minus the time of the first
     re-plan the arm caused; positive: the robot reacted before the arm arrived. None if either is missing."""
@@ -976,7 +988,9 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
         runs.append(by_case)
         if i == 0:
             record = replay(by_case, m, human)
-        docs.append({"trial": i, **made[i], "reach_start_s": reach, "cases": metrics})
+        onsets, blind = onset_to_arrival_s(None if moves is None else moves[i], arrival)
+        docs.append({"trial": i, **made[i], "reach_start_s": reach, "reach_onsets_s": onsets,
+                     "onset_to_arrival_s": blind, "cases": metrics})
         if sink is not None:
             sink.write(to_json(docs[-1]) + "\n")
             sink.flush()
@@ -1004,5 +1018,6 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
            "steer_spread": settings.steer_spread_share,
            "steer_widened_s": settings.steer_widened_s, "envelope_s": settings.envelope_s, "yield_scale": settings.yield_scale,
            "yield_gain_s": settings.yield_gain_s, "yield_wait_s": settings.yield_wait_s, "summary": summary,
+           "onset_to_arrival_s": summarise([d["onset_to_arrival_s"] for d in docs]),
            "per_trial": docs, "replay": {"trial": 0, **record}}
     return doc, runs, motions

@@ -26,7 +26,7 @@ DWELL_EDGES = (10, 20, 30, 40, 50)  # frames since the last reach frame (0.4 s b
 WEISZFELD_ITERATIONS = 30
 
 
-def _reach_starts(moving: np.ndarray) -> np.ndarray:
+def reach_starts(moving: np.ndarray) -> np.ndarray:
     """The first frames of the reaches in the labels ``moving`` (T,) bool."""
     return np.flatnonzero(moving & ~np.r_[False, moving[:-1]])
 
@@ -38,7 +38,7 @@ def window_clock(moving: np.ndarray, observed: int, stride: int, length: int
     next reach's first frame (a large number if none follows) and the dwell clock (frames since the
     last reach frame, ``observed`` if none in the observation)."""
     moving = np.asarray(moving, bool)
-    starts = _reach_starts(moving)
+    starts = reach_starts(moving)
     under_way, delay, dwell = [], [], []
     for s in range(0, len(moving) - length + 1, stride):
         now = s + observed - 1
@@ -81,7 +81,7 @@ def plan_oracle(traj: np.ndarray, moving: np.ndarray, now: int, horizon: int, pr
         end = now + (ends[0] if len(ends) else horizon)
         idx = np.minimum(np.arange(now + 1, now + horizon + 1), end)
         return traj[np.minimum(idx, last)]
-    starts = _reach_starts(moving)
+    starts = reach_starts(moving)
     later = starts[starts > now]
     if not len(later):
         return np.repeat(traj[now][None], horizon, axis=0)
@@ -102,7 +102,7 @@ def told_onset(moving: np.ndarray, now: int, horizon: int, exact_within: int, pr
     moving = np.asarray(moving, bool)
     if moving[now]:
         return prior
-    starts = _reach_starts(moving)
+    starts = reach_starts(moving)
     later = starts[starts > now]
     if len(later) and later[0] - now <= min(exact_within, horizon):
         return np.eye(horizon + 1)[later[0] - now - 1]
