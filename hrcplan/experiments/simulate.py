@@ -6,7 +6,7 @@ the mean of its K Monte Carlo samples widened by the calibrated radius; the hori
 Ablations (:data:`ABLATIONS`, not paper cases) replace the forecast by what no predictor knows: the
 true next 2 s (``oracle``), or the true arm only while the reach under way lasts (``oracle-in-motion``,
 :func:`hrcplan.human.bounds.reach_forecast`: no onset foreseen) and also from an onset within the
-0.4 s lead-in (``oracle-lead-in``); none is widened.
+lead-in (``oracle-lead-in``, ``Settings.lead_in_s``: 0.4 s by default); none is widened.
 
 The loop runs at the 25 Hz observation rate. Each cycle the robot's position on its trajectory is
 measured against the TRUE arm (real radii, no margin). In every case that senses the person, a speed
@@ -50,7 +50,8 @@ way before stopping (a robot stopped where the arm is going waits long); and a r
 goes straight to the goal, gently, once that is free and :data:`REJOIN_GAIN_S` sooner.
 
 Re-planning (time counts). A plan costs ``planning_latency_s`` of simulated time (``latency`` "fixed",
-the deterministic default) or its measured wall time, but never less ("measured"). During it the
+the deterministic default) or its measured wall time, but never less ("measured"; a resume to full
+speed or a rejoin, free with "fixed", then costs its wall time too). During it the
 robot keeps its trajectory if that is free of the hard part, else it stops at once (jerk-limited) —
 unless the arm is forecast to come at the stopped robot sooner than at the moving one. The re-plan
 starts from the robot's state when the plan is ready; every candidate trajectory is time-
