@@ -28,8 +28,12 @@ ones say nothing) in each held-out workspace:
   its branches followed a side, waited and joined at any two nodes (:data:`PREVIOUS_PHASE`);
 - BFMT* stopped at +10 % of graph's EE path length (the paper's rule, ``harness.ThresholdRule``),
   RRT and RRT-Connect at their first solution, RRT* given ten times graph's planning time;
-- ``rrtconnect_shortcut``: RRT-Connect's path given the graph planner's shortcutting (the same
-  random shortcut attempts and contraction), its time RRT-Connect's plus the shortcutting's.
+- ``rrtconnect_shortcut``: RRT-Connect's path given one pass of the graph planner's random shortcuts
+  at the planning resolution (the same number of attempts, then contraction), its time RRT-Connect's
+  plus the shortcutting's; no contraction before and no second pass where the core's finer check
+  rejects a shortcut (that fails the run), so it is *not* the graph's post-processing;
+- ``rrtconnect_same_post``: RRT-Connect's path given exactly the graph planner's post-processing
+  (:func:`graph_post_rrtconnect`): the same shortcutting for both, the EE comparison the issue asks for.
 
 With --person every held-out workspace gets a person across the workstation (seeded, motion A or
 B) and the checker the arm now and the shipped predictor's 5 Monte Carlo samples at each step up to
@@ -62,7 +66,7 @@ from hrcplan import planning, workspace
 from hrcplan.errors import InputError
 from hrcplan.experiments import harness
 from hrcplan.io import console, emit_json
-from hrcplan.paths import shortcut
+from hrcplan.paths import contract, shortcut
 from hrcplan.scenarios import scenarios
 from hrcplan.scene import load_scene
 from hrcplan.workspace import MAX_TIME_LIMIT_S
@@ -134,6 +138,25 @@ def shortcut_rrtconnect(run: harness.Run, checker, seed: int, graph: GraphPlanne
     return {"success": ok, "planning_time_s": elapsed, "ee_path_length_m": length}
 
 
+def graph_post_rrtconnect(run: harness.Run, checker, seed: int, graph: GraphPlanner, resolution: float) -> dict:
+    """RRT-Connect's path given exactly the graph planner's post-processing: the contraction its repair
+    makes, then :meth:`GraphPlanner.shorten` (shortcuts at the planning resolution and, where the core's
+    finer check rejects them, again at that resolution), re-validated by the core."""
+    out = run.outcome
+    if not out.success:
+        return {"success": False, "planning_time_s": out.result.planning_time_s, "ee_path_length_m": float("nan")}
+    t = time.perf_counter()
+    validity = planning.Validity(checker)
+    problem = planning.PlanningProblem(checker, out.result.path[0], out.result.path[-1], 1.0, seed, None, resolution)
+    fine = planning.validation_resolution(problem)
+    path, bad = graph.shorten(contract(out.result.path, validity, resolution), validity, resolution, fine,
+                              np.random.default_rng(seed))
+    elapsed = out.result.planning_time_s + time.perf_counter() - t
+    ok = not bad and planning.validate_result(problem, planning.PlanResult(path, True, elapsed)).valid
+    length = planning.ee_path_length(checker.robot, path, fine) if ok else float("nan")
+    return {"success": ok, "planning_time_s": elapsed, "ee_path_length_m": length}
+
+
 PREVIOUS_PHASE = {"follow": 0, "wait": False, "join": False}  # --previous-planner: the neural phase before them
 LABELS = {"graph": "graph (with repair)",
           "graph_previous": "graph without following a side, waiting and joining the branches (--previous-planner)",
@@ -141,7 +164,9 @@ LABELS = {"graph": "graph (with repair)",
           "graph_straight_noise": "ablation: straight step and the same random candidates only",
           "graph_baseline": "graph with the baseline weights (--baseline-weights)",
           "bfmt": "BFMT* (stopped at +10 % of graph's EE length)", "rrt": "RRT", "rrtconnect": "RRT-Connect",
-          "rrtstar": "RRT* (10x graph's time)", "rrtconnect_shortcut": "RRT-Connect + graph's shortcutting"}
+          "rrtstar": "RRT* (10x graph's time)",
+          "rrtconnect_shortcut": "RRT-Connect + one shortcut pass at the planning resolution (graph's attempts)",
+          "rrtconnect_same_post": "RRT-Connect + graph's post-processing (contraction, shortcut, fine re-shortcut)"}
 
 
 def write_card_section(args, summary: dict, ratios: dict, queries: set, filtered: dict) -> None:
@@ -335,6 +360,8 @@ def run_all(args) -> tuple[list[dict], dict]:
                 rows.append({**base, "planner": name, **run.fields()})
             rows.append({**base, "planner": "rrtconnect_shortcut",
                          **shortcut_rrtconnect(runs["rrtconnect"], checker, seed, graph, res)})
+            rows.append({**base, "planner": "rrtconnect_same_post",
+                         **graph_post_rrtconnect(runs["rrtconnect"], checker, seed, graph, res)})
             console.print(f"{ws.name} #{k}: " + " ".join(
                 f"{n} {'ok' if r.outcome.success else 'FAIL'}{'*' if r.outcome.result.stats.get('neural_only') else ''}"
                 f" {r.outcome.result.planning_time_s:.3f}s" for n, r in runs.items()), highlight=False)
@@ -347,7 +374,7 @@ def report(args, rows: list[dict], filtered: dict) -> None:
         console.print("no query: the chosen workspaces gave no start/goal pair", highlight=False)
         raise SystemExit(1)
     names = [n for n in list(PLANNERS[:3]) + ["graph_previous", "graph_baseline"] + list(PLANNERS[3:])
-             + ["rrtstar", "rrtconnect_shortcut"] if any(x["planner"] == n for x in rows)]
+             + ["rrtstar", "rrtconnect_shortcut", "rrtconnect_same_post"] if any(x["planner"] == n for x in rows)]
     solved = {(x["workspace"], x["scenario"]) for x in rows if x["success"]}
     queries = {(x["workspace"], x["scenario"]) for x in rows}
     summary = {}
@@ -403,12 +430,15 @@ def report(args, rows: list[dict], filtered: dict) -> None:
         "time_vs_bfmt": g["median_planning_time_s"] / summary["bfmt"]["median_planning_time_s"],
         "ee_vs_rrtstar_10x_time": g["median_ee_path_length_m"] / summary["rrtstar"]["median_ee_path_length_m"],
         "ee_vs_rrtconnect_shortcut": g["median_ee_path_length_m"] / summary["rrtconnect_shortcut"]["median_ee_path_length_m"],
+        **({"ee_vs_rrtconnect_same_post":
+            g["median_ee_path_length_m"] / summary["rrtconnect_same_post"]["median_ee_path_length_m"]}
+           if "rrtconnect_same_post" in summary else {}),  # outputs before the row have no such runs
     }
     # paired: the same scenarios solved by both
     by = {(x["workspace"], x["scenario"], x["planner"]): x for x in rows}
     pairs = [(by[(w, k, "graph")], by[(w, k, o)]) for (w, k, p) in by if p == "graph"
-             for o in ("rrtstar", "rrtconnect_shortcut")]
-    for other in ("rrtstar", "rrtconnect_shortcut"):
+             for o in ("rrtstar", "rrtconnect_shortcut", "rrtconnect_same_post") if (w, k, o) in by]
+    for other in ("rrtstar", "rrtconnect_shortcut", "rrtconnect_same_post")[:2 + ("rrtconnect_same_post" in summary)]:
         both = [(a["ee_path_length_m"], b["ee_path_length_m"]) for a, b in pairs
                 if b["planner"] == other and a["success"] and b["success"]]
         ratios[f"paired_median_ee_ratio_vs_{other}"] = median([a / b for a, b in both])

@@ -49,10 +49,18 @@ class Deadline:
 
 class TimedValidity:
     """The problem's :class:`~hrcplan.planning.Validity` (same answers) that stops at ``deadline``:
-    past it every state, motion or path check answers False (not proven valid)."""
+    past it every state, motion or path check answers False (not proven valid).
+
+    Motion answers are remembered (endpoints and resolution exactly as asked), so a motion asked
+    again (a contraction's motions re-checked by repair, the tips that did not move) costs no
+    samples; an answer the deadline cut short is not remembered. ``motions_checked`` and
+    ``motions_remembered`` count the motions checked and those answered from memory."""
 
     def __init__(self, validity: Validity, deadline: Deadline):
         self.validity, self.deadline = validity, deadline
+        self._motions: dict[tuple[bytes, bytes, float], bool] = {}
+        self.motions_checked = 0
+        self.motions_remembered = 0
 
     def valid_batch(self, qs: np.ndarray) -> np.ndarray:
         """Flags (N,) for the rows of ``qs`` (N, dof) rad, checked MAX_BATCH at a time; False from
@@ -69,9 +77,19 @@ class TimedValidity:
         """The straight motion q0 -> q1 at ``resolution_rad``, checked spread first like the core's
         (batches of FIRST_BATCH, growing BATCH_GROWTH times but at most MAX_BATCH); False at the first
         invalid batch or when the deadline passes before every sample was checked."""
+        q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
+        key = (q0.tobytes(), q1.tobytes(), float(resolution_rad))
+        known = self._motions.get(key)
+        if known is not None:
+            self.motions_remembered += 1
+            return known and not self.deadline.passed()
+        self.motions_checked += 1
         qs = CollisionChecker.interpolate(q0, q1, resolution_rad)
-        return all(not self.deadline.passed() and self.validity.all_valid(qs[batch])
-                   for batch in spread_batches(len(qs), MAX_BATCH))
+        ok = all(not self.deadline.passed() and self.validity.all_valid(qs[batch])
+                 for batch in spread_batches(len(qs), MAX_BATCH))
+        if ok or not self.deadline.reached:
+            self._motions[key] = ok
+        return ok
 
     def first_invalid(self, path: np.ndarray, resolution_rad: float) -> int | None:
         """Index of the first segment of ``path`` (L, dof) not proven valid in time, or None."""

@@ -376,17 +376,7 @@ class GraphPlanner:
         stats["neural_waypoints"] = len(path) - 2
         path = self._repair(path, proposals, checker, resolution_rad, deadline, stats, problem)
         if path is not None:
-            deadline.enter("shortcut")
-            short = shortcut(path, checker, resolution_rad, rng, self.shortcut_attempts)
-            deadline.enter("final check")
-            bad = checker.first_invalid(short, fine) is not None
-            if bad and self.fine_shortcut:
-                # a shortcut only the core's finer check rejects: shortcut again at that resolution
-                deadline.enter("shortcut")
-                short = shortcut(path, checker, fine, rng, self.shortcut_attempts)
-                deadline.enter("final check")
-                bad = checker.first_invalid(short, fine) is not None
-            path = short
+            path, bad = self.shorten(path, checker, resolution_rad, fine, rng, deadline.enter)
             if bad:  # close what only the core's check would see
                 path = self._repair(path, proposals, checker, fine, deadline, stats, problem)
         stats["network_calls"] = proposals.calls
@@ -396,6 +386,27 @@ class GraphPlanner:
         stats["neural_only_with_random"] = unrepaired  # the branches connected, random steps allowed
         stats["neural_only"] = unrepaired and stats["random_steps"] == 0  # every step from the proposer
         return self._result(path, t0, deadline, stats)
+
+    def shorten(self, path: np.ndarray, checker, resolution_rad: float, fine: float, rng: np.random.Generator,
+                enter: Callable[[str], None] = lambda phase: None) -> tuple[np.ndarray, bool]:
+        """The planner's shortcutting of ``path`` (L, dof), whose motions are valid at ``resolution_rad``:
+        ``shortcut_attempts`` seeded random shortcuts and contraction there, then the check at the core's
+        ``fine`` resolution; if that rejects the result (and ``fine_shortcut``), the same again at
+        ``fine`` from ``path``. Returns the shortened path and whether it still fails the fine check.
+        ``checker`` checks motions and paths (``motion_valid``, ``first_invalid``); ``enter(phase)``
+        names the phase running. The benchmark gives RRT-Connect's paths the same (after the contraction
+        the planner's repair makes first)."""
+        enter("shortcut")
+        short = shortcut(path, checker, resolution_rad, rng, self.shortcut_attempts)
+        enter("final check")
+        bad = checker.first_invalid(short, fine) is not None
+        if bad and self.fine_shortcut:
+            # a shortcut only the core's finer check rejects: shortcut again at that resolution
+            enter("shortcut")
+            short = shortcut(path, checker, fine, rng, self.shortcut_attempts)
+            enter("final check")
+            bad = checker.first_invalid(short, fine) is not None
+        return short, bad
 
     def _result(self, path: np.ndarray | None, t0: float, deadline: Deadline, stats: dict) -> PlanResult:
         """The answer: ``path`` (L, dof) is a success (every motion of it was proven valid in time),
