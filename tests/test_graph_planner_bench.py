@@ -157,3 +157,30 @@ def test_the_previous_planner_runs_the_neural_phase_without_any_of_its_new_rules
     shipped, previous = GraphPlanner().phase_options, GraphPlanner(**bench.PREVIOUS_PHASE).phase_options
     changed = {k for k in shipped if shipped[k] != previous[k]}
     assert changed == {"follow", "wait", "join"} and not any(previous[k] for k in changed)
+
+
+def test_rrtconnect_gets_exactly_the_graph_planner_s_post_processing(monkeypatch):
+    """The row rrtconnect_same_post runs GraphPlanner.shorten on RRT-Connect's contracted path (with the
+    fine re-shortcut the one-pass row lacks), so the EE comparison gives both the same shortcutting."""
+    from hrcplan import planning, workspace
+    from hrcplan.experiments import harness
+    from hrcplan_gnn.planner import GraphPlanner
+
+    ws = workspace.load(next(p for p in harness.shipped_workspaces("static") if p.stem == "03_boxes"))
+    checker = bench.person_checker(ws, None, "samples")
+    start, goal = np.array(ws.task.start), np.array(ws.task.goal)
+    (run,) = harness.run_scenario(["rrtconnect"], planning.get_planner, checker, start, goal, 5.0, 0,
+                                  ws.planning.resolution_rad)
+    assert run.outcome.success
+    graph, calls = GraphPlanner(), []
+    real = GraphPlanner.shorten
+
+    def shorten(self, path, *args, **kwargs):
+        calls.append(path)
+        return real(self, path, *args, **kwargs)
+
+    monkeypatch.setattr(GraphPlanner, "shorten", shorten)
+    row = bench.graph_post_rrtconnect(run, checker, 0, graph, ws.planning.resolution_rad)
+    assert len(calls) == 1 and len(calls[0]) <= len(run.outcome.result.path)  # contracted first
+    assert row["success"] and row["ee_path_length_m"] <= run.fields()["ee_path_length_m"] + 1e-9
+    assert row["planning_time_s"] > run.outcome.result.planning_time_s

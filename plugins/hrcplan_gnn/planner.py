@@ -77,13 +77,27 @@ def limit_step(d: np.ndarray, max_step: float) -> np.ndarray:
     return d * np.minimum(1.0, max_step / np.maximum(np.abs(d).max(-1, keepdims=True), 1e-12))
 
 
+class _Kinematics:
+    """A robot's ``dof`` and ``joint_positions`` (what :func:`state_features` asks), remembered per
+    configuration: the tips are asked about again and again (as each other's target, on retries)."""
+
+    def __init__(self, robot):
+        self.robot, self.dof, self._known = robot, robot.dof, {}
+
+    def joint_positions(self, q: np.ndarray) -> np.ndarray:
+        key = np.asarray(q, float).tobytes()
+        if key not in self._known:
+            self._known[key] = self.robot.joint_positions(q)
+        return self._known[key]
+
+
 class _Proposals:
     """Ranked candidate steps for branch tips on one scene: the network's hypotheses in the order of
     its scores, or (ablation) the straight step; then random steps around the first."""
 
     def __init__(self, net: NumpyPlannerNet, scene: SceneGraph, robot, proposer: str, perturbations: int,
                  rng: np.random.Generator, match_candidates: bool = True):
-        self.net, self.robot, self.proposer, self.rng = net, robot, proposer, rng
+        self.net, self.robot, self.proposer, self.rng = net, _Kinematics(robot), proposer, rng
         self.max_step = net.config.max_step_rad
         self.hypotheses = net.config.hypotheses
         self.perturbations = perturbations
