@@ -65,3 +65,12 @@ def test_the_proposer_computes_each_configuration_s_joint_positions_once():
         np.testing.assert_array_equal(state_features(kin, q, goal), expected[0])
         np.testing.assert_array_equal(state_features(kin, goal, q), expected[1])
     assert len(calls) == 2  # once per configuration
+
+
+def test_a_remembered_answer_past_the_deadline_still_records_that_the_time_ran_out():
+    validity, clock = _Counting(), _Clock()
+    checker = TimedValidity(validity, Deadline(1.0, clock))
+    blocked = (np.array([-0.5, 0.0]), np.array([0.5, 0.0]))
+    assert not checker.motion_valid(*blocked, 0.01)
+    clock.t = 2.0
+    assert not checker.motion_valid(*blocked, 0.01) and checker.deadline.reached

@@ -77,12 +77,14 @@ class TimedValidity:
         """The straight motion q0 -> q1 at ``resolution_rad``, checked spread first like the core's
         (batches of FIRST_BATCH, growing BATCH_GROWTH times but at most MAX_BATCH); False at the first
         invalid batch or when the deadline passes before every sample was checked."""
+        if self.deadline.passed():  # asked first, as before every batch: it records that the time ran out
+            return False
         q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
         key = (q0.tobytes(), q1.tobytes(), float(resolution_rad))
         known = self._motions.get(key)
         if known is not None:
             self.motions_remembered += 1
-            return known and not self.deadline.passed()
+            return known
         self.motions_checked += 1
         qs = CollisionChecker.interpolate(q0, q1, resolution_rad)
         ok = all(not self.deadline.passed() and self.validity.all_valid(qs[batch])
