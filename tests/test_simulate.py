@@ -274,6 +274,60 @@ def test_each_case_forecasts_what_it_knows(scene):
     assert np.allclose(oracle.times_s, np.arange(51) * DT_S) and sim.parse_cases("oracle,current") == ["oracle", "current"]
 
 
+def test_the_reach_ablations_know_the_reach_under_way_not_its_onset(scene):
+    from hrcplan.human.motions import synthetic_motion
+
+    human = scene.workspace.human
+    motion, moving = synthetic_motion("A", human, 3, 16.0, with_moves=True)
+    arms = sim._Arms(motion, human, sim.Settings(LIMITS, "rrtconnect"), None, 0, moving)
+    onset = int(np.flatnonzero(moving)[0])
+    end = onset + int(np.argmin(moving[onset:]))  # the first frame after the reach
+    for frame, knows in ((onset - 5, {sim.LEAD_IN}), (onset - 15, set()), (onset + 3, {sim.IN_MOTION, sim.LEAD_IN})):
+        oracle = arms.forecast(sim.ORACLE, frame).joints
+        for case in (sim.IN_MOTION, sim.LEAD_IN):
+            fc = arms.forecast(case, frame)
+            assert not fc.holds and fc.joints.shape == oracle.shape and not fc.widen.any()
+            # the truth to the reach's end; or the pose now until the onset, the truth from then on
+            told = slice(0, end - frame) if frame >= onset else slice(onset - frame, None)
+            if case in knows:
+                assert np.allclose(fc.joints[told], oracle[told]) and not np.allclose(fc.joints, fc.joints[0])
+                assert frame >= onset or np.allclose(fc.joints[:onset - frame], motion[frame])
+            else:  # no reach foreseen: the pose now, held
+                assert np.allclose(fc.joints, motion[frame]) and not np.allclose(oracle, motion[frame])
+    told = sim._Arms(motion, human, sim.Settings(LIMITS, "rrtconnect", lead_in_s=0.8), None, 0, moving)
+    early = told.forecast(sim.LEAD_IN, onset - 15).joints  # told 0.8 s ahead: 15 steps before is known
+    assert np.allclose(early[15:], arms.forecast(sim.ORACLE, onset - 15).joints[15:])
+    assert sim.parse_cases("oracle-lead-in,current,oracle-in-motion") == [sim.LEAD_IN, "current", sim.IN_MOTION]
+    assert set(sim.ABLATIONS) == {sim.ORACLE, sim.IN_MOTION, sim.LEAD_IN}
+    _, _, moves = sim.trial_motions("A", human, 2, 0, 600)
+    assert [m.dtype for m in moves] == [bool, bool] and all(len(m) == 600 and m.any() for m in moves)
+
+
+def test_a_reach_ablation_without_reach_labels_is_one_line(cli, tmp_path):
+    from hrcplan.human.motions import synthetic_motion
+
+    captured = tmp_path / "arm.csv"
+    np.savetxt(captured, synthetic_motion("A", seed=0, duration_s=4.0).reshape(-1, 9), delimiter=",")
+    out = tmp_path / "t.jsonl"
+    r = cli("simulate", DISASSEMBLY, "--motion", str(captured), "--cases", "current,oracle-in-motion",
+            "--planner", "rrtconnect", "--jsonl", str(out))
+    assert r.code == 2 and "oracle-in-motion needs reach labels" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+    r = cli(*RUN, "--lead-in", "2.5")
+    assert r.code == 2 and "--lead-in" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_the_ablations_are_labelled_in_json_and_table(cli):
+    r = cli("simulate", DISASSEMBLY, "--motion", "A", "--horizon", "1", "--planner", "rrtconnect",
+            "--cases", "current,oracle-in-motion,oracle-lead-in", "--lead-in", "0.6")
+    assert r.code == 0, r.stderr
+    doc = r.json()
+    assert set(doc["ablations"]) == {sim.IN_MOTION, sim.LEAD_IN} and doc["lead_in_s"] == 0.6
+    assert all(d.startswith("ablation: ") for d in doc["ablations"].values())
+    header = [line for line in r.stderr.splitlines() if "(ablation)" in line]  # each ablation's column is marked
+    assert len(header) == 1 and header[0].count("(ablation)") == 2
+
+
 def test_metrics_of_a_hand_made_run(scene):
     n = 30
     q = np.tile(scene.start, (n, 1))
@@ -305,8 +359,8 @@ def test_reach_start_is_where_the_wrist_leaves_its_spot():
 
 def test_trials_place_the_person_rigidly_and_differently(scene):
     human = scene.workspace.human
-    motions, made = sim.trial_motions("B", human, 3, 5, 120, placement_m=0.05, heading_rad=0.15)
-    same, _ = sim.trial_motions("B", human, 3, 5, 120)
+    motions, made, _ = sim.trial_motions("B", human, 3, 5, 120, placement_m=0.05, heading_rad=0.15)
+    same, _, _ = sim.trial_motions("B", human, 3, 5, 120)
     for m, base, info in zip(motions, same, made):
         assert np.allclose(np.linalg.norm(np.diff(m, axis=1), axis=-1), np.linalg.norm(np.diff(base, axis=1), axis=-1))
         assert np.abs(np.array(info["shift_xy_m"])).max() <= 0.05 and abs(info["heading_rad"]) <= 0.15
@@ -893,3 +947,30 @@ def test_a_forecast_of_a_hand_about_to_reach_makes_the_monitor_answer_before_the
     assert monitor.assess(held, 1.0, still, still, (times, staying, narrow)).arm_speed_m_s == 0.0
     widening = np.repeat((0.4 * times)[:, None], 2, axis=1)  # 0.4 m/s of growing uncertainty
     assert monitor.assess(held, 1.0, still, still, (times, staying, widening)).arm_speed_m_s == pytest.approx(0.4, abs=0.02)
+
+
+def test_a_resume_or_rejoin_is_charged_its_wall_time_with_measured_latency():
+    calls = []
+
+    def make(t):
+        calls.append(t)
+        return f"timed from {t}"
+
+    traj, wall, lag = sim.charged(make, 1.0, measured=False)  # fixed latency: instant, as before
+    assert calls == [1.0] and lag == 0.0 and wall > 0.0 and traj == "timed from 1.0"
+    calls.clear()
+    traj, wall, lag = sim.charged(make, 1.0, measured=True)  # timed again from where the robot is once it was ready
+    assert calls == [1.0, 1.0 + wall] and lag == wall > 0.0 and traj == f"timed from {1.0 + wall}"
+    assert sim.charged(lambda t: None, 1.0, measured=True)[::2] == (None, 0.0)
+
+
+def test_the_onset_to_arrival_bounds_what_a_forecast_foreseeing_no_onset_can_lead():
+    moving = np.zeros(sim.START_FRAME + 200, bool)
+    moving[sim.START_FRAME - 5:sim.START_FRAME + 10] = True  # under way at the start: not an onset after it
+    moving[sim.START_FRAME + 40:sim.START_FRAME + 70] = True  # 1.6 s
+    moving[sim.START_FRAME + 100:sim.START_FRAME + 130] = True  # 4.0 s
+    onsets, blind = sim.onset_to_arrival_s(moving, 4.5)
+    assert onsets == pytest.approx([1.6, 4.0]) and blind == pytest.approx(0.5)  # the reach that brings the arm
+    assert sim.onset_to_arrival_s(moving, 3.0)[1] == pytest.approx(1.4)
+    assert sim.onset_to_arrival_s(moving, 1.0)[1] is None and sim.onset_to_arrival_s(moving, None)[1] is None
+    assert sim.onset_to_arrival_s(None, 4.5) == (None, None)

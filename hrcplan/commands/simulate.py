@@ -48,7 +48,7 @@ def table(doc: dict) -> Table:
                     f"latency {doc['latency']}")
     t.add_column("metric")
     for case in doc["cases"]:
-        t.add_column(case, justify="right")
+        t.add_column(case + (" (ablation)" if case in doc.get("ablations", {}) else ""), justify="right")
     for key, label, fmt in ROWS:
         cells = []
         for case in doc["cases"]:
@@ -58,6 +58,10 @@ def table(doc: dict) -> Table:
         t.add_row(label, *cells)
     for key, label in (("collision_free_trials", "collision-free trials"), ("completed_trials", "completed trials")):
         t.add_row(label, *[f"{doc['summary'][c][key]}/{doc['trials']}" for c in doc["cases"]])
+    blind = doc.get("onset_to_arrival_s") or {}
+    if blind.get("n"):  # what bounds the lead of a forecast that foresees no onset
+        t.caption = (f"arrival - onset of the reach that brings the arm (the most lead a forecast foreseeing no onset "
+                     f"can have): median {blind['median']:.2f} s (n={blind['n']})")
     return t
 
 
@@ -65,7 +69,9 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
              motion: str = typer.Option(..., "--motion", help="A, B, a captured motion file ('-': text on standard "
                                         "input) or a motion dataset .npz"),
              cases: str = typer.Option(",".join(sim.CASES), "--cases", help="comma-separated: " + ", ".join(sim.CASES)
-                                 + f" (and {sim.ORACLE}: the true future arm, an ablation)"),
+                                 + "; and forecasts no predictor makes (ablations): " + "; ".join(
+                                     f"{c}: {d.removeprefix('ablation: ')}" for c, d in sim.ABLATIONS.items())
+                                 + " (these two: motion A, B or a dataset with reach labels)"),
              trials: int = typer.Option(1, "--trials", help="trials (synthetic motions: one generator seed each)"),
              seed: int = typer.Option(0, "--seed", **options.SEED, help="random seed: trial motions, predictor samples, planners"),
              planner: Optional[str] = typer.Option(None, "--planner",
@@ -116,6 +122,9 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
                                             "or planned round if that is free of it (never stopped for it); at most "
                                             "0.5 (the default, the steering forecast's own) it is off; 1.0 is measured "
                                             "in the README, s"),
+             lead_in: float = typer.Option(sim.Settings.lead_in_s, "--lead-in", callback=options.bounded(0.0, 2.0, " s"),
+                                           help=f"the {sim.LEAD_IN} ablation is told a reach's onset this far ahead "
+                                           "(default: the synthetic motions' longest lead-in), s"),
              horizon: float = typer.Option(14.0, "--horizon", callback=options.bounded(0.0, 3_600.0, " s", low_open=True),
                                            help="simulated time after the robot starts, s"),
              jsonl: Optional[Path] = typer.Option(None, "--jsonl", callback=options.output_file, help="also write each trial's document here "
@@ -130,7 +139,7 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
     """Replay the person's motion at 25 Hz while the robot carries its part from start to goal, re-planning
     when the path ahead collides with the arm (ignored / current pose / predicted samples); JSON on stdout."""
     case_list = sim.parse_cases(cases)
-    sim.check_motion(motion)
+    sim.check_reach_labels(motion, case_list)
     if trials < 1:
         raise InputError(f"must be >= 1, got {trials}", key="--trials")
     if trials > MAX_TRIALS:
@@ -170,7 +179,7 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
                             safety_acceleration_rad_s2=safety_acceleration, safety_jerk_rad_s3=safety_jerk,
                             safety_velocity_rad_s=safety_velocity, predicted_approach_s=predicted_approach,
                             predicted_approach_widened=predicted_widened, steering=steering,
-                            yield_wait_s=yield_wait,
+                            yield_wait_s=yield_wait, lead_in_s=lead_in,
                             planner_weights=None if planner_weights is None else str(planner_weights),
                             predictor=predictor)
     with progress_bar("simulate", "{task.description}", elapsed=True) as progress:

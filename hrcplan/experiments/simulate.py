@@ -3,6 +3,10 @@ motion while the robot carries a part from the task's start to its goal, in thre
 ``no-human`` (the arm is ignored), ``current`` (the arm's current pose, held, with the safety margin)
 and ``predicted`` (the arm now and where the predictor puts it at each step of its 2 s horizon:
 the mean of its K Monte Carlo samples widened by the calibrated radius; the horizon recedes).
+Ablations (:data:`ABLATIONS`, not paper cases) replace the forecast by what no predictor knows: the
+true next 2 s (``oracle``), or the true arm only while the reach under way lasts (``oracle-in-motion``,
+:func:`hrcplan.human.bounds.reach_forecast`: no onset foreseen) and also from an onset within the
+lead-in (``oracle-lead-in``, ``Settings.lead_in_s``: 0.4 s by default); none is widened.
 
 The loop runs at the 25 Hz observation rate. Each cycle the robot's position on its trajectory is
 measured against the TRUE arm (real radii, no margin). In every case that senses the person, a speed
@@ -46,7 +50,8 @@ way before stopping (a robot stopped where the arm is going waits long); and a r
 goes straight to the goal, gently, once that is free and :data:`REJOIN_GAIN_S` sooner.
 
 Re-planning (time counts). A plan costs ``planning_latency_s`` of simulated time (``latency`` "fixed",
-the deterministic default) or its measured wall time, but never less ("measured"). During it the
+the deterministic default) or its measured wall time, but never less ("measured"; a resume to full
+speed or a rejoin, free with "fixed", then costs its wall time too). During it the
 robot keeps its trajectory if that is free of the hard part, else it stops at once (jerk-limited) —
 unless the arm is forecast to come at the stopped robot sooner than at the moving one. The re-plan
 starts from the robot's state when the plan is ready; every candidate trajectory is time-
@@ -80,8 +85,9 @@ from hrcplan.errors import InputError
 from hrcplan.experiments.separation import APPROACH_M_S, SeparationMonitor
 from hrcplan.experiments.spacetime import ArmForecast, LinkCapsuleCheck, SpaceTimeChecker
 from hrcplan.experiments.trajectory import Limits, NoProfile, Trajectory
+from hrcplan.human import bounds
 from hrcplan.human.arm import arm_segments
-from hrcplan.human.motions import DT_S, KINDS, OBSERVED_STEPS, load_dataset, load_motion, synthetic_motion
+from hrcplan.human.motions import DT_S, KINDS, OBSERVED_STEPS, load_dataset, load_motion, load_moves, synthetic_motion
 from hrcplan.paths import shortcut
 from hrcplan.scene import Scene
 from hrcplan.workspace import HumanSpec
@@ -89,6 +95,15 @@ from hrcplan.workspace import HumanSpec
 SCHEMA = "hrcplan.simulate/2"
 CASES = ("no-human", "current", "predicted")
 ORACLE = "oracle"  # an ablation, not one of the paper's cases: the true arm over the next 2 s as the forecast
+IN_MOTION, LEAD_IN = "oracle-in-motion", "oracle-lead-in"  # ablations between the current pose and the oracle
+REACH_ABLATIONS = (IN_MOTION, LEAD_IN)  # they need the motion's reach labels
+ABLATIONS = {  # forecasts no predictor makes: yardsticks for what a better one could buy (not paper cases)
+    ORACLE: "ablation: the true arm over the next 2 s",
+    IN_MOTION: "ablation: the true arm while the reach under way lasts, then held at its end; the pose now held "
+               "when no reach is under way (no onset foreseen)",
+    LEAD_IN: f"ablation: as {IN_MOTION}, and told a reach's onset within the lead-in (lead_in_s, by default "
+             f"{bounds.LEAD_IN_STEPS * DT_S:g} s: the generator's longest): the pose now held until the reach "
+             "starts, the true arm from then on"}
 LATENCIES = ("fixed", "measured")
 STEERINGS = ("speed", "monitor")  # how the forecast steers: see Settings.steering
 REACTIONS = ("arm", "separation")  # the events the arm causes: a re-plan for its forecast, the monitor's stop or retreat
@@ -125,7 +140,8 @@ class Settings:
     (``safety_acceleration_rad_s2``, ``safety_jerk_rad_s3``, and the retreats' speed limit
     ``safety_velocity_rad_s``; planned motion keeps ``limits``), and whether (and how far ahead, s) the
     predicted case's monitor counts the forecast arm's approach speed (``predicted_approach_s``; the
-    mean arm's, or with ``predicted_approach_widened`` its capsules widened by the calibrated radius)."""
+    mean arm's, or with ``predicted_approach_widened`` its capsules widened by the calibrated radius), and how
+    far ahead the ``oracle-lead-in`` ablation is told a reach's onset (``lead_in_s``)."""
 
     limits: Limits
     planner: str
@@ -167,6 +183,7 @@ class Settings:
     # T_r + T_s); None: off, the measured speed alone (as in every other case). Measured in the README, not the default
     predicted_approach_s: float | None = None
     predicted_approach_widened: bool = False  # and the forecast's capsules with their calibrated widening (else the mean)
+    lead_in_s: float = bounds.LEAD_IN_STEPS * DT_S  # the oracle-lead-in ablation is told onsets this far ahead (s)
 
     @property
     def safety_limits(self) -> Limits:
@@ -242,10 +259,10 @@ class CaseRun:
 def parse_cases(text: str) -> list[str]:
     """"no-human,current,predicted" -> the cases, in the given order, each once."""
     cases = list(dict.fromkeys(c.strip() for c in text.split(",") if c.strip()))
-    bad = [c for c in cases if c not in CASES + (ORACLE,)]
+    bad = [c for c in cases if c not in CASES + tuple(ABLATIONS)]
     if bad or not cases:
         raise InputError(f"unknown case {bad[0] if bad else text!r}; expected a comma-separated subset of "
-                         f"{', '.join(CASES)}", key="--cases")
+                         f"{', '.join(CASES + tuple(ABLATIONS))}", key="--cases")
     return cases
 
 
@@ -268,8 +285,10 @@ def place(motion: np.ndarray, pivot: np.ndarray, shift_xy: np.ndarray, heading_r
 
 
 def trial_motions(motion: str, human: HumanSpec, trials: int, seed: int, frames: int, placement_m: float = 0.0,
-                  heading_rad: float = 0.0) -> tuple[list[np.ndarray], list[dict]]:
-    """The person's motion for each trial, each (frames, 3, 3) m at 25 Hz, and what made it.
+                  heading_rad: float = 0.0) -> tuple[list[np.ndarray], list[dict], list[np.ndarray] | None]:
+    """The person's motion for each trial, each (frames, 3, 3) m at 25 Hz, what made it, and its reach
+    labels (each (frames,) bool: frames in a reach's transport; None for a captured file or a dataset
+    without them).
 
     ``motion``: "A"/"B" (a synthetic trial per seed drawn from ``seed``: its own timing, pace and
     targets), a motion dataset .npz (trial i replays its trajectory i mod N) or a captured file (the
@@ -282,17 +301,21 @@ def trial_motions(motion: str, human: HumanSpec, trials: int, seed: int, frames:
     rng = np.random.default_rng([seed, 7])
     if motion in KINDS:
         seeds = np.random.SeedSequence(seed).generate_state(trials).astype(np.int64).tolist()
-        picked = [synthetic_motion(motion, human, s, frames * DT_S) for s in seeds]
+        picked, moves = zip(*[synthetic_motion(motion, human, s, frames * DT_S, with_moves=True) for s in seeds])
         sources = [f"{motion}[seed {s}]" for s in seeds]
     else:
         path = check_motion(motion)
         if path.suffix.lower() == ".npz":
             motions, _ = load_dataset(path)
+            labels = load_moves(path)
             picked = [motions[i % len(motions)] for i in range(trials)]
+            moves = None if labels is None else [labels[i % len(motions)] for i in range(trials)]
             sources = [f"{path.name}[{i % len(motions)}]" for i in range(trials)]
         else:
-            picked, sources = [load_motion(path)] * trials, [path.name] * trials
+            picked, sources, moves = [load_motion(path)] * trials, [path.name] * trials, None
     out, made = [], []
+    if moves is not None:  # a held last pose is no reach
+        moves = [np.r_[np.asarray(v, bool), np.zeros(max(0, frames - len(v)), bool)][:frames] for v in moves]
     for m, src in zip(picked, sources):
         m = np.concatenate([m, np.repeat(m[-1:], max(0, frames - len(m)), axis=0)])[:frames]
         if len(m) <= START_FRAME:
@@ -300,7 +323,17 @@ def trial_motions(motion: str, human: HumanSpec, trials: int, seed: int, frames:
         shift, heading = rng.uniform(-placement_m, placement_m, 2), float(rng.uniform(-heading_rad, heading_rad))
         out.append(place(m, m[START_FRAME, 0], shift, heading))
         made.append({"motion": src, "shift_xy_m": shift.tolist(), "heading_rad": heading})
-    return out, made
+    return out, made, moves
+
+
+def check_reach_labels(motion: str, cases: list[str]) -> None:
+    """An InputError if a case of :data:`REACH_ABLATIONS` is asked for a motion without reach labels (a
+    captured file, a dataset without 'moving')."""
+    told = [c for c in cases if c in REACH_ABLATIONS]
+    path = check_motion(motion)
+    if told and path is not None and (path.suffix.lower() != ".npz" or load_moves(path) is None):
+        raise InputError(f"case {told[0]} needs reach labels: motion A or B, or a motion dataset with 'moving'",
+                         key="--cases")
 
 
 def reach_start_s(motion: np.ndarray) -> float | None:
@@ -325,10 +358,13 @@ def prediction_widening(pred) -> np.ndarray:
 
 
 class _Arms:
-    """The arm of one trial: the true pose per frame, and each case's forecast of it."""
+    """The arm of one trial: the true pose per frame (and its reach labels ``moving`` (T,) bool, which the
+    :data:`REACH_ABLATIONS` need), and each case's forecast of it."""
 
-    def __init__(self, motion: np.ndarray, human: HumanSpec, settings: Settings, predictor, seed: int):
+    def __init__(self, motion: np.ndarray, human: HumanSpec, settings: Settings, predictor, seed: int,
+                 moving: np.ndarray | None = None):
         self.motion, self.human, self.settings, self.predictor, self.seed = motion, human, settings, predictor, seed
+        self.moving = moving
         self.radii = (human.upper_arm_radius, human.forearm_radius)
 
     def truth(self, links: LinkCapsuleCheck, q: np.ndarray, frame: int) -> tuple[float, bool]:
@@ -347,6 +383,13 @@ class _Arms:
             return ArmForecast(t0, np.zeros(1), now[None], self.radii, self.human.safety_margin, np.zeros((1, 2)), True)
         if case == ORACLE:  # what a perfect predictor would say: the true motion, no widening
             ahead = self.motion[frame:frame + OBSERVED_STEPS + 1]
+            return ArmForecast(t0, np.arange(len(ahead)) * DT_S, ahead, self.radii, self.human.safety_margin,
+                               np.zeros((len(ahead), 2)), False)
+        if case in REACH_ABLATIONS:  # the reach under way known, onsets not (or only within the lead-in)
+            steps = min(OBSERVED_STEPS, len(self.motion) - 1 - frame)
+            told = 0 if case == IN_MOTION else int(round(self.settings.lead_in_s / DT_S))
+            ahead = np.concatenate([now[None], bounds.reach_forecast(self.motion, self.moving, frame, steps, told)]
+                                   ) if steps else now[None]
             return ArmForecast(t0, np.arange(len(ahead)) * DT_S, ahead, self.radii, self.human.safety_margin,
                                np.zeros((len(ahead), 2)), False)
         obs = self.motion[frame - OBSERVED_STEPS + 1:frame + 1]
@@ -656,6 +699,18 @@ class _Replanner:
 
 
 # --- the loop -----------------------------------------------------------------------------------------
+def charged(make, t_s: float, measured: bool) -> tuple[Trajectory | None, float, float]:
+    """``make(t)``, a trajectory timed from the robot's state at ``t`` (or None), made at ``t_s``; with
+    ``measured`` latency made again from where the robot is once the first was ready (``t_s`` + its wall
+    time, which is charged). Returns it, the wall time (s) and the simulated latency charged (s)."""
+    wall0 = time.perf_counter()
+    traj = make(t_s)
+    wall = time.perf_counter() - wall0
+    if traj is None or not measured:
+        return traj, wall, 0.0
+    return make(t_s + wall), wall, wall
+
+
 def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, seed: int) -> CaseRun:
     """Simulate one case on one trial's motion (see the module docstring for the policy)."""
     dt, n = DT_S, min(settings.cycles, len(arms.motion) - START_FRAME)
@@ -720,19 +775,20 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         elif env is not None and k >= next_try and not replanner.free(traj, t, env, static=False):
             reason, soft, wide = "arm", True, True  # in the arm's envelope: a way round it if there is one, else on
         else:
+            measured, ahead = settings.latency == "measured", traj.waypoints_after(t)
             if slowed and k % RESUME_EVERY == 0:  # back to full speed once that is free again
-                ahead = traj.waypoints_after(t)
-                full = replanner.timed(np.vstack([q, ahead]), traj, t,
-                                       replanner.spacetime(replanner.steering(fc, wide=True), settings.planning_padding_m / 2),
-                                       gentle=True) if len(ahead) else None  # no hurry: timed gently
+                steer = replanner.spacetime(replanner.steering(fc, wide=True), settings.planning_padding_m / 2)
+                full, wall, lag = charged(lambda ts: replanner.timed(np.vstack([q, ahead]), traj, ts, steer, gentle=True),
+                                          t, measured) if len(ahead) else (None, 0.0, 0.0)  # no hurry: timed gently
                 if full is not None:
-                    traj, slowed = full, False
-                    run.events.append(Event(t, "resume", "plan", 0.0, 0.0))
+                    traj, slowed, busy_until = full, False, t + lag
+                    run.events.append(Event(t, "resume", "plan", wall, lag))
             elif settings.steering == "monitor" and fc is not None and k % RESUME_EVERY == 0:
-                direct = replanner.rejoined(fc, traj, t)  # a way round taken earlier: straight on once free
+                # a way round taken earlier: straight on once free
+                direct, wall, lag = charged(lambda ts: replanner.rejoined(fc, traj, ts), t, measured)
                 if direct is not None:
-                    traj = direct
-                    run.events.append(Event(t, "resume", "plan", 0.0, 0.0))
+                    traj, busy_until = direct, t + lag
+                    run.events.append(Event(t, "resume", "plan", wall, lag))
             continue
         nominal = 0.0 if not run.events else settings.planning_latency_s
         cont = replanner.continuation(traj, t, hard)
@@ -813,6 +869,18 @@ def task_plan(scene: Scene, settings: Settings, planner, seed: int) -> Trajector
     differ with the arm each plans around, and with them when, or whether, the arm would arrive)."""
     hold = Trajectory.hold(scene.start, settings.limits, 0.0)
     return _Replanner(scene, settings, planner).plan(None, hold, 0.0, _seed(seed, 0), hold.waypoints_after(0.0))[0]
+
+
+def onset_to_arrival_s(moving: np.ndarray | None, arrival: float | None) -> tuple[list[float] | None, float | None]:
+    """The reach transports' onsets (s after the start) in the labels ``moving`` (T,) bool, and ``arrival``
+    (s) minus the last of them at or before it: the most a forecast that foresees no onset can react
+    ahead of the arm (it knows nothing of the reach that brings the arm before that reach starts).
+    None where the labels, the arrival or such an onset are missing."""
+    if moving is None:
+        return None, None
+    onsets = [float((f - START_FRAME) * DT_S) for f in bounds.reach_starts(moving) if f >= START_FRAME]
+    before = [o for o in onsets if arrival is not None and o <= arrival + 1e-9]
+    return onsets, (arrival - before[-1] if before else None)
 
 
 def reaction_lead_s(run: CaseRun, arrival: float | None) -> float | None:
@@ -897,8 +965,10 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
         raise InputError("the simulation needs a person in the workspace", scene.workspace.path, "human")
     if settings.latency not in LATENCIES:
         raise InputError(f"unknown latency {settings.latency!r}; expected {' or '.join(LATENCIES)}", key="--latency")
-    motions, made = trial_motions(motion, human, trials, seed, START_FRAME + settings.cycles, settings.placement_m,
-                                  settings.heading_rad)
+    check_reach_labels(motion, cases)
+    motions, made, moves = trial_motions(motion, human, trials, seed, START_FRAME + settings.cycles,
+                                         settings.placement_m, settings.heading_rad)
+
     planner = planning.get_planner(settings.planner, settings.planner_weights)
     links = LinkCapsuleCheck(scene.robot)
     predictor = load_predictor(settings.predictor) if "predicted" in cases else None
@@ -906,7 +976,7 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
     sink = open(jsonl, "w") if jsonl is not None else None
     for i, m in enumerate(motions):
         trial_seed = _seed(seed, i)
-        arms = _Arms(m, human, settings, predictor, trial_seed)
+        arms = _Arms(m, human, settings, predictor, trial_seed, None if moves is None else moves[i])
         reach = reach_start_s(m)
         reference = task_plan(scene, settings, planner, trial_seed)  # the same clock for every case's lead
         arrival = arrival_s(reference, links, m, human, settings.cycles) if reference is not None else None
@@ -919,7 +989,9 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
         runs.append(by_case)
         if i == 0:
             record = replay(by_case, m, human)
-        docs.append({"trial": i, **made[i], "reach_start_s": reach, "cases": metrics})
+        onsets, blind = onset_to_arrival_s(None if moves is None else moves[i], arrival)
+        docs.append({"trial": i, **made[i], "reach_start_s": reach, "reach_onsets_s": onsets,
+                     "onset_to_arrival_s": blind, "cases": metrics})
         if sink is not None:
             sink.write(to_json(docs[-1]) + "\n")
             sink.flush()
@@ -929,6 +1001,7 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
                    "collision_free_trials": sum(d["cases"][c]["contact_cycles"] == 0 for d in docs),
                    "completed_trials": sum(d["cases"][c]["completed"] for d in docs)} for c in cases}
     doc = {"schema": SCHEMA, "workspace": str(scene.workspace.path), "motion": motion, "cases": cases,
+           "ablations": {c: ABLATIONS[c] for c in cases if c in ABLATIONS}, "lead_in_s": settings.lead_in_s,
            "trials": trials, "seed": seed, "planner": settings.planner, "planner_weights": settings.planner_weights,
            "predictor": settings.predictor or "shipped", "rate_hz": 1.0 / DT_S,
            "start_s": START_FRAME * DT_S, "horizon_s": settings.horizon_s,
@@ -946,5 +1019,6 @@ def simulate(scene: Scene, motion: str, cases: list[str], trials: int, seed: int
            "steer_spread": settings.steer_spread_share,
            "steer_widened_s": settings.steer_widened_s, "envelope_s": settings.envelope_s, "yield_scale": settings.yield_scale,
            "yield_gain_s": settings.yield_gain_s, "yield_wait_s": settings.yield_wait_s, "summary": summary,
+           "onset_to_arrival_s": summarise([d["onset_to_arrival_s"] for d in docs]),
            "per_trial": docs, "replay": {"trial": 0, **record}}
     return doc, runs, motions
