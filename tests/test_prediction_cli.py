@@ -241,6 +241,7 @@ def _edited_shipped_model(tmp_path, edit) -> "Path":
     ("dropout", lambda b: b["config"].update(dropout=2)),
     ("calibration", lambda b: b["meta"]["calibration"].update(quantile="wide")),
     ("not finite", lambda b: b["state_dict"]["in_std"].zero_()),
+    ("path encoder", lambda b: b["config"].update(path_frames=20)),  # its weights are not in the file
 ])
 def test_bad_model_files_exit_2_with_one_line(tmp_path, what, edit):
     """Model files that load but cannot predict (issue 11, item 7): one line, exit 2, never nulls."""
@@ -248,3 +249,16 @@ def test_bad_model_files_exit_2_with_one_line(tmp_path, what, edit):
     res = _run("predict", DISASSEMBLY, "--model", model, "--samples", 2)
     assert res.exit_code == 2, (what, res.exit_code, res.stdout[:200], res.stderr)
     assert len(res.stderr.strip().splitlines()) == 1 and res.stdout == ""
+
+
+def test_fine_tuning_with_another_path_encoder_than_the_inits_exits_2(tmp_path):
+    from hrcplan.human.predictor import ArmLSTM, PredictorConfig
+
+    Predictor(ArmLSTM(PredictorConfig(hidden=8, path_frames=10))).save(tmp_path / "init")
+    data = tmp_path / "m.npz"
+    assert _run("dataset", "motions", "--out", data, "--per-kind", 2, "--seed", 2).exit_code == 0
+    res = _run("train", "predictor", "--data", data, "--out", tmp_path / "model", "--init", tmp_path / "init",
+               "--path-frames", 12, "--epochs", 1)
+    assert res.exit_code == 2 and res.stdout == "" and len(res.stderr.strip().splitlines()) == 1
+    assert "--path-frames" in res.stderr and "reads 10 frames, not 12" in res.stderr
+    assert not (tmp_path / "model" / "model.pt").exists()

@@ -383,3 +383,47 @@ def test_an_mlp_mean_head_needs_the_cues():
                                       augment=False)
     with pytest.raises(InputError, match="add --cue-head"):
         training.train(swinging_arms(6, seed=1), settings, progress=False)
+
+
+def test_a_path_encoder_starts_at_the_inits_prediction_and_its_dropout_spreads_it():
+    init = _tiny_predictor()
+    upgraded = training._upgraded(init, cues=False, path_frames=10)
+    obs = np.stack([_moving_observation(3), _moving_observation(5)])
+    for part in range(2):  # joints and sigma, the same MC masks of the LSTMs
+        np.testing.assert_allclose(init.sample(obs, 3, seed=1)[part], upgraded.sample(obs, 3, seed=1)[part], atol=1e-9)
+    model = upgraded.model
+    torch.nn.init.normal_(model.path_head.weight, std=0.1)  # a trained encoder says something
+    moved = upgraded.sample(obs, 3, seed=1)[0]
+    assert np.abs(moved - init.sample(obs, 3, seed=1)[0]).max() > 1e-3
+    enc = upgraded.encode(obs[:1])
+    masks = model.sample_masks(2, torch.Generator().manual_seed(0))
+    assert len(masks) == 5 and masks[-1].shape == (2, 128)
+    lstm_kept = [torch.ones_like(m) for m in masks[:3]] + masks[3:]  # only the encoder's units dropped
+    increments, _ = model(enc.x.repeat(2, 1, 1), lstm_kept, enc.cues.repeat(2, 1))
+    assert (increments[0] - increments[1]).abs().max() > 0
+
+
+def test_the_path_encoder_learns_what_the_lstm_state_does_not_give():
+    """Fine-tuned on the swinging arms, the prediction gets worse when the encoder's part is removed."""
+    settings = training.TrainSettings(epochs=8, hidden=16, windows_per_epoch=256, batch=32, patience=8, seed=1,
+                                      lr=5e-3, augment=False, path_frames=12)
+    result = training.train(swinging_arms(12, seed=5), settings, init=_tiny_predictor(), progress=False)
+    pred = result.predictor
+    held_out = training.cut_windows(swinging_arms(3, seed=99), 10)
+    ade = lambda: evaluation.evaluate_windows(pred, held_out, samples=3)["accuracy"]["methods"]  # noqa: E731
+    with_path = ade()
+    assert with_path["model_mc_mean"]["wrist"]["ade_m"] < 0.8 * with_path["zero_velocity"]["wrist"]["ade_m"]
+    with torch.no_grad():
+        pred.model.path_head.weight.zero_()
+        pred.model.path_head.bias.zero_()
+    assert ade()["model_mc_mean"]["wrist"]["ade_m"] > 1.2 * with_path["model_mc_mean"]["wrist"]["ade_m"]
+
+
+def test_an_init_whose_path_encoder_reads_other_frames_is_refused():
+    init = training._upgraded(_tiny_predictor(), cues=False, path_frames=10)
+    kept = training._upgraded(init, cues=True)
+    assert kept.config.path_frames == 10 and kept.config.cues == CUES
+    with pytest.raises(InputError, match="reads 10 frames, not 12"):
+        training._upgraded(init, cues=False, path_frames=12)
+    with pytest.raises(ValueError, match="path_frames"):
+        PredictorConfig.from_dict({"path_frames": 50})

@@ -72,6 +72,9 @@ def train_predictor(
     mean_hidden: int = typer.Option(0, "--mean-hidden", min=0, max=4096, help="with --cue-head: add to the mean head an "
                                     "MLP of this width on the LSTM state and the motion cues (kept from an --init "
                                     "that has one; a new one starts at zero: the init's predictions)"),
+    path_frames: int = typer.Option(0, "--path-frames", min=0, max=49, help="add a non-recurrent encoder (an MLP with "
+                                    "dropout) of the last N frames' joint path beside the LSTM state (kept from an "
+                                    "--init that has one; a new one starts at zero: the init's predictions)"),
     threads: int = typer.Option(1, "--threads", min=1, help="torch CPU threads"),
 ) -> None:
     """Train the arm-motion predictor, calibrate it (split conformal) and write it with its model card."""
@@ -85,6 +88,7 @@ def train_predictor(
                                       windows_per_epoch=windows, max_minutes=minutes or float("inf"), patience=patience,
                                       capture_share=capture_share, motion_share=motion_share,
                                       cue_head=cue_head, head_only=head_only, mean_hidden=mean_hidden,
+                                      path_frames=path_frames,
                                       lr=lr if lr is not None else (5e-4 if init is not None else 2e-3))
     lines = _notes(notes)  # before the (long) training
     doc = pipeline.train_predictor(data, out, settings, command_line(), start, init,

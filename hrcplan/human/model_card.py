@@ -116,7 +116,10 @@ def card(meta: dict, calibration: dict | None) -> dict:
              f"{meta['parameters']} parameters; still-arm gate speed {cfg['still_speed_m_s']} m/s; sigma head "
              + (f"an MLP on the LSTM state and {cfg['cues']} motion cues" if cfg.get("cues") else "linear on the LSTM state")
              + (f"; mean head linear plus an MLP (width {cfg['mean_hidden']}) on the LSTM state and the motion cues"
-                if cfg.get("mean_hidden") else ""),
+                if cfg.get("mean_hidden") else "")
+             + (f"; a path encoder (a two-layer MLP with dropout) of the last {cfg['path_frames']} frames' joint path "
+                "beside the LSTM state, read by the mean head (added to the increments) and a cue-fed sigma head"
+                if cfg.get("path_frames") else ""),
              f"training settings: {settings}", f"initialised from: {meta.get('init') or 'random'}",
              f"split: per dataset, 70 % train / 7.5 % validation (early stopping) / 7.5 % calibration / 15 % test, "
              f"by trajectory, seed {meta['split_seed']}; windows {meta['windows']}"]

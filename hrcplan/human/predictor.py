@@ -69,6 +69,7 @@ CUE_SPEEDS_M_S = (0.1, 0.3)  # the wrist speeds whose last crossing the cues tim
 BY_STATE = "combined_by_state"  # the calibration variant whose radius uses the motion state's quantile
 STATE_AND_POOLED = "combined_state_and_pooled"  # ... the larger of the state's and the pooled quantile
 RADIUS_VARIANTS = ("combined", BY_STATE, STATE_AND_POOLED)
+PATH_HIDDEN = 128  # width of the recent-path encoder's two layers
 
 
 @dataclass(frozen=True)
@@ -83,6 +84,17 @@ class PredictorConfig:
     still_speed_m_s: float = 0.02
     cues: int = 0  # 0: a linear sigma head on the LSTM state; CUES: an MLP on the state and motion_cues
     mean_hidden: int = 0  # > 0 (needs cues): the linear mean head plus an MLP of this width on the state and cues
+    path_frames: int = 0  # > 0: a path encoder (an MLP) of the last this many frames joins the LSTM state
+
+    @property
+    def path_inputs(self) -> int:
+        """The path encoder's inputs (:func:`recent_path`), 0 without one."""
+        return 9 * self.path_frames + 6 if self.path_frames else 0
+
+    @property
+    def state_size(self) -> int:
+        """The width of :meth:`ArmLSTM.state`: the last LSTM's output and the path encoder's."""
+        return self.hidden + (PATH_HIDDEN if self.path_frames else 0)
 
     @classmethod
     def from_dict(cls, d: dict) -> "PredictorConfig":
@@ -103,6 +115,9 @@ class PredictorConfig:
         if isinstance(config.mean_hidden, bool) or not isinstance(config.mean_hidden, int) \
                 or not 0 <= config.mean_hidden <= 4096 or (config.mean_hidden and not config.cues):
             raise ValueError(f"mean_hidden must be an integer in [0, 4096], > 0 only with cues, got {config.mean_hidden!r}")
+        if isinstance(config.path_frames, bool) or not isinstance(config.path_frames, int) \
+                or not 0 <= config.path_frames < config.observed:
+            raise ValueError(f"path_frames must be an integer in [0, {config.observed - 1}], got {config.path_frames!r}")
         if isinstance(config.still_speed_m_s, bool) or not isinstance(config.still_speed_m_s, (int, float)) \
                 or not 0.0 < config.still_speed_m_s < 10.0:
             raise ValueError(f"still_speed_m_s must be in (0, 10) m/s, got {config.still_speed_m_s!r}")
@@ -112,12 +127,16 @@ class PredictorConfig:
 class ArmLSTM(nn.Module):
     """Stacked LSTMs with dropout after every layer, a mean head and a sigma head.
 
-    Shapes: features (B, N, 15) and, with ``config.cues``, motion cues (B, CUES) -> increments
-    (B, M, 9) (bone-vector units and m) and sigma (B, M, 3) m. With ``config.mean_hidden`` the mean
-    head is the linear one plus an MLP on the state and the cues whose last layer starts at zero (so
-    an init's predictions are kept at the start of a fine-tune). The input normalisation
-    (``in_mean``, ``in_std``, ``cue_mean``, ``cue_std``) and the output scale (``out_std``) are
-    buffers, so they travel in the state_dict.
+    Shapes: features (B, N, 15) and side inputs ``cues`` (B, config.cues + config.path_inputs): the
+    motion cues (with ``config.cues``) followed by the recent path (:func:`recent_path`, with
+    ``config.path_frames``) -> increments (B, M, 9) (bone-vector units and m) and sigma (B, M, 3) m.
+    With ``config.mean_hidden`` the mean head is the linear one plus an MLP on the state and the cues
+    whose last layer starts at zero (so an init's predictions are kept at the start of a fine-tune).
+    With ``config.path_frames`` a non-recurrent encoder of the recent path (two ReLU layers, each
+    followed by dropout, so MC dropout spreads it too) joins the LSTM state: :meth:`state` is both,
+    a linear layer on both that starts at zero adds to the increments, and a cue-fed sigma head reads
+    both. The input normalisation (``in_mean``, ``in_std``, ``cue_mean``, ``cue_std``, ``path_mean``,
+    ``path_std``) and the output scale (``out_std``) are buffers, so they travel in the state_dict.
     """
 
     def __init__(self, config: PredictorConfig):
@@ -127,7 +146,7 @@ class ArmLSTM(nn.Module):
         self.lstms = nn.ModuleList(nn.LSTM(i, o, batch_first=True) for i, o in zip(sizes, sizes[1:]))
         self.head = nn.Linear(config.hidden, config.predicted * OUTPUTS)
         if config.cues:
-            self.sigma_head = nn.Sequential(nn.Linear(config.hidden + config.cues, CUE_HIDDEN), nn.ReLU(),
+            self.sigma_head = nn.Sequential(nn.Linear(config.state_size + config.cues, CUE_HIDDEN), nn.ReLU(),
                                             nn.Linear(CUE_HIDDEN, CUE_HIDDEN), nn.ReLU(),
                                             nn.Linear(CUE_HIDDEN, config.predicted * JOINTS))
             self.register_buffer("cue_mean", torch.zeros(config.cues))
@@ -142,6 +161,14 @@ class ArmLSTM(nn.Module):
                                           nn.Linear(config.mean_hidden, config.predicted * OUTPUTS))
             nn.init.zeros_(self.mean_mlp[-1].weight)
             nn.init.zeros_(self.mean_mlp[-1].bias)
+        if config.path_frames:
+            self.path_encoder = nn.Sequential(nn.Linear(config.path_inputs, PATH_HIDDEN), nn.ReLU(),
+                                              nn.Linear(PATH_HIDDEN, PATH_HIDDEN), nn.ReLU())
+            self.path_head = nn.Linear(config.state_size, config.predicted * OUTPUTS)
+            nn.init.zeros_(self.path_head.weight)  # a new encoder starts at the init's prediction
+            nn.init.zeros_(self.path_head.bias)
+            self.register_buffer("path_mean", torch.zeros(config.path_inputs))
+            self.register_buffer("path_std", torch.ones(config.path_inputs))
         self.register_buffer("in_mean", torch.zeros(INPUTS))
         self.register_buffer("in_std", torch.ones(INPUTS))
         self.register_buffer("out_std", torch.ones(OUTPUTS))
@@ -154,16 +181,26 @@ class ArmLSTM(nn.Module):
         for name, value in (("cue_mean", cue_mean), ("cue_std", cue_std)):
             getattr(self, name).copy_(torch.as_tensor(np.asarray(value), dtype=torch.float32))
 
+    def set_path_normalisation(self, path_mean, path_std) -> None:
+        for name, value in (("path_mean", path_mean), ("path_std", path_std)):
+            getattr(self, name).copy_(torch.as_tensor(np.asarray(value), dtype=torch.float32))
+
     def sample_masks(self, batch: int, generator: torch.Generator | None = None) -> list[torch.Tensor]:
-        """Inverted-dropout masks, one per layer: (B, N, H) after the inner layers, (B, H) after the last."""
+        """Inverted-dropout masks, one per layer: (B, N, H) after the inner LSTMs, (B, H) after the last,
+        then (B, PATH_HIDDEN) after each of the path encoder's two layers (drawn last, so an init's
+        LSTM masks are the same for the same generator)."""
         keep = 1.0 - self.config.dropout
         h, n = self.config.hidden, self.config.observed
         shapes = [(batch, n, h)] * (self.config.layers - 1) + [(batch, h)]
+        shapes += [(batch, PATH_HIDDEN)] * 2 if self.config.path_frames else []
         return [torch.bernoulli(torch.full(s, keep), generator=generator) / keep for s in shapes]
 
-    def state(self, x: torch.Tensor, masks: list[torch.Tensor] | None = None) -> torch.Tensor:
-        """The last LSTM's (dropped-out) output at the last step (B, H) of features ``x`` (B, N, 15);
-        ``masks`` (from :meth:`sample_masks`) apply dropout, ``None`` is the deterministic network."""
+    def state(self, x: torch.Tensor, masks: list[torch.Tensor] | None = None, cues: torch.Tensor | None = None
+              ) -> torch.Tensor:
+        """The last LSTM's (dropped-out) output at the last step (B, H) of features ``x`` (B, N, 15),
+        with ``config.path_frames`` followed by the path encoder's (dropped-out) output (B, PATH_HIDDEN)
+        of the recent path in the side inputs ``cues``; ``masks`` (from :meth:`sample_masks`) apply
+        dropout, ``None`` is the deterministic network."""
         h = (x - self.in_mean) / self.in_std
         for i, lstm in enumerate(self.lstms):
             h, _ = lstm(h)
@@ -171,40 +208,53 @@ class ArmLSTM(nn.Module):
                 h = h[:, -1]
             if masks is not None:
                 h = h * masks[i]
-        return h
+        if not self.config.path_frames:
+            return h
+        if cues is None:
+            raise ValueError("the path encoder needs the recent path")
+        z = (cues[:, self.config.cues:] - self.path_mean) / self.path_std
+        for j, layer in enumerate((self.path_encoder[:2], self.path_encoder[2:])):
+            z = layer(z)
+            if masks is not None:
+                z = z * masks[self.config.layers + j]
+        return torch.cat([h, z], dim=-1)
 
     def _with_cues(self, h: torch.Tensor, cues: torch.Tensor | None) -> torch.Tensor:
         if cues is None:
             raise ValueError("this head needs the motion cues")
-        return torch.cat([h, (cues - self.cue_mean) / self.cue_std], dim=-1)
+        return torch.cat([h, (cues[:, :self.config.cues] - self.cue_mean) / self.cue_std], dim=-1)
 
     def increments(self, h: torch.Tensor, cues: torch.Tensor | None = None) -> torch.Tensor:
-        """The mean head: increments (B, M, 9) of states ``h`` (B, H) (and motion cues (B, CUES)
-        with ``config.mean_hidden``)."""
-        out = self.head(h)
+        """The mean head: increments (B, M, 9) of states ``h`` (B, config.state_size) (and the side
+        inputs ``cues`` with ``config.mean_hidden``)."""
+        lstm = h[:, :self.config.hidden]
+        out = self.head(lstm)
         if self.config.mean_hidden:
-            out = out + self.mean_mlp(self._with_cues(h, cues))
+            out = out + self.mean_mlp(self._with_cues(lstm, cues))
+        if self.config.path_frames:
+            out = out + self.path_head(h)
         return out.view(len(h), self.config.predicted, OUTPUTS) * self.out_std
 
     def sigma(self, h: torch.Tensor, cues: torch.Tensor | None = None) -> torch.Tensor:
-        """The sigma head: per-axis std (B, M, 3) m of states ``h`` (B, H) and motion cues (B, CUES)."""
-        if self.config.cues:
-            h = self._with_cues(h, cues)
+        """The sigma head: per-axis std (B, M, 3) m of states ``h`` (B, config.state_size) and the side
+        inputs ``cues``: a cue-fed head reads the whole state, a linear one the LSTM's part."""
+        h = self._with_cues(h, cues) if self.config.cues else h[:, :self.config.hidden]
         raw = self.sigma_head(h).view(len(h), self.config.predicted, JOINTS)
         return SIGMA_FLOOR_M + 0.05 * nn.functional.softplus(raw)
 
     def forward(self, x: torch.Tensor, masks: list[torch.Tensor] | None = None, cues: torch.Tensor | None = None
                 ) -> tuple[torch.Tensor, torch.Tensor]:
-        """``x`` (B, N, 15) features (and ``cues`` (B, CUES) with ``config.cues``) -> (increments
+        """``x`` (B, N, 15) features and the side inputs ``cues`` (see the class) -> (increments
         (B, M, 9), sigma (B, M, 3) m); ``masks`` as in :meth:`state`."""
-        h = self.state(x, masks)
+        h = self.state(x, masks, cues)
         return self.increments(h, cues), self.sigma(h, cues)
 
 
 @dataclass
 class Encoded:
-    """An observation batch in its own frame: network ``x`` (B, N, 15), the motion ``cues``
-    (B, CUES; None for a model whose sigma head does not take them), the motion ``gate`` (B,), the last cleaned frame-joints ``last`` (B, 3, 3) m, and
+    """An observation batch in its own frame: network ``x`` (B, N, 15), the side inputs ``cues``
+    (B, config.cues + config.path_inputs: the motion cues, then the recent path; None for a model
+    that takes neither), the motion ``gate`` (B,), the last cleaned frame-joints ``last`` (B, 3, 3) m, and
     the frame (``origin`` (B, 3), ``heading`` (B,))."""
 
     x: torch.Tensor
@@ -265,11 +315,25 @@ def motion_cues(frame_joints: np.ndarray) -> np.ndarray:
         _recent_path(frame_joints)], axis=1)
 
 
-def _recent_path(frame_joints: np.ndarray, frames: int = 12) -> np.ndarray:
-    """(B, 6 * frames) elbow and wrist over the ``frames`` frames before the last, minus the last (m);
+def _before_last(frame_joints: np.ndarray, frames: int) -> np.ndarray:
+    """(B, frames, 3, 3) the joints over the ``frames`` frames before the last, minus the last (m);
     the first frame repeated in a shorter observation."""
     idx = np.clip(np.arange(-frames - 1, -1) + frame_joints.shape[1], 0, None)
-    return (frame_joints[:, idx, 1:] - frame_joints[:, -1:, 1:]).reshape(len(frame_joints), -1)
+    return frame_joints[:, idx] - frame_joints[:, -1:]
+
+
+def _recent_path(frame_joints: np.ndarray, frames: int = 12) -> np.ndarray:
+    """(B, 6 * frames) elbow and wrist over the ``frames`` frames before the last, minus the last (m)."""
+    return _before_last(frame_joints, frames)[:, :, 1:].reshape(len(frame_joints), -1)
+
+
+def recent_path(frame_joints: np.ndarray, frames: int) -> np.ndarray:
+    """What the path encoder reads, (B, 9 * frames + 6), of cleaned joints (B, N, 3, 3) in the
+    observation's frame: shoulder, elbow and wrist over the ``frames`` frames before the last, minus
+    the last (m), then the last elbow and wrist relative to the shoulder (m)."""
+    b, last = len(frame_joints), frame_joints[:, -1]
+    return np.concatenate([_before_last(frame_joints, frames).reshape(b, -1),
+                           (last[:, 1:] - last[:, :1]).reshape(b, 6)], axis=1)
 
 
 def motion_gate(frame_joints: np.ndarray, still_speed_m_s: float) -> np.ndarray:
@@ -409,8 +473,10 @@ class Predictor:
         local = to_frame(obs, origin, heading)
         if clean:
             local = clean_observation(local)
+        side = ([motion_cues(local)] if self.config.cues else []) \
+            + ([recent_path(local, self.config.path_frames)] if self.config.path_frames else [])
         return Encoded(torch.as_tensor(features(local), dtype=torch.float32),
-                       torch.as_tensor(motion_cues(local), dtype=torch.float32) if self.config.cues else None,
+                       torch.as_tensor(np.concatenate(side, axis=1), dtype=torch.float32) if side else None,
                        torch.as_tensor(motion_gate(local, self.config.still_speed_m_s), dtype=torch.float32),
                        local[:, -1], origin, heading)
 

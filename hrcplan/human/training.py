@@ -69,6 +69,7 @@ class TrainSettings:
     threads: int = 1
     cue_head: bool = False  # the sigma head is fed by the motion cues (trained after the mean); not shipped
     mean_hidden: int = 0  # > 0 (with cue_head): an MLP of this width on the LSTM state and cues joins the mean head
+    path_frames: int = 0  # > 0: an encoder of the last this many frames' path joins the LSTM state (kept from an init)
     head_only: bool = False  # with an init: train the sigma head alone
     head_windows: int = 16000  # augmented training windows the sigma head learns from
     head_epochs: int = 200
@@ -275,17 +276,26 @@ def oversample_motion(weights: np.ndarray, observed: np.ndarray, share: float | 
     return out / out.sum()
 
 
-def _upgraded(init: Predictor, cues: bool, mean_hidden: int = 0) -> Predictor:
+def _upgraded(init: Predictor, cues: bool, mean_hidden: int = 0, path_frames: int = 0) -> Predictor:
     """A copy of ``init``; with ``cues`` and a linear sigma head, its LSTMs and mean head under a new
     (untrained) sigma head fed by the motion cues; with ``mean_hidden`` and no MLP mean head, a new
-    one of that width that starts at zero (the init's predictions)."""
+    one of that width that starts at zero (the init's predictions); with ``path_frames`` and no path
+    encoder, a new one whose increments start at zero (a cue-fed sigma head, which reads it, new too).
+    InputError if the init's encoder reads another number of frames."""
     config = replace(init.config, cues=CUES) if cues else init.config
     if mean_hidden and not config.mean_hidden:
         config = replace(config, mean_hidden=mean_hidden)
+    if path_frames and config.path_frames not in (0, path_frames):
+        raise InputError(f"the init's path encoder reads {config.path_frames} frames, not {path_frames}",
+                         key="--path-frames")
+    if path_frames:
+        config = replace(config, path_frames=path_frames)
     model = ArmLSTM(config)
     state = init.model.state_dict()
     fresh = ("sigma_head.", "cue_") if config.cues != init.config.cues else ()
     fresh += ("mean_mlp.",) if config.mean_hidden != init.config.mean_hidden else ()
+    if config.path_frames != init.config.path_frames:
+        fresh += ("path_",) + (("sigma_head.",) if config.cues else ())
     state = {k: v for k, v in state.items() if not k.startswith(fresh)} if fresh else state
     missing, unexpected = model.load_state_dict(state, strict=False)
     if unexpected or any(not k.startswith(fresh) for k in missing):
@@ -333,20 +343,27 @@ def train(trajs: list[np.ndarray], settings: TrainSettings, init: Predictor | No
         raise InputError("an MLP mean head is fed by the motion cues: add --cue-head", key="--mean-hidden")
     if settings.head_only and settings.mean_hidden and not init.config.mean_hidden:
         raise InputError("a new MLP mean head needs training: not with --head-only", key="--mean-hidden")
+    if settings.head_only and settings.path_frames and not init.config.path_frames:
+        raise InputError("a new path encoder needs training: not with --head-only", key="--path-frames")
     torch.manual_seed(settings.seed)
     if init is not None:
-        predictor = _upgraded(init, settings.cue_head, settings.mean_hidden)
+        predictor = _upgraded(init, settings.cue_head, settings.mean_hidden, settings.path_frames)
         fresh_cues = predictor.config.cues and not init.config.cues
+        fresh_path = predictor.config.path_frames and not init.config.path_frames
     else:
         predictor = Predictor(ArmLSTM(PredictorConfig(hidden=settings.hidden, cues=CUES if settings.cue_head else 0,
-                                                      mean_hidden=settings.mean_hidden)))
-        fresh_cues = predictor.config.cues
+                                                      mean_hidden=settings.mean_hidden,
+                                                      path_frames=settings.path_frames)))
+        fresh_cues, fresh_path = predictor.config.cues, predictor.config.path_frames
     sample = windows[rng.permutation(len(windows))[:2000]]
     if init is None:
         predictor.model.set_normalisation(*normalisation(predictor, sample))
-    if fresh_cues:
-        cues = make_batch(predictor, sample)[1].numpy()
-        predictor.model.set_cue_normalisation(cues.mean(0), cues.std(0) + 1e-3)
+    if fresh_cues or fresh_path:
+        side, n_cues = make_batch(predictor, sample)[1].numpy(), predictor.config.cues
+        if fresh_cues:
+            predictor.model.set_cue_normalisation(side[:, :n_cues].mean(0), side[:, :n_cues].std(0) + 1e-3)
+        if fresh_path:
+            predictor.model.set_path_normalisation(side[:, n_cues:].mean(0), side[:, n_cues:].std(0) + 1e-3)
     val_batches = [make_batch(predictor, v[i:i + VAL_BATCH]) for v in val_sets for i in range(0, len(v), VAL_BATCH)]
 
     window_group = np.concatenate([np.full(len(w), g) for w, g in zip(per_group, names)])
@@ -410,13 +427,13 @@ class _bar:
 @torch.no_grad()
 def head_data(model: ArmLSTM, batches, samples: int = HEAD_SAMPLES) -> tuple[torch.Tensor, ...]:
     """What the sigma head learns from, for batches of :func:`make_batch`: K dropout-masked LSTM
-    states (B, K, H), the cues (B, CUES), the trace of the K samples' position covariance (B, M, 3)
+    states (B, K, state size), the side inputs (B, cues + path), the trace of the K samples' position covariance (B, M, 3)
     m^2 and the squared error of their mean (B, M, 3) m^2 — the MC mean and spread of prediction."""
     out = []
     for x, cues, gate, last, lengths, target in batches:
         b = len(x)
         rep = lambda a: a.repeat_interleave(samples, dim=0)  # noqa: E731
-        h = model.state(rep(x), model.sample_masks(b * samples))
+        h = model.state(rep(x), model.sample_masks(b * samples), rep(cues) if cues is not None else None)
         joints = decode(model.increments(h, rep(cues) if cues is not None else None), rep(gate), rep(last), rep(lengths))
         joints = joints.view(b, samples, *joints.shape[1:])
         spread = joints.var(dim=1, unbiased=True).sum(-1)
