@@ -188,16 +188,24 @@ def test_a_simulation_records_its_replay_compactly(replayed):
 
 def test_chromium_replays_the_simulation(replayed, chromium, tmp_path):
     folder, _, _ = replayed
-    early = screenshot(chromium, folder / "scene.html", tmp_path / "early.png", tmp_path / "p1", budget_ms=500)
-    late = screenshot(chromium, folder / "scene.html", tmp_path / "late.png", tmp_path / "p2", budget_ms=2000)
-    # the robot's hue only early: later in this replay it passes under the translucent predicted envelope,
-    # which tints it, and how far the replay has got by a virtual-time budget depends on the machine's load
-    assert share_of(early, COLOURS["robot"]) > 0.003
-    for image in (early, late):
-        assert share_of(image, COLOURS["obstacle"]) > 0.05
-        assert share_of(image, COLOURS["envelope"]) > 0.01  # the predicted arm, translucent over the bench
-    moved = np.abs(late - early).max(axis=-1) > 0.1
-    assert moved.mean() > 0.01, "the replay does not move"
+    # how far the looping replay has got by a virtual-time budget depends on the machine's load, so two
+    # screenshots can land on the same moment: up to three pairs, every check on one pair
+    seen = []
+    for attempt in range(3):
+        early = screenshot(chromium, folder / "scene.html", tmp_path / f"early{attempt}.png", tmp_path / f"p1{attempt}",
+                           budget_ms=500)
+        late = screenshot(chromium, folder / "scene.html", tmp_path / f"late{attempt}.png", tmp_path / f"p2{attempt}",
+                          budget_ms=2000)
+        shares = {"robot early": share_of(early, COLOURS["robot"]),  # later it may pass under the envelope's tint
+                  "obstacle": min(share_of(image, COLOURS["obstacle"]) for image in (early, late)),
+                  "envelope": min(share_of(image, COLOURS["envelope"]) for image in (early, late)),
+                  "moved": float((np.abs(late - early).max(axis=-1) > 0.1).mean())}
+        seen.append(shares)
+        # the predicted arm is translucent over the bench; the replay moves between the two
+        if (shares["robot early"] > 0.003 and shares["obstacle"] > 0.05 and shares["envelope"] > 0.01
+                and shares["moved"] > 0.01):
+            return
+    pytest.fail(f"the replay's screenshots miss a part or do not move: {seen}")
 
 
 def test_a_bad_simulation_file_is_one_line(cli, tmp_path, replayed):
