@@ -287,20 +287,37 @@ def test_the_reach_ablations_know_the_reach_under_way_not_its_onset(scene):
         for case in (sim.IN_MOTION, sim.LEAD_IN):
             fc = arms.forecast(case, frame)
             assert not fc.holds and fc.joints.shape == oracle.shape and not fc.widen.any()
-            # the truth to the reach's end; or the pose now until the onset, the truth from then on
-            told = slice(0, end - frame) if frame >= onset else slice(onset - frame, None)
+            # the truth to the reach's end; or the pose now until the onset, the truth from then to the reach's
+            # end; then held there (nothing past the one reach known: not the next reach's onset)
+            told = slice(0, end - frame) if frame >= onset else slice(onset - frame, end - frame)
             if case in knows:
                 assert np.allclose(fc.joints[told], oracle[told]) and not np.allclose(fc.joints, fc.joints[0])
                 assert frame >= onset or np.allclose(fc.joints[:onset - frame], motion[frame])
+                assert np.allclose(fc.joints[end - frame:], motion[end])
             else:  # no reach foreseen: the pose now, held
                 assert np.allclose(fc.joints, motion[frame]) and not np.allclose(oracle, motion[frame])
     told = sim._Arms(motion, human, sim.Settings(LIMITS, "rrtconnect", lead_in_s=0.8), None, 0, moving)
     early = told.forecast(sim.LEAD_IN, onset - 15).joints  # told 0.8 s ahead: 15 steps before is known
-    assert np.allclose(early[15:], arms.forecast(sim.ORACLE, onset - 15).joints[15:])
+    assert np.allclose(early[15:end - onset + 15], arms.forecast(sim.ORACLE, onset - 15).joints[15:end - onset + 15])
     assert sim.parse_cases("oracle-lead-in,current,oracle-in-motion") == [sim.LEAD_IN, "current", sim.IN_MOTION]
     assert set(sim.ABLATIONS) == {sim.ORACLE, sim.IN_MOTION, sim.LEAD_IN}
     _, _, moves = sim.trial_motions("A", human, 2, 0, 600)
     assert [m.dtype for m in moves] == [bool, bool] and all(len(m) == 600 and m.any() for m in moves)
+
+
+def test_a_told_onset_reveals_that_reach_only_not_the_next_one():
+    """oracle-lead-in told a reach's onset knows that reach to its end, then holds: a second reach starting
+    within the horizon stays unforeseen until it starts (as for oracle-in-motion)."""
+    from hrcplan.human import bounds
+
+    traj = np.arange(120, dtype=float)[:, None, None] * np.ones((1, 3, 3))  # frame f at f m: frames readable
+    moving = np.zeros(120, bool)
+    moving[55:70] = moving[80:95] = True  # two reaches within 2 s of frame 50
+    told = bounds.reach_forecast(traj, moving, 50, 50, exact_within=10)[:, 0, 0]
+    assert list(told[:4]) == [50] * 4 and list(told[4:19]) == list(range(55, 70)) and (told[19:] == 70).all()
+    assert (bounds.reach_forecast(traj, moving, 50, 50)[:, 0, 0] == 50).all()  # in motion: no onset foreseen
+    under_way = bounds.reach_forecast(traj, moving, 60, 50, exact_within=10)[:, 0, 0]
+    assert list(under_way[:9]) == list(range(61, 70)) and (under_way[9:] == 70).all()
 
 
 def test_a_reach_ablation_without_reach_labels_is_one_line(cli, tmp_path):

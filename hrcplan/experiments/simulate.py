@@ -103,7 +103,7 @@ ABLATIONS = {  # forecasts no predictor makes: yardsticks for what a better one 
                "when no reach is under way (no onset foreseen)",
     LEAD_IN: f"ablation: as {IN_MOTION}, and told a reach's onset within the lead-in (lead_in_s, by default "
              f"{bounds.LEAD_IN_STEPS * DT_S:g} s: the generator's longest): the pose now held until the reach "
-             "starts, the true arm from then on"}
+             "starts, then that reach to its end, held there (no later onset foreseen)"}
 LATENCIES = ("fixed", "measured")
 STEERINGS = ("speed", "monitor")  # how the forecast steers: see Settings.steering
 REACTIONS = ("arm", "separation")  # the events the arm causes: a re-plan for its forecast, the monitor's stop or retreat

@@ -110,13 +110,25 @@ def told_onset(moving: np.ndarray, now: int, horizon: int, exact_within: int, pr
 
 
 def reach_forecast(traj: np.ndarray, moving: np.ndarray, now: int, horizon: int, exact_within: int = 0) -> np.ndarray:
-    """:func:`plan_oracle` (horizon, 3, 3) m with a prior that expects no onset within the horizon: the reach
-    under way to its end, then held; the pose at ``now`` held (zero velocity) when none is under way,
-    unless a reach starts at most ``exact_within`` steps ahead (:func:`told_onset`): from its onset on,
-    the truth. What a predictor that extrapolates reaches under way perfectly but foresees no onset
-    (or only within a lead-in it reads perfectly) would say."""
-    never = np.eye(horizon + 1)[-1]
-    return plan_oracle(traj, moving, now, horizon, told_onset(moving, now, horizon, exact_within, never))
+    """(horizon, 3, 3) m for frames now + 1 .. now + horizon of ``traj`` (T, 3, 3): the reach under way at
+    ``now`` (labels ``moving`` (T,)) to its end, then held; the pose at ``now`` held (zero velocity) when
+    none is under way, unless a reach starts at most ``exact_within`` steps ahead (:func:`told_onset`'s
+    rule): the pose now until its onset, then that reach to its end, held there. What a predictor that
+    extrapolates reaches under way perfectly but foresees no onset (or only within a lead-in it reads
+    perfectly) would say: never anything past the end of the one reach it knows."""
+    moving = np.asarray(moving, bool)
+    last, start = len(traj) - 1, now if moving[now] else None
+    if start is None:
+        later = reach_starts(moving)
+        later = later[later > now]
+        if len(later) and later[0] - now <= min(exact_within, horizon):
+            start = int(later[0])
+    if start is None:
+        return np.repeat(traj[now][None], horizon, axis=0)
+    ends = np.flatnonzero(~moving[start:])
+    end = start + ends[0] if len(ends) else last  # the first frame after the reach
+    steps = np.arange(now + 1, now + horizon + 1)
+    return traj[np.minimum(np.where(steps < start, now, np.minimum(steps, end)), last)]
 
 
 def plan_oracle_windows(trajs: list[np.ndarray], moves: list[np.ndarray], observed: int, horizon: int, stride: int,
