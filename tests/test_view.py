@@ -197,7 +197,8 @@ def test_chromium_replays_the_simulation(replayed, chromium, tmp_path):
         late = screenshot(chromium, folder / "scene.html", tmp_path / f"late{attempt}.png", tmp_path / f"p2{attempt}",
                           budget_ms=2000)
         shares = {"robot early": share_of(early, COLOURS["robot"]),  # later it may pass under the envelope's tint
-                  "obstacle": min(share_of(image, COLOURS["obstacle"]) for image in (early, late)),
+                  # static, but the translucent envelope may tint many of them in one of the two
+                  "obstacle": max(share_of(image, COLOURS["obstacle"]) for image in (early, late)),
                   "envelope": min(share_of(image, COLOURS["envelope"]) for image in (early, late)),
                   "moved": float((np.abs(late - early).max(axis=-1) > 0.1).mean())}
         seen.append(shares)

@@ -71,7 +71,7 @@ def simulate(path: Path = typer.Argument(..., help="workspace YAML file with a p
              cases: str = typer.Option(",".join(sim.CASES), "--cases", help="comma-separated: " + ", ".join(sim.CASES)
                                  + "; and forecasts no predictor makes (ablations): " + "; ".join(
                                      f"{c}: {d.removeprefix('ablation: ')}" for c, d in sim.ABLATIONS.items())
-                                 + " (these two: motion A, B or a dataset with reach labels)"),
+                                 + " (the last two need reach labels: motion A, B or a labelled dataset)"),
              trials: int = typer.Option(1, "--trials", help="trials (synthetic motions: one generator seed each)"),
              seed: int = typer.Option(0, "--seed", **options.SEED, help="random seed: trial motions, predictor samples, planners"),
              planner: Optional[str] = typer.Option(None, "--planner",

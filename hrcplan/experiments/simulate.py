@@ -775,11 +775,14 @@ def run_case(case: str, scene: Scene, arms: _Arms, settings: Settings, planner, 
         elif env is not None and k >= next_try and not replanner.free(traj, t, env, static=False):
             reason, soft, wide = "arm", True, True  # in the arm's envelope: a way round it if there is one, else on
         else:
-            measured, ahead = settings.latency == "measured", traj.waypoints_after(t)
+            measured = settings.latency == "measured"
             if slowed and k % RESUME_EVERY == 0:  # back to full speed once that is free again
                 steer = replanner.spacetime(replanner.steering(fc, wide=True), settings.planning_padding_m / 2)
-                full, wall, lag = charged(lambda ts: replanner.timed(np.vstack([q, ahead]), traj, ts, steer, gentle=True),
-                                          t, measured) if len(ahead) else (None, 0.0, 0.0)  # no hurry: timed gently
+
+                def resumed(ts):  # the waypoints still ahead at ``ts``; no hurry: timed gently
+                    ahead = traj.waypoints_after(ts)
+                    return replanner.timed(np.vstack([q, ahead]), traj, ts, steer, gentle=True) if len(ahead) else None
+                full, wall, lag = charged(resumed, t, measured)
                 if full is not None:
                     traj, slowed, busy_until = full, False, t + lag
                     run.events.append(Event(t, "resume", "plan", wall, lag))
