@@ -373,6 +373,12 @@ class _Arms:
         clearance = links.clearance(q, ends, radii)
         return clearance, clearance < 0.0 and bool(links.collides(q[None], ends, radii, np.ones((1, 2), bool))[0])
 
+    def _known(self, t0: float, ahead: np.ndarray) -> ArmForecast:
+        """A forecast no predictor makes (an ablation): the arm poses ``ahead`` (S, 3, 3) m from ``t0`` on,
+        one per cycle, taken as known (no widening)."""
+        return ArmForecast(t0, np.arange(len(ahead)) * DT_S, ahead, self.radii, self.human.safety_margin,
+                           np.zeros((len(ahead), 2)), False)
+
     def forecast(self, case: str, frame: int) -> ArmForecast | None:
         """The case's arm at ``frame`` (time origin: the frame's time after the start)."""
         t0 = (frame - START_FRAME) * DT_S
@@ -382,16 +388,13 @@ class _Arms:
         if case == "current":
             return ArmForecast(t0, np.zeros(1), now[None], self.radii, self.human.safety_margin, np.zeros((1, 2)), True)
         if case == ORACLE:  # what a perfect predictor would say: the true motion, no widening
-            ahead = self.motion[frame:frame + OBSERVED_STEPS + 1]
-            return ArmForecast(t0, np.arange(len(ahead)) * DT_S, ahead, self.radii, self.human.safety_margin,
-                               np.zeros((len(ahead), 2)), False)
+            return self._known(t0, self.motion[frame:frame + OBSERVED_STEPS + 1])
         if case in REACH_ABLATIONS:  # the reach under way known, onsets not (or only within the lead-in)
             steps = min(OBSERVED_STEPS, len(self.motion) - 1 - frame)
             told = 0 if case == IN_MOTION else int(round(self.settings.lead_in_s / DT_S))
             ahead = np.concatenate([now[None], bounds.reach_forecast(self.motion, self.moving, frame, steps, told)]
                                    ) if steps else now[None]
-            return ArmForecast(t0, np.arange(len(ahead)) * DT_S, ahead, self.radii, self.human.safety_margin,
-                               np.zeros((len(ahead), 2)), False)
+            return self._known(t0, ahead)
         obs = self.motion[frame - OBSERVED_STEPS + 1:frame + 1]
         pred = self.predictor.predict(obs, self.settings.samples, int(self.seed * 100003 + frame) % 2**62,
                                       lengths=(self.human.upper_arm_length, self.human.forearm_length))

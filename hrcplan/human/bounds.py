@@ -96,17 +96,22 @@ def plan_oracle(traj: np.ndarray, moving: np.ndarray, now: int, horizon: int, pr
     return _geometric_median(points.transpose(0, 2, 1, 3), np.repeat(weights[:, None], 3, axis=1))
 
 
+def _told_start(moving: np.ndarray, now: int, horizon: int, exact_within: int) -> int | None:
+    """The first frame of the next reach in the labels ``moving`` (T,) bool if none is under way at frame
+    ``now`` and it starts at most ``exact_within`` (and ``horizon``) steps ahead: the onset a lead-in
+    read perfectly would tell; else None."""
+    if moving[now]:
+        return None
+    later = reach_starts(moving)
+    later = later[later > now]
+    return int(later[0]) if len(later) and later[0] - now <= min(exact_within, horizon) else None
+
+
 def told_onset(moving: np.ndarray, now: int, horizon: int, exact_within: int, prior: np.ndarray) -> np.ndarray:
     """``prior`` (horizon + 1,), or certainty of the delay if no reach is under way at frame ``now`` of the
     labels ``moving`` (T,) and the next starts at most ``exact_within`` (and ``horizon``) steps ahead."""
-    moving = np.asarray(moving, bool)
-    if moving[now]:
-        return prior
-    starts = reach_starts(moving)
-    later = starts[starts > now]
-    if len(later) and later[0] - now <= min(exact_within, horizon):
-        return np.eye(horizon + 1)[later[0] - now - 1]
-    return prior
+    start = _told_start(np.asarray(moving, bool), now, horizon, exact_within)
+    return prior if start is None else np.eye(horizon + 1)[start - now - 1]
 
 
 def reach_forecast(traj: np.ndarray, moving: np.ndarray, now: int, horizon: int, exact_within: int = 0) -> np.ndarray:
@@ -117,12 +122,7 @@ def reach_forecast(traj: np.ndarray, moving: np.ndarray, now: int, horizon: int,
     extrapolates reaches under way perfectly but foresees no onset (or only within a lead-in it reads
     perfectly) would say: never anything past the end of the one reach it knows."""
     moving = np.asarray(moving, bool)
-    last, start = len(traj) - 1, now if moving[now] else None
-    if start is None:
-        later = reach_starts(moving)
-        later = later[later > now]
-        if len(later) and later[0] - now <= min(exact_within, horizon):
-            start = int(later[0])
+    last, start = len(traj) - 1, now if moving[now] else _told_start(moving, now, horizon, exact_within)
     if start is None:
         return np.repeat(traj[now][None], horizon, axis=0)
     ends = np.flatnonzero(~moving[start:])
