@@ -173,17 +173,19 @@ class ArmLSTM(nn.Module):
         self.register_buffer("in_std", torch.ones(INPUTS))
         self.register_buffer("out_std", torch.ones(OUTPUTS))
 
-    def set_normalisation(self, in_mean, in_std, out_std) -> None:
-        for name, value in (("in_mean", in_mean), ("in_std", in_std), ("out_std", out_std)):
+    def _set_buffers(self, **values) -> None:
+        """Copy each array into the buffer of its name (the normalisation travels in the state_dict)."""
+        for name, value in values.items():
             getattr(self, name).copy_(torch.as_tensor(np.asarray(value), dtype=torch.float32))
+
+    def set_normalisation(self, in_mean, in_std, out_std) -> None:
+        self._set_buffers(in_mean=in_mean, in_std=in_std, out_std=out_std)
 
     def set_cue_normalisation(self, cue_mean, cue_std) -> None:
-        for name, value in (("cue_mean", cue_mean), ("cue_std", cue_std)):
-            getattr(self, name).copy_(torch.as_tensor(np.asarray(value), dtype=torch.float32))
+        self._set_buffers(cue_mean=cue_mean, cue_std=cue_std)
 
     def set_path_normalisation(self, path_mean, path_std) -> None:
-        for name, value in (("path_mean", path_mean), ("path_std", path_std)):
-            getattr(self, name).copy_(torch.as_tensor(np.asarray(value), dtype=torch.float32))
+        self._set_buffers(path_mean=path_mean, path_std=path_std)
 
     def sample_masks(self, batch: int, generator: torch.Generator | None = None) -> list[torch.Tensor]:
         """Inverted-dropout masks, one per layer: (B, N, H) after the inner LSTMs, (B, H) after the last,
