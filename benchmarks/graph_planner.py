@@ -123,38 +123,34 @@ def solvable_pairs(checker, candidates, count: int, oracle_time_s: float, seed: 
     return kept, tried
 
 
-def shortcut_rrtconnect(run: harness.Run, checker, seed: int, graph: GraphPlanner, resolution: float) -> dict:
-    """RRT-Connect's path shortcut as the graph planner shortcuts its own, re-validated."""
+def _post_processed(run: harness.Run, checker, seed: int, resolution: float, post) -> dict:
+    """RRT-Connect's path given ``post(path, validity, fine, rng) -> (path, still bad)``, timed on top of
+    its planning time and re-validated by the core (at its ``fine`` resolution)."""
     out = run.outcome
     if not out.success:
         return {"success": False, "planning_time_s": out.result.planning_time_s, "ee_path_length_m": float("nan")}
+    problem = planning.PlanningProblem(checker, out.result.path[0], out.result.path[-1], 1.0, seed, None, resolution)
+    fine = planning.validation_resolution(problem)
     t = time.perf_counter()
-    path = shortcut(out.result.path, planning.Validity(checker), resolution, np.random.default_rng(seed),
-                    graph.shortcut_attempts)
+    path, bad = post(out.result.path, planning.Validity(checker), fine, np.random.default_rng(seed))
     elapsed = out.result.planning_time_s + time.perf_counter() - t
-    problem = planning.PlanningProblem(checker, path[0], path[-1], 1.0, seed, None, resolution)
-    ok = planning.validate_result(problem, planning.PlanResult(path, True, elapsed)).valid
-    length = planning.ee_path_length(checker.robot, path, planning.validation_resolution(problem)) if ok else float("nan")
+    ok = not bad and planning.validate_result(problem, planning.PlanResult(path, True, elapsed)).valid
+    length = planning.ee_path_length(checker.robot, path, fine) if ok else float("nan")
     return {"success": ok, "planning_time_s": elapsed, "ee_path_length_m": length}
+
+
+def shortcut_rrtconnect(run: harness.Run, checker, seed: int, graph: GraphPlanner, resolution: float) -> dict:
+    """RRT-Connect's path shortcut once as the graph planner shortcuts its own, re-validated."""
+    return _post_processed(run, checker, seed, resolution, lambda path, validity, fine, rng: (
+        shortcut(path, validity, resolution, rng, graph.shortcut_attempts), False))
 
 
 def graph_post_rrtconnect(run: harness.Run, checker, seed: int, graph: GraphPlanner, resolution: float) -> dict:
     """RRT-Connect's path given exactly the graph planner's post-processing: the contraction its repair
     makes, then :meth:`GraphPlanner.shorten` (shortcuts at the planning resolution and, where the core's
     finer check rejects them, again at that resolution), re-validated by the core."""
-    out = run.outcome
-    if not out.success:
-        return {"success": False, "planning_time_s": out.result.planning_time_s, "ee_path_length_m": float("nan")}
-    t = time.perf_counter()
-    validity = planning.Validity(checker)
-    problem = planning.PlanningProblem(checker, out.result.path[0], out.result.path[-1], 1.0, seed, None, resolution)
-    fine = planning.validation_resolution(problem)
-    path, bad = graph.shorten(contract(out.result.path, validity, resolution), validity, resolution, fine,
-                              np.random.default_rng(seed))
-    elapsed = out.result.planning_time_s + time.perf_counter() - t
-    ok = not bad and planning.validate_result(problem, planning.PlanResult(path, True, elapsed)).valid
-    length = planning.ee_path_length(checker.robot, path, fine) if ok else float("nan")
-    return {"success": ok, "planning_time_s": elapsed, "ee_path_length_m": length}
+    return _post_processed(run, checker, seed, resolution, lambda path, validity, fine, rng: graph.shorten(
+        contract(path, validity, resolution), validity, resolution, fine, rng))
 
 
 PREVIOUS_PHASE = {"follow": 0, "wait": False, "join": False}  # --previous-planner: the neural phase before them
